@@ -1,0 +1,3 @@
+from cobra_cli.cli import main
+
+main()

@@ -1,0 +1,157 @@
+"""Typed settings loaded from ``configs/*.yaml``.
+
+Each stage declares its own frozen settings dataclass next to the code that uses it (for example
+``planning.settings.PlanningSettings``) and loads it with :func:`load_settings`. Defaults live in the
+YAML files under ``configs/``, not scattered through the code; a ``--config FILE`` option may point to
+another file with the same keys. Unknown keys, wrong types and non-finite numbers are refused with
+one clear line (:class:`~cobra_cli.errors.InvalidInput`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import os
+import types
+import typing
+from pathlib import Path
+from typing import Any, TypeVar
+
+import yaml
+
+from cobra_cli.errors import InvalidInput
+
+T = TypeVar("T")
+
+#: Folder with the default configuration files; ``COBRA_CONFIG_DIR`` overrides it.
+CONFIG_DIR = Path(os.environ.get("COBRA_CONFIG_DIR", Path(__file__).resolve().parent.parent / "configs"))
+
+
+def config_path(name: str) -> Path:
+    """Path of ``configs/<name>.yaml``."""
+    return CONFIG_DIR / f"{name}.yaml"
+
+
+def read_yaml(path: str | os.PathLike[str], what: str = "file") -> Any:
+    """Read a YAML file with ``yaml.safe_load`` semantics; any failure becomes one InvalidInput line."""
+    p = Path(path)
+    try:
+        raw = p.read_bytes()
+    except FileNotFoundError:
+        raise InvalidInput(f"{p}: {what} not found") from None
+    except IsADirectoryError:
+        raise InvalidInput(f"{p}: is a directory, expected a YAML {what}") from None
+    except OSError as exc:
+        raise InvalidInput(f"{p}: cannot read: {exc.strerror}") from None
+    if b"\x00" in raw:
+        raise InvalidInput(f"{p}: binary data, expected a YAML {what}")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise InvalidInput(f"{p}: not UTF-8 text, expected a YAML {what}") from None
+    try:
+        return yaml.safe_load(text)
+    except yaml.MarkedYAMLError as exc:
+        line = f":{exc.problem_mark.line + 1}" if exc.problem_mark is not None else ""
+        raise InvalidInput(f"{p}{line}: not valid YAML: {exc.problem}") from None
+    except yaml.YAMLError as exc:
+        raise InvalidInput(f"{p}: not valid YAML: {exc}") from None
+
+
+def suggest(key: str, valid: typing.Iterable[str]) -> str:
+    """' (did you mean 'x'?)' for the nearest valid key, or ''."""
+    close = difflib.get_close_matches(str(key), list(valid), n=1, cutoff=0.5)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+def _coerce(value: Any, tp: Any, where: str) -> Any:
+    origin = typing.get_origin(tp)
+    args = typing.get_args(tp)
+    if tp is Any:
+        return value
+    if origin in (typing.Union, types.UnionType):
+        if value is None and type(None) in args:
+            return None
+        errors = []
+        for a in args:
+            if a is type(None):
+                continue
+            try:
+                return _coerce(value, a, where)
+            except InvalidInput as exc:
+                errors.append(str(exc))
+        raise InvalidInput(errors[0] if errors else f"{where}: invalid value {value!r}")
+    if typing.get_origin(tp) is typing.Literal:
+        if value not in args:
+            raise InvalidInput(f"{where}: must be one of {', '.join(map(repr, args))}, got {value!r}")
+        return value
+    if dataclasses.is_dataclass(tp):
+        return from_mapping(tp, value, where)
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise InvalidInput(f"{where}: expected true or false, got {value!r}")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise InvalidInput(f"{where}: expected an integer, got {value!r}")
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise InvalidInput(f"{where}: expected a number, got {value!r}")
+        if not math.isfinite(float(value)):
+            raise InvalidInput(f"{where}: must be finite, got {value!r}")
+        return float(value)
+    if tp is str:
+        if not isinstance(value, str):
+            raise InvalidInput(f"{where}: expected a string, got {value!r}")
+        return value
+    if origin in (tuple, list):
+        if not isinstance(value, (list, tuple)):
+            raise InvalidInput(f"{where}: expected a list, got {value!r}")
+        if origin is tuple and args and args[-1] is not Ellipsis:
+            if len(value) != len(args):
+                raise InvalidInput(f"{where}: expected {len(args)} values, got {len(value)}")
+            return tuple(_coerce(v, a, f"{where}[{i}]") for i, (v, a) in enumerate(zip(value, args, strict=True)))
+        item = args[0] if args else Any
+        out = [_coerce(v, item, f"{where}[{i}]") for i, v in enumerate(value)]
+        return tuple(out) if origin is tuple else out
+    if origin is dict:
+        if not isinstance(value, dict):
+            raise InvalidInput(f"{where}: expected a mapping, got {value!r}")
+        kt, vt = args if args else (Any, Any)
+        return {_coerce(k, kt, where): _coerce(v, vt, f"{where}.{k}") for k, v in value.items()}
+    return value
+
+
+def from_mapping(cls: type[T], data: Any, where: str) -> T:
+    """Build dataclass ``cls`` from a mapping, refusing unknown keys and wrong types."""
+    if data is None:
+        data = {}
+    if not isinstance(data, dict):
+        raise InvalidInput(f"{where}: expected a mapping, got {type(data).__name__}")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    for key in data:
+        if key not in fields:
+            raise InvalidInput(f"{where}: unknown key '{key}'{suggest(key, fields)}")
+    kwargs = {}
+    for name, f in fields.items():
+        if name in data:
+            kwargs[name] = _coerce(data[name], hints[name], f"{where}.{name}" if where else name)
+        elif f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+            raise InvalidInput(f"{where}: missing key '{name}'")
+    return cls(**kwargs)
+
+
+def load_settings(cls: type[T], name: str, path: str | os.PathLike[str] | None = None) -> T:
+    """Load settings dataclass ``cls`` from ``path`` or from ``configs/<name>.yaml``.
+
+    A file given with ``--config`` may hold several sections; if it has a top-level key ``name``
+    that section is used, otherwise the whole file.
+    """
+    p = Path(path) if path is not None else config_path(name)
+    data = read_yaml(p, what="config file")
+    if path is not None and isinstance(data, dict) and name in data:
+        data = data[name]
+    return from_mapping(cls, data, str(p))

@@ -1,0 +1,30 @@
+"""The project's error types. The CLI maps them to one line on stderr and an exit code."""
+
+from __future__ import annotations
+
+
+class CobraError(Exception):
+    """Base class: a failure the user should see as one clear line."""
+
+    exit_code = 1
+
+
+class InvalidInput(CobraError):
+    """Bad input (map, plan file, config, option): exit code 2.
+
+    The message should read ``FILE[:LINE]: field: what is wrong`` where a file is involved.
+    """
+
+    exit_code = 2
+
+
+class PlanningFailed(CobraError):
+    """The input was valid but no plan could be made (no path, NMPC failed): exit code 1."""
+
+    exit_code = 1
+
+
+class LimitViolation(CobraError):
+    """A joint or servo limit would be exceeded (export without --clamp): exit code 1."""
+
+    exit_code = 1

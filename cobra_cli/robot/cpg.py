@@ -1,0 +1,160 @@
+"""The coupled central pattern generator (paper section "Low-level Joint Control", after Bing et al.).
+
+State X_cpg = [theta (n), r (n), rdot (n)] for n = n_joints oscillators; inputs (a (n), omega (n),
+phi (n-1)), phi_i = varphi_{i+1} - varphi_i the relative phase of consecutive joints.
+
+    theta' = mu A theta + omega - mu B phi          (paper, CPG state equation)
+    r''    = gamma^2 (a - r) - gamma r'              (damping ratio 0.5)
+    q = r sin(theta), q' and q'' as in eq. (8)
+
+The paper prints A with +1 in its corners; with +1 the relative phases do not lock (A then has a
+positive eigenvalue). Phase locking theta_{i+1} - theta_i -> phi_i is gradient descent on
+sum_i (theta_{i+1} - theta_i - phi_i)^2, which gives A = -L with L the chain Laplacian: -1 in the
+corners, -2 on the inner diagonal, +1 off the diagonal. B (n x n-1) has +1 on its diagonal and -1
+below it, as printed.
+
+The model is linear in (state, input), so it is discretised exactly (zero-order hold on the inputs)
+with one matrix exponential: X_{k+1} = Ad X_k + Bd u_k. The same (Ad, Bd) serve numpy and CasADi.
+Parameters may change at any step; theta and r are states, so q stays continuous.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import expm
+
+from cobra_cli.config import load_settings
+
+
+@dataclass(frozen=True)
+class CPGSettings:
+    rate_hz: float = 200.0
+    mu: float = 10.0
+    gamma: float = 20.0
+
+    @property
+    def dt(self) -> float:
+        return 1.0 / self.rate_hz
+
+
+def load_cpg_settings(path=None) -> CPGSettings:
+    return load_settings(CPGSettings, "cpg", path)
+
+
+@dataclass(frozen=True)
+class CPGParams:
+    """CPG inputs: amplitude a (n,), frequency omega (n,) in rad/s, relative phase phi (n-1,)."""
+
+    amplitude: np.ndarray
+    frequency: np.ndarray
+    phase: np.ndarray
+
+    def as_vector(self) -> np.ndarray:
+        """u = [a; omega; phi] of length 3n - 1."""
+        return np.concatenate([self.amplitude, self.frequency, self.phase])
+
+    @classmethod
+    def from_vector(cls, u: np.ndarray, n: int) -> CPGParams:
+        u = np.asarray(u, dtype=float)
+        return cls(u[:n].copy(), u[n : 2 * n].copy(), u[2 * n : 3 * n - 1].copy())
+
+
+def coupling_matrices(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(A (n x n), B (n x n-1)): A = -L, the negated chain Laplacian (see module docstring)."""
+    A = np.zeros((n, n))
+    for i in range(n):
+        if i > 0:
+            A[i, i - 1] = 1.0
+            A[i, i] -= 1.0
+        if i < n - 1:
+            A[i, i + 1] = 1.0
+            A[i, i] -= 1.0
+    B = np.zeros((n, n - 1))
+    for i in range(n - 1):
+        B[i, i] = 1.0
+        B[i + 1, i] = -1.0
+    return A, B
+
+
+def continuous_system(n: int, s: CPGSettings) -> tuple[np.ndarray, np.ndarray]:
+    """(Ac (3n x 3n), Bc (3n x 3n-1)) of X_cpg' = Ac X_cpg + Bc [a; omega; phi] (paper's block form)."""
+    A, B = coupling_matrices(n)
+    Z, I = np.zeros((n, n)), np.eye(n)
+    Ac = np.block([[s.mu * A, Z, Z], [Z, Z, I], [Z, -(s.gamma**2) * I, -s.gamma * I]])
+    Bc = np.block(
+        [
+            [Z, I, -s.mu * B],
+            [Z, Z, np.zeros((n, n - 1))],
+            [s.gamma**2 * I, Z, np.zeros((n, n - 1))],
+        ]
+    )
+    return Ac, Bc
+
+
+class CPG:
+    """Exactly discretised CPG for ``n`` joints at ``settings.rate_hz`` (or another step ``dt``)."""
+
+    def __init__(self, n: int, settings: CPGSettings | None = None, dt: float | None = None):
+        self.n = n
+        self.settings = settings or CPGSettings()
+        self.dt = float(dt if dt is not None else self.settings.dt)
+        self.Ac, self.Bc = continuous_system(n, self.settings)
+        nx, nu = self.Ac.shape[0], self.Bc.shape[1]
+        M = np.zeros((nx + nu, nx + nu))
+        M[:nx, :nx] = self.Ac
+        M[:nx, nx:] = self.Bc
+        E = expm(M * self.dt)
+        self.Ad = E[:nx, :nx]  # (3n, 3n)
+        self.Bd = E[:nx, nx:]  # (3n, 3n-1)
+
+    def initial_state(self, params: CPGParams | None = None, settled: bool = False) -> np.ndarray:
+        """X_cpg (3n,). Zero (straight body at rest), or, with ``settled``, phases locked to ``params.phase``
+        and amplitudes at ``params.amplitude``."""
+        x = np.zeros(3 * self.n)
+        if settled and params is not None:
+            x[: self.n] = np.concatenate([[0.0], np.cumsum(params.phase)])
+            x[self.n : 2 * self.n] = params.amplitude
+        return x
+
+    def step(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """One exact step: X_cpg (3n,), u = [a; omega; phi] (3n-1,) -> next X_cpg."""
+        return self.Ad @ x + self.Bd @ u
+
+    def derivative(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """X_cpg' (3n,) of the continuous model."""
+        return self.Ac @ x + self.Bc @ u
+
+    def joints(self, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Paper eq. (8): (q, q', q'') (each (n,)) from the CPG state and the current inputs."""
+        n = self.n
+        theta, r, rd = x[:n], x[n : 2 * n], x[2 * n :]
+        xd = self.derivative(x, u)
+        thd, rdd = xd[:n], xd[2 * n :]
+        thdd = self.Ac[:n, :n] @ thd  # theta'' = mu A theta' (omega, phi held)
+        s, c = np.sin(theta), np.cos(theta)
+        q = r * s
+        qd = rd * s + r * thd * c
+        qdd = rdd * s + 2 * rd * thd * c + r * thdd * c - r * thd**2 * s
+        return q, qd, qdd
+
+    def rollout(self, x0: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Run the CPG over inputs U (T, 3n-1), one row per step.
+
+        Returns (X (T+1, 3n) states including x0, q (T+1, n), qd (T+1, n)); sample k is at time k dt and
+        uses input row min(k, T-1) for its derivative.
+        """
+        U = np.atleast_2d(U)
+        T = U.shape[0]
+        X = np.empty((T + 1, 3 * self.n))
+        X[0] = x0
+        for k in range(T):
+            X[k + 1] = self.Ad @ X[k] + self.Bd @ U[k]
+        Uk = np.vstack([U, U[-1:]])
+        n = self.n
+        theta, r, rd = X[:, :n], X[:, n : 2 * n], X[:, 2 * n :]
+        thd = (X @ self.Ac.T + Uk @ self.Bc.T)[:, :n]
+        q = r * np.sin(theta)
+        qd = rd * np.sin(theta) + r * thd * np.cos(theta)
+        return X, q, qd

@@ -1,0 +1,135 @@
+"""Forward kinematics of the snake (paper eq. 1): X_b -> P_links (3 x N), written once.
+
+The chain is defined symbolically with CasADi operations, so the same expression serves the optimiser
+(CasADi SX/MX, via :func:`fk_expr`) and the simulation (numpy, via the compiled functions of
+:class:`Kinematics`). The Jacobian is CasADi's automatic derivative of that one expression.
+
+Conventions
+-----------
+* State X_b = [p_b (3), Phi_b (3), q (n_joints)]; p_b is the head link's origin (the base frame of the
+  paper), Phi_b = (roll, pitch, yaw) are XYZ Euler angles applied extrinsically (about world x, then
+  y, then z), so R_b = Rz(yaw) Ry(pitch) Rx(roll) and yaw is the head's heading.
+* The head link's x axis points forward (toward the head's front); the body trails behind it along
+  -x. Joint J_i sits midway between link origins i and i+1 and turns link i+1 relative to link i about
+  the link's y axis ('pitch', positive = nose of the trailing link down... i.e. right-hand rule about
+  +y) or z axis ('yaw', right-hand rule about +z).
+"""
+
+from __future__ import annotations
+
+from functools import cached_property
+
+import casadi as ca
+import numpy as np
+
+from cobra_cli.robot.description import RobotDescription
+
+
+def rot_x(a):
+    c, s = ca.cos(a), ca.sin(a)
+    return ca.vertcat(ca.horzcat(1, 0, 0), ca.horzcat(0, c, -s), ca.horzcat(0, s, c))
+
+
+def rot_y(a):
+    c, s = ca.cos(a), ca.sin(a)
+    return ca.vertcat(ca.horzcat(c, 0, s), ca.horzcat(0, 1, 0), ca.horzcat(-s, 0, c))
+
+
+def rot_z(a):
+    c, s = ca.cos(a), ca.sin(a)
+    return ca.vertcat(ca.horzcat(c, -s, 0), ca.horzcat(s, c, 0), ca.horzcat(0, 0, 1))
+
+
+def euler_xyz(Phi):
+    """R_b = Rz(Phi[2]) Ry(Phi[1]) Rx(Phi[0]) (extrinsic X, then Y, then Z)."""
+    return rot_z(Phi[2]) @ rot_y(Phi[1]) @ rot_x(Phi[0])
+
+
+def fk_expr(X_b, desc: RobotDescription):
+    """Paper eq. (1): link origins P_links = F(X_b), a 3 x N CasADi expression.
+
+    X_b: CasADi vector of length 6 + n_joints (SX, MX or DM).
+    """
+    nj = desc.n_joints
+    p = X_b[0:3]
+    R = euler_xyz(X_b[3:6])
+    cols = [p]
+    for i in range(nj):
+        half = float(desc.spacing[i]) / 2.0
+        back = ca.DM([-half, 0.0, 0.0])
+        joint = p + R @ back
+        qi = X_b[6 + i]
+        R = R @ (rot_y(qi) if desc.axes[i] == "pitch" else rot_z(qi))
+        p = joint + R @ back
+        cols.append(p)
+    return ca.horzcat(*cols)
+
+
+class Kinematics:
+    """Compiled numpy evaluators of :func:`fk_expr` and its Jacobian for one robot description."""
+
+    def __init__(self, desc: RobotDescription):
+        self.desc = desc
+        self.nx = 6 + desc.n_joints
+        self.n_links = desc.n_links
+
+    @cached_property
+    def _sym(self):
+        X = ca.SX.sym("X_b", self.nx)
+        P = fk_expr(X, self.desc)
+        return X, P
+
+    @cached_property
+    def fk_fun(self) -> ca.Function:
+        """CasADi Function X_b (nx) -> P_links (3 x N)."""
+        X, P = self._sym
+        return ca.Function("fk", [X], [P], ["X_b"], ["P_links"])
+
+    @cached_property
+    def jac_fun(self) -> ca.Function:
+        """CasADi Function X_b -> J (3N x nx), J = d vec(P_links) / d X_b, vec stacking link by link."""
+        X, P = self._sym
+        return ca.Function("fk_jac", [X], [ca.jacobian(ca.vec(P), X)], ["X_b"], ["J"])
+
+    @cached_property
+    def vel_fun(self) -> ca.Function:
+        """CasADi Function (X_b, Xdot_b) -> (P_links, Pdot_links), both 3 x N (Pdot = J Xdot)."""
+        X, P = self._sym
+        Xd = ca.SX.sym("Xdot_b", self.nx)
+        Pd = ca.reshape(ca.jtimes(ca.vec(P), X, Xd), 3, self.n_links)
+        return ca.Function("fk_vel", [X, Xd], [P, Pd], ["X_b", "Xdot_b"], ["P_links", "Pdot_links"])
+
+    def fk(self, X_b: np.ndarray) -> np.ndarray:
+        """X_b (nx,) -> P_links (3, N)."""
+        return np.asarray(self.fk_fun(np.asarray(X_b, dtype=float)))
+
+    def jacobian(self, X_b: np.ndarray) -> np.ndarray:
+        """X_b (nx,) -> J (3N, nx); rows 3i..3i+2 are link i's x, y, z."""
+        return np.asarray(self.jac_fun(np.asarray(X_b, dtype=float)))
+
+    def velocities(self, X_b: np.ndarray, Xdot_b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(X_b, Xdot_b) -> (P_links (3, N), Pdot_links (3, N))."""
+        P, Pd = self.vel_fun(np.asarray(X_b, dtype=float), np.asarray(Xdot_b, dtype=float))
+        return np.asarray(P), np.asarray(Pd)
+
+    def fk_batch(self, X: np.ndarray) -> np.ndarray:
+        """X (T, nx) -> P (T, 3, N)."""
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        out = np.asarray(self.fk_fun.map(X.shape[0])(X.T))  # (3, N*T), link blocks per sample
+        return out.reshape(3, X.shape[0], self.n_links).transpose(1, 0, 2)
+
+
+def straight_base_state(desc: RobotDescription, com_xy: tuple[float, float], yaw: float, z: float = 0.0):
+    """X_b of the straight body lying flat with its CoM at ``com_xy`` and the head toward ``yaw``.
+
+    Returns (nx,) numpy array. The CoM of the straight body lies ``d`` behind the head along the body,
+    d = sum_i m_i s_i / M with s_i the arc length of link i from the head.
+    """
+    s = np.concatenate([[0.0], np.cumsum(desc.spacing)])
+    d = float(np.dot(desc.mass, s) / desc.mass.sum())
+    X = np.zeros(6 + desc.n_joints)
+    X[0] = com_xy[0] + d * np.cos(yaw)
+    X[1] = com_xy[1] + d * np.sin(yaw)
+    X[2] = z
+    X[5] = yaw
+    return X
