@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import logging
 import sys
-from enum import Enum
+from enum import StrEnum
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
-from cobra_cli.errors import CobraError, InvalidInput
+from cobra_cli.errors import CobraError
 
 app = typer.Typer(
     help="COBRA snake-robot gait planner: map -> path -> corridor -> NMPC gait plan -> simulation -> export.",
@@ -26,7 +26,7 @@ app = typer.Typer(
 log = logging.getLogger("cobra")
 
 
-class Planner(str, Enum):
+class Planner(StrEnum):
     astar = "astar"
     rrtconnect = "rrtconnect"
     rrtstar = "rrtstar"
@@ -35,31 +35,31 @@ class Planner(str, Enum):
     prmstar = "prmstar"
 
 
-class Until(str, Enum):
+class Until(StrEnum):
     path = "path"
     corridor = "corridor"
     gait = "gait"
 
 
-class Engine(str, Enum):
+class Engine(StrEnum):
     kinematic = "kinematic"
     mujoco = "mujoco"
 
 
-class ExportFormat(str, Enum):
+class ExportFormat(StrEnum):
     csv = "csv"
     json = "json"
     ros2 = "ros2"
 
 
-class Units(str, Enum):
+class Units(StrEnum):
     rad = "rad"
     deg = "deg"
     ticks = "ticks"
 
 
 ConfigOpt = Annotated[
-    Optional[Path], typer.Option("--config", help="YAML file overriding configs/ sections (same keys).")
+    Path | None, typer.Option("--config", help="YAML file overriding configs/ sections (same keys).")
 ]
 
 
@@ -72,26 +72,23 @@ def _root(
     )
 
 
-@app.command("check-map")
-def check_map(maps: Annotated[list[Path], typer.Argument(help="Map files to validate.")]) -> None:
-    """Validate obstacle maps and print a short summary of each (obstacles, free area, clearances)."""
-    raise InvalidInput("check-map: not implemented yet")
+# ---- world commands (check-map, generate-map) -----------------------------------------------------
+# ---- end world commands ------------------------------------------------------------------------------
 
+# ---- planning commands (plan) ---------------------------------------------------------------------------
+# ---- end planning commands -------------------------------------------------------------------------------
 
-@app.command()
-def plan(
-    map_file: Annotated[Path, typer.Argument(metavar="MAP", help="YAML obstacle map.")],
-    out: Annotated[Path, typer.Option("--out", "-o", help="Output folder for plan.json and plan.png.")] = Path(
-        "out"
-    ),
-    until: Annotated[Until, typer.Option(help="Last pipeline stage to run.")] = Until.corridor,
-    planner: Annotated[Planner, typer.Option(help="Nominal CoM path planner.")] = Planner.astar,
-    seed: Annotated[int, typer.Option(help="Random seed (OMPL planners).")] = 1,
-    time_limit: Annotated[float, typer.Option(help="OMPL planning time limit, seconds.")] = 1.0,
-    config: ConfigOpt = None,
-) -> None:
-    """Plan a nominal CoM path, the convex safety corridor and (with --until gait) the NMPC gait."""
-    raise InvalidInput("plan: not implemented yet")
+# ---- robot-model commands (gaits, simulate) ------------------------------------------------------------
+# ---- end robot-model commands ----------------------------------------------------------------------------
+
+# ---- mujoco commands (mjcf, validate-rom) --------------------------------------------------------------
+# ---- end mujoco commands ---------------------------------------------------------------------------------
+
+# ---- export commands (export-gait) ---------------------------------------------------------------------
+# ---- end export commands ---------------------------------------------------------------------------------
+
+# ---- batch commands (batch) ------------------------------------------------------------------------------
+# ---- end batch commands ----------------------------------------------------------------------------------
 
 
 def main() -> None:
