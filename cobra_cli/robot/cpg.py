@@ -158,3 +158,56 @@ class CPG:
         q = r * np.sin(theta)
         qd = rd * np.sin(theta) + r * thd * np.cos(theta)
         return X, q, qd
+
+
+@dataclass(frozen=True)
+class JointTrajectory:
+    """Joint reference sampled at a fixed rate: t (T,), q (T, n), qd (T, n) in rad and rad/s."""
+
+    t: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+
+    @property
+    def rate_hz(self) -> float:
+        return float(1.0 / (self.t[1] - self.t[0])) if len(self.t) > 1 else 0.0
+
+
+@dataclass(frozen=True)
+class CPGSchedule:
+    """Piecewise-constant CPG inputs, the record a plan keeps so that its joints can be regenerated.
+
+    t (M,): times (s, non-decreasing, t[0] = 0) at which a new input row takes effect;
+    U (M, 3n-1): rows [a (n); omega (n); phi (n-1)]. Row j applies from CPG step round(t_j * rate) on.
+    """
+
+    t: np.ndarray
+    U: np.ndarray
+
+    @classmethod
+    def constant(cls, params: CPGParams) -> CPGSchedule:
+        return cls(np.array([0.0]), params.as_vector()[None, :])
+
+    def params_at(self, j: int, n: int) -> CPGParams:
+        return CPGParams.from_vector(self.U[j], n)
+
+    def step_inputs(self, n_steps: int, dt: float) -> np.ndarray:
+        """(n_steps, 3n-1): the input row in force at each CPG step k = 0..n_steps-1."""
+        k_change = np.round(np.asarray(self.t) / dt).astype(int)
+        idx = np.searchsorted(k_change, np.arange(n_steps), side="right") - 1
+        return np.asarray(self.U)[np.clip(idx, 0, None)]
+
+
+def run_schedule(
+    cpg: CPG, schedule: CPGSchedule, duration: float, x0: np.ndarray | None = None
+) -> tuple[JointTrajectory, np.ndarray]:
+    """Integrate the CPG under ``schedule`` for ``duration`` seconds from ``x0`` (default: straight body
+    at rest). Returns (JointTrajectory with T = round(duration/dt) + 1 samples at the CPG rate, the CPG
+    states X (T, 3n)). This is the one code path that plans, simulations and exports share."""
+    n_steps = int(round(duration / cpg.dt))
+    U = schedule.step_inputs(max(n_steps, 1), cpg.dt)
+    x0 = cpg.initial_state() if x0 is None else np.asarray(x0, dtype=float)
+    X, q, qd = cpg.rollout(x0, U)
+    X, q, qd = X[: n_steps + 1], q[: n_steps + 1], qd[: n_steps + 1]
+    t = np.arange(n_steps + 1) * cpg.dt
+    return JointTrajectory(t=t, q=q, qd=qd), X
