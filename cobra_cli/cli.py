@@ -73,21 +73,433 @@ def _root(
 
 
 # ---- world commands (check-map, generate-map) -----------------------------------------------------
+@app.command("check-map")
+def check_map(
+    maps: Annotated[list[Path], typer.Argument(help="Map files (YAML) to validate.", show_default=False)],
+    clearance: Annotated[
+        float | None,
+        typer.Option(help="Robot clearance, m (default: configs/planning.yaml clearance_m)."),
+    ] = None,
+) -> None:
+    """Validate maps and print a summary of each (bounds, obstacles by kind, free area, start and goal clearance, straight-line distance).
+
+    Every map is checked: each invalid one prints one line `error: FILE[:LINE]: field: what is wrong` on stderr; the exit code is 2 if any map was invalid, 0 if all are valid.
+    """
+    from cobra_cli.errors import InvalidInput
+    from cobra_cli.world.mapfile import load_map, planning_clearance, summary
+
+    c = planning_clearance() if clearance is None else clearance
+    if not (c >= 0 and c < float("inf")):
+        raise InvalidInput(f"--clearance: must be a finite number >= 0, got {c}")
+    bad = 0
+    for i, path in enumerate(maps):
+        try:
+            world = load_map(path, clearance=c)
+        except InvalidInput as exc:
+            typer.echo(f"error: {exc}", err=True)
+            bad += 1
+            continue
+        typer.echo(("\n" if i else "") + summary(world, clearance_m=c))
+    if bad:
+        raise typer.Exit(2)
+
+
 # ---- end world commands ------------------------------------------------------------------------------
 
 # ---- planning commands (plan) ---------------------------------------------------------------------------
+@app.command("plan")
+def plan(
+    map_file: Annotated[Path, typer.Argument(metavar="MAP", help="Map file (YAML).", show_default=False)],
+    out: Annotated[Path, typer.Option("--out", help="Output folder for plan.json and plan.png.")],
+    until: Annotated[
+        Until,
+        typer.Option(help="Last stage to run: path, corridor, or gait (gait falls back to corridor until the NMPC stage exists)."),
+    ] = Until.corridor,
+    planner: Annotated[Planner, typer.Option(help="Nominal CoM path planner.")] = Planner.astar,
+    seed: Annotated[int | None, typer.Option(help="Random seed of the OMPL planners (same seed, same path).")] = None,
+    time_limit: Annotated[
+        float | None,
+        typer.Option("--time-limit", min=0.001, help="OMPL planning time budget, s (default: configs/planning.yaml)."),
+    ] = None,
+    config: ConfigOpt = None,
+) -> None:
+    """Plan the nominal CoM path and the safety corridor for MAP; write OUT/plan.json and OUT/plan.png.
+
+    Exit 2 for an invalid map or config, 1 (after writing plan.json with status "no_path") when no collision-free path exists.
+    """
+    from cobra_cli.errors import PlanningFailed
+    from cobra_cli.io import save_figure
+    from cobra_cli.planning.corridor import start_body_segment
+    from cobra_cli.planning.geometry import path_length
+    from cobra_cli.planning.pipeline import NO_PATH_MESSAGE, plan_corridor, plan_path
+    from cobra_cli.planning.planfile import write_plan
+    from cobra_cli.planning.settings import load_planning_settings
+    from cobra_cli.viz.plan_fig import plan_figure
+    from cobra_cli.world.mapfile import body_extent, load_map
+
+    settings = load_planning_settings(config)
+    world = load_map(map_file, clearance=settings.clearance_m)
+    record = plan_path(world, settings, planner.value, seed, time_limit)
+    if until is not Until.path:
+        record = plan_corridor(world, record, settings)
+    if until is Until.gait and record.status == "corridor":
+        # ---- gait stage hook (NMPC issue): record = <gait stage>(world, record, config, out) ----
+        log.warning("the gait stage is not available yet: stopping after the corridor")
+    ext = body_extent()
+    write_plan(out / "plan.json", record)
+    save_figure(plan_figure(world, record, start_body_segment(world.start, ext.front, ext.back)), out / "plan.png")
+    if record.status == "no_path":
+        raise PlanningFailed(f"{map_file}: {NO_PATH_MESSAGE} (plan.json written with status no_path)")
+    n_poly = len(record.corridor or ())
+    p = record.nominal_path
+    typer.echo(
+        f"{world.name}: {record.status}; path {path_length(p):.3f} m, {len(p)} waypoints ({record.planner})"
+        + (f"; {n_poly} corridor polygons" if n_poly else "")
+        + f"; wrote {out / 'plan.json'} and {out / 'plan.png'}"
+    )
+
+
 # ---- end planning commands -------------------------------------------------------------------------------
 
 # ---- robot-model commands (gaits, simulate) ------------------------------------------------------------
+@app.command("gaits")
+def gaits_cmd(
+    json_out: Annotated[bool, typer.Option("--json", help="Print a JSON list instead of a table.")] = False,
+    gaits_file: Annotated[
+        Path | None, typer.Option("--gaits", help="Gait presets file (default configs/gaits.yaml).")
+    ] = None,
+) -> None:
+    """List the gait presets with what the kinematic motion model predicts over one steady cycle:
+    forward and lateral CoM displacement in the body frame (m), turn (rad), largest box half extents (m)."""
+    import json
+
+    from cobra_cli.robot.description import load_description
+    from cobra_cli.robot.gaits import gait_table, load_gaits
+    from cobra_cli.robot.motion import MotionModel
+    from cobra_cli.robot.rom import load_rom_settings
+    from cobra_cli.sim.kinematic import load_sim_settings
+
+    desc = load_description()
+    rows = gait_table(load_gaits(gaits_file, desc), MotionModel(desc, load_rom_settings()),
+                      load_sim_settings().gait_warmup_cycles)
+    if json_out:
+        typer.echo(json.dumps(rows, indent=1))
+        return
+    typer.echo(f"{'gait':<15} {'f Hz':>5} {'fwd m':>7} {'lat m':>7} {'turn rad':>8}  {'box half extents m':<20} description")
+    for r in rows:
+        pc, b = r["per_cycle"], r["box_half_extents_m"]
+        f = r["cpg"]["frequency"][0] / (2 * 3.141592653589793)
+        typer.echo(
+            f"{r['name']:<15} {f:5.2f} {pc['forward_m']:7.3f} {pc['lateral_m']:7.3f} {pc['turn_rad']:8.3f}  "
+            f"{b[0]:.3f} {b[1]:.3f} {b[2]:.3f}    {r['description']}"
+        )
+
+
+@app.command("simulate")
+def simulate_cmd(
+    plan: Annotated[
+        Path | None, typer.Argument(help="Plan file (JSON) to replay from its `cpg` schedule.", show_default=False)
+    ] = None,
+    gait: Annotated[str | None, typer.Option("--gait", help="Preset to run open loop (see `cobra gaits`).")] = None,
+    duration: Annotated[
+        float | None, typer.Option("--duration", help="Simulated time, s (gait default 10; plan: its own).")
+    ] = None,
+    out: Annotated[Path, typer.Option("--out", help="Output folder for sim.json and sim.png.")] = Path("out/sim"),
+    engine: Annotated[Engine, typer.Option("--engine", help="Simulation engine.")] = Engine.kinematic,
+    video: Annotated[Path | None, typer.Option("--video", help="Also write an animation (.gif, or .mp4 with ffmpeg).")] = None,
+    start: Annotated[
+        str | None, typer.Option("--start", help="Start pose 'x,y,yaw' (CoM, heading) for --gait; default 0,0,0.")
+    ] = None,
+) -> None:
+    """Simulate a gait preset open loop from a straight start, or replay a plan's CPG schedule.
+    Writes OUT/sim.json and OUT/sim.png."""
+    import dataclasses
+
+    from cobra_cli.errors import InvalidInput
+    from cobra_cli.io import atomic_path, save_figure
+    from cobra_cli.robot.description import load_description
+    from cobra_cli.sim.engines import joints_for_gait, joints_from_plan, simulate
+    from cobra_cli.sim.kinematic import load_sim_settings
+    from cobra_cli.sim.result import write_sim_json
+    from cobra_cli.viz.sim_fig import sim_animation, sim_figure
+
+    if (plan is None) == (gait is None):
+        raise InvalidInput("give either a PLAN file or --gait NAME (not both)")
+    if duration is not None and not (0 < duration < float("inf")):
+        raise InvalidInput(f"--duration: must be a positive number of seconds, got {duration}")
+    desc = load_description()
+    world = None
+    if gait is not None:
+        pose = (0.0, 0.0, 0.0)
+        if start is not None:
+            try:
+                pose = tuple(float(v) for v in start.split(","))
+            except ValueError:
+                pose = ()
+            if len(pose) != 3 or not all(abs(v) < float("inf") for v in pose):
+                raise InvalidInput(f"--start: expected 'x,y,yaw' (three numbers), got '{start}'")
+        joints = joints_for_gait(desc, gait, 10.0 if duration is None else duration)
+        source = f"gait {gait}"
+    else:
+        joints, pose, world = joints_from_plan(plan, desc, duration)
+        source = f"plan {plan}"
+    result = simulate(engine.value, desc, joints, pose, world=world)
+    result = dataclasses.replace(result, source=source)
+    write_sim_json(out / "sim.json", result)
+    save_figure(sim_figure(result, load_sim_settings().snapshots, world=world), out / "sim.png")
+    if video is not None:
+        with atomic_path(video) as tmp:
+            try:
+                sim_animation(result, tmp, world=world)
+            except (ValueError, FileNotFoundError, RuntimeError) as exc:
+                raise InvalidInput(f"--video: cannot write {video}: {exc}") from None
+    s = result.summary()
+    typer.echo(
+        f"{result.engine}: {source}, {s['duration_s']:.2f} s simulated at {result.realtime_factor:.0f}x real time; "
+        f"CoM moved {s['distance_m']:.3f} m (forward {s['forward_m']:.3f}, lateral {s['lateral_m']:.3f}), "
+        f"turned {s['turn_rad']:.3f} rad; wrote {out / 'sim.json'}, {out / 'sim.png'}"
+        + (f", {video}" if video is not None else "")
+    )
+
+
 # ---- end robot-model commands ----------------------------------------------------------------------------
 
 # ---- mujoco commands (mjcf, validate-rom) --------------------------------------------------------------
+RobotOpt = Annotated[
+    Path | None, typer.Option("--robot", help="Robot description file (default configs/cobra.yaml).")
+]
+
+
+@app.command("mjcf")
+def mjcf_cmd(
+    output: Annotated[Path, typer.Option("-o", "--output", help="MJCF file to write.")] = Path("cobra.xml"),
+    map_file: Annotated[Path | None, typer.Option("--map", help="Map whose obstacles become walls.")] = None,
+    config: ConfigOpt = None,
+    robot: RobotOpt = None,
+) -> None:
+    """Write the MuJoCo model (MJCF) generated from the robot description, with the map's walls."""
+    from cobra_cli.io import write_text
+    from cobra_cli.robot.description import load_description
+    from cobra_cli.sim.mjcf import build_model, load_mujoco_settings, mjcf_xml
+
+    desc = load_description(robot)
+    settings = load_mujoco_settings(config)
+    world = None
+    if map_file is not None:
+        from cobra_cli.world.mapfile import load_map
+
+        world = load_map(map_file)
+    model = build_model(desc, settings, world)  # compiles: refuses a model MuJoCo would not load
+    write_text(output, mjcf_xml(desc, settings, world))
+    typer.echo(
+        f"wrote {output}: {desc.name}, {desc.n_links} links, {desc.n_joints} servos, "
+        f"{model.ngeom - desc.n_links - 1} obstacle geoms, timestep {model.opt.timestep:g} s"
+    )
+
+
+@app.command("validate-rom")
+def validate_rom_cmd(
+    gait: Annotated[str | None, typer.Option("--gait", help="Gait preset (default: configs/mujoco.yaml).")] = None,
+    duration: Annotated[float | None, typer.Option("--duration", help="Simulated time, s.")] = None,
+    out: Annotated[Path, typer.Option("--out", help="Output folder.")] = Path("out/validate"),
+    config: ConfigOpt = None,
+    robot: RobotOpt = None,
+) -> None:
+    """Validate the reduced-order model against MuJoCo (the paper's evaluation): contact estimate
+    (eq. 7), 0.1 s CoM predictions (eq. 9) and a whole-run open-loop prediction.
+    Writes OUT/validation.json and figures."""
+    from cobra_cli.robot.description import load_description
+    from cobra_cli.sim.mjcf import load_mujoco_settings
+    from cobra_cli.sim.validation import run_validation, write_validation
+
+    desc = load_description(robot)
+    settings = load_mujoco_settings(config)
+    v = settings.validation
+    report = run_validation(desc, gait or v.gait, v.duration_s if duration is None else duration, settings,
+                            progress=sys.stderr.isatty())
+    paths = write_validation(report, out, settings, desc)
+    j = report.to_json()
+    cp, ol, sim = j["com_prediction"], j["open_loop"], j["simulation"]
+    typer.echo(
+        f"mujoco: {gait or v.gait}, {sim['duration_s']:.1f} s, CoM moved {sim['displacement_m']:.3f} m "
+        f"({sim['realtime_factor']:.0f}x real time)\n"
+        f"contact_agreement {j['contact_agreement']:.3f}; com_prediction ({cp['horizon_s']:g} s, {cp['joints']} joints) "
+        f"median {1000 * cp['median_error_m']:.1f} mm, p95 {1000 * cp['p95_error_m']:.1f} mm, "
+        f"median relative {cp['median_relative_error']:.3f}; open_loop final {ol['final_error_m']:.3f} m, "
+        f"relative {ol['relative_error']:.3f}\nwrote " + ", ".join(str(p) for p in paths)
+    )
+
+
 # ---- end mujoco commands ---------------------------------------------------------------------------------
 
 # ---- export commands (export-gait) ---------------------------------------------------------------------
+@app.command("export-gait")
+def export_gait_cmd(
+    plan: Annotated[
+        Path | None, typer.Argument(help="plan.json (format cobra-plan/1) with the gait's CPG schedule.")
+    ] = None,
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output file (written atomically).")] = ...,
+    fmt: Annotated[
+        ExportFormat | None,
+        typer.Option("--format", help="csv, json (cobra-gait/1) or ros2 (JointTrajectory YAML); default from -o's suffix."),
+    ] = None,
+    rate: Annotated[
+        float | None,
+        typer.Option(
+            help="Sample rate, Hz. Default: the CPG's 200 Hz samples, exactly. Other rates: cubic Hermite "
+            "interpolation through the CPG samples' exact positions and velocities."
+        ),
+    ] = None,
+    units: Annotated[
+        Units, typer.Option(help="rad, deg, or servo ticks (integers; ids, direction, offsets from configs/cobra.yaml).")
+    ] = Units.rad,
+    clamp: Annotated[
+        bool,
+        typer.Option(
+            "--clamp", help="Clamp to the joint position and servo velocity limits (warns; recorded in JSON) instead of failing."
+        ),
+    ] = False,
+    gait: Annotated[str | None, typer.Option(help="Export a preset gait (see configs/gaits.yaml) instead of a plan.")] = None,
+    duration: Annotated[float | None, typer.Option(help="Duration of the preset gait, s (with --gait).")] = None,
+    config: ConfigOpt = None,
+) -> None:
+    """Export the servo joint trajectory of a plan (or of a preset gait, started from rest).
+
+    The trajectory is regenerated from the plan's CPG schedule with the planner's CPG code and must match the plan's recorded joints. A sample outside a joint's position limits or the servo velocity limit is an error (exit 1) unless --clamp; a missing, corrupt or other-format plan exits 2.
+    """
+    from cobra_cli.export.gait_export import export_gait, infer_format, load_export_config
+    from cobra_cli.io import write_text
+
+    settings, cpg_settings = load_export_config(config)
+    res = export_gait(
+        plan=plan,
+        gait=gait,
+        duration_s=duration,
+        fmt=fmt.value if fmt is not None else infer_format(out),
+        rate_hz=rate,
+        units=units.value,
+        clamp_limits=clamp,
+        settings=settings,
+        cpg_settings=cpg_settings,
+    )
+    for w in res.warnings:
+        typer.echo(f"warning: {w}", err=True)
+    write_text(out, res.text)
+    st = res.servo
+    typer.echo(f"{out}: {len(st.t)} samples x {len(st.joint_names)} joints, {st.t[-1]:.3f} s at "
+               f"{st.metadata['rate_hz']:g} Hz, {st.units}")
+
+
 # ---- end export commands ---------------------------------------------------------------------------------
 
 # ---- batch commands (batch) ------------------------------------------------------------------------------
+class MapKind(StrEnum):
+    clutter = "clutter"
+    corridor = "corridor"
+    room_turn = "room-turn"
+    gap = "gap"
+
+
+class Difficulty(StrEnum):
+    easy = "easy"
+    moderate = "moderate"
+    hard = "hard"
+
+
+@app.command("generate-map")
+def generate_map_cmd(
+    kind: Annotated[MapKind, typer.Option("--kind", help="Map family.", show_default=False)],
+    seed: Annotated[int, typer.Option("--seed", help="Random seed (same seed, same map).", min=0)],
+    output: Annotated[Path, typer.Option("-o", "--output", help="Map file (YAML) to write.", show_default=False)],
+    size: Annotated[
+        float | None,
+        typer.Option(help="Family size, m: clutter/gap map side, corridor length, room-turn room side."),
+    ] = None,
+    difficulty: Annotated[Difficulty, typer.Option(help="Difficulty level (configs/generate.yaml).")] = Difficulty.moderate,
+    config: ConfigOpt = None,
+) -> None:
+    """Generate a valid map of a family (clutter, corridor, room-turn, gap), reproducible by seed.
+
+    The map is validated with the map loader before it is written (atomically); an invalid draw is
+    retried with derived seeds a bounded number of times. Its name is KIND-DIFFICULTY-sSEED.
+    """
+    from cobra_cli.world.generate import generate_map, load_generate_settings, write_generated
+
+    gm = generate_map(
+        kind.value, seed, size=size, difficulty=difficulty.value, settings=load_generate_settings(config)
+    )
+    write_generated(gm, output)
+    w = gm.world
+    typer.echo(
+        f"{output}: {gm.name}: {len(w.obstacles)} obstacles, start ({w.start[0]:g}, {w.start[1]:g}), "
+        f"goal ({w.goal[0]:g}, {w.goal[1]:g})"
+    )
+
+
+@app.command("batch")
+def batch_cmd(
+    maps: Annotated[
+        list[str], typer.Argument(help="Map files, directories or glob patterns (quote them).", show_default=False)
+    ],
+    out: Annotated[Path, typer.Option("--out", help="Output folder.", show_default=False)],
+    workers: Annotated[
+        int | None, typer.Option(help="Maps planned at once by the local executor (default: configs/batch.yaml).")
+    ] = None,
+    scheduler: Annotated[
+        str, typer.Option(help="'local' (concurrent.futures) or a Dask scheduler address (tcp://host:8786).")
+    ] = "local",
+    engine: Annotated[Engine | None, typer.Option(help="Simulation engine, passed to `cobra plan`.")] = None,
+    timeout: Annotated[float | None, typer.Option(help="Wall-clock limit per map, s (default: configs/batch.yaml).")] = None,
+    until: Annotated[Until | None, typer.Option(help="Last stage of each plan, passed to `cobra plan`.")] = None,
+    planner: Annotated[Planner | None, typer.Option(help="Path planner, passed to `cobra plan`.")] = None,
+    seed: Annotated[int | None, typer.Option(help="Planner seed, passed to `cobra plan`.")] = None,
+    plan_config: Annotated[
+        Path | None, typer.Option("--plan-config", help="Config file passed to `cobra plan --config`.")
+    ] = None,
+    plan_args: Annotated[
+        str | None, typer.Option("--plan-args", help="Further `cobra plan` arguments, shell-quoted.")
+    ] = None,
+    config: ConfigOpt = None,
+) -> None:
+    """Run `cobra plan` on every map (one subprocess each), locally or on a Dask cluster.
+
+    Writes OUT/results.csv (one row per map, sorted by map), OUT/summary.json (counts, success rate,
+    medians, per family) and OUT/batch.png; each map's plan goes to OUT/runs/NAME. A map that crashes or
+    times out is a row with its error; the exit code is 0 whenever the batch ran.
+    """
+    from cobra_cli.batch.evaluate import plan_args as make_plan_args
+    from cobra_cli.batch.evaluate import run_batch
+    from cobra_cli.batch.runner import load_batch_settings
+
+    settings = load_batch_settings(config)
+    args = make_plan_args(
+        {
+            "--until": until.value if until else None,
+            "--planner": planner.value if planner else None,
+            "--seed": seed,
+            "--engine": engine.value if engine else None,
+            "--config": plan_config.resolve() if plan_config else None,
+        },
+        plan_args,
+    )
+    result = run_batch(
+        maps,
+        out,
+        workers=workers,
+        scheduler=scheduler,
+        args=args,
+        until=until.value if until else None,
+        timeout_s=timeout,
+        settings=settings,
+    )
+    s = result.summary
+    counts = ", ".join(f"{k} {v}" for k, v in s["counts"].items())
+    typer.echo(
+        f"{result.results_csv}: {s['maps']} maps ({counts}); success rate {s['success_rate']:.2f} "
+        f"(status {'/'.join(s['success_statuses'])}); {s['batch']['wall_s']:.1f} s"
+    )
+
+
 # ---- end batch commands ----------------------------------------------------------------------------------
 
 

@@ -2,3 +2,48 @@
 # Clearance between the CoM path and any obstacle, m. The corridor map is 0.3 m wide, so this must stay
 # below 0.15 m; start and goal closer than this to an obstacle are refused by the map loader.
 clearance_m: 0.10
+
+# ---- A* (cobra_cli/planning/astar.py) ----
+# Occupancy grid cell size, m. A cell is blocked when its centre is closer than clearance_m + half a cell
+# diagonal to an obstacle or a map edge, so every grid move is collision free at the exact geometry.
+grid_resolution_m: 0.02
+# Grids larger than this many cells are refused (InvalidInput: raise grid_resolution_m).
+max_grid_cells: 4000000
+# 0: exact A* on the full grid. k >= 2: two-level A* (A* on a k-times coarser grid, then exact A* on the
+# full-resolution cells within astar_band_cells coarse cells of that path; optimal within the band, with
+# the full-grid search as fallback). Much faster on large open grids; see benchmarks/bench_planning.py.
+astar_coarse_factor: 4
+astar_band_cells: 2
+
+# ---- OMPL planners (cobra_cli/planning/ompl_planners.py) ----
+# Planning time budget when --time-limit is not given, s.
+ompl_time_limit_s: 1.0
+# RRT*, informed RRT*, BIT*, PRM*: stop as soon as the path is no longer than this factor times the
+# straight start-goal distance; otherwise they use their whole time budget.
+ompl_cost_threshold_factor: 1.05
+# RRT/PRM edge collision checking resolution, as a fraction of the state space extent.
+ompl_check_resolution: 0.002
+# Planner iterations before giving up (with the time limit as a safety net); an iteration budget rather
+# than a time budget is what makes a seeded run reproducible.
+ompl_max_iterations: 20000
+
+# ---- shortcutting (both planners) ----
+# Greedy line-of-sight shortcut passes against the exact inflated geometry.
+shortcut_passes: 3
+
+# ---- safety corridor (cobra_cli/planning/corridor.py, Liu et al. 2017) ----
+# Path segments longer than this are split before decomposition, m (one polygon per piece).
+corridor_max_segment_m: 1.0
+# Local box: the polygon of a segment stays within this distance of the segment (beyond both ends and to
+# both sides), m. At least the robot's CoM-to-tail distance (0.93 m, configs/cobra.yaml) so that the
+# 1.7 m body fits (and can turn about its CoM) wherever the obstacles leave room.
+corridor_box_margin_m: 1.0
+# Every polygon keeps a capsule of this radius around its segment free (must be < clearance_m): it makes
+# consecutive polygons overlap with a non-empty interior around their shared waypoint, m.
+corridor_keep_radius_m: 0.02
+# Sides of the polygon circumscribing a circle obstacle, used only to shrink the ellipse and pick the
+# half-plane direction; the half-plane offsets use the exact circle.
+corridor_circle_sides: 64
+# Try to keep the initial straight body (head to tail through the start, along start yaw) inside the
+# first polygon when no obstacle is in the way.
+corridor_contain_start_body: true

@@ -109,12 +109,14 @@ class CPG:
         self.Ad = E[:nx, :nx]  # (3n, 3n)
         self.Bd = E[:nx, nx:]  # (3n, 3n-1)
 
-    def initial_state(self, params: CPGParams | None = None, settled: bool = False) -> np.ndarray:
+    def initial_state(self, params: CPGParams | None = None, settled: bool = False, phase_locked: bool = False) -> np.ndarray:
         """X_cpg (3n,). Zero (straight body at rest), or, with ``settled``, phases locked to ``params.phase``
-        and amplitudes at ``params.amplitude``."""
+        and amplitudes at ``params.amplitude``; with ``phase_locked`` only, phases locked and amplitudes
+        zero: a straight body at rest whose amplitudes then grow in without a re-phasing transient."""
         x = np.zeros(3 * self.n)
-        if settled and params is not None:
+        if (settled or phase_locked) and params is not None:
             x[: self.n] = np.concatenate([[0.0], np.cumsum(params.phase)])
+        if settled and params is not None:
             x[self.n : 2 * self.n] = params.amplitude
         return x
 

@@ -112,11 +112,32 @@ class Kinematics:
         P, Pd = self.vel_fun(np.asarray(X_b, dtype=float), np.asarray(Xdot_b, dtype=float))
         return np.asarray(P), np.asarray(Pd)
 
+    def _fk_map(self, T: int) -> ca.Function:
+        """fk_fun mapped over T samples, cached (building a map Function costs far more than calling it)."""
+        cache = self.__dict__.setdefault("_fk_maps", {})
+        f = cache.get(T)
+        if f is None:
+            f = cache[T] = self.fk_fun.map(T)
+        return f
+
     def fk_batch(self, X: np.ndarray) -> np.ndarray:
         """X (T, nx) -> P (T, 3, N)."""
         X = np.atleast_2d(np.asarray(X, dtype=float))
-        out = np.asarray(self.fk_fun.map(X.shape[0])(X.T))  # (3, N*T), link blocks per sample
-        return out.reshape(3, X.shape[0], self.n_links).transpose(1, 0, 2)
+        T = X.shape[0]
+        # Evaluate in blocks of a few fixed sizes so that only a handful of mapped Functions are built.
+        if T <= 64:
+            out = np.asarray(self._fk_map(T)(X.T))  # (3, N*T), link blocks per sample
+            return out.reshape(3, T, self.n_links).transpose(1, 0, 2)
+        B = 512
+        parts = []
+        for k0 in range(0, T, B):
+            Xk = X[k0 : k0 + B]
+            n = Xk.shape[0]
+            if n < B:
+                Xk = np.vstack([Xk, np.repeat(Xk[-1:], B - n, axis=0)])
+            out = np.asarray(self._fk_map(B)(Xk.T)).reshape(3, B, self.n_links).transpose(1, 0, 2)
+            parts.append(out[:n])
+        return np.concatenate(parts, axis=0)
 
 
 def straight_base_state(desc: RobotDescription, com_xy: tuple[float, float], yaw: float, z: float = 0.0):

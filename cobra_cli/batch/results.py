@@ -1,0 +1,57 @@
+"""results.csv: one row per map (columns :data:`~cobra_cli.batch.runner.COLUMNS`), sorted by map.
+
+Empty cells are metrics the plan did not produce; ``reached`` is ``true``/``false``; numbers keep 10
+significant digits, so equal plans give byte-identical deterministic columns.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+from cobra_cli.batch.runner import COLUMNS, TIMING_COLUMNS, Row
+from cobra_cli.io import write_text
+
+
+def _cell(v: object) -> str:
+    if v is None:
+        return ""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return f"{v:.10g}"
+    return str(v)
+
+
+def results_csv(rows: Sequence[Row]) -> str:
+    """The CSV text of the rows (sorted by map)."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(COLUMNS)
+    for r in sorted(rows, key=lambda r: r.map):
+        vals = r.csv_values()
+        w.writerow([_cell(vals[c]) for c in COLUMNS])
+    return buf.getvalue()
+
+
+def write_results(path: str | os.PathLike[str], rows: Sequence[Row]) -> Path:
+    """Write results.csv atomically."""
+    return write_text(path, results_csv(rows))
+
+
+def read_results(path: str | os.PathLike[str]) -> list[dict[str, str]]:
+    """results.csv as a list of {column: cell text}."""
+    with open(path, newline="", encoding="utf-8") as f:
+        return list(csv.DictReader(f))
+
+
+def deterministic_columns(rows: list[dict[str, str]]) -> list[tuple[str, ...]]:
+    """The cells that must not depend on the executor (all but the timing columns), row by row."""
+    keep = [c for c in COLUMNS if c not in TIMING_COLUMNS]
+    return [tuple(r[c] for c in keep) for r in rows]
+
+
+__all__ = ["deterministic_columns", "read_results", "results_csv", "write_results"]

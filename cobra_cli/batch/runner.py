@@ -1,0 +1,357 @@
+"""One batch job = one ``cobra plan MAP --out DIR/runs/<name>`` in its own subprocess, read back as a row.
+
+Running the plan in a subprocess isolates crashes and timeouts (the whole process group is killed at the
+deadline) and makes the job function trivially serialisable, so the local executor and a Dask cluster
+run exactly the same :func:`run_job`. The row is built from the plan file the job wrote
+(``plan.json``, format ``cobra-plan/1``) and the exit code; metrics that the plan did not produce (for
+example before the gait stage runs) are ``None`` (empty in results.csv).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import glob
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from cobra_cli.config import load_settings
+from cobra_cli.errors import InvalidInput
+
+#: results.csv columns, in order (issue 7).
+COLUMNS = (
+    "map",
+    "status",
+    "reached",
+    "final_distance_m",
+    "corridor_violation_max_m",
+    "traverse_time_s",
+    "plan_wall_s",
+    "nmpc_solve_ms_median",
+    "error",
+)
+#: Columns that depend on the machine's speed, not on the plan: excluded when comparing executors.
+TIMING_COLUMNS = ("plan_wall_s", "nmpc_solve_ms_median")
+
+#: Row statuses beyond the plan file's own ("path", "corridor", "no_path", "reached", "failed").
+STATUS_INVALID = "invalid"  # cobra plan refused the map or an option (exit 2)
+STATUS_ERROR = "error"  # cobra plan crashed or exited without a plan file
+STATUS_TIMEOUT = "timeout"
+
+
+@dataclass(frozen=True)
+class BatchSettings:
+    """Tunables of the batch runner (``configs/batch.yaml``)."""
+
+    workers: int = 0
+    timeout_s: float = 900.0
+    threads_per_job: int = 1
+    max_error_chars: int = 300
+    dask_connect_timeout_s: float = 10.0
+
+
+def load_batch_settings(path: str | os.PathLike[str] | None = None) -> BatchSettings:
+    return load_settings(BatchSettings, "batch", path)
+
+
+@dataclass(frozen=True)
+class Job:
+    """One map to plan: ``name`` is the unique run name (directory ``runs/<name>``, column ``map``)."""
+
+    name: str
+    map_path: str  # absolute
+    run_dir: str  # absolute
+    plan_args: tuple[str, ...] = ()
+    timeout_s: float = 900.0
+    threads: int = 1
+    max_error_chars: int = 300
+    # Command run instead of ``python -m cobra_cli plan`` (it gets MAP --out DIR ARGS...); None: cobra plan.
+    program: tuple[str, ...] | None = None
+
+
+@dataclass(frozen=True)
+class Row:
+    """One results.csv row (:data:`COLUMNS`) plus bookkeeping that is not written to the CSV:
+    ``map_name`` (the map's own name, from which the family is read), ``exit_code`` and ``wall_s`` (the
+    job's wall time including interpreter start)."""
+
+    map: str
+    status: str
+    reached: bool | None = None
+    final_distance_m: float | None = None
+    corridor_violation_max_m: float | None = None
+    traverse_time_s: float | None = None
+    plan_wall_s: float | None = None
+    nmpc_solve_ms_median: float | None = None
+    error: str = ""
+    map_name: str = ""
+    exit_code: int | None = None
+    wall_s: float = 0.0
+    extra: dict[str, Any] = field(default_factory=dict, compare=False)
+
+    def csv_values(self) -> dict[str, Any]:
+        return {c: getattr(self, c) for c in COLUMNS}
+
+
+# ------------------------------------------------------------------------------------------------------
+# input expansion
+
+_GLOB_CHARS = set("*?[")
+
+
+def expand_maps(patterns: list[str]) -> list[Path]:
+    """Map files from paths, directories (their ``*.yaml``/``*.yml``) and glob patterns (``**`` recursive).
+
+    Sorted, duplicates removed. A pattern or path that matches nothing is refused (InvalidInput).
+    """
+    if not patterns:
+        raise InvalidInput("MAPS: no map files or patterns given")
+    found: list[Path] = []
+    for pat in patterns:
+        if any(ch in _GLOB_CHARS for ch in pat):
+            try:
+                hits = sorted(glob.glob(pat, recursive=True))
+            except (ValueError, OSError) as exc:
+                raise InvalidInput(f"{pat}: bad pattern: {exc}") from None
+            hits = [h for h in hits if Path(h).is_file()]
+            if not hits:
+                raise InvalidInput(f"{pat}: no map file matched")
+            found.extend(Path(h) for h in hits)
+        else:
+            p = Path(pat)
+            if p.is_dir():
+                hits = sorted([*p.glob("*.yaml"), *p.glob("*.yml")])
+                if not hits:
+                    raise InvalidInput(f"{pat}: directory has no *.yaml map files")
+                found.extend(hits)
+            elif p.exists():
+                found.append(p)
+            else:
+                raise InvalidInput(f"{pat}: map file not found")
+    unique: dict[str, Path] = {}
+    for p in found:
+        unique.setdefault(str(p.resolve()), p)
+    return sorted(unique.values(), key=lambda p: (p.stem, str(p)))
+
+
+def make_jobs(
+    maps: list[Path],
+    out_dir: str | os.PathLike[str],
+    plan_args: tuple[str, ...] = (),
+    settings: BatchSettings | None = None,
+    timeout_s: float | None = None,
+    program: tuple[str, ...] | None = None,
+) -> list[Job]:
+    """One job per map, sorted by run name; run names are file stems, suffixed ``-2``, ``-3`` on clashes."""
+    st = settings or load_batch_settings()
+    timeout = st.timeout_s if timeout_s is None else float(timeout_s)
+    if not (timeout > 0 and math.isfinite(timeout)):
+        raise InvalidInput(f"--timeout: expected a positive number of seconds, got {timeout_s!r}")
+    out = Path(out_dir).resolve()
+    seen: dict[str, int] = {}
+    jobs = []
+    for p in maps:
+        stem = p.stem
+        seen[stem] = seen.get(stem, 0) + 1
+        name = stem if seen[stem] == 1 else f"{stem}-{seen[stem]}"
+        jobs.append(
+            Job(
+                name=name,
+                map_path=str(p.resolve()),
+                run_dir=str(out / "runs" / name),
+                plan_args=tuple(plan_args),
+                timeout_s=timeout,
+                threads=st.threads_per_job,
+                max_error_chars=st.max_error_chars,
+                program=program,
+            )
+        )
+    return sorted(jobs, key=lambda j: j.name)
+
+
+# ------------------------------------------------------------------------------------------------------
+# the job
+
+
+def _error_line(stderr: str, limit: int) -> str:
+    """The one-line message of a failed run: its last ``error: ...`` line, else its last line."""
+    lines = [ln.strip() for ln in stderr.splitlines() if ln.strip()]
+    msg = next((ln for ln in reversed(lines) if ln.startswith("error:")), lines[-1] if lines else "")
+    msg = msg.removeprefix("error:").strip()
+    return msg if len(msg) <= limit else msg[: limit - 3] + "..."
+
+
+def _num(v: Any) -> float | None:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        return None
+    f = float(v)
+    return f if math.isfinite(f) else None
+
+
+def row_from_plan(name: str, plan: dict[str, Any]) -> Row:
+    """Row fields from a plan file's content (``cobra-plan/1``); absent metrics become None.
+
+    Metrics are read from ``plan["metrics"]`` (the gait stage). ``plan_wall_s`` falls back to the sum of
+    ``plan["timings"]`` (the stages that ran) when the gait stage did not report one.
+    """
+    status = str(plan.get("status", "")) or STATUS_ERROR
+    metrics = plan.get("metrics") if isinstance(plan.get("metrics"), dict) else {}
+    reached = metrics.get("reached")
+    if not isinstance(reached, bool):
+        reached = True if status == "reached" else False if status == "failed" else None
+    solve = metrics.get("nmpc_solve_ms")
+    solve_median = _num(solve.get("median")) if isinstance(solve, dict) else _num(solve)
+    wall = _num(metrics.get("plan_wall_s"))
+    if wall is None:
+        timings = plan.get("timings") if isinstance(plan.get("timings"), dict) else {}
+        vals = [_num(v) for v in timings.values()]
+        vals = [v for v in vals if v is not None]
+        wall = sum(vals) if vals else None
+    m = plan.get("map") if isinstance(plan.get("map"), dict) else {}
+    return Row(
+        map=name,
+        status=status,
+        reached=reached,
+        final_distance_m=_num(metrics.get("final_distance_m")),
+        corridor_violation_max_m=_num(metrics.get("corridor_violation_max_m")),
+        traverse_time_s=_num(metrics.get("traverse_time_s")),
+        plan_wall_s=wall,
+        nmpc_solve_ms_median=solve_median,
+        map_name=str(m.get("name") or name),
+        extra={"solver_failures": metrics.get("solver_failures")} if "solver_failures" in metrics else {},
+    )
+
+
+def _map_name(map_path: str, fallback: str) -> str:
+    """The map's ``name`` key if the file is readable YAML with one, else ``fallback`` (for crashed jobs)."""
+    import yaml
+
+    with contextlib.suppress(Exception):
+        data = yaml.safe_load(Path(map_path).read_text(encoding="utf-8"))
+        if isinstance(data, dict) and isinstance(data.get("name"), str) and data["name"].strip():
+            return data["name"]
+    return fallback
+
+
+def plan_command(job: Job) -> list[str]:
+    """``python -m cobra_cli plan MAP --out DIR ARGS...`` (the worker's own interpreter)."""
+    program = list(job.program) if job.program else [sys.executable, "-m", "cobra_cli", "plan"]
+    return [*program, job.map_path, "--out", job.run_dir, *job.plan_args]
+
+
+def run_job(job: Job) -> Row:
+    """Run ``cobra plan`` for one map in a subprocess and return its row. Never raises: a crash, a
+    timeout or an unreadable plan file is a row with status error/timeout/invalid and its message."""
+    t0 = time.perf_counter()
+    try:
+        return _run_job(job, t0)
+    except Exception as exc:  # the job must always come back as a row
+        return Row(
+            map=job.name,
+            status=STATUS_ERROR,
+            error=f"batch job failed: {type(exc).__name__}: {exc}"[: job.max_error_chars],
+            map_name=_map_name(job.map_path, job.name),
+            wall_s=time.perf_counter() - t0,
+        )
+
+
+def _run_job(job: Job, t0: float) -> Row:
+    run_dir = Path(job.run_dir)
+    plan_file = run_dir / "plan.json"
+    with contextlib.suppress(FileNotFoundError):
+        plan_file.unlink()  # never read a previous batch's plan
+    run_dir.mkdir(parents=True, exist_ok=True)
+    env = dict(os.environ)
+    n = str(job.threads)
+    env.update(OMP_NUM_THREADS=n, OPENBLAS_NUM_THREADS=n, MKL_NUM_THREADS=n, MPLBACKEND="Agg")
+    proc = subprocess.Popen(
+        plan_command(job),
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        errors="replace",
+        env=env,
+        start_new_session=True,  # own process group: a timeout kills the plan and all its children
+    )
+    try:
+        _out, err = proc.communicate(timeout=job.timeout_s)
+    except subprocess.TimeoutExpired:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        return Row(
+            map=job.name,
+            status=STATUS_TIMEOUT,
+            error=f"timed out after {job.timeout_s:g} s",
+            map_name=_map_name(job.map_path, job.name),
+            exit_code=None,
+            wall_s=time.perf_counter() - t0,
+        )
+    finally:
+        if proc.poll() is None:  # interrupted while waiting: do not leave the plan running
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)
+    wall = time.perf_counter() - t0
+    rc = proc.returncode
+    msg = _error_line(err, job.max_error_chars) if rc != 0 else ""
+    if rc in (0, 1) and plan_file.is_file():
+        try:
+            plan = json.loads(plan_file.read_text(encoding="utf-8"))
+            if not isinstance(plan, dict):
+                raise ValueError("not a JSON object")
+        except (ValueError, OSError) as exc:
+            return Row(
+                map=job.name,
+                status=STATUS_ERROR,
+                error=f"unreadable plan.json: {exc}"[: job.max_error_chars],
+                map_name=_map_name(job.map_path, job.name),
+                exit_code=rc,
+                wall_s=wall,
+            )
+        row = row_from_plan(job.name, plan)
+        return _replace(row, error=msg, exit_code=rc, wall_s=wall)
+    if rc == 2:
+        status = STATUS_INVALID
+    else:
+        status = STATUS_ERROR
+        if rc < 0:
+            msg = f"killed by signal {-rc}" + (f": {msg}" if msg else "")
+        elif not msg:
+            msg = f"exit code {rc} without a plan file"
+    return Row(
+        map=job.name,
+        status=status,
+        error=msg or f"exit code {rc}",
+        map_name=_map_name(job.map_path, job.name),
+        exit_code=rc,
+        wall_s=wall,
+    )
+
+
+def _replace(row: Row, **kw: Any) -> Row:
+    import dataclasses
+
+    return dataclasses.replace(row, **kw)
+
+
+__all__ = [
+    "COLUMNS",
+    "TIMING_COLUMNS",
+    "BatchSettings",
+    "Job",
+    "Row",
+    "expand_maps",
+    "load_batch_settings",
+    "make_jobs",
+    "plan_command",
+    "row_from_plan",
+    "run_job",
+]

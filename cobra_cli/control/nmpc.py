@@ -1,0 +1,407 @@
+"""NMPC over CPG parameters (paper section "Nonlinear Model Predictive Control"), CasADi.
+
+Decision vector (``formulation: lifted``, the paper's): the gait numbers g (5,) held over the horizon
+and mapped to the full CPG vectors (a (n), omega (n), phi (n-1)) by :func:`gait_vectors`, plus the CoM
+P_com,1..N (2 each) and the heading psi_1..N of the level frame. Equalities: P_com,i+1, psi_i+1 equal
+the motion model's prediction (eq. 9, via :mod:`cobra_cli.control.body_model`, smoothed contacts) from
+the current robot state and CPG internal state; the CPG is linear, so its state at every sample is an
+exact affine function of its initial state and of u(g) (matrix exponential of the continuous model).
+``formulation: condensed`` substitutes the P_com out (only g remains), the faster variant.
+
+Sampling: step k covers [t_k, t_k + h]; the twist is sampled at the step's midpoint (exact CPG state
+there) and integrated with the midpoint heading. The box (eq. 6) at that midpoint pose must lie inside
+the active convex corridor polygon, A c <= b - margin for its four corners c.
+
+Cost: sum_i w_track ||P_com,i - P_des||^2 + w_terminal ||P_com,N - P_des||^2
+      + w_reg ||(g - g_prev) / (g_max - g_min)||^2   (smooth changes between solves)
+      + w_yaw_amp A_yaw^2                               (narrow footprint when it costs nothing)
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+from scipy.linalg import expm
+
+from cobra_cli.config import load_settings
+from cobra_cli.control.body_model import BodyModelSettings, body_expr
+from cobra_cli.robot.cpg import CPG, CPGParams, CPGSettings, continuous_system
+from cobra_cli.robot.description import RobotDescription
+
+N_GAIT = 5
+#: ipopt: interior point on the lifted NLP (default); sqpmethod: CasADi SQP with the qrqp QP solver;
+#: gauss-newton: condensed Gauss-Newton SQP (qrqp on a 6-variable elastic QP per iteration).
+SOLVERS = ("ipopt", "sqpmethod", "gauss-newton")
+GAIT_NAMES = ("pitch_amplitude", "yaw_amplitude", "phase_per_joint", "yaw_offset", "frequency_hz")
+
+
+@dataclass(frozen=True)
+class NMPCSettings:
+    horizon_steps: int = 20
+    step_s: float = 0.1
+    update_s: float = 0.5
+    formulation: str = "lifted"
+    solver: str = "ipopt"
+    ipopt_hessian: str = "limited-memory"
+    max_iter: int = 60
+    tolerance: float = 1e-4
+    gait_lower: list[float] = field(default_factory=lambda: [0.0, 0.0, -1.5, -3.1416, 0.3])
+    gait_upper: list[float] = field(default_factory=lambda: [0.8, 0.9, 1.5, 3.1416, 0.6])
+    w_track: float = 1.0
+    w_terminal: float = 4.0
+    w_reg: float = 0.02
+    w_yaw_amp: float = 0.01
+    lookahead_m: float = 1.0
+    corridor_margin_m: float = 0.02
+    max_polygon_sides: int = 12
+    multistart_every: int = 4
+    presets: dict[str, list[float]] = field(default_factory=dict)
+    hold: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0, 0.0, 0.5])
+    time_limit_s: float = 60.0
+    max_failures: int = 5
+    plant_rate_hz: float = 200.0
+    model: BodyModelSettings = field(default_factory=BodyModelSettings)
+
+
+def load_nmpc_settings(path=None) -> NMPCSettings:
+    from cobra_cli.errors import InvalidInput
+
+    s = load_settings(NMPCSettings, "nmpc", path)
+    if s.formulation not in ("lifted", "condensed"):
+        raise InvalidInput(f"nmpc: formulation: must be 'lifted' or 'condensed', got {s.formulation!r}")
+    if s.solver not in SOLVERS:
+        raise InvalidInput(f"nmpc: solver: must be one of {', '.join(SOLVERS)}, got {s.solver!r}")
+    if len(s.gait_lower) != N_GAIT or len(s.gait_upper) != N_GAIT:
+        raise InvalidInput(f"nmpc: gait_lower/gait_upper: need {N_GAIT} values")
+    return s
+
+
+def gait_vectors(g, desc: RobotDescription):
+    """Gait numbers g = (A_pitch, A_yaw, kappa, delta, f) -> CPG inputs u = [a (n); omega (n); phi (n-1)].
+
+    Joint i's phase varphi_i = kappa i + delta [i is a yaw joint]; phi_i = varphi_{i+1} - varphi_i; all
+    oscillators share omega = 2 pi f; a_i = A_pitch or A_yaw by axis. Works on numpy arrays and CasADi SX.
+    """
+    n = desc.n_joints
+    yaw = np.array([ax == "yaw" for ax in desc.axes], dtype=float)
+    pit = 1.0 - yaw
+    dyaw = np.diff(yaw)
+    sym = isinstance(g, (ca.SX, ca.MX))
+    if sym:
+        a = g[0] * ca.DM(pit) + g[1] * ca.DM(yaw)
+        om = 2 * np.pi * g[4] * ca.DM.ones(n)
+        ph = g[2] * ca.DM.ones(n - 1) + g[3] * ca.DM(dyaw)
+        return ca.vertcat(a, om, ph)
+    g = np.asarray(g, dtype=float)
+    return np.concatenate([g[0] * pit + g[1] * yaw, np.full(n, 2 * np.pi * g[4]), g[2] + g[3] * dyaw])
+
+
+def gait_params(g, desc: RobotDescription) -> CPGParams:
+    return CPGParams.from_vector(gait_vectors(np.asarray(g, float), desc), desc.n_joints)
+
+
+@dataclass(frozen=True)
+class NMPCSolution:
+    """One solve: gait numbers g (5,), the CPG inputs u (3n-1,), predicted CoM (N+1, 2) and heading
+    (N+1,), objective, ok (usable), status string, solve time ms, number of starts tried."""
+
+    g: np.ndarray
+    u: np.ndarray
+    com_pred: np.ndarray
+    psi_pred: np.ndarray
+    objective: float
+    ok: bool
+    status: str
+    solve_ms: float
+    starts: int
+
+
+class NMPC:
+    """The optimiser, built once (SX, expanded) and called with the current state as parameters."""
+
+    def __init__(self, desc: RobotDescription, cpg_settings: CPGSettings, settings: NMPCSettings):
+        self.desc, self.cs, self.s = desc, cpg_settings, settings
+        self.n = desc.n_joints
+        self.N = settings.horizon_steps
+        self.h = settings.step_s
+        self.K = settings.max_polygon_sides
+        self.lb = np.array(settings.gait_lower, float)
+        self.ub = np.array(settings.gait_upper, float)
+        # joint limits bound the amplitudes (robot limits)
+        amax = float(min(np.min(np.abs(desc.q_min)), np.min(np.abs(desc.q_max))))
+        self.ub[0] = min(self.ub[0], amax)
+        self.ub[1] = min(self.ub[1], amax)
+        self._build()
+        self._n_solves = 0
+
+    # ---- symbolic model ---------------------------------------------------------------------------
+    def _midpoint_maps(self):
+        """Phi_k (3n x 3n), Gam_k (3n x 3n-1): X_cpg(t_k + h/2) = Phi_k X0 + Gam_k u for k = 0..N-1."""
+        Ac, Bc = continuous_system(self.n, self.cs)
+        nx, nu = Ac.shape[0], Bc.shape[1]
+        M = np.zeros((nx + nu, nx + nu))
+        M[:nx, :nx], M[:nx, nx:] = Ac, Bc
+        E = expm(M * self.h / 2)
+        Ah, Bh = E[:nx, :nx], E[:nx, nx:]
+        Phis, Gams = [], []
+        P, G = Ah.copy(), Bh.copy()
+        for _k in range(self.N):
+            Phis.append(P.copy())
+            Gams.append(G.copy())
+            P, G = Ah @ Ah @ P, Ah @ Ah @ G + Ah @ Bh + Bh  # advance by h
+        return Ac, Bc, Phis, Gams
+
+    def _build(self):
+        s, n, N, h, K = self.s, self.n, self.N, self.h, self.K
+        Ac, Bc, Phis, Gams = self._midpoint_maps()
+        g = ca.SX.sym("g", N_GAIT)
+        x0 = ca.SX.sym("x_cpg0", 3 * n)
+        c0 = ca.SX.sym("com0", 2)
+        psi0 = ca.SX.sym("psi0")
+        pdes = ca.SX.sym("p_des", 2)
+        A = ca.SX.sym("A", K, 2)
+        b = ca.SX.sym("b", K)
+        gprev = ca.SX.sym("g_prev", N_GAIT)
+        u = gait_vectors(g, self.desc)
+        # per-step body quantities (depend on g and x0 only)
+        tw, thp, half = [], [], []
+        for k in range(N):
+            xk = ca.DM(Phis[k]) @ x0 + ca.DM(Gams[k]) @ u
+            th, r, rd = xk[:n], xk[n : 2 * n], xk[2 * n :]
+            thd = (ca.DM(Ac) @ xk + ca.DM(Bc) @ u)[:n]
+            q = r * ca.sin(th)  # eq. (8)
+            qd = rd * ca.sin(th) + r * thd * ca.cos(th)
+            t_, p_, hf_, _C, _z = body_expr(q, qd, self.desc, s.model, smooth=True)
+            tw.append(t_)
+            thp.append(p_)
+            half.append(hf_)
+
+        def step(Pk, psik, k):
+            v, wz = tw[k][0:2], tw[k][2]
+            pm = psik + 0.5 * h * wz
+            Rm = ca.vertcat(ca.horzcat(ca.cos(pm), -ca.sin(pm)), ca.horzcat(ca.sin(pm), ca.cos(pm)))
+            return Pk + h * (Rm @ v), psik + h * wz, pm
+
+        def corners(Pm, hd, hf):
+            c, sn = ca.cos(hd), ca.sin(hd)
+            out = []
+            for sx, sy in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+                out.append(Pm + ca.vertcat(c * sx * hf[0] - sn * sy * hf[1], sn * sx * hf[0] + c * sy * hf[1]))
+            return out
+
+        lifted = s.formulation == "lifted"
+        Pv = ca.SX.sym("P", 2, N)
+        Sv = ca.SX.sym("psi", 1, N)
+        w_list, cons_eq, cons_in = [g], [], []
+        J = 0
+        res = []  # least-squares residuals: J = ||res||^2 (Gauss-Newton)
+        Pk, psik = c0, psi0
+        for k in range(N):
+            Pn, psin, pm = step(Pk, psik, k)
+            Pmid = 0.5 * (Pk + Pn)
+            if lifted:
+                cons_eq.append(ca.vertcat(Pv[:, k] - Pn, Sv[0, k] - psin))  # eq. (9) prediction, gap form
+                Pn, psin = Pv[:, k], Sv[0, k]
+                w_list += [Pv[:, k], Sv[0, k]]
+            for cpt in corners(Pmid, pm + thp[k], half[k]):
+                cons_in.append(A @ cpt - b + s.corridor_margin_m)
+            wk = s.w_track + (s.w_terminal if k == N - 1 else 0.0)
+            J += wk * ca.sumsqr(Pn - pdes)
+            res.append(np.sqrt(wk) * (Pn - pdes))
+            Pk, psik = Pn, psin
+        scale = ca.DM(self.ub - self.lb)
+        res.append(np.sqrt(s.w_reg) * (g - gprev) / scale)
+        res.append(np.sqrt(s.w_yaw_amp) * g[1])
+        J += s.w_reg * ca.sumsqr((g - gprev) / scale) + s.w_yaw_amp * g[1] ** 2
+        wv = ca.vertcat(*w_list)
+        gcon = ca.vertcat(*(cons_eq + cons_in))
+        self.n_eq = int(sum(c.numel() for c in cons_eq))
+        self.n_in = int(sum(c.numel() for c in cons_in))
+        pv = ca.vertcat(x0, c0, psi0, pdes, ca.vec(A), b, gprev)
+        nlp = {"x": wv, "f": J, "g": gcon, "p": pv}
+        opts: dict = {}
+        if s.solver == "ipopt":
+            opts = {
+                "expand": True,
+                "print_time": False,
+                "ipopt": {
+                    "print_level": 0,
+                    "max_iter": s.max_iter,
+                    "tol": s.tolerance,
+                    "acceptable_tol": 10 * s.tolerance,
+                    "hessian_approximation": s.ipopt_hessian,
+                    "warm_start_init_point": "yes",
+                    "mu_init": 1e-3,
+                    "sb": "yes",
+                },
+            }
+        elif s.solver == "sqpmethod":
+            opts = {
+                "expand": True,
+                "print_time": False,
+                "print_header": False,
+                "print_iteration": False,
+                "print_status": False,
+                "qpsol": "qrqp",
+                "qpsol_options": {"print_iter": False, "print_header": False, "error_on_fail": False},
+                "hessian_approximation": "limited-memory",
+                "max_iter": s.max_iter,
+                "tol_pr": 1e-6,
+                "tol_du": s.tolerance,
+                "error_on_fail": False,
+            }
+        self.nw = wv.numel()
+        self.pv_sym = pv
+        if s.solver == "gauss-newton":
+            if lifted:
+                raise ValueError("solver gauss-newton needs formulation: condensed")
+            r = ca.vertcat(*res)
+            cin = ca.vertcat(*cons_in)
+            self.gn_fun = ca.Function("gn", [g, pv], [r, ca.jacobian(r, g), cin, ca.jacobian(cin, g)])
+            self.gn_fun0 = ca.Function("gn0", [g, pv], [r, cin])
+            H = ca.DM.ones(N_GAIT + 1, N_GAIT + 1)
+            Asp = ca.DM.ones(cin.numel(), N_GAIT + 1)
+            self.qp = ca.conic("gnqp", "qrqp", {"h": H.sparsity(), "a": Asp.sparsity()},
+                               {"print_iter": False, "print_header": False, "error_on_fail": False,
+                                "print_info": False})
+            self.solver = None
+        else:
+            self.solver = ca.nlpsol("nmpc", s.solver, nlp, opts)
+        # a condensed rollout for initial guesses and reporting
+        Pk, psik = c0, psi0
+        Ps, Ss = [c0], [psi0]
+        for k in range(N):
+            Pk, psik, _ = step(Pk, psik, k)
+            Ps.append(Pk)
+            Ss.append(psik)
+        self.rollout = ca.Function("rollout", [g, x0, c0, psi0], [ca.horzcat(*Ps), ca.horzcat(*Ss)])
+        self.constraint_fun = ca.Function("cons", [wv, pv], [gcon])
+
+    # ---- solve --------------------------------------------------------------------------------------
+    def _pack_params(self, x_cpg0, com0, psi0, p_des, A, b, g_prev):
+        K = self.K
+        A = np.asarray(A, float).reshape(-1, 2)
+        b = np.asarray(b, float).ravel()
+        if A.shape[0] > K:
+            raise ValueError(f"corridor polygon has {A.shape[0]} sides, max_polygon_sides is {K}")
+        Ap = np.zeros((K, 2))
+        bp = np.ones(K) * 1e3
+        Ap[: A.shape[0]], bp[: A.shape[0]] = A, b
+        return np.concatenate([x_cpg0, com0, [psi0], p_des, Ap.ravel(order="F"), bp, g_prev])
+
+    def _initial_w(self, g0, x_cpg0, com0, psi0):
+        if self.s.formulation == "condensed":
+            return np.asarray(g0, float)
+        P, S = self.rollout(g0, x_cpg0, com0, psi0)
+        P, S = np.asarray(P), np.asarray(S).ravel()
+        w = [np.asarray(g0, float)]
+        for k in range(self.N):
+            w += [P[:, k + 1], [S[k + 1]]]
+        return np.concatenate(w)
+
+    def _gauss_newton(self, g, p):
+        """Condensed Gauss-Newton SQP with a Levenberg-Marquardt term and an elastic slack.
+
+        Each iteration solves min ||r + Jr d||^2 + mu ||d / scale||^2 + rho s over (d, s), subject to
+        c + Jc d <= s, s >= 0, lb <= g + d <= ub; the step is accepted if the merit ||r||^2 + rho max(c, 0)
+        decreases, else mu grows. Returns (objective, g, max violation, status)."""
+        s = self.s
+        rho = 1e3
+        scale = self.ub - self.lb
+        mu = 1e-3
+        g = np.asarray(g, float).copy()
+
+        def merit(gv):
+            r, c = self.gn_fun0(gv, p)
+            r, c = np.asarray(r).ravel(), np.asarray(c).ravel()
+            return float(r @ r) + rho * max(float(np.max(c, initial=0.0)), 0.0), float(r @ r), c
+
+        m0, f0, c0 = merit(g)
+        status = "max_iter"
+        for _it in range(s.max_iter):
+            r, Jr, c, Jc = (np.asarray(v) for v in self.gn_fun(g, p))
+            r, c = r.ravel(), c.ravel()
+            H = np.zeros((N_GAIT + 1, N_GAIT + 1))
+            H[:N_GAIT, :N_GAIT] = 2 * (Jr.T @ Jr) + 2 * mu * np.diag(1 / scale**2)
+            H[N_GAIT, N_GAIT] = 1e-8
+            q = np.concatenate([2 * Jr.T @ r, [rho]])
+            Aq = np.hstack([Jc, -np.ones((Jc.shape[0], 1))])
+            lbx = np.concatenate([self.lb - g, [0.0]])
+            ubx = np.concatenate([self.ub - g, [np.inf]])
+            sol = self.qp(h=H, g=q, a=Aq, lba=-np.inf, uba=-c, lbx=lbx, ubx=ubx)
+            d = np.asarray(sol["x"]).ravel()[:N_GAIT]
+            if not np.all(np.isfinite(d)):
+                status = "qp_failed"
+                break
+            gn = np.clip(g + d, self.lb, self.ub)
+            m1, f1, c1 = merit(gn)
+            if m1 < m0:
+                small = np.max(np.abs(d) / scale) < 1e-4 or (m0 - m1) < s.tolerance * max(1.0, m0)
+                g, m0, f0, c0 = gn, m1, f1, c1
+                mu = max(mu / 3, 1e-6)
+                if small:
+                    status = "converged"
+                    break
+            else:
+                mu *= 10
+                if mu > 1e4:
+                    status = "converged" if np.max(c0, initial=0) <= 1e-4 else "stalled"
+                    break
+        return f0, g, float(np.max(c0, initial=0.0)), status
+
+    def solve(self, x_cpg0, com0, psi0, p_des, A, b, g_prev, starts: list[np.ndarray]) -> NMPCSolution:
+        """Solve from each start (gait numbers (5,)); return the best feasible one."""
+        t0 = time.perf_counter()
+        p = self._pack_params(x_cpg0, np.asarray(com0, float), float(psi0), np.asarray(p_des, float), A, b, g_prev)
+        lbw = np.full(self.nw, -np.inf)
+        ubw = np.full(self.nw, np.inf)
+        lbw[:N_GAIT], ubw[:N_GAIT] = self.lb, self.ub
+        lbg = np.concatenate([np.zeros(self.n_eq), np.full(self.n_in, -np.inf)])
+        ubg = np.zeros(self.n_eq + self.n_in)
+        best = None
+        statuses = []
+        for g0 in starts:
+            g0 = np.clip(np.asarray(g0, float), self.lb, self.ub)
+            w0 = self._initial_w(g0, x_cpg0, com0, psi0)
+            if self.solver is None:
+                f, w, viol, st = self._gauss_newton(w0, p)
+                statuses.append(st)
+                if np.all(np.isfinite(w)) and viol <= 1e-4 and (best is None or f < best[0]):
+                    best = (f, w)
+                continue
+            try:
+                res = self.solver(x0=w0, p=p, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)
+            except RuntimeError as exc:  # evaluation errors (NaN) are a failed start
+                statuses.append(f"error: {exc}")
+                continue
+            st = self.solver.stats()
+            statuses.append(str(st.get("return_status", "")))
+            w = np.asarray(res["x"]).ravel()
+            gv = np.asarray(res["g"]).ravel()
+            viol = max(
+                float(np.max(np.abs(gv[: self.n_eq]), initial=0.0)),
+                float(np.max(gv[self.n_eq :], initial=-1.0)),
+            )
+            if not np.all(np.isfinite(w)) or viol > 1e-4:
+                continue
+            f = float(res["f"])
+            if best is None or f < best[0]:
+                best = (f, w)
+        ms = 1e3 * (time.perf_counter() - t0)
+        self._n_solves += 1
+        if best is None:
+            g = np.clip(np.asarray(starts[0], float), self.lb, self.ub)
+            P, S = self.rollout(g, x_cpg0, com0, psi0)
+            return NMPCSolution(g, gait_vectors(g, self.desc), np.asarray(P).T, np.asarray(S).ravel(),
+                                float("inf"), False, "; ".join(statuses), ms, len(starts))
+        g = best[1][:N_GAIT]
+        P, S = self.rollout(g, x_cpg0, com0, psi0)
+        return NMPCSolution(g, gait_vectors(g, self.desc), np.asarray(P).T, np.asarray(S).ravel(),
+                            best[0], True, "; ".join(statuses), ms, len(starts))
+
+
+def cpg_for_plant(desc: RobotDescription, cpg_settings: CPGSettings) -> CPG:
+    return CPG(desc.n_joints, cpg_settings)

@@ -1,0 +1,204 @@
+"""``cobra export-gait``: plan or preset -> CPG joint trajectory -> resample -> limits -> units -> text.
+
+The caller writes the text atomically (cobra_cli.io); nothing here touches the output file, so a
+failed export (bad plan, limit violation) leaves no file behind.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cobra_cli.errors import InvalidInput, LimitViolation
+from cobra_cli.export.formats import FORMATS, UNITS, ServoTrajectory, render, to_units
+from cobra_cli.export.limits import check_limits, clamp
+from cobra_cli.export.trajectory import (
+    ExportSettings,
+    load_export_settings,
+    plan_trajectory,
+    preset_trajectory,
+    read_plan_gait,
+    resample,
+)
+from cobra_cli.robot.cpg import CPG, CPGSettings, load_cpg_settings
+from cobra_cli.robot.description import RobotDescription, load_description
+
+
+@dataclass(frozen=True)
+class ExportResult:
+    text: str
+    servo: ServoTrajectory
+    warnings: list[str] = field(default_factory=list)
+
+
+def load_export_config(
+    config: str | os.PathLike[str] | None = None,
+) -> tuple[ExportSettings, CPGSettings]:
+    """Export and CPG settings: configs/export.yaml and configs/cpg.yaml, or the ``export`` and ``cpg``
+    sections of a --config file (a file without sections holds export settings)."""
+    if config is None:
+        return load_export_settings(), load_cpg_settings()
+    from cobra_cli.config import read_yaml
+
+    data = read_yaml(config, what="config file")
+    sections = isinstance(data, dict) and ("export" in data or "cpg" in data)
+    export = load_export_settings(config) if (not sections or "export" in data) else load_export_settings()
+    cpg = load_cpg_settings(config) if (sections and "cpg" in data) else load_cpg_settings()
+    return export, cpg
+
+
+def infer_format(out: str | os.PathLike[str]) -> str:
+    """Format from the output file's suffix: .csv -> csv, .json -> json, .yaml/.yml -> ros2."""
+    suffix = os.path.splitext(str(out))[1].lower()
+    fmt = {".csv": "csv", ".json": "json", ".yaml": "ros2", ".yml": "ros2"}.get(suffix)
+    if fmt is None:
+        raise InvalidInput(
+            f"--format: not given and cannot be inferred from '{out}' (use .csv, .json or .yaml)"
+        )
+    return fmt
+
+
+def export_gait(
+    *,
+    plan: str | os.PathLike[str] | None = None,
+    gait: str | None = None,
+    duration_s: float | None = None,
+    fmt: str = "csv",
+    rate_hz: float | None = None,
+    units: str = "rad",
+    clamp_limits: bool = False,
+    desc: RobotDescription | None = None,
+    cpg_settings: CPGSettings | None = None,
+    settings: ExportSettings | None = None,
+    gaits: dict | None = None,
+) -> ExportResult:
+    """Build the export text. Exactly one of ``plan`` (a plan.json) or ``gait`` (a preset name, with
+    ``duration_s``) is given. Raises InvalidInput (exit 2) or LimitViolation (exit 1)."""
+    settings = settings or load_export_settings()
+    desc = desc or load_description()
+    cpg_settings = cpg_settings or load_cpg_settings()
+    if fmt not in FORMATS:
+        raise InvalidInput(f"--format: must be one of {', '.join(FORMATS)}, got '{fmt}'")
+    if units not in UNITS:
+        raise InvalidInput(f"--units: must be one of {', '.join(UNITS)}, got '{units}'")
+    if (plan is None) == (gait is None):
+        raise InvalidInput("give either a PLAN.json or --gait NAME (with --duration), not both or neither")
+    cpg = CPG(desc.n_joints, cpg_settings)
+    cpg_rate = 1.0 / cpg.dt
+    rate = cpg_rate if rate_hz is None else float(rate_hz)
+    if not (math.isfinite(rate) and settings.min_rate_hz <= rate <= settings.max_rate_hz):
+        raise InvalidInput(
+            f"--rate: must be between {settings.min_rate_hz:g} and {settings.max_rate_hz:g} Hz, got {rate:g}"
+        )
+    warnings: list[str] = []
+    if plan is not None:
+        if duration_s is not None:
+            raise InvalidInput("--duration: only with --gait (a plan's duration is its own)")
+        pg = read_plan_gait(plan, desc, settings.max_duration_s)
+        samples = plan_trajectory(pg, cpg, settings)
+        source = {"kind": "plan", "file": str(plan), "map": pg.map_name, "plan_status": pg.status}
+        if pg.joints_t is None:
+            warnings.append(
+                f"{plan}: no joints record: exported from the CPG schedule for cpg.duration_s = "
+                f"{pg.duration_s:g} s without checking it against the simulation"
+            )
+        if pg.status not in (None, "reached"):
+            warnings.append(f"plan status is '{pg.status}': the gait did not reach the goal in planning")
+    else:
+        if duration_s is None:
+            raise InvalidInput("--duration: required with --gait")
+        if not (math.isfinite(duration_s) and 0 < duration_s <= settings.max_duration_s):
+            raise InvalidInput(
+                f"--duration: must be > 0 and at most {settings.max_duration_s:g} s, got {duration_s:g}"
+            )
+        from cobra_cli.robot.gaits import get_gait
+
+        g = get_gait(gait, gaits)
+        samples = preset_trajectory(g.params, duration_s, cpg)
+        source = {"kind": "preset", "gait": g.name, "description": g.description, "duration_s": duration_s}
+    traj = samples.traj
+    if abs(rate - cpg_rate) <= 1e-9 * cpg_rate:
+        resampling = f"none: the CPG's own {cpg_rate:g} Hz samples (q and q' of eq. 8)"
+    else:
+        traj = resample(samples, rate)
+        resampling = (
+            f"cubic Hermite through the {cpg_rate:g} Hz CPG samples' exact q and q' (eq. 8); "
+            "q' on each CPG step with that step's input; velocities are the interpolant's derivative"
+        )
+    clamping = None
+    if clamp_limits:
+        traj, violations = clamp(traj, desc)
+        if violations:
+            clamping = [
+                {
+                    "joint": v.joint,
+                    "kind": v.kind,
+                    "t": v.t,
+                    "value": v.value,
+                    "limit": v.limit,
+                    "samples": v.samples,
+                }
+                for v in violations
+            ]
+            warnings.append(
+                f"clamped {len(violations)} joint limit violation(s): "
+                + "; ".join(v.message() for v in violations[:3])
+                + (" ..." if len(violations) > 3 else "")
+            )
+    else:
+        check_limits(traj, desc)
+    pos, vel = to_units(traj, desc, units)
+    if units == "ticks":
+        lo, hi = 0, desc.ticks_per_rev - 1
+        bad = (pos < lo) | (pos > hi)
+        if bad.any():
+            k, j = np.argwhere(bad)[0]
+            msg = (
+                f"{desc.joint_names[j]} at t = {traj.t[k]:.3f} s: position {int(pos[k, j])} ticks is outside the "
+                f"servo range {lo}..{hi} (check servo.zero_offset_ticks)"
+            )
+            if not clamp_limits:
+                raise LimitViolation(msg)
+            pos = np.clip(pos, lo, hi)
+            warnings.append("clamped to the servo range: " + msg)
+            clamping = (clamping or []) + [
+                {"joint": desc.joint_names[j], "kind": "ticks", "samples": int(bad.sum())}
+            ]
+    metadata = {
+        "robot": desc.name,
+        "source": source,
+        "rate_hz": rate,
+        "cpg": {"rate_hz": cpg_rate, "mu": cpg_settings.mu, "gamma": cpg_settings.gamma},
+        "resampling": resampling,
+        "duration_s": float(traj.t[-1]),
+        "limits": {
+            "lower_rad": desc.q_min.tolist(),
+            "upper_rad": desc.q_max.tolist(),
+            "velocity_rad_s": desc.velocity_limit.tolist(),
+        },
+        "clamped": clamping is not None,
+        "clamping": clamping or [],
+    }
+    if units == "ticks":
+        metadata["ticks"] = {
+            "ticks_per_rev": desc.ticks_per_rev,
+            "center_ticks": desc.center_ticks,
+            "direction": desc.servo_direction.tolist(),
+            "zero_offset_ticks": desc.servo_zero_offset.tolist(),
+        }
+    st = ServoTrajectory(
+        t=traj.t,
+        positions=pos,
+        velocities=vel,
+        units=units,
+        joint_names=desc.joint_names,
+        servo_ids=desc.servo_ids.tolist(),
+        metadata=metadata,
+    )
+    return ExportResult(text=render(st, fmt), servo=st, warnings=warnings)
+
+
+__all__ = ["ExportResult", "export_gait", "infer_format", "load_export_config"]

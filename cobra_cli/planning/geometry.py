@@ -1,0 +1,278 @@
+"""Exact obstacle geometry shared by the planners and the safety corridor.
+
+Obstacles are kept as convex pieces: polygon and box obstacles as convex polygons (a non-convex polygon
+is split into constrained Delaunay triangles), circle obstacles as exact discs (centre, radius). Every
+collision test here is exact (distances to polygons by shapely/GEOS, to discs analytically); the map
+bounds act as walls.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import shapely
+from shapely.geometry import LineString, Point, Polygon
+from shapely.geometry.polygon import orient
+
+from cobra_cli.world.model import Obstacle, World
+
+
+def _convex_pieces(poly: Polygon) -> list[np.ndarray]:
+    """Convex pieces of a simple polygon as CCW (V, 2) vertex arrays (no repeated closing vertex)."""
+    poly = orient(poly, 1.0)
+    if poly.convex_hull.area - poly.area <= 1e-12 * max(1.0, poly.area):
+        return [np.asarray(poly.exterior.coords[:-1], dtype=float)]
+    tris = shapely.constrained_delaunay_triangles(poly)
+    out = []
+    for t in shapely.get_parts(tris):
+        if t.area > 0:
+            out.append(np.asarray(orient(t, 1.0).exterior.coords[:-1], dtype=float))
+    return out
+
+
+@dataclass(frozen=True)
+class ObstacleSet:
+    """Convex pieces of a map's obstacles.
+
+    polys: tuple of (V_k, 2) CCW convex vertex arrays (pieces of polygon and box obstacles);
+    poly_owner: (P,) index of the obstacle each piece comes from;
+    discs: (D, 3) circle obstacles as (cx, cy, r); disc_owner: (D,) their obstacle indices.
+    """
+
+    polys: tuple[np.ndarray, ...]
+    poly_owner: np.ndarray
+    discs: np.ndarray
+    disc_owner: np.ndarray
+    _shapes: tuple = field(default=(), repr=False, compare=False)
+
+    @staticmethod
+    def from_obstacles(obstacles: tuple[Obstacle, ...] | list[Obstacle]) -> ObstacleSet:
+        polys: list[np.ndarray] = []
+        owner: list[int] = []
+        discs: list[tuple[float, float, float]] = []
+        downer: list[int] = []
+        for i, o in enumerate(obstacles):
+            if o.kind == "circle":
+                cx, cy = o.params["center"]
+                discs.append((float(cx), float(cy), float(o.params["radius"])))
+                downer.append(i)
+                continue
+            if o.kind == "box":
+                (cx, cy), (w, h) = o.params["center"], o.params["size"]
+                yaw = float(o.params.get("yaw", 0.0))
+                c, s = math.cos(yaw), math.sin(yaw)
+                loc = np.array([[-w / 2, -h / 2], [w / 2, -h / 2], [w / 2, h / 2], [-w / 2, h / 2]])
+                pts = loc @ np.array([[c, s], [-s, c]]) + np.array([cx, cy])
+                pieces = [pts]
+            else:
+                pieces = _convex_pieces(Polygon(o.params["points"]))
+            polys.extend(pieces)
+            owner.extend([i] * len(pieces))
+        shapes = tuple(Polygon(p) for p in polys)
+        for s in shapes:
+            shapely.prepare(s)
+        return ObstacleSet(
+            tuple(polys),
+            np.asarray(owner, dtype=int),
+            np.asarray(discs, dtype=float).reshape(-1, 3),
+            np.asarray(downer, dtype=int),
+            shapes,
+        )
+
+    @staticmethod
+    def from_world(world: World) -> ObstacleSet:
+        return ObstacleSet.from_obstacles(world.obstacles)
+
+    @property
+    def shapes(self) -> tuple[Polygon, ...]:
+        """Shapely polygons of the polygon pieces (prepared)."""
+        return self._shapes
+
+    def __len__(self) -> int:
+        return len(self.polys) + len(self.discs)
+
+    def distance_points(self, pts: np.ndarray) -> np.ndarray:
+        """Exact distance from each point (N, 2) to the nearest obstacle, m (0 inside); inf if none."""
+        pts = np.atleast_2d(np.asarray(pts, dtype=float))
+        d = np.full(len(pts), np.inf)
+        if len(self.discs):
+            dd = np.hypot(pts[:, None, 0] - self.discs[None, :, 0], pts[:, None, 1] - self.discs[None, :, 1])
+            d = np.minimum(d, np.maximum(dd - self.discs[None, :, 2], 0.0).min(axis=1))
+        if self.polys:
+            geoms = shapely.points(pts)
+            dp = shapely.distance(geoms[:, None], np.asarray(self._shapes, dtype=object)[None, :])
+            d = np.minimum(d, dp.min(axis=1))
+        return d
+
+    def distance_segment(self, p: np.ndarray, q: np.ndarray) -> float:
+        """Exact distance from the segment p-q to the nearest obstacle, m."""
+        p = np.asarray(p, dtype=float)
+        q = np.asarray(q, dtype=float)
+        d = math.inf
+        if len(self.discs):
+            d = min(d, float((point_segment_distance(self.discs[:, :2], p, q) - self.discs[:, 2]).min()))
+        if self.polys:
+            line = LineString([p, q]) if np.any(p != q) else Point(p)
+            d = min(d, float(shapely.distance(line, np.asarray(self._shapes, dtype=object)).min()))
+        return max(d, 0.0)
+
+
+def point_segment_distance(pts: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """Distance from points (N, 2) to the segment p-q."""
+    pts = np.atleast_2d(pts)
+    d = q - p
+    dd = float(d @ d)
+    t = np.zeros(len(pts)) if dd == 0 else np.clip((pts - p) @ d / dd, 0.0, 1.0)
+    return np.hypot(*(pts - (p + t[:, None] * d)).T)
+
+
+@dataclass(frozen=True)
+class FreeSpace:
+    """Where the CoM may go: at least ``clearance`` from every obstacle and ``margin`` inside the bounds.
+
+    ``margin`` is the clearance, reduced where the start or the goal lies closer than that to a map edge
+    (the map loader only requires them inside the bounds), so that they stay valid.
+    """
+
+    obstacles: ObstacleSet
+    bounds: tuple[float, float, float, float]
+    clearance: float
+    margin: float
+
+    @staticmethod
+    def from_world(world: World, clearance: float, obstacles: ObstacleSet | None = None) -> FreeSpace:
+        obs = obstacles if obstacles is not None else ObstacleSet.from_world(world)
+        xmin, ymin, xmax, ymax = world.bounds
+        edge = min(
+            min(x - xmin, xmax - x, y - ymin, ymax - y) for x, y in (world.start[:2], world.goal[:2])
+        )
+        return FreeSpace(obs, tuple(map(float, world.bounds)), float(clearance), min(clearance, 0.999 * edge))
+
+    def inner_bounds(self) -> tuple[float, float, float, float]:
+        xmin, ymin, xmax, ymax = self.bounds
+        m = self.margin
+        return (xmin + m, ymin + m, xmax - m, ymax - m)
+
+    def point_valid(self, x: float, y: float) -> bool:
+        """Exact test of one point (fast path for sampling planners)."""
+        xmin, ymin, xmax, ymax = self.inner_bounds()
+        if not (xmin <= x <= xmax and ymin <= y <= ymax):
+            return False
+        c = self.clearance
+        discs = self.obstacles.discs
+        if len(discs):
+            dx = discs[:, 0] - x
+            dy = discs[:, 1] - y
+            rr = discs[:, 2] + c
+            if np.any(dx * dx + dy * dy < rr * rr):
+                return False
+        shapes = self.obstacles.shapes
+        if shapes:
+            pt = Point(x, y)
+            # dwithin is "distance <= c": a point exactly at the clearance counts as valid
+            for s in shapes:
+                if shapely.dwithin(s, pt, c) and s.distance(pt) < c:
+                    return False
+        return True
+
+    def segment_valid(self, p: np.ndarray, q: np.ndarray) -> bool:
+        """Exact test of the straight segment p-q (both inside the inner bounds, clearance kept)."""
+        xmin, ymin, xmax, ymax = self.inner_bounds()
+        for x, y in (p, q):
+            if not (xmin - 1e-12 <= x <= xmax + 1e-12 and ymin - 1e-12 <= y <= ymax + 1e-12):
+                return False
+        return self.obstacles.distance_segment(p, q) >= self.clearance * (1.0 - 1e-9)
+
+    def path_valid(self, path: np.ndarray) -> bool:
+        return all(self.segment_valid(path[i], path[i + 1]) for i in range(len(path) - 1))
+
+
+def shortcut(path: np.ndarray, free: FreeSpace, passes: int = 3, step: float = 0.05) -> np.ndarray:
+    """Shortcut and smooth a valid polyline against the exact geometry; the ends stay put.
+
+    1. Greedy line of sight: from each kept waypoint jump to the farthest later waypoint reachable by
+       a valid straight segment.
+    2. ``passes`` rounds of: subdivide every segment every ``step`` m (so that line of sight can reach
+       points part way along a segment), step 1 again, then a pattern search that slides each interior
+       waypoint (steps of ``step`` halved down to 0.5 mm) while that shortens the path and keeps it valid.
+    path: (M, 2) valid polyline -> (M', 2) valid polyline, never longer.
+    """
+    path = _dedupe(np.asarray(path, dtype=float))
+    path = _line_of_sight(path, free)
+    for _ in range(max(passes, 0)):
+        if len(path) <= 2:
+            break
+        before = path_length(path)
+        path = _line_of_sight(_subdivide(path, step), free)
+        path = _line_of_sight(_pull(path, free, step), free)
+        if path_length(path) > before - 1e-6:
+            break
+    return path
+
+
+def _line_of_sight(path: np.ndarray, free: FreeSpace) -> np.ndarray:
+    n = len(path)
+    if n <= 2:
+        return path
+    out = [path[0]]
+    i = 0
+    while i < n - 1:
+        j = n - 1
+        while j > i + 1 and not free.segment_valid(path[i], path[j]):
+            j -= 1
+        out.append(path[j])
+        i = j
+    return _dedupe(np.asarray(out))
+
+
+def _subdivide(path: np.ndarray, step: float) -> np.ndarray:
+    out = [path[:1]]
+    for a, b in zip(path[:-1], path[1:], strict=True):
+        n = max(1, int(math.ceil(float(np.hypot(*(b - a))) / step)))
+        t = np.arange(1, n + 1)[:, None] / n
+        out.append(a + t * (b - a))
+    return np.vstack(out)
+
+
+_DIRS = np.array([[np.cos(a), np.sin(a)] for a in np.arange(8) * np.pi / 4])
+
+
+def _pull(path: np.ndarray, free: FreeSpace, delta: float = 0.05, delta_min: float = 5e-4) -> np.ndarray:
+    """Pattern search on the interior waypoints: move one by +-delta in 8 directions whenever that
+    shortens |a - w| + |w - b| and keeps both segments valid; halve delta when no move helps. It slides
+    waypoints along obstacle boundaries (where moving straight to the chord is blocked)."""
+    path = path.copy()
+    while delta >= delta_min and len(path) > 2:
+        moved = False
+        for i in range(1, len(path) - 1):
+            a, w, b = path[i - 1], path[i], path[i + 1]
+            best = float(np.hypot(*(a - w)) + np.hypot(*(w - b)))
+            cands = w + delta * _DIRS
+            lens = np.hypot(*(cands - a).T) + np.hypot(*(cands - b).T)
+            for k in np.argsort(lens):
+                if lens[k] >= best - 1e-12:
+                    break
+                if free.segment_valid(a, cands[k]) and free.segment_valid(cands[k], b):
+                    path[i] = cands[k]
+                    moved = True
+                    break
+        if not moved:
+            delta *= 0.5
+    return path
+
+
+def _dedupe(path: np.ndarray, tol: float = 1e-12) -> np.ndarray:
+    if len(path) < 2:
+        return path
+    keep = np.concatenate([[True], np.hypot(*np.diff(path, axis=0).T) > tol])
+    out = path[keep]
+    if len(out) == 1 and len(path) > 1:
+        out = np.vstack([out, path[-1:]])
+    return out
+
+
+def path_length(path: np.ndarray) -> float:
+    path = np.asarray(path, dtype=float)
+    return float(np.hypot(*np.diff(path, axis=0).T).sum()) if len(path) > 1 else 0.0

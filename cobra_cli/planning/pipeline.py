@@ -1,0 +1,109 @@
+"""The first pipeline stages behind ``cobra plan``: map -> nominal CoM path -> safety corridor.
+
+:func:`plan_path` and :func:`plan_corridor` each return a :class:`~cobra_cli.planning.planfile.PlanRecord`
+(status "path" / "corridor" / "no_path"); the gait stage of a later issue takes the record from there.
+A map with a prescribed ``corridor`` skips both searches (see :func:`corridor.prescribed_corridor`).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+
+import numpy as np
+
+from cobra_cli.planning.astar import plan_astar
+from cobra_cli.planning.corridor import decompose, prescribed_corridor, start_body_segment
+from cobra_cli.planning.geometry import FreeSpace, ObstacleSet
+from cobra_cli.planning.planfile import PlanRecord, map_section
+from cobra_cli.planning.settings import PlanningSettings
+from cobra_cli.world.model import World
+
+log = logging.getLogger("cobra.planning")
+
+NO_PATH_MESSAGE = "no collision-free path exists from the start to the goal"
+
+
+def find_path(
+    world: World,
+    settings: PlanningSettings,
+    planner: str = "astar",
+    seed: int | None = None,
+    time_limit: float | None = None,
+    obstacles: ObstacleSet | None = None,
+) -> np.ndarray | None:
+    """Nominal CoM path (M, 2) from world.start[:2] to world.goal, or None when there is none."""
+    free = FreeSpace.from_world(world, settings.clearance_m, obstacles)
+    if planner == "astar":
+        return plan_astar(
+            free,
+            world.start[:2],
+            world.goal,
+            settings.grid_resolution_m,
+            settings.astar_coarse_factor,
+            settings.astar_band_cells,
+            settings.shortcut_passes,
+            settings.max_grid_cells,
+        )
+    from cobra_cli.planning.ompl_planners import plan_ompl
+
+    return plan_ompl(
+        free,
+        world.start[:2],
+        world.goal,
+        planner,
+        settings.ompl_time_limit_s if time_limit is None else time_limit,
+        seed,
+        settings.ompl_check_resolution,
+        settings.ompl_cost_threshold_factor,
+        settings.ompl_max_iterations,
+        settings.shortcut_passes,
+    )
+
+
+def plan_path(
+    world: World,
+    settings: PlanningSettings,
+    planner: str = "astar",
+    seed: int | None = None,
+    time_limit: float | None = None,
+) -> PlanRecord:
+    """Record with status "path" (nominal_path set) or "no_path"; a prescribed corridor gives its chain."""
+    t0 = time.perf_counter()
+    if world.corridor is not None:
+        cor = prescribed_corridor(world.corridor, np.asarray(world.start[:2]), np.asarray(world.goal), world.file)
+        return PlanRecord(
+            "corridor",
+            map_section(world),
+            cor.path,
+            cor.polygons,
+            {"path_s": time.perf_counter() - t0, "corridor_s": 0.0},
+            planner="prescribed",
+        )
+    path = find_path(world, settings, planner, seed, time_limit)
+    dt = time.perf_counter() - t0
+    if path is None:
+        return PlanRecord("no_path", map_section(world), None, None, {"path_s": dt}, planner=planner, message=NO_PATH_MESSAGE)
+    return PlanRecord("path", map_section(world), path, None, {"path_s": dt}, planner=planner)
+
+
+def plan_corridor(world: World, record: PlanRecord, settings: PlanningSettings) -> PlanRecord:
+    """Add the safety corridor to a record of status "path" (others are returned unchanged)."""
+    if record.status != "path":
+        return record
+    from cobra_cli.world.mapfile import body_extent
+
+    t0 = time.perf_counter()
+    ext = body_extent()
+    body = start_body_segment(world.start, ext.front, ext.back)
+    cor = decompose(record.nominal_path, ObstacleSet.from_world(world), world.bounds, settings, body)
+    dt = time.perf_counter() - t0
+    return PlanRecord(
+        "corridor",
+        record.map,
+        cor.path,
+        cor.polygons,
+        {**record.timings, "corridor_s": dt},
+        sections=record.sections,
+        planner=record.planner,
+    )

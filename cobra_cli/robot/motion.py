@@ -1,0 +1,527 @@
+"""Kinematic motion model (paper section "Kinematic Motion Model", eq. 9): no-slip of the contact links.
+
+Planar form, velocity level
+---------------------------
+Eq. (9) constrains only the x and y velocities of the contact links. With all six base velocities
+unknown, vz, wx and wy are then unobservable and least squares blows up (NOTES); so the unknowns here
+are the planar base twist (vx, vy, wz), and height, roll and pitch come from the ground: on flat
+ground they are a function of the shape q alone (the ground-plane rule below). Velocity level is
+enough: the paper's acceleration rows are the time derivative of its velocity rows, so solving the
+velocity rows at every step and integrating gives the same trajectory without a second solve.
+
+Core (generic over numpy and CasADi, :func:`planar_twist`): for links i with positions p_i, velocities
+pdot_i caused by the joints alone (base held) and weights w_i (C_i in the plant), solve
+
+    min  sum_i w_i | v + wz e_z x (p_i - o) + pdot_i |_xy^2 + lam_t |v|^2 + lam_r wz^2
+
+about the weighted contact centroid o, where the normal equations are diagonal:
+v_o = -sum w pdot / (sum w + lam_t), wz = -sum w (r x pdot)_z / (sum w |r|^2 + lam_r), r = p - o.
+Zero contacts give (0, 0, 0) (hold) and one contact gives no spin, never NaN.
+
+Ground-plane rule (numpy plant, exact)
+--------------------------------------
+On flat ground the body rests on the facet of the lower convex hull of its links that lies under
+its CoM: the plane below all links that is highest at the CoM (an LP; its dual is "the triangle of
+links around the CoM with the lowest interpolated height", so the support is one link, a pair or a
+triple). Candidates are the single links, pairs and triples among the 7 lowest links (after a
+least-squares pre-levelling); a candidate is accepted if no link is more than ``support_tolerance_m``
+below its plane and the CoM's ground projection lies inside its triangle, or within
+``support_margin_m`` (the capsule radius) of a pair or single; among the accepted, the least tilted
+wins. Where none is accepted, or the tilt exceeds 3 degrees (the CoM's projection then moves relative
+to the support), the search is repeated in the new frame (among all links if the lowest 7 do not
+hold it). Checked on 400 random shapes: the CoM is always over the support (tests). This tilts a pitch wave onto its lowest front and back links, so that a
+travelling pitch wave propels (NOTES: without it, it only rocks), and stays defined for a straight
+or pitch-only body (pairs with no cross slope). The levelled shape G(q) then gives the contacts
+(eq. 7) and the planar no-slip solve.
+
+Because contacts and tilt depend on q alone on flat ground, the body-frame increment of each step is a
+function of (q_k, q_k+1) only: an open-loop run is evaluated vectorised over time and only the planar
+poses are composed sequentially (cheap). The plant integrates at the displacement level: the
+velocities of one step are the exact differences of the levelled shapes (they include the change of
+tilt), and the planar increment is applied as an exact rotation about the contact centroid.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+from itertools import combinations
+
+import casadi as ca
+import numpy as np
+
+from cobra_cli.robot.cpg import CPG, CPGParams, CPGSettings, JointTrajectory
+from cobra_cli.robot.description import RobotDescription
+from cobra_cli.robot.kinematics import Kinematics
+from cobra_cli.robot.rom import ROMSettings, ROMTrajectory, is_casadi, rom_batch
+
+# ---- eq. (9), generic core ---------------------------------------------------------------------------
+
+
+def planar_twist_about(P, Pdot_q, w, lam_t: float = 1e-6, lam_r: float = 1e-4):
+    """Eq. (9), planar damped weighted least squares about the weighted contact centroid o.
+
+    numpy: P, Pdot_q (..., 3, N), w (..., N) -> (v_o (..., 2), wz (...,), o (..., 2)).
+    CasADi: P, Pdot_q 3 x N, w 1 x N -> (v_o 2 x 1, wz, o 2 x 1).
+    """
+    if is_casadi(P) or is_casadi(Pdot_q) or is_casadi(w):
+        W = ca.sum2(w)
+        Wd = W + 1e-12
+        ox, oy = ca.sum2(w * P[0, :]) / Wd, ca.sum2(w * P[1, :]) / Wd
+        rx, ry = P[0, :] - ox, P[1, :] - oy
+        bx, by = Pdot_q[0, :], Pdot_q[1, :]
+        vx = -ca.sum2(w * bx) / (W + lam_t)
+        vy = -ca.sum2(w * by) / (W + lam_t)
+        wz = -ca.sum2(w * (rx * by - ry * bx)) / (ca.sum2(w * (rx * rx + ry * ry)) + lam_r)
+        return ca.vertcat(vx, vy), wz, ca.vertcat(ox, oy)
+    P, V, w = np.asarray(P, float), np.asarray(Pdot_q, float), np.asarray(w, float)
+    W = w.sum(-1)
+    Wd = W + 1e-12
+    ox, oy = (w * P[..., 0, :]).sum(-1) / Wd, (w * P[..., 1, :]).sum(-1) / Wd
+    rx, ry = P[..., 0, :] - ox[..., None], P[..., 1, :] - oy[..., None]
+    bx, by = V[..., 0, :], V[..., 1, :]
+    v = np.empty(W.shape + (2,))
+    v[..., 0] = -(w * bx).sum(-1) / (W + lam_t)
+    v[..., 1] = -(w * by).sum(-1) / (W + lam_t)
+    wz = -(w * (rx * by - ry * bx)).sum(-1) / ((w * (rx * rx + ry * ry)).sum(-1) + lam_r)
+    o = np.empty_like(v)
+    o[..., 0], o[..., 1] = ox, oy
+    return v, wz, o
+
+
+def planar_twist(P_links, Pdot_q, w, lam_t: float = 1e-6, lam_r: float = 1e-4):
+    """Eq. (9): base twist (vx, vy, wz) of the head link (link 0 = the base frame's origin p_b).
+
+    P_links (3, N) world positions, Pdot_q (3, N) link velocities caused by q' alone with the base
+    still, w (N,) contact weights (C in the plant, smooth weights in the optimiser). numpy -> (3,) array,
+    CasADi -> 3 x 1. Generic: the same formula serves both.
+    """
+    v, wz, o = planar_twist_about(P_links, Pdot_q, w, lam_t, lam_r)
+    if is_casadi(v):
+        return ca.vertcat(v[0] - wz * (P_links[1, 0] - o[1]), v[1] + wz * (P_links[0, 0] - o[0]), wz)
+    P = np.asarray(P_links, float)
+    vx = v[..., 0] - wz * (P[..., 1, 0] - o[..., 1])
+    vy = v[..., 1] + wz * (P[..., 0, 0] - o[..., 0])
+    return np.stack([vx, vy, wz], -1)
+
+
+# ---- ground-plane rule (numpy) ---------------------------------------------------------------------
+
+
+def _rot_to_up(n: np.ndarray) -> np.ndarray:
+    """Rotations (T, 3, 3) R = Ry(beta) Rx(alpha) taking the normals n (T, 3) (n_z > 0) onto +z.
+
+    With n normalised and h = sqrt(ny^2 + nz^2): R = [[h, -nx ny/h, -nx nz/h], [0, nz/h, -ny/h], n^T]."""
+    n = n / np.sqrt((n * n).sum(-1))[:, None]
+    nx, ny, nz = n[:, 0], n[:, 1], n[:, 2]
+    h = np.sqrt(ny * ny + nz * nz)
+    R = np.zeros((n.shape[0], 3, 3))
+    R[:, 0, 0] = h
+    R[:, 0, 1] = -nx * ny / h
+    R[:, 0, 2] = -nx * nz / h
+    R[:, 1, 1] = nz / h
+    R[:, 1, 2] = -ny / h
+    R[:, 2, :] = n
+    return R
+
+
+class GroundRule:
+    """Exact flat-ground support of a shape (module docstring), vectorised over samples.
+
+    Every candidate support is written as a triangle (i, j, k) of the lowest M links: a triple, a pair
+    (i, j, j) whose plane has no cross slope (third vertex: virtual, perpendicular to the pair at the
+    same height), or a single link (i, i, i) with a horizontal plane."""
+
+    def __init__(self, desc: RobotDescription, settings: ROMSettings, n_candidates: int = 7, passes: int = 2):
+        self.desc = desc
+        self.s = settings
+        self.passes = passes
+        self.m = np.asarray(desc.mass, float) / desc.total_mass
+        self.sets = [self._candidates(min(n_candidates, desc.n_links)), self._candidates(desc.n_links)]
+        self._cos_recheck = float(np.cos(np.radians(3.0)))
+
+    @staticmethod
+    def _candidates(M: int) -> dict:
+        """Candidate supports among M links as selection matrices: with L (.., 3, M) the lowest links,
+        L @ Sa is each candidate's first vertex and L @ Du, L @ Dv its two edge vectors (zero where the
+        vertex is virtual: singles and pairs get e_x, e_y or the pair's perpendicular instead)."""
+        sup = [(i, i, i) for i in range(M)]
+        sup += [(i, j, j) for i, j in combinations(range(M), 2)]
+        sup += list(combinations(range(M), 3))
+        n1, n2 = M, M * (M - 1) // 2
+        K = len(sup)
+        kind = np.array([0] * n1 + [1] * n2 + [2] * (K - n1 - n2))
+        Sa, Du, Dv = np.zeros((M, K)), np.zeros((M, K)), np.zeros((M, K))
+        for k, (i, j, m) in enumerate(sup):
+            Sa[i, k] = 1.0
+            if kind[k] >= 1:
+                Du[j, k] += 1.0
+                Du[i, k] -= 1.0
+            if kind[k] == 2:
+                Dv[m, k] += 1.0
+                Dv[i, k] -= 1.0
+        Eu = np.zeros((3, K))
+        Eu[0, kind == 0] = 1.0  # singles: u = e_x, v = e_y (horizontal plane)
+        Ev = np.zeros((3, K))
+        Ev[1, kind == 0] = 1.0
+        return {"M": M, "Sa": Sa, "Du": Du, "Dv": Dv, "Eu": Eu, "Ev": Ev,
+                "single": (kind == 0).astype(float), "pair": (kind == 1).astype(float), "triple": kind == 2}
+
+    def support_normal(self, Q: np.ndarray, full: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """(normals (T, 3), found (T,) bool) of the supporting plane of the roughly level shapes Q
+        (T, 3, N), searched among the lowest M links, or among all links with ``full``. Where no
+        candidate holds the CoM, the normal tips toward it (nearest feasible pair or single)."""
+        T = Q.shape[0]
+        s = self.s
+        cs = self.sets[1 if full else 0]
+        order = np.argsort(Q[:, 2, :], axis=-1)[:, : cs["M"]]  # (T, M) lowest links
+        cxy = Q[:, :2, :] @ self.m  # (T, 2) CoM ground projection
+        L = np.take_along_axis(Q, order[:, None, :], 2)  # (T, 3, M)
+        A = L @ cs["Sa"]  # (T, 3, K) first vertex
+        U = L @ cs["Du"] + cs["Eu"]
+        V = L @ cs["Dv"] + cs["Ev"]
+        mp = cs["pair"]
+        V[:, 0] -= mp * U[:, 1]  # pairs: v = perpendicular of u at the same height (no cross slope)
+        V[:, 1] += mp * U[:, 0]
+        ux, uy, uz = U[:, 0], U[:, 1], U[:, 2]
+        vx, vy, vz = V[:, 0], V[:, 1], V[:, 2]
+        nz = ux * vy - uy * vx
+        ok = np.abs(nz) > 1e-8
+        nzs = nz + (~ok)  # avoid division by zero where not ok
+        b = (uz * vy - uy * vz) / nzs  # -n_x / n_z
+        c = (ux * vz - uz * vx) / nzs  # -n_y / n_z
+        # feasibility: no link more than the tolerance below the candidate plane
+        Qh = Q.copy()
+        Qh[:, 2] = 1.0  # rows (x, y, 1)
+        coef = np.empty((T, b.shape[1], 3))
+        coef[..., 0], coef[..., 1] = b, c
+        coef[..., 2] = A[:, 2] - b * A[:, 0] - c * A[:, 1]
+        plane = coef @ Qh  # (T, K, N) plane height under each link
+        feasible = ok & ((Q[:, None, 2, :] - plane).min(-1) >= -s.support_tolerance_m)
+        # support contains the CoM projection: triples strictly (barycentric), pairs and singles within
+        # the margin (the capsules' width)
+        px, py = cxy[:, 0, None] - A[:, 0], cxy[:, 1, None] - A[:, 1]
+        l1 = (px * vy - py * vx) / nzs
+        l2 = (ux * py - uy * px) / nzs
+        inside_tri = (l1 >= 0) & (l2 >= 0) & (l1 + l2 <= 1)
+        L2 = ux * ux + uy * uy
+        t = np.clip((px * ux + py * uy) / (L2 + 1e-18), 0.0, 1.0) * (1 - cs["single"])
+        ex, ey = px - t * ux, py - t * uy
+        d2 = ex * ex + ey * ey
+        contains = np.where(cs["triple"], inside_tri, d2 <= s.support_margin_m**2)
+        score = np.where(feasible & contains, b * b + c * c, np.inf)
+        best = score.argmin(1)
+        rows = np.arange(T)
+        found = np.isfinite(score[rows, best])
+        if not found.all():
+            # the support under the CoM includes higher links: tip toward the CoM onto the feasible pair
+            # or single nearest to it; the caller looks again from there
+            d2 = np.where(feasible & ~cs["triple"], d2, np.inf)
+            best = np.where(found, best, d2.argmin(1))
+        n = np.ones((T, 3))
+        n[:, 0], n[:, 1] = -b[rows, best], -c[rows, best]
+        return n, found
+
+    def level(self, S: np.ndarray, block: int = 512) -> tuple[np.ndarray, np.ndarray]:
+        """Head-frame shapes S (T, 3, N) -> (R (T, 3, 3), G (T, 3, N)): the rotation that rests each shape on
+        its support, and the levelled shape G = R S + (0, 0, h) with the lowest link centre at the link
+        radius above the ground z = 0. The head stays at the horizontal origin."""
+        T = S.shape[0]
+        R = np.empty((T, 3, 3))
+        for k0 in range(0, T, block):
+            Sk = S[k0 : k0 + block]
+            # pre-level with a regularised least-squares plane (slopes -> 0 where undetermined)
+            D = Sk - Sk.mean(-1)[..., None]
+            dx, dy, dz = D[:, 0], D[:, 1], D[:, 2]
+            lam = 1e-3 * Sk.shape[-1]
+            Sxx, Syy, Sxy = (dx * dx).sum(-1) + lam, (dy * dy).sum(-1) + lam, (dx * dy).sum(-1)
+            Sxz, Syz = (dx * dz).sum(-1), (dy * dz).sum(-1)
+            det = Sxx * Syy - Sxy * Sxy
+            b = (Syy * Sxz - Sxy * Syz) / det
+            c = (Sxx * Syz - Sxy * Sxz) / det
+            R0 = _rot_to_up(np.stack([-b, -c, np.ones_like(b)], -1))
+            n, found = self.support_normal(R0 @ Sk)
+            R1 = _rot_to_up(n) @ R0
+            # look again, among all links and in the new frame, where the support was not among the
+            # lowest M (then the normal was tipped toward the CoM) or the tilt was large (then the CoM's
+            # ground projection has moved relative to the support)
+            miss = np.flatnonzero(~found | (n[:, 2] / np.sqrt((n * n).sum(-1)) < self._cos_recheck))
+            for _ in range(self.passes):
+                if miss.size == 0:
+                    break
+                Qm = R1[miss] @ Sk[miss]
+                n, found = self.support_normal(Qm)  # in the new frame the support is among the lowest
+                if not found.all():
+                    nf = np.flatnonzero(~found)
+                    n[nf], found[nf] = self.support_normal(Qm[nf], full=True)
+                R1[miss] = _rot_to_up(n) @ R1[miss]
+                miss = miss[~found | (n[:, 2] / np.sqrt((n * n).sum(-1)) < self._cos_recheck)]
+            R[k0 : k0 + block] = R1
+        G = R @ S
+        G[:, 2, :] += self.desc.radius - G[:, 2, :].min(axis=-1, keepdims=True)
+        return R, G
+
+
+# ---- the numpy plant --------------------------------------------------------------------------------
+
+
+def wrap_angle(a):
+    return (np.asarray(a) + np.pi) % (2 * np.pi) - np.pi
+
+
+def euler_xyz_from_R(R: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) -> (..., 3) (roll, pitch, yaw) with R = Rz(yaw) Ry(pitch) Rx(roll) (kinematics.py)."""
+    roll = np.arctan2(R[..., 2, 1], R[..., 2, 2])
+    pitch = np.arcsin(np.clip(-R[..., 2, 0], -1.0, 1.0))
+    yaw = np.arctan2(R[..., 1, 0], R[..., 0, 0])
+    return np.stack([roll, pitch, yaw], -1)
+
+
+@dataclass(frozen=True)
+class LevelledShapes:
+    """Shapes resting on flat ground, in the level frame (head at the horizontal origin, yaw psi = 0).
+
+    q (T, n); R (T, 3, 3) head orientation in the level frame; G (T, 3, N) link positions; C (T, N) bool
+    contacts (eq. 7 on G)."""
+
+    q: np.ndarray
+    R: np.ndarray
+    G: np.ndarray
+    C: np.ndarray
+
+
+@dataclass(frozen=True)
+class KinematicRun:
+    """Result of integrating the motion model along a joint trajectory (T samples, step dt).
+
+    pose (T, 3): (x, y, psi) of the level frame (head's ground position and level-frame yaw);
+    X_b (T, 6 + n): base states; P (T, 3, N) world link positions; rom: the ROM along the run (eqs.
+    2-7, heading continuous); contacts (T, N) bool used by the no-slip solve."""
+
+    t: np.ndarray
+    pose: np.ndarray
+    X_b: np.ndarray
+    P: np.ndarray
+    rom: ROMTrajectory
+    contacts: np.ndarray
+
+    @property
+    def com(self) -> np.ndarray:
+        return self.rom.P_com
+
+
+class MotionModel:
+    """The no-slip kinematic motion model (eq. 9) as a numpy plant, with the CPG at ``cpg.dt``.
+
+    Planar pose (x, y, psi): the level frame's origin on the ground below the head link and its yaw.
+    X_b = [x_h, y_h, z_h, roll, pitch, yaw, q] follows from the pose and q (height, roll, pitch from
+    the ground rule).
+    """
+
+    def __init__(
+        self,
+        desc: RobotDescription,
+        settings: ROMSettings | None = None,
+        cpg_settings: CPGSettings | None = None,
+        kin: Kinematics | None = None,
+    ):
+        self.desc = desc
+        self.settings = settings or ROMSettings()
+        self.kin = kin or Kinematics(desc)
+        self.cpg = CPG(desc.n_joints, cpg_settings)
+        self.ground = GroundRule(desc, self.settings)
+        self.nj = desc.n_joints
+
+    @cached_property
+    def masses(self) -> np.ndarray:
+        return np.asarray(self.desc.mass, float)
+
+    # -- shapes ------------------------------------------------------------------------------------
+    def level(self, q: np.ndarray) -> LevelledShapes:
+        """q (T, n) -> LevelledShapes."""
+        q = np.atleast_2d(np.asarray(q, float))
+        X = np.zeros((q.shape[0], 6 + self.nj))
+        X[:, 6:] = q
+        S = self.kin.fk_batch(X)
+        R, G = self.ground.level(S)
+        z = G[:, 2, :]
+        C = z <= z.min(axis=-1, keepdims=True) + self.settings.epsilon_m  # eq. (7), z^ vertical
+        return LevelledShapes(q=q, R=R, G=G, C=C)
+
+    def increments(self, L: LevelledShapes) -> tuple[np.ndarray, np.ndarray]:
+        """Planar body-frame increments between consecutive shapes: (dpsi (T-1,), tau (T-1, 2)) such that
+        shape k+1 placed by g -> Rz(dpsi) g + tau over shape k keeps the contact links of sample k still
+        (eq. 9 as exact differences over the step)."""
+        G0, G1 = L.G[:-1], L.G[1:]
+        w = L.C[:-1].astype(float)
+        Pm = 0.5 * (G0 + G1)
+        v, wz, o = planar_twist_about(Pm, G1 - G0, w, self.settings.damping_translation, self.settings.damping_rotation_m2)
+        # exact rotation by wz about o (in the k+1 coordinates, o approx. the midpoint centroid)
+        c, s = np.cos(wz), np.sin(wz)
+        ox, oy = o[:, 0], o[:, 1]
+        tau = np.stack([ox - (c * ox - s * oy) + v[:, 0], oy - (s * ox + c * oy) + v[:, 1]], -1)
+        return wz, tau
+
+    @staticmethod
+    def compose(pose0, dpsi: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Compose planar increments from pose0 (x, y, psi): -> poses (T, 3), T = len(dpsi) + 1."""
+        psi = pose0[2] + np.concatenate([[0.0], np.cumsum(dpsi)])
+        c, s = np.cos(psi[:-1]), np.sin(psi[:-1])
+        d = np.stack([c * tau[:, 0] - s * tau[:, 1], s * tau[:, 0] + c * tau[:, 1]], -1)
+        xy = np.asarray(pose0[:2], float) + np.vstack([[0.0, 0.0], np.cumsum(d, axis=0)])
+        return np.column_stack([xy, psi])
+
+    def place(self, pose: np.ndarray, L: LevelledShapes) -> tuple[np.ndarray, np.ndarray]:
+        """World link positions P (T, 3, N) and base states X_b (T, 6 + n) of the levelled shapes at poses (T, 3)."""
+        c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+        Gx, Gy = L.G[:, 0, :], L.G[:, 1, :]
+        P = np.empty_like(L.G)
+        P[:, 0] = c[:, None] * Gx - s[:, None] * Gy + pose[:, 0, None]
+        P[:, 1] = s[:, None] * Gx + c[:, None] * Gy + pose[:, 1, None]
+        P[:, 2] = L.G[:, 2]
+        eul = euler_xyz_from_R(L.R)
+        X = np.empty((pose.shape[0], 6 + self.nj))
+        X[:, 0:3] = P[:, :, 0]
+        X[:, 3:5] = eul[:, :2]
+        X[:, 5] = pose[:, 2] + eul[:, 2]
+        X[:, 6:] = L.q
+        return P, X
+
+    # -- poses from base states ----------------------------------------------------------------------
+    def pose_from_base_state(self, X_b: np.ndarray, G: np.ndarray | None = None) -> np.ndarray:
+        """Planar pose (x, y, psi) that places the levelled shape of X_b's q best onto X_b's links in the
+        ground plane (2-D Procrustes, mass weighted). Accepts any X_b, e.g. a simulated one. ``G``: the
+        levelled shape (3, N) of X_b's q if already known."""
+        X_b = np.asarray(X_b, float)
+        Pw = self.kin.fk(X_b)[:2]
+        G = (self.level(X_b[6:][None, :]).G[0] if G is None else G)[:2]
+        m = self.masses / self.masses.sum()
+        cw, cg = Pw @ m, G @ m
+        A, B = Pw - cw[:, None], G - cg[:, None]
+        sxy = (m * (B[0] * A[1] - B[1] * A[0])).sum()
+        sxx = (m * (B[0] * A[0] + B[1] * A[1])).sum()
+        psi = float(np.arctan2(sxy, sxx))
+        c, s = np.cos(psi), np.sin(psi)
+        t = cw - np.array([c * cg[0] - s * cg[1], s * cg[0] + c * cg[1]])
+        return np.array([t[0], t[1], psi])
+
+    def pose_from_com(self, q0: np.ndarray, com_xy, heading: float) -> np.ndarray:
+        """Planar pose that puts the CoM of shape q0 at ``com_xy`` with ROM heading ``heading``."""
+        L = self.level(np.asarray(q0, float)[None, :])
+        P, _ = self.place(np.zeros((1, 3)), L)
+        r = rom_batch(P, self.masses, self.settings.epsilon_m)
+        dpsi = heading - float(r.heading[0])
+        c, s = np.cos(dpsi), np.sin(dpsi)
+        cx, cy = r.P_com[0, 0], r.P_com[0, 1]
+        return np.array([com_xy[0] - (c * cx - s * cy), com_xy[1] - (s * cx + c * cy), dpsi])
+
+    # -- runs ----------------------------------------------------------------------------------------
+    def run_joints(
+        self,
+        q: np.ndarray,
+        dt: float,
+        pose0,
+        t0: float = 0.0,
+        heading0: float | None = None,
+        chunk: int = 4000,
+        progress=None,
+    ) -> KinematicRun:
+        """Integrate the motion model along joint samples q (T, n) spaced dt from pose0 (x, y, psi).
+
+        Evaluated vectorised in chunks of ``chunk`` steps; ``progress(done, total)`` is called after each."""
+        q = np.atleast_2d(np.asarray(q, float))
+        T = q.shape[0]
+        poses, Gs, Rs, Cs = [], [], [], []
+        pose = np.asarray(pose0, float)
+        k0 = 0
+        while True:
+            k1 = min(k0 + chunk, T - 1)
+            L = self.level(q[k0 : k1 + 1])
+            dpsi, tau = self.increments(L)
+            pc = self.compose(pose, dpsi, tau)
+            sl = slice(0 if k0 == 0 else 1, None)
+            poses.append(pc[sl])
+            Gs.append(L.G[sl])
+            Rs.append(L.R[sl])
+            Cs.append(L.C[sl])
+            pose = pc[-1]
+            if progress is not None:
+                progress(k1, T - 1)
+            if k1 >= T - 1:
+                break
+            k0 = k1
+        L = LevelledShapes(q=q, R=np.concatenate(Rs), G=np.concatenate(Gs), C=np.concatenate(Cs))
+        pose = np.concatenate(poses)
+        P, X = self.place(pose, L)
+        rom = rom_batch(P, self.masses, self.settings.epsilon_m, heading0)
+        t = t0 + dt * np.arange(T)
+        return KinematicRun(t=t, pose=pose, X_b=X, P=P, rom=rom, contacts=L.C)
+
+    def predict_from_joints(self, X_b0: np.ndarray, q: np.ndarray, dt: float, heading0: float | None = None) -> KinematicRun:
+        """Open-loop prediction from an externally given base state X_b0 (e.g. simulated) along joint
+        samples q (T, n) (q[0] the joints at X_b0; T - 1 steps of dt). The increments use consecutive
+        samples of q, so no q' is needed. Returns the KinematicRun (CoM: ``.com`` (T, 3))."""
+        q = np.atleast_2d(np.asarray(q, float))
+        L = self.level(q)
+        pose0 = self.pose_from_base_state(X_b0, L.G[0])
+        dpsi, tau = self.increments(L)
+        pose = self.compose(pose0, dpsi, tau)
+        P, X = self.place(pose, L)
+        rom = rom_batch(P, self.masses, self.settings.epsilon_m, heading0)
+        return KinematicRun(t=dt * np.arange(q.shape[0]), pose=pose, X_b=X, P=P, rom=rom, contacts=L.C)
+
+    def _cpg_powers(self, n_steps: int) -> tuple[np.ndarray, np.ndarray]:
+        """(Ad^k, sum_{j<k} Ad^j) for k = 0..n_steps, cached: X_k = Ad^k X_0 + S_k Bd u for a held u."""
+        cache = self.__dict__.setdefault("_powers", {})
+        if n_steps not in cache:
+            nx = self.cpg.Ad.shape[0]
+            Ap = np.empty((n_steps + 1, nx, nx))
+            Sp = np.empty((n_steps + 1, nx, nx))
+            Ap[0], Sp[0] = np.eye(nx), np.zeros((nx, nx))
+            for k in range(n_steps):
+                Ap[k + 1] = self.cpg.Ad @ Ap[k]
+                Sp[k + 1] = Sp[k] + Ap[k]
+            cache[n_steps] = (Ap, Sp)
+        return cache[n_steps]
+
+    def predict(self, X_b: np.ndarray, X_cpg: np.ndarray, u_schedule: np.ndarray, n_steps: int) -> KinematicRun:
+        """Open-loop prediction over n_steps CPG steps from (X_b, X_cpg) under inputs u_schedule
+        ((3n-1,) held, or (n_steps, 3n-1)). Sample 0 is X_b itself (its joints), samples 1.. come from the
+        CPG. Returns a KinematicRun of n_steps + 1 samples."""
+        U = np.asarray(u_schedule, float)
+        X_cpg = np.asarray(X_cpg, float)
+        if U.ndim == 1:
+            Ap, Sp = self._cpg_powers(n_steps)
+            X = Ap @ X_cpg + Sp @ (self.cpg.Bd @ U)
+        else:
+            X = np.empty((n_steps + 1, X_cpg.shape[0]))
+            X[0] = X_cpg
+            for k in range(n_steps):
+                X[k + 1] = self.cpg.Ad @ X[k] + self.cpg.Bd @ U[k]
+        n = self.nj
+        q = X[:, n : 2 * n] * np.sin(X[:, :n])
+        q[0] = np.asarray(X_b, float)[6:]
+        return self.predict_from_joints(X_b, q, self.cpg.dt)
+
+    def step(self, X_b: np.ndarray, X_cpg: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """One plant step at the CPG rate: (X_b, X_cpg, u = [a; omega; phi]) -> (next X_b, next X_cpg)."""
+        X_cpg1 = self.cpg.step(X_cpg, np.asarray(u, float))
+        n = self.nj
+        q1 = X_cpg1[n : 2 * n] * np.sin(X_cpg1[:n])
+        q = np.vstack([np.asarray(X_b, float)[6:], q1])
+        run = self.predict_from_joints(X_b, q, self.cpg.dt)
+        return run.X_b[-1], X_cpg1
+
+    def run_params(self, params: CPGParams, duration: float, pose0=(0.0, 0.0, 0.0), settled: bool = True) -> KinematicRun:
+        """Open-loop run of constant CPG parameters for ``duration`` s from a settled (or zero) CPG state,
+        starting at planar pose0."""
+        x0 = self.cpg.initial_state(params, settled=settled)
+        n_steps = int(round(duration / self.cpg.dt))
+        U = np.broadcast_to(params.as_vector(), (max(n_steps, 1), 3 * self.nj - 1))
+        _, q, _ = self.cpg.rollout(x0, U)
+        return self.run_joints(q[: n_steps + 1], self.cpg.dt, pose0)
+
+    def run_trajectory(self, joints: JointTrajectory, pose0) -> KinematicRun:
+        """Integrate along a joint reference (its q at its own rate) from planar pose0."""
+        dt = float(joints.t[1] - joints.t[0]) if len(joints.t) > 1 else self.cpg.dt
+        return self.run_joints(np.asarray(joints.q, float), dt, pose0, t0=float(joints.t[0]))

@@ -1,0 +1,422 @@
+"""High-fidelity engine: replay a joint trajectory through MuJoCo's position servos (issue 4).
+
+The model is generated from the robot description (:mod:`cobra_cli.sim.mjcf`). The robot starts
+straight (or in the trajectory's first shape) at ``start_pose`` (CoM x, y and heading) resting on the
+ground, holds that shape for ``control.settle_s`` and then follows the joint references, sampled at
+the control rate (200 Hz, a whole number of physics steps, zero-order hold). Every log sample records
+the full MuJoCo state, X_b (head origin, XYZ Euler of the head, joints), the link origins, the
+per-link vertical ground force (normal forces of the link-ground contacts; the ground normal is +z),
+the physics contact per link (force threshold with hysteresis) and the robot-obstacle contact count.
+
+:func:`simulate_run` returns that raw record (:class:`MujocoRun`); :func:`simulate_mujoco` adds the
+reduced-order model quantities (CoM, heading, box, contact estimate, eqs. 2-7) and returns the
+project's :class:`~cobra_cli.sim.result.SimResult`. :func:`render_video` replays a run offscreen.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from cobra_cli.errors import InvalidInput
+from cobra_cli.robot.cpg import JointTrajectory
+from cobra_cli.robot.description import RobotDescription
+from cobra_cli.robot.kinematics import Kinematics, straight_base_state
+from cobra_cli.sim.mjcf import (
+    MujocoSettings,
+    build_model,
+    control_steps,
+    load_mujoco_settings,
+    model_index,
+    quat_to_matrix,
+    set_base_state,
+)
+
+
+@dataclass(frozen=True, eq=False)
+class GroundContacts:
+    """Every link-ground contact point of a run (M records): sample index k (M,), link (M,) 0-based,
+    world position pos (M, 3), normal force (M,) N."""
+
+    k: np.ndarray
+    link: np.ndarray
+    pos: np.ndarray
+    force: np.ndarray
+
+    @classmethod
+    def empty(cls) -> GroundContacts:
+        return cls(np.zeros(0, int), np.zeros(0, int), np.zeros((0, 3)), np.zeros(0))
+
+
+@dataclass(frozen=True, eq=False)
+class MujocoRun:
+    """Raw log of one MuJoCo run, T samples at ``log_rate_hz`` (t[0] = 0 is the trajectory start).
+
+    t (T,) s; qpos (T, nq), qvel (T, nv): the full MuJoCo state; X_b (T, 6 + n_joints): base state
+    (head origin, XYZ Euler of the head, joint angles); P_links (T, 3, N): link origins, m;
+    q_cmd (T, n_joints): servo references in force; grf (T, N): vertical ground force per link, N;
+    contacts (T, N) bool: physics ground contact per link (hysteresis on grf); collisions (T,) int:
+    robot-obstacle contacts; ground_contacts: every link-ground contact point; wall_time_s: time spent stepping; realtime_factor = duration / wall time.
+    """
+
+    t: np.ndarray
+    qpos: np.ndarray
+    qvel: np.ndarray
+    X_b: np.ndarray
+    P_links: np.ndarray
+    q_cmd: np.ndarray
+    grf: np.ndarray
+    contacts: np.ndarray
+    collisions: np.ndarray
+    ground_contacts: GroundContacts
+    mass: np.ndarray
+    timestep_s: float
+    wall_time_s: float
+    realtime_factor: float
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def com(self) -> np.ndarray:
+        """(T, 3) CoM of the link point masses (paper eq. 2)."""
+        return np.einsum("tkn,n->tk", self.P_links, self.mass) / self.mass.sum()
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.t[-1] - self.t[0]) if len(self.t) else 0.0
+
+
+def initial_base_state(desc: RobotDescription, start_pose, q0: np.ndarray | None = None) -> np.ndarray:
+    """X_b (6 + n_joints,) of the body resting on the ground with its CoM at start_pose[:2] and the
+    head heading start_pose[2]; joints at ``q0`` (default straight)."""
+    x, y, yaw = (float(v) for v in start_pose)
+    X = straight_base_state(desc, (x, y), yaw, z=desc.radius)
+    if q0 is not None and np.any(np.asarray(q0) != 0.0):
+        X[6:] = q0
+        P = Kinematics(desc).fk(X)
+        com = P @ desc.mass / desc.mass.sum()
+        X[0] += x - com[0]
+        X[1] += y - com[1]
+        X[2] += desc.radius - P[2].min()
+    return X
+
+
+def _contact_normal_forces(adr, dim, efc, elliptic: bool) -> np.ndarray:
+    """Normal force of each contact from the constraint forces ``efc``: the first row of an elliptic
+    contact, the sum of the pyramid edge forces of a pyramidal one (as mj_contactForce decodes them);
+    0 for a contact without constraint rows (adr < 0)."""
+    active = adr >= 0
+    a = np.where(active, adr, 0)
+    if elliptic:
+        fn = efc[a]
+    else:
+        rows = np.maximum(1, 2 * (dim - 1))
+        cs = np.concatenate([[0.0], np.cumsum(efc)])
+        fn = cs[np.minimum(a + rows, len(cs) - 1)] - cs[a]
+    return np.where(active, fn, 0.0)
+
+
+def base_states(qpos: np.ndarray, index) -> np.ndarray:
+    """X_b (T, 6 + n_joints) from MuJoCo qpos (T, nq): head origin, XYZ Euler of the head, joints."""
+    from cobra_cli.sim.mjcf import euler_xyz_from_matrix
+
+    X = np.empty((qpos.shape[0], 6 + len(index.qpos)))
+    X[:, 0:3] = qpos[:, 0:3]
+    X[:, 3:6] = euler_xyz_from_matrix(quat_to_matrix(qpos[:, 3:7]))
+    X[:, 5] = np.unwrap(X[:, 5])
+    X[:, 6:] = qpos[:, index.qpos]
+    return X
+
+
+def hysteresis(force: np.ndarray, on: float, off: float, min_off: int = 1) -> np.ndarray:
+    """(T, N) bool contact from (T, N) force: a link switches on when its force exceeds ``on`` and off
+    once it has stayed below ``off`` for ``min_off`` consecutive samples (debounce: the stiff contact
+    chatters, dropping to zero force for a millisecond or two inside a contact phase).
+
+    Vectorised: the state at k is the kind of the last event up to k (on: force > on; off: the
+    ``min_off`` samples ending at k all below ``off``)."""
+    f = np.asarray(force, dtype=float)
+    T = f.shape[0]
+    m = max(1, int(min_off))
+    below = np.concatenate([np.zeros((1, f.shape[1])), np.cumsum(f < off, axis=0)])
+    k = np.arange(T)
+    run = below[k + 1] - below[np.maximum(k + 1 - m, 0)]
+    off_evt = (run >= m) & (k >= m - 1)[:, None]
+    on_evt = f > on
+    idx = np.where(on_evt | off_evt, k[:, None], -1)
+    last = np.maximum.accumulate(idx, axis=0)
+    return (last >= 0) & np.take_along_axis(on_evt, np.maximum(last, 0), axis=0)
+
+
+def simulate_run(
+    desc: RobotDescription,
+    joints: JointTrajectory,
+    start_pose=(0.0, 0.0, 0.0),
+    world=None,
+    settings: MujocoSettings | None = None,
+    progress: bool = False,
+) -> MujocoRun:
+    """Run ``joints`` (any rate; resampled onto the control ticks) through the servos of the generated
+    model. ``start_pose`` = (CoM x, CoM y, heading) of the initial body."""
+    import mujoco
+
+    s = settings or load_mujoco_settings()
+    n_ctrl, n_log = control_steps(s)
+    if joints.q.ndim != 2 or joints.q.shape[1] != desc.n_joints:
+        raise InvalidInput(
+            f"joint trajectory: expected {desc.n_joints} joints for {desc.name}, got shape {joints.q.shape}"
+        )
+    if len(joints.t) < 2:
+        raise InvalidInput("joint trajectory: need at least two samples")
+    model = build_model(desc, s, world)
+    data = mujoco.MjData(model)
+    idx = model_index(model, desc)
+    geom_link = -np.ones(model.ngeom, dtype=int)
+    geom_link[idx.geom] = np.arange(desc.n_links)
+    is_obstacle = np.zeros(model.ngeom, dtype=bool)
+    is_obstacle[idx.obstacles] = True
+    elliptic = s.physics.cone == "elliptic"
+
+    # Servo references on the control ticks (zero-order hold between ticks).
+    dt_ctrl = n_ctrl * s.physics.timestep_s
+    t_traj = np.asarray(joints.t, dtype=float) - float(joints.t[0])
+    n_ticks = int(np.floor(t_traj[-1] / dt_ctrl + 1e-9))
+    t_ctrl = np.arange(n_ticks + 1) * dt_ctrl
+    q_ref = np.column_stack([np.interp(t_ctrl, t_traj, joints.q[:, j]) for j in range(desc.n_joints)])
+    q_ref = np.clip(q_ref, desc.q_min, desc.q_max)
+
+    X0 = initial_base_state(desc, start_pose, q_ref[0])
+    set_base_state(model, data, desc, X0, idx)
+    data.ctrl[:] = q_ref[0]
+    mujoco.mj_forward(model, data)
+    n_settle = int(round(s.control.settle_s / s.physics.timestep_s))
+    if n_settle:
+        mujoco.mj_step(model, data, nstep=n_settle)
+    data.time = 0.0
+
+    if n_ticks % n_log:
+        n_ticks -= n_ticks % n_log
+    n_samples = n_ticks // n_log + 1
+    N = desc.n_links
+    qpos = np.empty((n_samples, model.nq))
+    qvel = np.empty((n_samples, model.nv))
+    xpos = np.empty((n_samples, model.nbody, 3))
+    t_log = np.empty(n_samples)
+    raw: list[tuple] = []  # raw contact records (k, geom, efc_address, dim, dist, efc_force, pos) per sample
+
+    def log(k: int, qpos_k: np.ndarray, qvel_k: np.ndarray, t_k: float) -> None:
+        """Record sample k. ``data`` holds the forward quantities (positions, contacts, constraint
+        forces) of the state (qpos_k, qvel_k) at time t_k under the servo references in force."""
+        t_log[k] = t_k
+        qpos[k] = qpos_k
+        qvel[k] = qvel_k
+        xpos[k] = data.xpos
+        if data.ncon:
+            con = data.contact
+            raw.append((k, np.array(con.geom), np.array(con.efc_address), np.array(con.dim),
+                        np.array(con.dist), np.array(data.efc_force), np.array(con.pos)))
+
+    bar = None
+    if progress:
+        from rich.progress import Progress
+
+        bar = Progress(transient=True)
+        bar.start()
+        task = bar.add_task("mujoco", total=n_ticks)
+    try:
+        t0 = time.perf_counter()
+        for tick in range(n_ticks):
+            data.ctrl[:] = q_ref[tick]
+            if tick % n_log == 0:
+                # One step computes the forward quantities of the current state: log them.
+                q_k, v_k, t_k = data.qpos.copy(), data.qvel.copy(), data.time
+                mujoco.mj_step(model, data)
+                log(tick // n_log, q_k, v_k, t_k)
+                if n_ctrl > 1:
+                    mujoco.mj_step(model, data, nstep=n_ctrl - 1)
+            else:
+                mujoco.mj_step(model, data, nstep=n_ctrl)
+            if tick % 50 == 0:
+                if bar is not None:
+                    bar.update(task, completed=tick)
+                if not np.isfinite(data.qpos).all():
+                    raise InvalidInput(f"MuJoCo: simulation diverged at t = {data.time:.3f} s")
+        data.ctrl[:] = q_ref[n_ticks]
+        mujoco.mj_forward(model, data)
+        log(n_samples - 1, data.qpos.copy(), data.qvel.copy(), data.time)
+        if not np.isfinite(qpos).all():
+            raise InvalidInput("MuJoCo: simulation diverged")
+
+        # Post-processing (vectorised over the run; counted in the wall time).
+        X_b = base_states(qpos, idx)
+        P = xpos[:, idx.body, :].transpose(0, 2, 1)
+        q_cmd = q_ref[::n_log][:n_samples]
+        grf = np.zeros((n_samples, N))
+        collisions = np.zeros(n_samples, dtype=int)
+        ground_contacts = GroundContacts.empty()
+        if raw:
+            ks = np.concatenate([np.full(len(r[1]), r[0]) for r in raw])
+            geoms = np.concatenate([r[1] for r in raw])
+            dist = np.concatenate([r[4] for r in raw])
+            offsets = np.cumsum([0] + [len(r[5]) for r in raw[:-1]])
+            adr = np.concatenate([np.where(r[2] >= 0, r[2] + o, -1) for r, o in zip(raw, offsets, strict=True)])
+            fn = _contact_normal_forces(adr, np.concatenate([r[3] for r in raw]),
+                                        np.concatenate([r[5] for r in raw]), elliptic)
+            l0, l1 = geom_link[geoms[:, 0]], geom_link[geoms[:, 1]]
+            g0, g1 = geoms[:, 0] == idx.ground, geoms[:, 1] == idx.ground
+            link = np.where(g0, l1, np.where(g1, l0, -1))
+            ground = link >= 0
+            np.add.at(grf, (ks[ground], link[ground]), fn[ground])
+            pos = np.concatenate([r[6] for r in raw])
+            ground &= dist <= 0.0
+            ground_contacts = GroundContacts(k=ks[ground], link=link[ground], pos=pos[ground], force=fn[ground])
+            obst = ((l0 >= 0) & is_obstacle[geoms[:, 1]]) | ((l1 >= 0) & is_obstacle[geoms[:, 0]])
+            obst &= dist <= 0.0
+            collisions = np.bincount(ks[obst], minlength=n_samples).astype(int)
+        gcs = s.ground_contact
+        min_off = max(1, int(round(gcs.min_off_s * s.control.log_rate_hz)))
+        contacts = hysteresis(grf, gcs.force_on_n, gcs.force_off_n, min_off)
+        wall = time.perf_counter() - t0
+    finally:
+        if bar is not None:
+            bar.stop()
+    duration = float(t_log[-1])
+    return MujocoRun(
+        t=t_log,
+        qpos=qpos,
+        qvel=qvel,
+        X_b=X_b,
+        P_links=P,
+        q_cmd=q_cmd,
+        grf=grf,
+        contacts=contacts,
+        collisions=collisions,
+        ground_contacts=ground_contacts,
+        mass=np.asarray(desc.mass, dtype=float),
+        timestep_s=s.physics.timestep_s,
+        wall_time_s=wall,
+        realtime_factor=duration / wall if wall > 0 else float("inf"),
+        extra={"n_obstacle_geoms": int(len(idx.obstacles)), "settle_s": s.control.settle_s},
+    )
+
+
+def result_from_run(run: MujocoRun, desc: RobotDescription, start_pose, rom_settings=None, source: str = ""):
+    """The project's SimResult of a MuJoCo run: the ROM (eqs. 2-7) on the simulated link origins
+    (CoM, heading, box, contact estimate), plus the physics contacts, ground forces and collisions."""
+    from cobra_cli.robot.rom import load_rom_settings, rom_batch
+    from cobra_cli.sim.result import SimResult
+
+    rs = rom_settings or load_rom_settings()
+    rom = rom_batch(run.P_links, run.mass, rs.epsilon_m, float(start_pose[2]))
+    agree = float(np.mean(run.contacts == rom.C))
+    n_coll = int(np.count_nonzero(run.collisions))
+    return SimResult(
+        engine="mujoco",
+        t=run.t,
+        com=rom.P_com,
+        heading=rom.heading,
+        box_half_extents=rom.Delta,
+        contacts=rom.C,
+        realtime_factor=run.realtime_factor,
+        links=run.P_links,
+        box_center=rom.box_center,
+        joints_q=run.X_b[:, 6:],
+        physics_contacts=run.contacts,
+        grf=run.grf,
+        collisions=run.collisions,
+        metrics={
+            "timestep_s": run.timestep_s,
+            "wall_time_s": run.wall_time_s,
+            "rom_physics_contact_agreement": agree,
+            "physics_contact_links_mean": float(run.contacts.sum(axis=1).mean()),
+            "collision_samples": n_coll,
+            "collision_contacts_max": int(run.collisions.max()) if len(run.collisions) else 0,
+            "joint_tracking_rms_rad": float(np.sqrt(np.mean((run.X_b[:, 6:] - run.q_cmd) ** 2))),
+        },
+        source=source,
+        start_pose=tuple(float(v) for v in start_pose),
+    )
+
+
+def simulate_mujoco(
+    desc: RobotDescription,
+    joints: JointTrajectory,
+    start_pose=(0.0, 0.0, 0.0),
+    world=None,
+    settings=None,
+    progress: bool = False,
+    video: str | None = None,
+    source: str = "",
+    **_ignored,
+):
+    """Engine entry point (cobra_cli.sim.engines): run ``joints`` in MuJoCo from ``start_pose``
+    (CoM x, y, heading) and return a SimResult. ``settings``: MujocoSettings (None or another
+    engine's settings: configs/mujoco.yaml). ``video``: optional .gif/.mp4 path (see render_video;
+    when no renderer is available the one-line reason is stored in metrics['video'])."""
+    s = settings if isinstance(settings, MujocoSettings) else load_mujoco_settings()
+    run = simulate_run(desc, joints, start_pose, world=world, settings=s, progress=progress)
+    res = result_from_run(run, desc, start_pose, source=source)
+    if video:
+        msg = render_video(desc, run, video, world=world, settings=s)
+        res.metrics["video"] = msg or str(video)
+    return res
+
+
+def video_unavailable_reason(path: str | os.PathLike[str]) -> str | None:
+    """One line saying what is missing for offscreen video to ``path``, or None if it can be made."""
+    suffix = Path(path).suffix.lower()
+    if suffix not in (".gif", ".mp4"):
+        return f"video: {path}: use a .gif or .mp4 file name"
+    gl = os.environ.get("MUJOCO_GL", "").lower()
+    if gl not in ("egl", "osmesa"):
+        return "video: no offscreen OpenGL backend selected: set MUJOCO_GL=egl (or osmesa) to render video"
+    if suffix == ".mp4":
+        try:
+            import imageio_ffmpeg  # noqa: F401
+        except ImportError:
+            return "video: .mp4 needs the imageio-ffmpeg package (not installed); use a .gif file name"
+    return None
+
+
+def render_video(desc: RobotDescription, run: MujocoRun, path, world=None, settings: MujocoSettings | None = None,
+                 camera_distance: float = 2.6) -> str | None:
+    """Render ``run`` offscreen (MUJOCO_GL=egl or osmesa) to a .gif or .mp4, atomically, following the
+    CoM with a tracking camera. Returns None on success or the one-line reason it could not."""
+    reason = video_unavailable_reason(path)
+    if reason:
+        return reason
+    import imageio.v2 as imageio
+    import mujoco
+
+    from cobra_cli.io import atomic_path
+
+    s = settings or load_mujoco_settings()
+    model = build_model(desc, s, world)
+    data = mujoco.MjData(model)
+    try:
+        renderer = mujoco.Renderer(model, s.video.height, s.video.width)
+    except Exception as exc:  # no GL context: report in one line
+        return f"video: offscreen renderer unavailable ({type(exc).__name__}: {str(exc).splitlines()[0]})"
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+    cam.distance, cam.elevation, cam.azimuth = camera_distance, -35.0, 120.0
+    dt = float(run.t[1] - run.t[0])
+    every = max(1, int(round(1.0 / (s.video.fps * dt))))
+    com = run.com
+    try:
+        with atomic_path(path) as tmp:
+            fmt = {"format": "GIF", "duration": 1.0 / s.video.fps} if Path(path).suffix.lower() == ".gif" else {
+                "format": "FFMPEG", "fps": s.video.fps}
+            with imageio.get_writer(tmp, **fmt) as w:
+                for k in range(0, len(run.t), every):
+                    data.qpos[:] = run.qpos[k]
+                    mujoco.mj_kinematics(model, data)
+                    cam.lookat[:] = com[k]
+                    renderer.update_scene(data, camera=cam)
+                    w.append_data(renderer.render())
+    finally:
+        renderer.close()
+    return None

@@ -1,0 +1,53 @@
+"""Figure of a batch: success rate and plan wall time by map family."""
+
+from __future__ import annotations
+
+import statistics
+from collections.abc import Sequence
+from typing import Any
+
+from cobra_cli.batch.runner import Row
+from cobra_cli.batch.summary import family, success_statuses
+
+
+def batch_figure(rows: Sequence[Row], until: str | None = None) -> Any:
+    """Two panels: success rate per family (bars, with successes/maps) and plan_wall_s per family
+    (one dot per map with a value, median as a bar). Returns a matplotlib Figure."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    ok = success_statuses(until)
+    fams: dict[str, list[Row]] = {}
+    for r in sorted(rows, key=lambda r: r.map):
+        fams.setdefault(family(r), []).append(r)
+    names = sorted(fams)
+    x = list(range(len(names)))
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(max(7.0, 1.6 * len(names) + 4), 4.0))
+    rates = [sum(r.status in ok for r in fams[f]) / len(fams[f]) for f in names]
+    ax1.bar(x, rates, color="tab:green")
+    for i, f in enumerate(names):
+        k = sum(r.status in ok for r in fams[f])
+        ax1.annotate(f"{k}/{len(fams[f])}", (i, rates[i]), ha="center", va="bottom", fontsize=8)
+    ax1.set_ylim(0, 1.1)
+    ax1.set_ylabel(f"success rate (status {' or '.join(ok)})")
+    ax1.set_title("success by map family")
+    for i, f in enumerate(names):
+        vals = [r.plan_wall_s for r in fams[f] if r.plan_wall_s is not None]
+        if vals:
+            ax2.scatter([i] * len(vals), vals, s=12, color="tab:blue", alpha=0.7)
+            med = statistics.median(vals)
+            ax2.hlines(med, i - 0.3, i + 0.3, color="k", lw=2)
+    ax2.set_ylabel("plan wall time, s")
+    ax2.set_title("plan time by map family (bar: median)")
+    ax2.set_ylim(bottom=0)
+    for ax in (ax1, ax2):
+        ax.set_xticks(x)
+        ax.set_xticklabels(names, rotation=30, ha="right", fontsize=8)
+        ax.grid(axis="y", alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+__all__ = ["batch_figure"]

@@ -1,0 +1,54 @@
+"""plan.png: the map, obstacles, start (with the straight body) and goal, nominal path, corridor."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from cobra_cli.planning.planfile import PlanRecord
+from cobra_cli.world.model import World
+
+
+def plan_figure(world: World, record: PlanRecord, body: np.ndarray | None = None):  # noqa: ANN201
+    """Matplotlib figure of a plan. body: optional (2, 2) head/tail points of the initial body."""
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Circle
+    from matplotlib.patches import Polygon as MplPolygon
+
+    xmin, ymin, xmax, ymax = world.bounds
+    w, h = xmax - xmin, ymax - ymin
+    scale = 8.0 / max(w, h)
+    fig, ax = plt.subplots(figsize=(max(3.0, w * scale) + 1.0, max(3.0, h * scale) + 0.6))
+    ax.add_patch(MplPolygon([(xmin, ymin), (xmax, ymin), (xmax, ymax), (xmin, ymax)], fill=False, lw=1.5, ec="k"))
+    for poly in record.corridor or ():
+        ax.add_patch(MplPolygon(poly.vertices, closed=True, fc=(0.2, 0.5, 1.0, 0.12), ec=(0.1, 0.3, 0.9, 0.7), lw=0.8))
+    for o in world.obstacles:
+        if o.kind == "circle":
+            ax.add_patch(Circle(o.params["center"], o.params["radius"], fc="0.35", ec="k", lw=0.5))
+        else:
+            ax.add_patch(MplPolygon(np.asarray(o.geometry.exterior.coords), closed=True, fc="0.35", ec="k", lw=0.5))
+    if record.nominal_path is not None:
+        p = np.asarray(record.nominal_path)
+        ax.plot(p[:, 0], p[:, 1], "-o", color="tab:orange", ms=2.5, lw=1.5, label="nominal CoM path")
+    sx, sy, syaw = world.start
+    if body is not None:
+        ax.plot(body[:, 0], body[:, 1], "-", color="tab:green", lw=4, alpha=0.8, solid_capstyle="round", label="initial body")
+        ax.plot(*body[0], "o", color="darkgreen", ms=5)  # head
+    ax.plot(sx, sy, "o", color="tab:green", ms=6, label="start")
+    ax.arrow(sx, sy, 0.15 * math.cos(syaw), 0.15 * math.sin(syaw), width=0.01, color="darkgreen")
+    gx, gy = world.goal
+    ax.add_patch(Circle((gx, gy), world.goal_tolerance, fill=False, ec="tab:red", ls="--"))
+    ax.plot(gx, gy, "*", color="tab:red", ms=10, label="goal")
+    ax.set_xlim(xmin - 0.05 * w, xmax + 0.05 * w)
+    ax.set_ylim(ymin - 0.05 * h, ymax + 0.05 * h)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    n = len(record.corridor or ())
+    ax.set_title(f"{world.name}: {record.status}" + (f", {n} corridor polygons" if n else ""))
+    ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
+    return fig

@@ -1,0 +1,585 @@
+"""Map files (YAML) -> :class:`~cobra_cli.world.model.World`, refusing every invalid map with one line.
+
+Format (see issue 2 and ``maps/*.yaml``)::
+
+    name: narrow-corridor            # optional, default: file stem
+    bounds: [xmin, ymin, xmax, ymax] # metres, required
+    start: [x, y, yaw]               # CoM and heading of the straight body (head along +yaw), required
+    goal: [x, y]                     # CoM goal, required; an optional third value is a goal heading
+    goal_tolerance: 0.15             # metres, optional
+    obstacles:                       # optional
+      - polygon: [[x, y], [x, y], [x, y], ...]
+      - circle: {center: [x, y], radius: r}
+      - box: {center: [x, y], size: [w, h], yaw: 0.0}
+    corridor:                        # optional prescribed safety corridor: convex polygons
+      - [[x, y], [x, y], [x, y], ...]
+
+The file is parsed with ``yaml.SafeLoader`` only (safe_load semantics); the composed node tree is kept
+so that every message names the line of the offending key or list item:
+``FILE:LINE: field: what is wrong`` (:class:`~cobra_cli.errors.InvalidInput`, exit code 2).
+
+Beyond the format, a map is refused when the robot cannot stand at its start: start and goal must lie
+inside the bounds, outside every obstacle and at least the planning clearance (``configs/planning.yaml``
+``clearance_m``) away from each, and the initial straight body (head-to-tail segment through the CoM
+along the start heading, lengths from ``configs/cobra.yaml``, buffered by ``body_margin_m``) must not
+touch an obstacle nor leave the bounds.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+from typing import Any, NoReturn
+
+import numpy as np
+import yaml
+from shapely import affinity
+from shapely.geometry import LineString, Point, Polygon, box
+from shapely.geometry.polygon import orient
+from shapely.validation import explain_validity
+
+from cobra_cli.config import config_path, load_settings, read_yaml, suggest
+from cobra_cli.errors import InvalidInput
+from cobra_cli.world.model import Obstacle, World
+
+TOP_KEYS = ("name", "bounds", "start", "goal", "goal_tolerance", "obstacles", "corridor")
+REQUIRED_KEYS = ("bounds", "start", "goal")
+OBSTACLE_KINDS = ("polygon", "circle", "box")
+CIRCLE_KEYS = ("center", "radius")
+BOX_KEYS = ("center", "size", "yaw")
+
+
+@dataclass(frozen=True)
+class WorldSettings:
+    """Tunables of map validation (``configs/world.yaml``)."""
+
+    default_goal_tolerance_m: float = 0.15
+    body_margin_m: float = 0.05
+    circle_quad_segs: int = 32
+    max_abs_coordinate_m: float = 1.0e4
+
+
+def load_world_settings(path: str | os.PathLike[str] | None = None) -> WorldSettings:
+    return load_settings(WorldSettings, "world", path)
+
+
+def planning_clearance(path: str | os.PathLike[str] | None = None) -> float:
+    """``clearance_m`` of ``configs/planning.yaml`` (only that key is read; the file has others)."""
+    p = Path(path) if path is not None else config_path("planning")
+    data = read_yaml(p, what="config file")
+    if not isinstance(data, dict) or "clearance_m" not in data:
+        raise InvalidInput(f"{p}: clearance_m: missing")
+    c = data["clearance_m"]
+    if isinstance(c, bool) or not isinstance(c, (int, float)) or not math.isfinite(c) or c < 0:
+        raise InvalidInput(f"{p}: clearance_m: expected a finite number >= 0, got {c!r}")
+    return float(c)
+
+
+@dataclass(frozen=True)
+class BodyExtent:
+    """Straight body along its axis, relative to the CoM: head ``front`` m ahead, tail ``back`` m behind."""
+
+    front: float
+    back: float
+
+    @property
+    def length(self) -> float:
+        return self.front + self.back
+
+
+@lru_cache(maxsize=4)
+def _body_extent_cached(robot_path: str | None) -> BodyExtent:
+    from cobra_cli.robot.description import load_description
+
+    desc = load_description(robot_path)
+    # Link origins of the straight body along its axis (head at 0, tail at -length); CoM as eq. (2).
+    x = -np.concatenate([[0.0], np.cumsum(desc.spacing)])
+    x_com = float(desc.mass @ x / desc.mass.sum())
+    return BodyExtent(front=-x_com, back=float(x_com - x[-1]))
+
+
+def body_extent(robot_path: str | os.PathLike[str] | None = None) -> BodyExtent:
+    """Head/tail distances of the straight body from its CoM, from the robot file (configs/cobra.yaml)."""
+    return _body_extent_cached(None if robot_path is None else str(robot_path))
+
+
+def body_footprint(start: Sequence[float], extent: BodyExtent, margin: float) -> Polygon:
+    """Footprint of the straight body at ``start`` = (x, y, yaw): head-to-tail segment buffered by margin."""
+    x, y, yaw = (float(v) for v in start[:3])
+    c, s = math.cos(yaw), math.sin(yaw)
+    seg = LineString(
+        [(x + extent.front * c, y + extent.front * s), (x - extent.back * c, y - extent.back * s)]
+    )
+    return seg.buffer(margin, quad_segs=8)
+
+
+def signed_distance(obstacle: Obstacle, x: float, y: float) -> float:
+    """Exact distance from (x, y) to the obstacle, m; negative inside (depth for circles, -0.0 otherwise
+    is reported as minus the distance to the boundary)."""
+    if obstacle.kind == "circle":
+        cx, cy = obstacle.params["center"]
+        return math.hypot(x - cx, y - cy) - obstacle.params["radius"]
+    geom = obstacle.geometry
+    p = Point(x, y)
+    if geom.contains(p):
+        return -geom.exterior.distance(p)
+    return geom.distance(p)
+
+
+def clearance(world: World, x: float, y: float) -> float:
+    """Smallest exact signed distance from (x, y) to any obstacle of ``world`` (inf without obstacles)."""
+    return min((signed_distance(o, x, y) for o in world.obstacles), default=math.inf)
+
+
+def free_area(world: World) -> float:
+    """Area of the bounds not covered by obstacles, m^2."""
+    b = box(*world.bounds)
+    if not world.obstacles:
+        return float(b.area)
+    return float(b.area - world.obstacle_union.intersection(b).area)
+
+
+# ------------------------------------------------------------------------------------------------------
+# parsing with line numbers
+
+
+class _Ctx:
+    """The file name, the composed YAML node tree (for line numbers) and the validation settings."""
+
+    def __init__(self, file: str, root: yaml.Node | None, settings: WorldSettings):
+        self.file = file
+        self.root = root
+        self.settings = settings
+
+    def _node(self, path: Sequence[Any], key: bool) -> yaml.Node | None:
+        node = self.root
+        for i, part in enumerate(path):
+            if isinstance(node, yaml.MappingNode):
+                nxt = None
+                for k, v in node.value:
+                    if isinstance(k, yaml.ScalarNode) and k.value == str(part):
+                        nxt = k if (key and i == len(path) - 1) else v
+                if nxt is None:
+                    return node
+                node = nxt
+            elif (
+                isinstance(node, yaml.SequenceNode) and isinstance(part, int) and 0 <= part < len(node.value)
+            ):
+                node = node.value[part]
+            else:
+                return node
+        return node
+
+    def line(self, path: Sequence[Any], key: bool = False) -> int | None:
+        node = self._node(path, key)
+        return None if node is None else node.start_mark.line + 1
+
+    def fail(self, path: Sequence[Any], what: str, key: bool = True, line: bool = True) -> NoReturn:
+        ln = self.line(path, key) if (line and path) else None
+        where = f"{self.file}:{ln}" if ln is not None else self.file
+        field = _field(path)
+        raise InvalidInput(f"{where}: {field}: {what}" if field else f"{where}: {what}")
+
+
+def _field(path: Sequence[Any]) -> str:
+    out = ""
+    for part in path:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += ("." if out else "") + str(part)
+    return out
+
+
+def _describe(value: Any) -> str:
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, dict):
+        return "a mapping"
+    if isinstance(value, list):
+        return f"a list of {len(value)}"
+    if isinstance(value, str):
+        s = value if len(value) <= 30 else value[:27] + "..."
+        return f"the string {s!r}"
+    if isinstance(value, float):
+        return repr(value)
+    r = repr(value)
+    return r if len(r) <= 30 else r[:27] + "..."
+
+
+def _number(ctx: _Ctx, value: Any, path: Sequence[Any]) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        ctx.fail(path, f"expected a number, got {_describe(value)}")
+    v = float(value)
+    if not math.isfinite(v):
+        ctx.fail(path, f"must be a finite number, got {'nan' if math.isnan(v) else repr(v)}")
+    lim = ctx.settings.max_abs_coordinate_m
+    if abs(v) > lim:
+        ctx.fail(path, f"magnitude must be at most {lim:g}, got {v:g}")
+    return v
+
+
+def _numbers(
+    ctx: _Ctx, value: Any, path: Sequence[Any], counts: Sequence[int], what: str
+) -> tuple[float, ...]:
+    if not isinstance(value, list):
+        ctx.fail(path, f"expected {what}, got {_describe(value)}")
+    if len(value) not in counts:
+        n = " or ".join(str(c) for c in counts)
+        ctx.fail(
+            path, f"expected {what} ({n} numbers), got {len(value)} value{'s' if len(value) != 1 else ''}"
+        )
+    return tuple(_number(ctx, v, [*path, i]) for i, v in enumerate(value))
+
+
+def _point(ctx: _Ctx, value: Any, path: Sequence[Any]) -> tuple[float, float]:
+    x, y = _numbers(ctx, value, path, (2,), "a point [x, y]")
+    return x, y
+
+
+def _mapping(
+    ctx: _Ctx, value: Any, path: Sequence[Any], keys: Sequence[str], required: Sequence[str], what: str
+):
+    if not isinstance(value, dict):
+        ctx.fail(path, f"expected {what}, got {_describe(value)}")
+    for k in value:
+        if not isinstance(k, str) or k not in keys:
+            ctx.fail(
+                [*path, str(k)],
+                f"unknown key{suggest(str(k), keys)}; valid keys: {', '.join(keys)}",
+                key=True,
+            )
+    for k in required:
+        if k not in value:
+            ctx.fail(path, f"missing key '{k}'")
+    return value
+
+
+def _polygon(ctx: _Ctx, value: Any, path: Sequence[Any], what: str = "polygon") -> Polygon:
+    if not isinstance(value, list):
+        ctx.fail(path, f"expected a {what} [[x, y], [x, y], [x, y], ...], got {_describe(value)}")
+    pts = [_point(ctx, p, [*path, i]) for i, p in enumerate(value)]
+    if len(pts) >= 2 and pts[0] == pts[-1]:
+        pts = pts[:-1]  # an explicitly closed ring
+    if len(set(pts)) < 3:
+        ctx.fail(path, f"a {what} needs at least 3 distinct points, got {len(set(pts))}")
+    poly = Polygon(pts)
+    if not poly.is_valid:
+        reason = explain_validity(poly)
+        if "[" in reason:
+            name, at = reason.split("[", 1)
+            coords = at.rstrip("]").split()
+            reason = f"{name.strip().lower()} at ({', '.join(f'{float(c):.6g}' for c in coords)})"
+        ctx.fail(path, f"not a simple {what}: {reason}")
+    if poly.area <= 0.0:
+        ctx.fail(path, f"{what} has zero area")
+    return poly
+
+
+def _obstacle(ctx: _Ctx, item: Any, i: int) -> Obstacle:
+    path: list[Any] = ["obstacles", i]
+    line = ctx.line(path)
+    if not isinstance(item, dict) or len(item) != 1:
+        if isinstance(item, dict) and len(item) > 1:
+            ctx.fail(
+                path,
+                f"expected exactly one of {', '.join(OBSTACLE_KINDS)} per item, got {', '.join(map(str, item))}",
+            )
+        ctx.fail(
+            path, f"expected a mapping with one key ({', '.join(OBSTACLE_KINDS)}), got {_describe(item)}"
+        )
+    kind, spec = next(iter(item.items()))
+    if kind not in OBSTACLE_KINDS:
+        ctx.fail(
+            [*path, str(kind)],
+            f"unknown obstacle kind{suggest(str(kind), OBSTACLE_KINDS)}; valid kinds: {', '.join(OBSTACLE_KINDS)}",
+            key=True,
+        )
+    path.append(kind)
+    if kind == "polygon":
+        poly = orient(_polygon(ctx, spec, path), 1.0)
+        return Obstacle("polygon", {"points": [list(c) for c in poly.exterior.coords[:-1]]}, poly, line)
+    if kind == "circle":
+        _mapping(ctx, spec, path, CIRCLE_KEYS, CIRCLE_KEYS, "a mapping {center: [x, y], radius: r}")
+        c = _point(ctx, spec["center"], [*path, "center"])
+        r = _number(ctx, spec["radius"], [*path, "radius"])
+        if r <= 0:
+            ctx.fail([*path, "radius"], f"must be > 0, got {r:g}")
+        q = ctx.settings.circle_quad_segs
+        # polygon circumscribing the circle (its edges' midpoints lie on the circle): conservative
+        geom = Point(c).buffer(r / math.cos(math.pi / (4 * q)), quad_segs=q)
+        return Obstacle("circle", {"center": c, "radius": r}, geom, line)
+    _mapping(
+        ctx, spec, path, BOX_KEYS, ("center", "size"), "a mapping {center: [x, y], size: [w, h], yaw: rad}"
+    )
+    c = _point(ctx, spec["center"], [*path, "center"])
+    w, h = _numbers(ctx, spec["size"], [*path, "size"], (2,), "a size [w, h]")
+    if w <= 0 or h <= 0:
+        ctx.fail([*path, "size"], f"width and height must be > 0, got [{w:g}, {h:g}]")
+    yaw = _number(ctx, spec["yaw"], [*path, "yaw"]) if "yaw" in spec else 0.0
+    geom = affinity.rotate(
+        box(c[0] - w / 2, c[1] - h / 2, c[0] + w / 2, c[1] + h / 2), yaw, origin=c, use_radians=True
+    )
+    return Obstacle("box", {"center": c, "size": (w, h), "yaw": yaw}, orient(geom, 1.0), line)
+
+
+def _compose(text: str, file: str) -> tuple[yaml.Node | None, Any]:
+    try:
+        loader = yaml.SafeLoader(text)
+        try:
+            node = loader.get_single_node()
+            data = loader.construct_document(node) if node is not None else None
+        finally:
+            loader.dispose()
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        line = f":{mark.line + 1}" if mark is not None else ""
+        problem = exc.problem or exc.context or "syntax error"
+        raise InvalidInput(f"{file}{line}: not valid YAML: {problem}") from None
+    except yaml.YAMLError as exc:
+        raise InvalidInput(
+            f"{file}: not valid YAML: {str(exc).splitlines()[0] if str(exc) else 'error'}"
+        ) from None
+    except RecursionError:
+        raise InvalidInput(f"{file}: not valid YAML: nested too deeply") from None
+    except Exception as exc:
+        # PyYAML's constructors raise plain exceptions: a date 2001-02-30 (ValueError), "!!float ''" (IndexError)
+        detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise InvalidInput(f"{file}: not valid YAML: {detail}") from None
+    _refuse_duplicate_keys(node, file)
+    return node, data
+
+
+def _refuse_duplicate_keys(root: yaml.Node | None, file: str) -> None:
+    """yaml.safe_load silently keeps the last of two equal keys; a map with one is refused instead."""
+    stack = [root] if root is not None else []
+    seen_nodes: set[int] = set()
+    while stack:
+        node = stack.pop()
+        if id(node) in seen_nodes:
+            continue
+        seen_nodes.add(id(node))
+        if isinstance(node, yaml.MappingNode):
+            keys: set[str] = set()
+            for k, v in node.value:
+                if isinstance(k, yaml.ScalarNode):
+                    if k.value in keys and k.value != "<<":
+                        raise InvalidInput(f"{file}:{k.start_mark.line + 1}: {k.value}: duplicate key")
+                    keys.add(k.value)
+                stack.extend((k, v))
+        elif isinstance(node, yaml.SequenceNode):
+            stack.extend(node.value)
+
+
+def parse_map(
+    text: str,
+    file: str = "<map>",
+    clearance: float | None = None,
+    *,
+    settings: WorldSettings | None = None,
+    robot: str | os.PathLike[str] | None = None,
+) -> World:
+    """Validate map ``text`` (YAML) into a World; ``file`` names it in messages (and its stem is the
+    default name). ``clearance`` defaults to ``configs/planning.yaml`` clearance_m."""
+    settings = settings or load_world_settings()
+    if clearance is None:
+        clearance = planning_clearance()
+    if not text.strip():
+        raise InvalidInput(f"{file}: empty file, expected a YAML map")
+    node, data = _compose(text, file)
+    ctx = _Ctx(file, node, settings)
+    if data is None:
+        raise InvalidInput(f"{file}: empty map (no keys), expected at least {', '.join(REQUIRED_KEYS)}")
+    if not isinstance(data, dict):
+        ln = ctx.line([])
+        raise InvalidInput(
+            f"{file}{f':{ln}' if ln else ''}: expected a mapping with keys {', '.join(REQUIRED_KEYS)}, got {_describe(data)}"
+        )
+    _mapping(ctx, data, [], TOP_KEYS, (), "a mapping")
+    for k in REQUIRED_KEYS:
+        if k not in data:
+            ctx.fail([k], "missing required key", line=False)
+
+    name = data.get("name", Path(file).stem)
+    if not isinstance(name, str) or not name.strip():
+        ctx.fail(["name"], f"expected a non-empty string, got {_describe(name)}")
+
+    xmin, ymin, xmax, ymax = _numbers(
+        ctx, data["bounds"], ["bounds"], (4,), "bounds [xmin, ymin, xmax, ymax]"
+    )
+    if not (xmax > xmin and ymax > ymin):
+        ctx.fail(
+            ["bounds"],
+            f"degenerate: need xmin < xmax and ymin < ymax, got [{xmin:g}, {ymin:g}, {xmax:g}, {ymax:g}]",
+        )
+    bounds_poly = box(xmin, ymin, xmax, ymax)
+
+    start = _numbers(ctx, data["start"], ["start"], (3,), "start [x, y, yaw]")
+    goal_v = _numbers(ctx, data["goal"], ["goal"], (2, 3), "goal [x, y] or [x, y, heading]")
+    goal = (goal_v[0], goal_v[1])
+    goal_heading = goal_v[2] if len(goal_v) == 3 else None
+
+    tol = data.get("goal_tolerance", settings.default_goal_tolerance_m)
+    tol = _number(ctx, tol, ["goal_tolerance"])
+    if tol <= 0:
+        ctx.fail(["goal_tolerance"], f"must be > 0, got {tol:g}")
+
+    obstacles_raw = data.get("obstacles")
+    if obstacles_raw is None:
+        obstacles_raw = []
+    if not isinstance(obstacles_raw, list):
+        ctx.fail(["obstacles"], f"expected a list of obstacles, got {_describe(obstacles_raw)}")
+    obstacles = tuple(_obstacle(ctx, item, i) for i, item in enumerate(obstacles_raw))
+
+    for key, (x, y) in (("start", start[:2]), ("goal", goal)):
+        if not (xmin < x < xmax and ymin < y < ymax):
+            ctx.fail([key], f"({x:g}, {y:g}) is outside the bounds [{xmin:g}, {ymin:g}, {xmax:g}, {ymax:g}]")
+        for i, o in enumerate(obstacles):
+            d = signed_distance(o, x, y)
+            ref = f"obstacle {i} ({o.kind}{f', line {o.line}' if o.line else ''})"
+            if d <= 0:
+                ctx.fail([key], f"({x:g}, {y:g}) is inside {ref}")
+            if d < clearance:
+                ctx.fail(
+                    [key],
+                    f"({x:g}, {y:g}) is {d:.3f} m from {ref}, closer than the clearance {clearance:g} m",
+                )
+
+    extent = body_extent(robot)
+    body = body_footprint(start, extent, settings.body_margin_m)
+    what_body = f"the straight {extent.length:.2f} m body at yaw {start[2]:g} rad"
+    if not bounds_poly.contains(body):
+        ctx.fail(["start"], f"{what_body} leaves the bounds")
+    for i, o in enumerate(obstacles):
+        if body.intersects(o.geometry):
+            ctx.fail(
+                ["start"],
+                f"{what_body} collides with obstacle {i} ({o.kind}{f', line {o.line}' if o.line else ''})",
+            )
+
+    corridor = None
+    corridor_raw = data.get("corridor")
+    if corridor_raw is not None:
+        if not isinstance(corridor_raw, list) or not corridor_raw:
+            ctx.fail(
+                ["corridor"], f"expected a non-empty list of convex polygons, got {_describe(corridor_raw)}"
+            )
+        polys = []
+        for j, item in enumerate(corridor_raw):
+            poly = orient(_polygon(ctx, item, ["corridor", j], "corridor polygon"), 1.0)
+            hull = poly.convex_hull
+            if hull.area - poly.area > 1e-9 * max(1.0, hull.area):
+                ctx.fail(["corridor", j], "corridor polygon is not convex")
+            for i, o in enumerate(obstacles):
+                overlap = poly.intersection(o.geometry).area
+                if overlap > 1e-9:
+                    ctx.fail(["corridor", j], f"overlaps obstacle {i} ({o.kind}) by {overlap:.3g} m^2")
+            polys.append(poly)
+        for key, (x, y) in (("start", start[:2]), ("goal", goal)):
+            if not any(p.buffer(1e-9).contains(Point(x, y)) for p in polys):
+                ctx.fail(["corridor"], f"{key} ({x:g}, {y:g}) is not inside any corridor polygon")
+        corridor = tuple(np.asarray(p.exterior.coords[:-1], dtype=float) for p in polys)
+
+    return World(
+        name=name,
+        file=file,
+        bounds=(xmin, ymin, xmax, ymax),
+        start=(start[0], start[1], start[2]),
+        goal=goal,
+        goal_tolerance=tol,
+        obstacles=obstacles,
+        goal_heading=goal_heading,
+        corridor=corridor,
+    )
+
+
+def read_map_text(path: str | os.PathLike[str]) -> str:
+    """The map file's text; missing, unreadable, binary or non-UTF-8 files are refused (InvalidInput)."""
+    p = Path(path)
+    try:
+        raw = p.read_bytes()
+    except FileNotFoundError:
+        raise InvalidInput(f"{p}: map file not found") from None
+    except IsADirectoryError:
+        raise InvalidInput(f"{p}: is a directory, expected a YAML map file") from None
+    except OSError as exc:
+        raise InvalidInput(f"{p}: cannot read: {exc.strerror}") from None
+    return decode_map_bytes(raw, str(p))
+
+
+def decode_map_bytes(raw: bytes, file: str = "<map>") -> str:
+    """Text of a map file's bytes; binary data (NUL or control characters) and non-UTF-8 are refused."""
+    if b"\x00" in raw:
+        raise InvalidInput(f"{file}: binary data, expected a YAML map file")
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise InvalidInput(f"{file}: not UTF-8 text, expected a YAML map file") from None
+    if any(ord(ch) < 32 and ch not in "\t\n\r" for ch in text):
+        raise InvalidInput(f"{file}: binary data (control characters), expected a YAML map file")
+    return text
+
+
+def load_map(
+    path: str | os.PathLike[str],
+    clearance: float | None = None,
+    *,
+    settings: WorldSettings | None = None,
+    robot: str | os.PathLike[str] | None = None,
+) -> World:
+    """Load and validate the map file ``path`` (see the module docstring). Raises InvalidInput."""
+    return parse_map(read_map_text(path), str(path), clearance, settings=settings, robot=robot)
+
+
+def summary(world: World, clearance_m: float | None = None) -> str:
+    """A few lines describing a loaded map (for ``cobra check-map``)."""
+    xmin, ymin, xmax, ymax = world.bounds
+    kinds = {k: sum(o.kind == k for o in world.obstacles) for k in OBSTACLE_KINDS}
+    by_kind = ", ".join(f"{k} {n}" for k, n in kinds.items() if n)
+    area = (xmax - xmin) * (ymax - ymin)
+
+    def clr(x: float, y: float) -> str:
+        c = clearance(world, x, y)
+        return "no obstacles" if math.isinf(c) else f"clearance {c:.3f} m"
+
+    sx, sy, syaw = world.start
+    gx, gy = world.goal
+    gh = f", heading {world.goal_heading:g} rad" if world.goal_heading is not None else ""
+    lines = [
+        f"{world.file}: {world.name}: ok",
+        f"  bounds     [{xmin:g}, {ymin:g}, {xmax:g}, {ymax:g}] ({xmax - xmin:g} x {ymax - ymin:g} m)",
+        f"  obstacles  {len(world.obstacles)}{f' ({by_kind})' if by_kind else ''}",
+        f"  free area  {free_area(world):.2f} of {area:.2f} m^2",
+        f"  start      ({sx:g}, {sy:g}), yaw {syaw:g} rad, {clr(sx, sy)}",
+        f"  goal       ({gx:g}, {gy:g}){gh}, {clr(gx, gy)}, tolerance {world.goal_tolerance:g} m",
+        f"  distance   {math.hypot(gx - sx, gy - sy):.3f} m start -> goal (straight line)",
+    ]
+    if clearance_m is not None:
+        lines.append(f"  planning clearance {clearance_m:g} m")
+    if world.corridor is not None:
+        lines.append(f"  corridor   {len(world.corridor)} prescribed polygons")
+    return "\n".join(lines)
+
+
+__all__ = [
+    "BodyExtent",
+    "WorldSettings",
+    "body_extent",
+    "body_footprint",
+    "clearance",
+    "decode_map_bytes",
+    "free_area",
+    "load_map",
+    "load_world_settings",
+    "parse_map",
+    "planning_clearance",
+    "read_map_text",
+    "signed_distance",
+    "summary",
+]

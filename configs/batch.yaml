@@ -1,0 +1,12 @@
+# Batch evaluation (cobra_cli/batch, `cobra batch`): each map is one `cobra plan` in its own subprocess.
+# Concurrent jobs with the local executor; 0 = os.cpu_count().
+workers: 0
+# Wall-clock limit per map (the whole `cobra plan` subprocess, interpreter start included), s. A map that
+# exceeds it is killed (its whole process group) and reported as a row with status "timeout".
+timeout_s: 900.0
+# Threads each job's numerical libraries may use (OMP/OpenBLAS/MKL): 1 so that N workers use N cores.
+threads_per_job: 1
+# Longest error message kept in results.csv, characters.
+max_error_chars: 300
+# Seconds to wait for a Dask scheduler given with --scheduler ADDRESS.
+dask_connect_timeout_s: 10.0

@@ -1,0 +1,55 @@
+# Generated map families (cobra_cli/world/generate.py, `cobra generate-map`). Every map is drawn from
+# numpy default_rng([seed, attempt]) and validated with the map loader before it is written; an invalid
+# draw (start body touching an obstacle, goal unreachable, ...) is retried with the next attempt number.
+max_attempts: 25
+# Coordinates are rounded to this many decimals in the written YAML (the rounded map is what is validated).
+decimals: 3
+# Thickness of the walls of the structured families (corridor, room-turn, gap), m.
+wall_thickness_m: 0.15
+
+# Randomly scattered discs and boxes on flat ground (the paper's setting). The robot (12 links, 1.7 m)
+# sidewinds at ~0.2 m/s sideways but crawls only ~0.01-0.03 m/s along its body, so start-goal distances are
+# modest and the start is left open enough for the body to turn.
+clutter:
+  size_m: 5.0                          # square map side (--size), m
+  start_goal_distance_m: [1.5, 3.0]    # CoM start -> goal, m
+  start_clear_radius_m: 1.0            # no obstacle within this distance of the start CoM (body half length ~0.9 m)
+  start_body_margin_m: 0.3             # ... nor within this of the straight start body
+  goal_clear_radius_m: 0.4             # no obstacle within this distance of the goal
+  boundary_margin_m: 0.3               # goal at least this far inside the bounds
+  connect_clearance_m: 0.25            # start and goal must be joined by free space of this clearance
+  levels:
+    easy:     {count: 6,  size_m: [0.10, 0.25], on_line_fraction: 0.2, min_gap_m: 0.6}
+    moderate: {count: 12, size_m: [0.10, 0.30], on_line_fraction: 0.35, min_gap_m: 0.5}
+    hard:     {count: 20, size_m: [0.12, 0.35], on_line_fraction: 0.5, min_gap_m: 0.4}
+
+# A straight walled corridor (the paper's experiment: 0.3 m wide, robot 1.7 m long); the goal lies ahead of
+# the start along the body, so the robot must crawl forward (pitch wave).
+corridor:
+  size_m: 0.0                          # corridor length (--size), m; 0 = just long enough for start, travel, goal
+  end_margin_m: 0.2                    # free length behind the tail and ahead of the goal body, m
+  connect_clearance_m: 0.1
+  levels:
+    easy:     {width_m: [0.50, 0.60], travel_m: [0.3, 0.5]}
+    moderate: {width_m: [0.35, 0.45], travel_m: [0.5, 1.0]}
+    hard:     {width_m: [0.30, 0.32], travel_m: [1.0, 1.5]}
+
+# A corridor opening into a square room large enough to turn the body, and a second corridor leaving the
+# room at 90 degrees; the goal is in the second corridor's mouth.
+room_turn:
+  size_m: 0.0                          # room side (--size), m; 0 = drawn from the level's room_m
+  connect_clearance_m: 0.1
+  levels:
+    easy:     {width_m: [0.55, 0.65], room_m: [2.6, 3.0], approach_m: [0.0, 0.1], goal_depth_m: [0.0, 0.05]}
+    moderate: {width_m: [0.45, 0.55], room_m: [2.3, 2.7], approach_m: [0.0, 0.3], goal_depth_m: [0.0, 0.2]}
+    hard:     {width_m: [0.35, 0.45], room_m: [2.1, 2.3], approach_m: [0.3, 0.6], goal_depth_m: [0.2, 0.5]}
+
+# A wall across the field with one gap; the start body lies parallel to the wall so that it can sidewind
+# through a gap a little longer than the body (gap width = body length + extra).
+gap:
+  size_m: 5.0                          # square map side (--size), m
+  connect_clearance_m: 0.1
+  levels:
+    easy:     {gap_extra_m: [0.7, 0.9], approach_m: [0.6, 0.8], beyond_m: [0.5, 0.7], offset_m: [0.0, 0.1]}
+    moderate: {gap_extra_m: [0.45, 0.6], approach_m: [0.6, 1.0], beyond_m: [0.6, 1.0], offset_m: [0.0, 0.2]}
+    hard:     {gap_extra_m: [0.3, 0.4], approach_m: [0.8, 1.2], beyond_m: [0.8, 1.2], offset_m: [0.1, 0.3]}

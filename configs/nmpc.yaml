@@ -1,0 +1,47 @@
+# NMPC over CPG parameters (paper section "Nonlinear Model Predictive Control") and its closed loop.
+# shared/NOTES.md: the paper's 0.1 s horizon fails closed loop (CPG lag); about one gait cycle works.
+horizon_steps: 20            # N prediction steps
+step_s: 0.1                  # NMPC step; the CPG is discretised exactly over it (piecewise-constant inputs)
+update_s: 0.5                # re-solve period in closed loop (receding horizon)
+# Formulation: "lifted" = the paper's decision vector (gait numbers + P_com,1..N and heading with the
+# motion model as equality constraints); "condensed" = the CoM eliminated by forward substitution.
+formulation: lifted
+# Solver: ipopt (default) or sqpmethod (qrqp QP solver, structured/faster option).
+solver: ipopt
+ipopt_hessian: limited-memory   # exact | limited-memory
+max_iter: 60
+tolerance: 1.0e-4
+# Gait numbers chosen by the optimiser, mapped to the full CPG vectors (a 11, omega 11, phi 10):
+# [pitch amplitude rad, yaw amplitude rad, phase per joint rad, yaw-wave offset rad, frequency Hz]
+gait_lower: [0.0, 0.0, -1.5, -3.1416, 0.3]
+gait_upper: [0.8, 0.9, 1.5, 3.1416, 0.6]
+# Cost: sum_i w_track ||P_com,i - P_des||^2 + w_reg ||g - g_prev||^2_S (S scales each gait number)
+#       + w_yaw_amp * A_yaw^2 (a narrow footprint is preferred when it costs nothing).
+w_track: 1.0
+w_terminal: 4.0              # extra weight on the last step
+w_reg: 0.02
+w_yaw_amp: 0.01
+lookahead_m: 1.0             # P_des: point this far along the nominal path ahead of the CoM's projection
+corridor_margin_m: 0.02      # box kept this far inside the polygon (the optimiser checks 0.1 s samples)
+# Multi-start: warm start from the previous solution, plus these presets (gait numbers) on the first
+# solve, after a failure, and every `multistart_every` solves (0 = never again after the first).
+multistart_every: 4
+presets:
+  sidewind-left: [0.35, 0.7, 0.7, 1.5708, 0.5]
+  sidewind-right: [0.35, 0.7, 0.7, -1.5708, 0.5]
+  forward: [0.8, 0.0, 0.4, 0.0, 0.5]
+  backward: [0.8, 0.0, -0.4, 0.0, 0.5]
+  roll: [0.3, 0.3, 0.0, 1.5708, 0.5]
+hold: [0.0, 0.0, 0.0, 0.0, 0.5]     # safe hold gait (no motion) used if no good parameters exist yet
+# Closed loop
+time_limit_s: 60.0
+max_failures: 5              # consecutive solver failures before the run stops with status failed
+plant_rate_hz: 200.0
+model:
+  contact_epsilon_m: 0.015
+  contact_smoothing_m: 0.003
+  softmin_m: 0.003
+  ground_weight_m: 0.01
+  plane_regularisation: 1.0e-3
+  wls_damping: 1.0e-4
+  box_smoothing_m: 0.01

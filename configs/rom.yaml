@@ -1,0 +1,15 @@
+# Reduced-order model (paper eqs. 2-7) and kinematic motion model (eq. 9), cobra_cli/robot/{rom,motion}.py.
+epsilon_m: 0.015                 # [paper] eq. (7): a link is in contact within epsilon of the box base
+# Smooth forms for the optimiser (the plant uses the exact eq. 6 max and eq. 7 threshold):
+smooth_contact_width_m: 0.003    # sigmoid width of the smooth contact weight (NOTES prototype: 3 mm)
+softmin_temperature_m: 0.003     # softmin temperature for the lowest link height
+smooth_max_temperature_m: 0.01   # log-sum-exp temperature of the smooth box extent (over-approximates)
+# No-slip least squares (eq. 9, planar form). The damping keeps one or zero contacts finite (hold):
+damping_translation: 1.0e-6      # added to sum(w) (dimensionless weight units)
+damping_rotation_m2: 1.0e-4      # added to sum(w |r|^2), m^2: one contact -> no spurious spin
+# Ground-plane rule (motion.py): the body rests on the supporting facet of its lower convex hull
+# under the CoM (single link, pair or triple). A candidate facet is accepted if no link lies more
+# than this below it (absorbs round-off and near-planar bodies) and the CoM's ground projection lies
+# within support_margin_m of the facet (the capsules' width makes a thin support stable).
+support_tolerance_m: 0.001
+support_margin_m: 0.035

@@ -1,0 +1,230 @@
+"""Batch evaluation (cobra_cli.batch, `cobra batch`).
+
+The runner tests use a stand-in plan program (tests/batch/fake_plan.py) to make jobs sleep, crash or
+report gait metrics on demand; the executor tests run the real `cobra plan` on small generated maps.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from cobra_cli.batch.evaluate import plan_args, plan_option_names, run_batch
+from cobra_cli.batch.results import deterministic_columns, read_results
+from cobra_cli.batch.runner import COLUMNS, expand_maps, row_from_plan
+from cobra_cli.batch.summary import summarize
+from cobra_cli.errors import InvalidInput
+from cobra_cli.world.generate import generate_map
+
+FAKE = (sys.executable, str(Path(__file__).with_name("fake_plan.py")))
+
+
+def _fake_maps(folder: Path, names: list[str]) -> Path:
+    folder.mkdir(parents=True, exist_ok=True)
+    for n in names:
+        (folder / f"{n}.yaml").write_text(f"name: {n}\nbounds: [0, 0, 1, 1]\n")
+    return folder
+
+
+def _cobra(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "cobra_cli", *args], capture_output=True, text=True, cwd=cwd, timeout=600
+    )
+
+
+# ------------------------------------------------------------------------------------------------------
+# input expansion
+
+
+def test_expand_maps_globs_directories_and_duplicates(tmp_path):
+    _fake_maps(tmp_path / "a", ["x-s0001", "x-s0002"])
+    _fake_maps(tmp_path / "b", ["x-s0001"])
+    got = expand_maps(
+        [str(tmp_path / "a" / "*.yaml"), str(tmp_path / "a"), str(tmp_path / "b" / "x-s0001.yaml")]
+    )
+    assert [p.parent.name + "/" + p.name for p in got] == [
+        "a/x-s0001.yaml",
+        "b/x-s0001.yaml",
+        "a/x-s0002.yaml",
+    ]
+    with pytest.raises(InvalidInput, match="no map file matched"):
+        expand_maps([str(tmp_path / "*.nothing")])
+    with pytest.raises(InvalidInput, match="not found"):
+        expand_maps([str(tmp_path / "missing.yaml")])
+
+
+def test_batch_command_exit_2_when_no_map_matches(tmp_path):
+    r = _cobra("batch", str(tmp_path / "none-*.yaml"), "--out", str(tmp_path / "out"))
+    assert r.returncode == 2
+    assert r.stderr.strip().splitlines() == [f"error: {tmp_path / 'none-*.yaml'}: no map file matched"]
+    assert not (tmp_path / "out").exists()
+
+
+# ------------------------------------------------------------------------------------------------------
+# rows from jobs that crash, time out, are refused or report metrics
+
+
+def test_crash_timeout_and_refusal_become_rows(tmp_path):
+    maps = _fake_maps(
+        tmp_path / "maps", ["a-sleep", "b-abort", "c-refuse", "d-gait-ok", "e-gait-bad", "f-plain"]
+    )
+    res = run_batch([str(maps)], tmp_path / "out", workers=2, timeout_s=3.0, progress=False, program=FAKE)
+    rows = {r.map: r for r in res.rows}
+    assert [r.map for r in res.rows] == sorted(rows)
+    assert rows["a-sleep"].status == "timeout" and "timed out after 3 s" in rows["a-sleep"].error
+    assert rows["a-sleep"].wall_s < 30
+    assert rows["b-abort"].status == "error" and "signal" in rows["b-abort"].error
+    assert rows["c-refuse"].status == "invalid" and rows["c-refuse"].error.endswith("bounds: degenerate")
+    ok, bad = rows["d-gait-ok"], rows["e-gait-bad"]
+    assert (ok.status, ok.reached, ok.error) == ("reached", True, "")
+    assert (ok.final_distance_m, ok.traverse_time_s, ok.plan_wall_s, ok.nmpc_solve_ms_median) == (
+        0.1,
+        8.0,
+        3.0,
+        12.5,
+    )
+    assert (bad.status, bad.reached, bad.error) == ("failed", False, "gait: goal not reached")
+    plain = rows["f-plain"]  # before the gait stage: no metrics, plan time = the stages' timings
+    assert (plain.status, plain.reached, plain.final_distance_m, plain.plan_wall_s) == (
+        "corridor",
+        None,
+        None,
+        0.75,
+    )
+
+    csv_rows = read_results(res.results_csv)
+    assert list(csv_rows[0]) == list(COLUMNS)
+    by_map = {r["map"]: r for r in csv_rows}
+    assert by_map["f-plain"]["reached"] == "" and by_map["f-plain"]["final_distance_m"] == ""
+    assert by_map["d-gait-ok"]["reached"] == "true" and by_map["e-gait-bad"]["reached"] == "false"
+    summary = json.loads(res.summary_json.read_text())
+    assert summary["maps"] == 6 and summary["successes"] == 1
+    assert summary["counts"] == {
+        "corridor": 1,
+        "error": 1,
+        "failed": 1,
+        "invalid": 1,
+        "reached": 1,
+        "timeout": 1,
+    }
+    assert summary["success_rate"] == pytest.approx(1 / 6)
+    assert res.figure.stat().st_size > 0
+
+
+def test_success_follows_the_requested_stage():
+    rows = [
+        row_from_plan(f"clutter-moderate-s000{i}", {"status": s})
+        for i, s in enumerate(["corridor", "path", "no_path"])
+    ]
+    assert summarize(rows, "corridor")["success_rate"] == pytest.approx(1 / 3)
+    assert summarize(rows, None)["success_rate"] == 0.0  # the full pipeline succeeds only with "reached"
+    assert list(summarize(rows, "path")["by_family"]) == ["clutter-moderate"]
+
+
+def test_plan_args_refuse_options_plan_does_not_have():
+    known = plan_option_names()
+    assert "--out" in known
+    with pytest.raises(InvalidInput, match="has no option --no-such-option"):
+        plan_args({"--no-such-option": 1})
+    assert plan_args({"--seed": None}, check=False) == ()
+
+
+# ------------------------------------------------------------------------------------------------------
+# the real pipeline on small generated maps: identical results on every executor
+
+UNTIL = "path"
+
+
+@pytest.fixture(scope="module")
+def small_maps(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("maps")
+    for kind, seed in (("clutter", 1), ("corridor", 2), ("gap", 3)):
+        gm = generate_map(kind, seed)
+        (folder / f"{gm.name}.yaml").write_text(gm.text)
+    (folder / "broken.yaml").write_text("bounds: [0, 0, 1]\nstart: [0.5, 0.5, 0]\ngoal: [0.6, 0.6]\n")
+    return folder
+
+
+def _run_cli(maps: Path, out: Path, *extra: str) -> list[dict[str, str]]:
+    r = _cobra("batch", str(maps / "*.yaml"), "--out", str(out), "--until", UNTIL, *extra)
+    assert r.returncode == 0, r.stderr
+    assert "4 maps" in r.stdout
+    return read_results(out / "results.csv")
+
+
+def test_workers_1_2_and_dask_give_identical_results(small_maps, tmp_path):
+    from dask.distributed import Client, LocalCluster
+
+    one = _run_cli(small_maps, tmp_path / "w1", "--workers", "1")
+    two = _run_cli(small_maps, tmp_path / "w2", "--workers", "2")
+    with (
+        LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) as cluster,
+        Client(cluster) as client,
+    ):
+        res = run_batch(
+            [str(small_maps / "*.yaml")],
+            tmp_path / "dask",
+            scheduler=client,
+            args=plan_args({"--until": UNTIL}),
+            until=UNTIL,
+            progress=False,
+        )
+    dask = read_results(res.results_csv)
+    assert deterministic_columns(one) == deterministic_columns(two) == deterministic_columns(dask)
+    by_map = {r["map"]: r for r in one}
+    assert sorted(by_map) == [
+        "broken",
+        "clutter-moderate-s0001",
+        "corridor-moderate-s0002",
+        "gap-moderate-s0003",
+    ]
+    broken = by_map["broken"]
+    assert broken["status"] == "invalid" and "bounds" in broken["error"]
+    for name in ("clutter-moderate-s0001", "corridor-moderate-s0002", "gap-moderate-s0003"):
+        assert by_map[name]["status"] == UNTIL, by_map[name]
+        assert by_map[name]["error"] == ""
+        assert float(by_map[name]["plan_wall_s"]) > 0
+        assert (tmp_path / "w1" / "runs" / name / "plan.json").is_file()
+    summary = json.loads((tmp_path / "w2" / "summary.json").read_text())
+    assert summary["counts"] == {"invalid": 1, UNTIL: 3}
+    assert summary["success_rate"] == pytest.approx(0.75)
+    assert set(summary["by_family"]) == {"broken", "clutter-moderate", "corridor-moderate", "gap-moderate"}
+    assert (tmp_path / "w2" / "batch.png").stat().st_size > 0
+
+
+def test_dask_scheduler_address_from_the_command_line(small_maps, tmp_path):
+    from dask.distributed import LocalCluster
+
+    with LocalCluster(
+        n_workers=1, threads_per_worker=1, processes=False, protocol="tcp", dashboard_address=None
+    ) as cluster:
+        from typer.testing import CliRunner
+
+        from cobra_cli.cli import app
+
+        out = tmp_path / "addr"
+        r = CliRunner().invoke(
+            app,
+            ["batch", str(small_maps / "gap-*.yaml"), "--out", str(out), "--until", UNTIL]
+            + ["--scheduler", cluster.scheduler_address],
+        )
+    assert r.exit_code == 0, r.output
+    rows = read_results(out / "results.csv")
+    assert [(row["map"], row["status"]) for row in rows] == [("gap-moderate-s0003", UNTIL)]
+    assert json.loads((out / "summary.json").read_text())["batch"]["executor"].startswith("dask:tcp://")
+
+
+def test_unreachable_scheduler_is_invalid_input(small_maps, tmp_path):
+    cfg = tmp_path / "batch.yaml"
+    cfg.write_text("dask_connect_timeout_s: 1.0\n")
+    r = _cobra(
+        "batch", str(small_maps / "gap-*.yaml"), "--out", str(tmp_path / "o"), "--config", str(cfg),
+        "--scheduler", "tcp://127.0.0.1:9",
+    )  # fmt: skip
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: --scheduler: cannot connect"), lines

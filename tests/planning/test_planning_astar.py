@@ -1,0 +1,194 @@
+"""Grid A* (cobra_cli/planning/astar.py) and the exact free-space tests it relies on."""
+
+from __future__ import annotations
+
+import heapq
+import math
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cobra_cli.planning.astar import band_astar, grid_astar, occupancy_grid, plan_astar
+from cobra_cli.planning.geometry import FreeSpace, ObstacleSet, path_length, shortcut
+from cobra_cli.planning.pipeline import find_path
+from cobra_cli.planning.settings import PlanningSettings
+from cobra_cli.world.mapfile import load_map, parse_map
+
+MAPS = sorted((Path(__file__).resolve().parents[2] / "maps").glob("*.yaml"))
+ST = PlanningSettings()
+
+
+def _dijkstra_cost(occ: np.ndarray, s: tuple[int, int], g: tuple[int, int]) -> float:
+    """Reference: plain 8-connected Dijkstra in Python."""
+    H, W = occ.shape
+    dist = {s: 0.0}
+    pq = [(0.0, s)]
+    while pq:
+        d, u = heapq.heappop(pq)
+        if u == g:
+            return d
+        if d > dist[u]:
+            continue
+        for a in (-1, 0, 1):
+            for b in (-1, 0, 1):
+                if a == b == 0:
+                    continue
+                v = (u[0] + a, u[1] + b)
+                if 0 <= v[0] < H and 0 <= v[1] < W and not occ[v]:
+                    nd = d + (math.sqrt(2) if a and b else 1.0)
+                    if nd < dist.get(v, math.inf):
+                        dist[v] = nd
+                        heapq.heappush(pq, (nd, v))
+    return math.inf
+
+
+def _cost(cells: np.ndarray) -> float:
+    return float(np.hypot(*np.diff(cells, axis=0).T).sum())
+
+
+def _check_cells(occ: np.ndarray, cells: np.ndarray, s, g) -> None:
+    assert tuple(cells[0]) == s and tuple(cells[-1]) == g
+    assert not occ[cells[:, 0], cells[:, 1]].any()
+    steps = np.abs(np.diff(cells, axis=0))
+    assert steps.max() == 1 and (steps.sum(axis=1) >= 1).all()
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_grid_astar_is_optimal(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    occ = rng.random((40, 50)) < 0.3
+    s, g = (0, 0), (39, 49)
+    occ[s] = occ[g] = False
+    ref = _dijkstra_cost(occ, s, g)
+    cells = grid_astar(occ, s, g)
+    if math.isinf(ref):
+        assert cells is None
+        return
+    _check_cells(occ, cells, s, g)
+    assert _cost(cells) == pytest.approx(ref, abs=1e-9)
+    band = band_astar(occ, s, g, 4, 2)  # two-level: valid, never better than optimal
+    _check_cells(occ, band, s, g)
+    assert _cost(band) >= ref - 1e-9
+
+
+def test_band_astar_matches_exact_in_open_clutter() -> None:
+    rng = np.random.default_rng(0)
+    n = 200
+    X, Y = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    occ = np.zeros((n, n), bool)
+    for _ in range(15):
+        c = rng.uniform(20, 180, 2)
+        occ |= (X - c[0]) ** 2 + (Y - c[1]) ** 2 < rng.uniform(5, 15) ** 2
+    s, g = (2, 2), (197, 197)
+    occ[s] = occ[g] = False
+    exact = grid_astar(occ, s, g)
+    band = band_astar(occ, s, g, 4, 2)
+    _check_cells(occ, band, s, g)
+    assert _cost(band) <= 1.01 * _cost(exact)
+
+
+def test_unreachable_goal_gives_none() -> None:
+    occ = np.zeros((30, 30), bool)
+    occ[15, :] = True
+    assert grid_astar(occ, (0, 0), (29, 29)) is None
+    assert band_astar(occ, (0, 0), (29, 29), 4, 2) is None
+
+
+def test_occupancy_grid_is_conservative() -> None:
+    w = load_map(MAPS[[p.stem for p in MAPS].index("scattered")])
+    free = FreeSpace.from_world(w, ST.clearance_m)
+    grid = occupancy_grid(free, 0.05)
+    H, W = grid.occ.shape
+    ij = np.argwhere(~grid.occ)
+    centers = grid.center(ij)
+    d = free.obstacles.distance_points(centers)
+    assert d.min() >= ST.clearance_m + 0.5 * math.sqrt(2) * 0.05 - 1e-9
+    xmin, ymin, xmax, ymax = free.inner_bounds()
+    assert centers[:, 0].min() >= xmin and centers[:, 1].max() <= ymax
+    # and not absurdly conservative: the cells well away from obstacles are free
+    blocked = grid.center(np.argwhere(grid.occ))
+    db = free.obstacles.distance_points(blocked)
+    inside = (blocked[:, 0] > xmin) & (blocked[:, 0] < xmax) & (blocked[:, 1] > ymin) & (blocked[:, 1] < ymax)
+    assert db[inside].max() <= ST.clearance_m + 0.5 * math.sqrt(2) * 0.05 + 1e-9
+
+
+@pytest.mark.parametrize("map_path", MAPS, ids=[p.stem for p in MAPS])
+@pytest.mark.parametrize("coarse", [0, 4])
+def test_plan_astar_on_bundled_maps(map_path: Path, coarse: int) -> None:
+    w = load_map(map_path)
+    st = replace(ST, astar_coarse_factor=coarse)
+    path = find_path(w, st)
+    assert path is not None
+    assert np.allclose(path[0], w.start[:2]) and np.allclose(path[-1], w.goal)
+    free = FreeSpace.from_world(w, st.clearance_m)
+    assert free.path_valid(path)
+    obs = ObstacleSet.from_world(w)
+    for a, b in zip(path[:-1], path[1:], strict=True):
+        assert obs.distance_segment(a, b) >= st.clearance_m * (1 - 1e-9)
+    assert path_length(path) >= math.dist(w.start[:2], w.goal) - 1e-12
+
+
+def test_astar_goes_around_a_wall() -> None:
+    w = parse_map(
+        """
+bounds: [-3, -3, 3, 3]
+start: [0.0, -1.5, 0.0]
+goal: [0.0, 1.5]
+obstacles:
+  - box: {center: [0.4, 0.0], size: [4.0, 0.2]}
+""",
+        "wall.yaml",
+    )
+    path = find_path(w, ST)
+    assert path is not None and len(path) >= 3
+    # around the left end of the wall (x = -1.6) with the clearance
+    assert path[:, 0].min() <= -1.6 - ST.clearance_m + 1e-6
+    assert FreeSpace.from_world(w, ST.clearance_m).path_valid(path)
+    # near-optimal: the taut string around the wall corner
+    corner = np.array([-1.6 - ST.clearance_m, 0.0])
+    taut = math.dist(w.start[:2], corner) + math.dist(corner, w.goal)
+    assert path_length(path) <= taut * 1.01
+
+
+def test_no_path_when_walled_off() -> None:
+    w = parse_map(
+        """
+bounds: [-3, -3, 3, 3]
+start: [0.0, -1.5, 0.0]
+goal: [0.0, 1.5]
+obstacles:
+  - box: {center: [0.0, 0.0], size: [6.0, 0.2]}
+""",
+        "walled.yaml",
+    )
+    assert find_path(w, ST) is None
+
+
+def test_gap_narrower_than_clearance_is_closed() -> None:
+    # a 0.15 m gap: the CoM needs 2 x 0.10 m, so there is no path
+    w = parse_map(
+        """
+bounds: [-3, -3, 3, 3]
+start: [0.0, -1.5, 0.0]
+goal: [0.0, 1.5]
+obstacles:
+  - box: {center: [-1.575, 0.0], size: [3.0, 0.2]}
+  - box: {center: [1.575, 0.0], size: [3.0, 0.2]}
+""",
+        "gap.yaml",
+    )
+    assert find_path(w, ST) is None
+
+
+def test_shortcut_keeps_validity() -> None:
+    free = FreeSpace(ObstacleSet.from_obstacles([]), (-1.0, -1.0, 1.0, 1.0), 0.1, 0.1)
+    zig = np.array([[-0.5, -0.5], [-0.4, 0.3], [0.0, -0.2], [0.5, 0.5]])
+    out = shortcut(zig, free)
+    assert len(out) == 2 and np.allclose(out[[0, -1]], zig[[0, -1]])
+
+
+def test_plan_astar_rejects_invalid_endpoints() -> None:
+    free = FreeSpace(ObstacleSet.from_obstacles([]), (-1.0, -1.0, 1.0, 1.0), 0.1, 0.1)
+    assert plan_astar(free, np.array([0.95, 0.0]), np.array([0.0, 0.0]), 0.02) is None

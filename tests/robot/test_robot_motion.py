@@ -1,0 +1,129 @@
+"""Eq. (9) motion model: the generic core, the ground rule, the plant and the predictions."""
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from cobra_cli.robot.description import load_description
+from cobra_cli.robot.gaits import load_gaits
+from cobra_cli.robot.kinematics import straight_base_state
+from cobra_cli.robot.motion import MotionModel, planar_twist, planar_twist_about
+from cobra_cli.robot.rom import load_rom_settings
+
+
+@pytest.fixture(scope="module")
+def desc():
+    return load_description()
+
+
+@pytest.fixture(scope="module")
+def model(desc):
+    return MotionModel(desc, load_rom_settings())
+
+
+@pytest.fixture(scope="module")
+def gaits(desc):
+    return load_gaits(desc=desc)
+
+
+def test_twist_recovers_rigid_motion_numpy_and_casadi():
+    rng = np.random.default_rng(0)
+    P = rng.uniform(-1, 1, (3, 12))
+    v, wz = np.array([0.3, -0.2]), 0.7
+    # link velocities of a rigid planar motion about the head, as q' would have to cancel
+    rel = P[:2] - P[:2, :1]
+    Vrig = np.vstack([v[0] - wz * rel[1], v[1] + wz * rel[0], np.zeros(12)])
+    w = (rng.uniform(size=12) > 0.4).astype(float)
+    tw = planar_twist(P, -Vrig, w, 0.0, 0.0)
+    assert np.allclose(tw, [v[0], v[1], wz], atol=1e-9)
+    Ps, Vs, ws = ca.SX.sym("P", 3, 12), ca.SX.sym("V", 3, 12), ca.SX.sym("w", 1, 12)
+    f = ca.Function("f", [Ps, Vs, ws], [planar_twist(Ps, Vs, ws, 0.0, 0.0)])
+    assert np.allclose(np.asarray(f(P, -Vrig, w)).ravel(), tw)
+
+
+def test_twist_zero_and_one_contact_no_nan():
+    rng = np.random.default_rng(1)
+    P, V = rng.normal(size=(3, 12)), rng.normal(size=(3, 12))
+    tw0 = planar_twist(P, V, np.zeros(12))
+    assert np.all(np.isfinite(tw0)) and np.allclose(tw0, 0.0)  # hold
+    w1 = np.zeros(12)
+    w1[4] = 1.0
+    v, wz, _ = planar_twist_about(P, V, w1)
+    assert np.all(np.isfinite(v)) and abs(wz) < 1e-6  # no spurious spin
+    assert np.allclose(v, -V[:2, 4], atol=1e-5)  # the contact link stays put
+
+
+def test_ground_rule_rests_body_on_lowest_links(model, desc):
+    rng = np.random.default_rng(2)
+    q = rng.uniform(-0.5, 0.5, (40, desc.n_joints))
+    L = model.level(q)
+    z = L.G[:, 2, :]
+    assert np.allclose(z.min(1), desc.radius)  # lowest link centre one radius above the ground
+    # no link below the ground (beyond the tolerance), at least one contact, rotation proper
+    assert np.all(z >= desc.radius - load_rom_settings().support_tolerance_m - 1e-9)
+    assert np.all(L.C.sum(1) >= 1)
+    assert np.allclose(np.linalg.det(L.R), 1.0)
+    # the CoM lies over the support: its ground projection is within the margin of the contacts' hull
+    from shapely.geometry import MultiPoint, Point
+
+    m = desc.mass / desc.total_mass
+    for k in range(40):
+        on = z[k] - desc.radius <= load_rom_settings().support_tolerance_m + 1e-9
+        hull = MultiPoint([tuple(p) for p in L.G[k, :2, on].reshape(-1, 2)]).convex_hull
+        c = L.G[k, :2] @ m
+        assert hull.distance(Point(c)) <= load_rom_settings().support_margin_m + 1e-6
+
+
+def test_pitch_wave_tilts_onto_front_and_back(model, desc):
+    q = np.zeros(desc.n_joints)
+    q[desc.pitch_joints] = 0.6 * np.sin(1.0 * np.arange(len(desc.pitch_joints)) + 0.3)
+    L = model.level(q[None])
+    s = L.G[0, 0]  # along the body (head at 0, body toward -x)
+    c = L.G[0, 0] @ (desc.mass / desc.total_mass)
+    on = L.C[0]
+    assert 0 < on.sum() < desc.n_links
+    assert np.any(s[on] > c) and np.any(s[on] < c)  # contacts on both sides of the CoM
+
+
+def test_step_matches_vectorised_run(model, desc, gaits):
+    p = gaits["sidewind-left"].params
+    x = model.cpg.initial_state(p, settled=True)
+    u = p.as_vector()
+    X_b = straight_base_state(desc, (0.0, 0.0), 0.3)
+    X_b[6:] = x[desc.n_joints : 2 * desc.n_joints] * np.sin(x[: desc.n_joints])
+    pred = model.predict(X_b, x, u, 20)
+    Xs = [X_b]
+    xc = x
+    for _ in range(20):
+        Xn, xc = model.step(Xs[-1], xc, u)
+        Xs.append(Xn)
+    P_steps = model.kin.fk_batch(np.array(Xs))
+    # sample 0 is the given (unlevelled) state; from then on both are the levelled plant states
+    assert np.allclose(P_steps[1:], pred.P[1:], atol=1e-6)
+    assert np.all(np.isfinite(pred.com))
+    assert pred.com.shape == (21, 3)
+
+
+def test_predict_from_external_state(model, desc):
+    """An X_b with arbitrary tilt and height (as a simulator gives it) is accepted: the prediction
+    starts with the CoM where that state has it (ground plane), and the joints are q."""
+    X_b = straight_base_state(desc, (1.0, 2.0), -0.8, z=0.05)
+    X_b[3:5] = [0.05, -0.03]
+    rng = np.random.default_rng(3)
+    q = np.cumsum(rng.normal(scale=0.01, size=(30, desc.n_joints)), axis=0)
+    X_b[6:] = q[0]
+    run = model.predict_from_joints(X_b, q, 0.005)
+    P0 = model.kin.fk(X_b)
+    c0 = P0[:2] @ (desc.mass / desc.total_mass)
+    assert np.allclose(run.com[0, :2], c0, atol=0.02)
+    assert np.allclose(run.X_b[:, 6:], q)
+
+
+def test_mirror_gaits_are_mirrored(model, gaits):
+    a = model.run_params(gaits["sidewind-left"].params, 4.0)
+    b = model.run_params(gaits["sidewind-right"].params, 4.0)
+    assert np.allclose(a.com[:, 0], b.com[:, 0], atol=1e-6)
+    assert np.allclose(a.com[:, 1], -b.com[:, 1], atol=1e-6)
+    tl = model.run_params(gaits["turn-left"].params, 4.0).rom.heading
+    tr = model.run_params(gaits["turn-right"].params, 4.0).rom.heading
+    assert np.allclose(tl - tl[0], -(tr - tr[0]), atol=1e-6)

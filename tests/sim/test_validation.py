@@ -1,0 +1,93 @@
+"""ROM validation against MuJoCo (issue 4): one 10 s sidewind-left run, validated once (module scope).
+
+The issue's targets are asserted as written. Those the model misses are marked xfail(strict) with the
+measured numbers; see the report in validation.json's diagnostics for why."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from cobra_cli.errors import InvalidInput
+from cobra_cli.robot.description import load_description
+from cobra_cli.sim.mjcf import load_mujoco_settings
+from cobra_cli.sim.validation import run_validation, write_validation
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    desc = load_description()
+    s = load_mujoco_settings()
+    rep = run_validation(desc, "sidewind-left", 10.0, s)
+    out = tmp_path_factory.mktemp("validate")
+    paths = write_validation(rep, out, s, desc)
+    return rep, json.loads((out / "validation.json").read_text()), paths
+
+
+def test_outputs_written(report):
+    rep, j, paths = report
+    assert {p.name for p in paths} == {"validation.json", "contact_signal.png", "com_pred.png", "contacts.png",
+                                       "forces.png"}
+    assert all(p.stat().st_size > 1000 for p in paths)
+    assert 0.0 <= j["contact_agreement"] <= 1.0
+    cp = j["com_prediction"]
+    assert cp["horizon_s"] == pytest.approx(0.1) and cp["rate_hz"] == pytest.approx(200.0)
+    assert cp["n_horizons"] == 100
+    for k in ("median_error_m", "p95_error_m", "median_relative_error"):
+        assert np.isfinite(cp[k]) and cp[k] >= 0
+    assert j["open_loop"]["duration_s"] == pytest.approx(10.0, abs=1e-6)
+    assert len(j["contact"]["per_link"]) == 12
+
+
+def test_predictions_start_at_the_simulated_state(report):
+    rep = report[0]
+    p = rep.prediction
+    com = rep.run.com
+    # each offshoot starts at the simulated CoM (Procrustes placement keeps the CoM)
+    np.testing.assert_allclose(p.com[:, 0, :2], com[p.start, :2], atol=1e-9)
+    assert p.com.shape == (100, 21, 3)
+    # the predictions carry information: far better than predicting no motion at all
+    assert np.median(p.error) < 0.6 * np.median(p.travelled)
+
+
+def test_simulation_moves(report):
+    assert report[1]["simulation"]["displacement_m"] >= 1.0
+
+
+@pytest.mark.xfail(strict=True, reason="measured 0.83 (target 0.90): eq. 7 tests link origins; a tilted "
+                   "link touches with its capsule end while its origin is ~18 mm above the lowest origin "
+                   "(missed), links ~1.7 mm off the ground count as touching (false). Eq. 7 on the capsule "
+                   "low points with epsilon 2 mm gives 0.91 (diagnostics)")
+def test_contact_agreement_target(report):
+    assert report[1]["contact_agreement"] >= 0.90
+
+
+@pytest.mark.xfail(strict=True, reason="measured median relative error 0.28 (target 0.15): eq. 9 holds the "
+                   "origins of the touching links still, but they move 5x faster (median 6.7 cm/s) than the "
+                   "actual contact points (1.3 cm/s): the links pivot about their capsule ends. Over 0.5 s "
+                   "horizons the error is 0.15, over 2 s 0.04 (diagnostics)")
+def test_com_prediction_target(report):
+    assert report[1]["com_prediction"]["median_relative_error"] <= 0.15
+
+
+def test_open_loop_target(report):
+    assert report[1]["open_loop"]["relative_error"] <= 0.20
+
+
+def test_validate_rom_command(tmp_path):
+    from typer.testing import CliRunner
+
+    from cobra_cli.cli import app
+
+    res = CliRunner().invoke(app, ["validate-rom", "--duration", "1.0", "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    j = json.loads((tmp_path / "validation.json").read_text())
+    assert j["com_prediction"]["n_horizons"] == 10  # starts 0, 0.1, ..., 0.9 s
+    assert "contact_agreement" in res.output
+    bad = CliRunner().invoke(app, ["validate-rom", "--gait", "nope", "--out", str(tmp_path / "bad")])
+    assert isinstance(bad.exception, InvalidInput) and bad.exception.exit_code == 2
+    assert "unknown gait" in str(bad.exception) and not (tmp_path / "bad").exists()
