@@ -113,8 +113,8 @@ def plan(
     out: Annotated[Path, typer.Option("--out", help="Output folder for plan.json and plan.png.")],
     until: Annotated[
         Until,
-        typer.Option(help="Last stage to run: path, corridor, or gait (gait falls back to corridor until the NMPC stage exists)."),
-    ] = Until.corridor,
+        typer.Option(help="Last stage to run: path, corridor, or gait (the NMPC closed loop)."),
+    ] = Until.gait,
     planner: Annotated[Planner, typer.Option(help="Nominal CoM path planner.")] = Planner.astar,
     seed: Annotated[int | None, typer.Option(help="Random seed of the OMPL planners (same seed, same path).")] = None,
     time_limit: Annotated[
@@ -122,6 +122,7 @@ def plan(
         typer.Option("--time-limit", min=0.001, help="OMPL planning time budget, s (default: configs/planning.yaml)."),
     ] = None,
     config: ConfigOpt = None,
+    plant: Annotated[str, typer.Option(help="Gait-stage plant: kinematic (optimiser's model, exact contacts) or motion (robot/motion.py).")] = "kinematic",  # nmpc
 ) -> None:
     """Plan the nominal CoM path and the safety corridor for MAP; write OUT/plan.json and OUT/plan.png.
 
@@ -143,13 +144,18 @@ def plan(
     if until is not Until.path:
         record = plan_corridor(world, record, settings)
     if until is Until.gait and record.status == "corridor":
-        # ---- gait stage hook (NMPC issue): record = <gait stage>(world, record, config, out) ----
-        log.warning("the gait stage is not available yet: stopping after the corridor")
+        from cobra_cli.control.stage import gait_stage  # ---- gait stage (NMPC issue)
+
+        record, _gait = gait_stage(world, record, config, plant=plant)
     ext = body_extent()
     write_plan(out / "plan.json", record)
     save_figure(plan_figure(world, record, start_body_segment(world.start, ext.front, ext.back)), out / "plan.png")
     if record.status == "no_path":
         raise PlanningFailed(f"{map_file}: {NO_PATH_MESSAGE} (plan.json written with status no_path)")
+    if record.status == "failed":  # nmpc: gait stage did not reach the goal
+        m = record.sections.get("metrics", {})
+        raise PlanningFailed(f"{map_file}: gait plan failed: {record.sections.get('gait_plan', {}).get('reason', '')}; "
+                             f"{m.get('final_distance_m', float('nan')):.2f} m from the goal (plan.json written)")
     n_poly = len(record.corridor or ())
     p = record.nominal_path
     typer.echo(
@@ -448,7 +454,10 @@ def batch_cmd(
     scheduler: Annotated[
         str, typer.Option(help="'local' (concurrent.futures) or a Dask scheduler address (tcp://host:8786).")
     ] = "local",
-    engine: Annotated[Engine | None, typer.Option(help="Simulation engine, passed to `cobra plan`.")] = None,
+    engine: Annotated[
+        Engine | None,
+        typer.Option(help="Also replay each gait plan on this engine (`cobra simulate`); rows then report the simulated outcome."),
+    ] = None,
     timeout: Annotated[float | None, typer.Option(help="Wall-clock limit per map, s (default: configs/batch.yaml).")] = None,
     until: Annotated[Until | None, typer.Option(help="Last stage of each plan, passed to `cobra plan`.")] = None,
     planner: Annotated[Planner | None, typer.Option(help="Path planner, passed to `cobra plan`.")] = None,
@@ -477,7 +486,6 @@ def batch_cmd(
             "--until": until.value if until else None,
             "--planner": planner.value if planner else None,
             "--seed": seed,
-            "--engine": engine.value if engine else None,
             "--config": plan_config.resolve() if plan_config else None,
         },
         plan_args,
@@ -491,6 +499,7 @@ def batch_cmd(
         until=until.value if until else None,
         timeout_s=timeout,
         settings=settings,
+        engine=engine.value if engine else None,
     )
     s = result.summary
     counts = ", ".join(f"{k} {v}" for k, v in s["counts"].items())

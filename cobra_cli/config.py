@@ -57,6 +57,10 @@ def read_yaml(path: str | os.PathLike[str], what: str = "file") -> Any:
         raise InvalidInput(f"{p}{line}: not valid YAML: {exc.problem}") from None
     except yaml.YAMLError as exc:
         raise InvalidInput(f"{p}: not valid YAML: {exc}") from None
+    except (ValueError, TypeError, IndexError, OverflowError, RecursionError) as exc:
+        # PyYAML's constructors raise plain Python errors on some malformed scalars
+        # (``!!float`` with no value, ``2001-02-30``): still one line, still invalid input.
+        raise InvalidInput(f"{p}: not valid YAML: {type(exc).__name__}: {exc}") from None
 
 
 def suggest(key: str, valid: typing.Iterable[str]) -> str:

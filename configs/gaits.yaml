@@ -19,10 +19,10 @@ presets:
     numbers: {pitch_amplitude: 0.35, yaw_amplitude: 0.7, spatial_phase: -0.7, offset: -1.5707963, frequency_hz: 0.5}
   turn-left:
     description: front half sidewinds one way, rear half the other (offset reversed along the body); turns CCW in place
-    numbers: {pitch_amplitude: 0.35, yaw_amplitude: 0.7, spatial_phase: 0.4, offset: 1.5707963, frequency_hz: 0.5, offset_gradient: -3.1415927}
+    numbers: {pitch_amplitude: 0.35, yaw_amplitude: 0.7, spatial_phase: 0.6, offset: 1.5707963, frequency_hz: 0.5, offset_gradient: -3.1415927}
   turn-right:
     description: mirror of turn-left; turns CW in place
-    numbers: {pitch_amplitude: 0.35, yaw_amplitude: 0.7, spatial_phase: 0.4, offset: -1.5707963, frequency_hz: 0.5, offset_gradient: -3.1415927}
+    numbers: {pitch_amplitude: 0.35, yaw_amplitude: 0.7, spatial_phase: 0.6, offset: -1.5707963, frequency_hz: 0.5, offset_gradient: -3.1415927}
   compact:
     description: large-amplitude, long-wavelength sidewinding; shortest box (largest half extent ~0.52 m instead of 0.85 m)
     numbers: {pitch_amplitude: 0.2, yaw_amplitude: 1.3, spatial_phase: -0.5, offset: 1.5707963, frequency_hz: 0.35}

@@ -14,7 +14,7 @@ tolerance: 1.0e-4
 # Gait numbers chosen by the optimiser, mapped to the full CPG vectors (a 11, omega 11, phi 10):
 # [pitch amplitude rad, yaw amplitude rad, phase per joint rad, yaw-wave offset rad, frequency Hz]
 gait_lower: [0.0, 0.0, -1.5, -3.1416, 0.3]
-gait_upper: [0.8, 0.9, 1.5, 3.1416, 0.6]
+gait_upper: [0.6, 0.8, 1.5, 3.1416, 0.6]
 # Cost: sum_i w_track ||P_com,i - P_des||^2 + w_reg ||g - g_prev||^2_S (S scales each gait number)
 #       + w_yaw_amp * A_yaw^2 (a narrow footprint is preferred when it costs nothing).
 w_track: 1.0
@@ -27,10 +27,10 @@ corridor_margin_m: 0.02      # box kept this far inside the polygon (the optimis
 # solve, after a failure, and every `multistart_every` solves (0 = never again after the first).
 multistart_every: 4
 presets:
-  sidewind-left: [0.35, 0.7, 0.7, 1.5708, 0.5]
-  sidewind-right: [0.35, 0.7, 0.7, -1.5708, 0.5]
-  forward: [0.8, 0.0, 0.4, 0.0, 0.5]
-  backward: [0.8, 0.0, -0.4, 0.0, 0.5]
+  sidewind-left: [0.35, 0.7, -0.7, 1.5708, 0.5]
+  sidewind-right: [0.35, 0.7, -0.7, -1.5708, 0.5]
+  forward: [0.6, 0.0, 0.5, 0.0, 0.5]
+  backward: [0.6, 0.0, -0.5, 0.0, 0.5]
   roll: [0.3, 0.3, 0.0, 1.5708, 0.5]
 hold: [0.0, 0.0, 0.0, 0.0, 0.5]     # safe hold gait (no motion) used if no good parameters exist yet
 # Closed loop

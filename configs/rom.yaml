@@ -13,3 +13,7 @@ damping_rotation_m2: 1.0e-4      # added to sum(w |r|^2), m^2: one contact -> no
 # within support_margin_m of the facet (the capsules' width makes a thin support stable).
 support_tolerance_m: 0.001
 support_margin_m: 0.035
+# No-slip point of a contact link: true = the capsule's lowest point (link radius from configs/cobra.yaml),
+# so that a link rolling about its own axis moves its centre (arc rolling; NOTES: a link-centre model
+# predicts almost nothing for rolling); false = the link origin, as eq. (9) is written.
+rolling_contact: true

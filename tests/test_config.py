@@ -87,3 +87,11 @@ def test_atomic_write_leaves_nothing_on_failure(tmp_path: Path):
 def test_write_json_numpy_and_nan(tmp_path: Path):
     p = write_json(tmp_path / "a.json", {"x": np.arange(3), "y": np.float64("nan"), "z": np.bool_(True)})
     assert json.loads(p.read_text()) == {"x": [0, 1, 2], "y": None, "z": True}
+
+
+@pytest.mark.parametrize("text", ["mu: !!float\n", "a: 2001-02-30\n"])
+def test_read_yaml_constructor_errors_are_invalid_input(tmp_path: Path, text: str):
+    f = tmp_path / "c.yaml"
+    f.write_text(text)
+    with pytest.raises(InvalidInput, match="not valid YAML"):
+        read_yaml(f)

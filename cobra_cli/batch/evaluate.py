@@ -79,15 +79,18 @@ def run_batch(
     settings: BatchSettings | None = None,
     progress: bool = True,
     program: tuple[str, ...] | None = None,
+    engine: str | None = None,
 ) -> BatchResult:
     """Run the batch and write its outputs. ``scheduler`` is ``"local"``, a Dask scheduler address, or a
     ``dask.distributed.Client``; ``until`` only decides which status counts as success (pass the same
     value inside ``args`` to make the plans stop there); ``program`` replaces ``python -m cobra_cli plan``
-    (tests use it for a job that sleeps or crashes)."""
+    (tests use it for a job that sleeps or crashes). With ``engine``, every gait plan (one with a ``cpg``
+    schedule) is replayed with ``cobra simulate --engine ENGINE`` and its row reports the simulated
+    outcome (reached, final distance, traverse time, corridor violation of the body's box)."""
     st = settings or load_batch_settings()
     paths = expand_maps(list(maps))
     out = Path(out_dir)
-    jobs = make_jobs(paths, out, args, st, timeout_s, program)
+    jobs = make_jobs(paths, out, args, st, timeout_s, program, engine)
     n_workers = workers if workers is not None else (st.workers or os.cpu_count() or 1)
     if n_workers < 1:
         raise InvalidInput(f"--workers: expected at least 1, got {n_workers}")
@@ -122,6 +125,7 @@ def run_batch(
         rows,
         until,
         executor=executor,
+        engine=engine,
         workers=n_workers if client is None else None,
         plan_args=list(args),
         timeout_s=jobs[0].timeout_s if jobs else None,

@@ -70,7 +70,8 @@ def run_dask(jobs: Sequence[Job], client: Any, on_done: OnDone | None = None) ->
             row = Row(
                 map=job.name,
                 status=STATUS_ERROR,
-                error=f"dask task failed: {type(exc).__name__}: {exc}"[:300],
+                error=f"dask task failed: {type(exc).__name__}: {exc}"[: job.max_error_chars],
+                map_name=job.name,
             )
         rows.append(row)
         if on_done is not None:

@@ -74,6 +74,8 @@ class Job:
     max_error_chars: int = 300
     # Command run instead of ``python -m cobra_cli plan`` (it gets MAP --out DIR ARGS...); None: cobra plan.
     program: tuple[str, ...] | None = None
+    # Engine to replay the gait plan on (``cobra simulate plan.json --engine E``); None: no simulation.
+    engine: str | None = None
 
 
 @dataclass(frozen=True)
@@ -148,6 +150,7 @@ def make_jobs(
     settings: BatchSettings | None = None,
     timeout_s: float | None = None,
     program: tuple[str, ...] | None = None,
+    engine: str | None = None,
 ) -> list[Job]:
     """One job per map, sorted by run name; run names are file stems, suffixed ``-2``, ``-3`` on clashes."""
     st = settings or load_batch_settings()
@@ -171,6 +174,7 @@ def make_jobs(
                 threads=st.threads_per_job,
                 max_error_chars=st.max_error_chars,
                 program=program,
+                engine=engine,
             )
         )
     return sorted(jobs, key=lambda j: j.name)
@@ -268,25 +272,8 @@ def _run_job(job: Job, t0: float) -> Row:
     with contextlib.suppress(FileNotFoundError):
         plan_file.unlink()  # never read a previous batch's plan
     run_dir.mkdir(parents=True, exist_ok=True)
-    env = dict(os.environ)
-    n = str(job.threads)
-    env.update(OMP_NUM_THREADS=n, OPENBLAS_NUM_THREADS=n, MKL_NUM_THREADS=n, MPLBACKEND="Agg")
-    proc = subprocess.Popen(
-        plan_command(job),
-        stdin=subprocess.DEVNULL,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        errors="replace",
-        env=env,
-        start_new_session=True,  # own process group: a timeout kills the plan and all its children
-    )
-    try:
-        _out, err = proc.communicate(timeout=job.timeout_s)
-    except subprocess.TimeoutExpired:
-        with contextlib.suppress(ProcessLookupError):
-            os.killpg(proc.pid, signal.SIGKILL)
-        proc.communicate()
+    rc, err = _call(plan_command(job), job, job.timeout_s)
+    if rc is None:
         return Row(
             map=job.name,
             status=STATUS_TIMEOUT,
@@ -295,12 +282,7 @@ def _run_job(job: Job, t0: float) -> Row:
             exit_code=None,
             wall_s=time.perf_counter() - t0,
         )
-    finally:
-        if proc.poll() is None:  # interrupted while waiting: do not leave the plan running
-            with contextlib.suppress(ProcessLookupError):
-                os.killpg(proc.pid, signal.SIGKILL)
     wall = time.perf_counter() - t0
-    rc = proc.returncode
     msg = _error_line(err, job.max_error_chars) if rc != 0 else ""
     if rc in (0, 1) and plan_file.is_file():
         try:
@@ -316,8 +298,10 @@ def _run_job(job: Job, t0: float) -> Row:
                 exit_code=rc,
                 wall_s=wall,
             )
-        row = row_from_plan(job.name, plan)
-        return _replace(row, error=msg, exit_code=rc, wall_s=wall)
+        row = _replace(row_from_plan(job.name, plan), error=msg, exit_code=rc)
+        if job.engine and isinstance(plan.get("cpg"), dict):
+            row = _simulate(job, plan, row, job.timeout_s - (time.perf_counter() - t0))
+        return _replace(row, wall_s=time.perf_counter() - t0)
     if rc == 2:
         status = STATUS_INVALID
     else:
@@ -334,6 +318,124 @@ def _run_job(job: Job, t0: float) -> Row:
         exit_code=rc,
         wall_s=wall,
     )
+
+
+def _env(job: Job) -> dict[str, str]:
+    env = dict(os.environ)
+    n = str(job.threads)
+    env.update(OMP_NUM_THREADS=n, OPENBLAS_NUM_THREADS=n, MKL_NUM_THREADS=n, MPLBACKEND="Agg")
+    return env
+
+
+def _call(cmd: list[str], job: Job, timeout: float) -> tuple[int | None, str]:
+    """Run ``cmd`` in its own process group; (exit code or None on timeout, stderr)."""
+    proc = subprocess.Popen(
+        cmd,
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        errors="replace",
+        env=_env(job),
+        start_new_session=True,  # own process group: a timeout kills the run and all its children
+    )
+    try:
+        _out, err = proc.communicate(timeout=max(timeout, 0.001))
+    except subprocess.TimeoutExpired:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.communicate()
+        return None, ""
+    finally:
+        if proc.poll() is None:  # interrupted while waiting: do not leave it running
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)
+    return proc.returncode, err
+
+
+def simulate_command(job: Job) -> list[str]:
+    run = Path(job.run_dir)
+    return [
+        sys.executable,
+        "-m",
+        "cobra_cli",
+        "simulate",
+        str(run / "plan.json"),
+        "--engine",
+        str(job.engine),
+    ] + ["--out", str(run / "sim")]
+
+
+def sim_outcome(plan: dict[str, Any], sim: dict[str, Any]) -> dict[str, Any]:
+    """Outcome of a plan replayed on an engine (``sim.json``): the final CoM's distance to the map goal,
+    whether it came within the goal tolerance (and when first), and how far the body's bounding box
+    (eq. 6: CoM, heading, half extents, optional centre offset) left the union of the plan's corridor."""
+    import numpy as np
+
+    m = plan.get("map") or {}
+    goal = np.asarray(m["goal"][:2], float)
+    tol = float(m.get("goal_tolerance") or 0.15)
+    t = np.asarray(sim["t"], float)
+    com = np.asarray(sim["com"], float)[:, :2]
+    d = np.linalg.norm(com - goal, axis=1)
+    hit = np.nonzero(d <= tol)[0]
+    out: dict[str, Any] = {
+        "final_distance_m": float(d[-1]),
+        "reached": bool(d[-1] <= tol),
+        "traverse_time_s": float(t[hit[0]] - t[0]) if hit.size else None,
+        "corridor_violation_max_m": None,
+    }
+    corridor = plan.get("corridor")
+    if corridor:
+        import shapely
+        from shapely.geometry import Polygon
+        from shapely.ops import unary_union
+
+        heading = np.asarray(sim["heading"], float)
+        half = np.asarray(sim["box_half_extents"], float)[:, :2]
+        centre = np.asarray(sim["box_center"], float)[:, :2] if "box_center" in sim else np.zeros_like(half)
+        signs = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]], float)
+        local = centre[:, None, :] + signs[None] * half[:, None, :]  # (T, 4, 2) in the CoM frame
+        c, s = np.cos(heading)[:, None], np.sin(heading)[:, None]
+        corners = com[:, None, :] + np.stack(
+            [c * local[..., 0] - s * local[..., 1], s * local[..., 0] + c * local[..., 1]], axis=-1
+        )
+        union = unary_union([Polygon(p["vertices"]) for p in corridor])
+        dist = shapely.distance(union, shapely.points(corners.reshape(-1, 2)))
+        out["corridor_violation_max_m"] = float(np.max(dist, initial=0.0))
+    return out
+
+
+def _simulate(job: Job, plan: dict[str, Any], row: Row, remaining_s: float) -> Row:
+    """Replay the plan on ``job.engine``; the row's outcome columns then come from the simulation."""
+    if remaining_s <= 0:
+        return _replace(
+            row, status=STATUS_TIMEOUT, error=f"timed out after {job.timeout_s:g} s (before simulate)"
+        )
+    sim_file = Path(job.run_dir) / "sim" / "sim.json"
+    with contextlib.suppress(FileNotFoundError):
+        sim_file.unlink()
+    rc, err = _call(simulate_command(job), job, remaining_s)
+    if rc is None:
+        return _replace(
+            row, status=STATUS_TIMEOUT, error=f"timed out after {job.timeout_s:g} s (in simulate)"
+        )
+    if rc != 0 or not sim_file.is_file():
+        return _replace(
+            row,
+            status=STATUS_ERROR,
+            error=("simulate: " + (_error_line(err, job.max_error_chars) or f"exit code {rc}"))[
+                : job.max_error_chars
+            ],
+        )
+    try:
+        out = sim_outcome(plan, json.loads(sim_file.read_text(encoding="utf-8")))
+    except (ValueError, KeyError, TypeError, IndexError, OSError) as exc:
+        return _replace(row, status=STATUS_ERROR, error=f"unreadable sim.json: {exc}"[: job.max_error_chars])
+    status = "reached" if out["reached"] else "failed"
+    error = "" if out["reached"] else (row.error or f"goal not reached on the {job.engine} engine")
+    extra = {**row.extra, "plan_status": row.status, "engine": job.engine}
+    return _replace(row, status=status, error=error, extra=extra, **out)
 
 
 def _replace(row: Row, **kw: Any) -> Row:

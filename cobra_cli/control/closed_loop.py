@@ -123,36 +123,100 @@ def lookahead_point(path: np.ndarray, p: np.ndarray, dist: float) -> np.ndarray:
 
 # ---- plant ----------------------------------------------------------------------------------------------
 class KinematicPlant:
-    """Kinematic motion model (eq. 9, exact eq. 7 contacts) stepped at the CPG rate.
+    """The optimiser's own motion model (:mod:`cobra_cli.control.body_model`) as the plant: eq. (9)
+    with the exact eq. (7) threshold (not the smoothed weights), stepped at the CPG rate.
 
-    State: com (2,), psi (level-frame heading), CPG state x (3n,). Inputs: CPG u (3n-1,)."""
+    State: com (2,), psi (level-frame heading), CPG state x (3n,); same observed quantities as
+    :class:`RobotMotionPlant`."""
 
-    def __init__(self, desc: RobotDescription, cpg_settings: CPGSettings, model: BodyModel,
-                 com0, psi0: float):
+    def __init__(self, desc: RobotDescription, cpg_settings: CPGSettings, model: BodyModel, start):
         self.desc, self.model = desc, model
         self.cpg = CPG(desc.n_joints, cpg_settings)
         self.dt = self.cpg.dt
         self.x = self.cpg.initial_state()
-        self.com = np.asarray(com0, float).copy()
-        self.psi = float(psi0)
+        self.com = np.asarray(start[:2], float).copy()
+        self.psi = float(start[2])  # straight body: the principal axis is the head's axis
         self.t = 0.0
-        self._last = None
+        self.q = np.zeros(desc.n_joints)
+        _, th, half, _, z = model.evaluate(self.q, self.q)
+        self.heading, self.height = self.psi + th, z
+        self.Delta = np.array([half[0] - desc.radius, half[1] - desc.radius, half[2]])
 
-    def observe(self, u: np.ndarray):
-        """(q, twist, theta_p, half (3,), contacts (N,), height) at the current state."""
-        q, qd, _ = self.cpg.joints(self.x, u)
-        tw, th, half, C, z = self.model.evaluate(q, qd)
-        return q, tw, th, half, C, z
+    def advance(self, u: np.ndarray, n_steps: int):
+        """Hold u for n_steps CPG steps; returns (t, com (n, 3), heading, Delta (n, 3), box_center (n, 3), q)."""
+        out = {k: [] for k in ("t", "com", "h", "D", "q")}
+        for _ in range(n_steps):
+            q, qd, _ = self.cpg.joints(self.x, u)
+            tw, _, _, _, _ = self.model.evaluate(q, qd)
+            pm = self.psi + 0.5 * self.dt * tw[2]
+            c, s = np.cos(pm), np.sin(pm)
+            self.com = self.com + self.dt * np.array([c * tw[0] - s * tw[1], s * tw[0] + c * tw[1]])
+            self.psi += self.dt * tw[2]
+            self.x = self.cpg.step(self.x, u)
+            self.t += self.dt
+            self.q = self.x[self.desc.n_joints : 2 * self.desc.n_joints] * np.sin(self.x[: self.desc.n_joints])
+            _, th, half, _, z = self.model.evaluate(self.q, qd)
+            self.heading, self.height = self.psi + th, z
+            self.Delta = np.array([half[0] - self.desc.radius, half[1] - self.desc.radius, half[2]])
+            out["t"].append(self.t)
+            out["com"].append([self.com[0], self.com[1], z])
+            out["h"].append(self.heading)
+            out["D"].append(self.Delta.copy())
+            out["q"].append(self.q.copy())
+        n = len(out["t"])
+        return (np.asarray(out["t"]), np.asarray(out["com"]), np.asarray(out["h"]), np.asarray(out["D"]),
+                np.zeros((n, 3)), np.asarray(out["q"]))
 
-    def step(self, u: np.ndarray):
-        q, tw, th, half, C, z = self.observe(u)
-        pm = self.psi + 0.5 * self.dt * tw[2]
-        c, s = np.cos(pm), np.sin(pm)
-        self.com = self.com + self.dt * np.array([c * tw[0] - s * tw[1], s * tw[0] + c * tw[1]])
-        self.psi += self.dt * tw[2]
-        self.x = self.cpg.step(self.x, u)
-        self.t += self.dt
-        return q, th, half, C, z
+    def level_psi(self, u: np.ndarray) -> float:
+        return self.psi
+
+
+class RobotMotionPlant:
+    """The robot issue's plant (:class:`cobra_cli.robot.motion.MotionModel`: exact ground rule, exact
+    eq. (7) threshold, rolling contact points) stepped at the CPG rate, advanced a chunk at a time.
+
+    Observed state for the NMPC: CoM (2,) and ROM heading from the ROM (eqs. 2-6), the CPG state x."""
+
+    def __init__(self, desc: RobotDescription, cpg_settings: CPGSettings, model: BodyModel, start):
+        from cobra_cli.robot.motion import MotionModel
+        from cobra_cli.robot.rom import load_rom_settings
+
+        self.desc, self.model = desc, model
+        self.mm = MotionModel(desc, load_rom_settings(), cpg_settings)
+        self.cpg = self.mm.cpg
+        self.dt = self.cpg.dt
+        self.x = self.cpg.initial_state()
+        q0 = np.zeros(desc.n_joints)
+        self.pose = self.mm.pose_from_com(q0, start[:2], start[2])
+        self.q = q0
+        self.t = 0.0
+        run = self.mm.run_joints(q0[None, :].repeat(2, 0), self.dt, self.pose, heading0=start[2])
+        self.com = run.rom.P_com[0, :2].copy()
+        self.heading = float(run.rom.heading[0])
+        self.Delta = run.rom.Delta[0].copy()
+        self.height = float(run.rom.P_com[0, 2])
+
+    def advance(self, u: np.ndarray, n_steps: int):
+        """Hold u for n_steps CPG steps. Returns (t (n,), com (n, 3), heading (n,), Delta (n, 3),
+        box_center (n, 3) in CoM-frame coordinates, q (n, n_joints)) for the samples after each step."""
+        U = np.broadcast_to(u, (n_steps, len(u)))
+        X, q, _ = self.cpg.rollout(self.x, U)
+        q[0] = self.q
+        run = self.mm.run_joints(q, self.dt, self.pose, heading0=self.heading)
+        self.x, self.q, self.pose = X[-1], q[-1], run.pose[-1]
+        self.com = run.rom.P_com[-1, :2].copy()
+        self.heading = float(run.rom.heading[-1])
+        self.Delta = run.rom.Delta[-1].copy()
+        self.height = float(run.rom.P_com[-1, 2])
+        t = self.t + self.dt * np.arange(1, n_steps + 1)
+        self.t = float(t[-1])
+        return t, run.rom.P_com[1:], run.rom.heading[1:], run.rom.Delta[1:], run.rom.box_center[1:], q[1:]
+
+    def level_psi(self, u: np.ndarray) -> float:
+        """Heading of the optimiser's level frame consistent with the observed ROM heading."""
+        _, qd, _ = self.cpg.joints(self.x, u)
+        _, th, _, _, _ = self.model.evaluate(self.q, qd)
+        return self.heading - th
 
 
 # ---- result ---------------------------------------------------------------------------------------------
@@ -192,6 +256,9 @@ def _violation(corners: np.ndarray, polys: list[Polygon]) -> float:
     return float(np.max(d, initial=0.0))
 
 
+PLANTS = {"kinematic": KinematicPlant, "motion": RobotMotionPlant}
+
+
 def run_closed_loop(
     world,
     path,
@@ -207,11 +274,13 @@ def run_closed_loop(
 ) -> GaitPlanResult:
     """Run the receding-horizon loop from ``world.start`` to ``world.goal``.
 
-    path (M, 2): nominal CoM path; corridor: convex polygons in path order (see :func:`as_polygons`)."""
-    if plant != "kinematic":
+    path (M, 2): nominal CoM path; corridor: convex polygons in path order (see :func:`as_polygons`).
+    plant: "kinematic" (the optimiser's motion model with the exact contact threshold, 200 Hz) or
+    "motion" (robot/motion.py's MotionModel: exact ground rule and rolling contacts, 200 Hz)."""
+    if plant not in PLANTS:
         from cobra_cli.errors import InvalidInput
 
-        raise InvalidInput(f"--plant {plant}: not wired to the NMPC loop (only 'kinematic' is)")
+        raise InvalidInput(f"plant {plant!r}: not wired to the NMPC loop (one of {', '.join(PLANTS)})")
     wall0 = time.perf_counter()
     s = settings
     polys = as_polygons(corridor)
@@ -221,22 +290,18 @@ def run_closed_loop(
     T_lim = s.time_limit_s if time_limit_s is None else time_limit_s
     model = BodyModel(desc, s.model)
     mpc = nmpc or NMPC(desc, cpg_settings, s)
-    x0, y0, yaw0 = world.start
-    pl = KinematicPlant(desc, cpg_settings, model, (x0, y0), 0.0)
-    # the level frame's heading psi for a straight body equals the start yaw (theta_p = 0)
-    pl.psi = float(yaw0)
+    pl = PLANTS[plant](desc, cpg_settings, model, tuple(world.start))
     steps_per_update = max(1, int(round(s.update_s / pl.dt)))
     presets = [np.asarray(v, float) for v in s.presets.values()]
     g_hold = np.asarray(s.hold, float)
     g_last, good = g_hold.copy(), False
     u = gait_vectors(g_last, desc)
-    sched_t, sched_U = [], []
-    T_log, C_log, H_log, B_log, I_log, corners_all, q_log, qt_log = [], [], [], [], [], [], [], []
-    solve_ms, gait_log = [], []
-    failures, consecutive, total_fail = 0, 0, 0
+    sched_t, sched_U, solve_ms, gait_log = [], [], [], []
+    logs = {"t": [pl.t], "com": [[*pl.com, pl.height]], "heading": [pl.heading], "Delta": [pl.Delta],
+            "bc": [np.zeros(3)], "q": [pl.q.copy()], "idx": []}
+    consecutive, total_fail = 0, 0
     status, reason = "failed", "time limit"
-    k_plant = 0
-    prog = None
+    prog = task = None
     if progress:
         from rich.progress import BarColumn, Progress, TextColumn
 
@@ -246,9 +311,6 @@ def run_closed_loop(
         task = prog.add_task("nmpc", total=T_lim, t=0.0, d=float(np.linalg.norm(goal - pl.com)))
     try:
         while True:
-            q, tw, th, half, C, z = pl.observe(u)
-            heading = pl.psi + th
-            corners = box_corners(pl.com, heading, half)
             dist = float(np.linalg.norm(goal - pl.com))
             if dist <= tol:
                 status, reason = "reached", ""
@@ -256,19 +318,19 @@ def run_closed_loop(
             if pl.t >= T_lim - 1e-9:
                 status, reason = "failed", f"time limit {T_lim:.1f} s reached, {dist:.2f} m from the goal"
                 break
-            # ---- NMPC solve
-            idx = active_polygon(polys, corners, pl.com)
+            # ---- NMPC solve from the observed state
+            half = np.asarray(pl.Delta[:2]) + desc.radius
+            idx = active_polygon(polys, box_corners(pl.com, pl.heading, half), pl.com)
             P = polys[idx]
-            p_des = lookahead_point(path, pl.com, s.lookahead_m) if len(path) > 1 else goal
-            if np.linalg.norm(goal - pl.com) <= s.lookahead_m:
-                p_des = goal
-            starts = [g_last] if good else []
+            p_des = goal if dist <= s.lookahead_m or len(path) < 2 else lookahead_point(path, pl.com, s.lookahead_m)
             nsol = len(solve_ms)
+            starts = [g_last] if good else []
             if not good or consecutive > 0 or (s.multistart_every > 0 and nsol % s.multistart_every == 0):
                 starts += presets
             if not starts:
-                starts = presets or [g_hold]
-            sol = mpc.solve(pl.x, pl.com, pl.psi, p_des, P.A, P.b, g_last, starts)
+                starts = [g_hold]
+            psi = pl.level_psi(u)
+            sol = mpc.solve(pl.x, pl.com, psi, p_des, P.A, P.b, g_last, starts)
             solve_ms.append(sol.solve_ms)
             if sol.ok:
                 g_last, good, consecutive = sol.g, True, 0
@@ -283,46 +345,44 @@ def run_closed_loop(
             u = gait_vectors(g_last, desc)
             sched_t.append(pl.t)
             sched_U.append(u.copy())
-            # ---- advance the plant
-            for _ in range(steps_per_update):
-                q, th, half, C, z = pl.step(u)
-                heading_k = pl.psi + th  # heading after the step uses the pre-step shape (within 5 ms)
-                qt_log.append(pl.t - pl.dt)
-                q_log.append(q)
-                corners_all.append(box_corners(pl.com, heading_k, half))
-                if k_plant % traj_decimation == 0:
-                    T_log.append(pl.t - pl.dt)
-                    C_log.append([pl.com[0], pl.com[1], z])
-                    H_log.append(heading_k)
-                    B_log.append(half)
-                    I_log.append(idx)
-                k_plant += 1
-                if np.linalg.norm(goal - pl.com) <= tol or pl.t >= T_lim - 1e-9:
-                    break
+            # ---- advance the plant (stop at the goal or the time limit inside the chunk)
+            n_adv = min(steps_per_update, max(1, int(round((T_lim - pl.t) / pl.dt))))
+            t, com, hd, De, bc, q = pl.advance(u, n_adv)
+            d = np.linalg.norm(com[:, :2] - goal[None, :], axis=1)
+            hit = np.nonzero(d <= tol)[0]
+            keep = int(hit[0]) + 1 if hit.size else len(t)
+            for key, arr in (("t", t), ("com", com), ("heading", hd), ("Delta", De), ("bc", bc), ("q", q)):
+                logs[key].extend(arr[:keep])
+            logs["idx"].extend([idx] * keep)
+            if hit.size:
+                pl.com = com[keep - 1, :2].copy()
+                pl.t = float(t[keep - 1])
             if prog is not None:
                 prog.update(task, completed=min(pl.t, T_lim), t=pl.t, d=float(np.linalg.norm(goal - pl.com)))
     finally:
         if prog is not None:
             prog.stop()
-    failures = total_fail
-    # final sample
-    q, tw, th, half, C, z = pl.observe(u)
-    T_log.append(pl.t)
-    C_log.append([pl.com[0], pl.com[1], z])
-    H_log.append(pl.psi + th)
-    B_log.append(half)
-    I_log.append(active_polygon(polys, box_corners(pl.com, pl.psi + th, half), pl.com))
-    qt_log.append(pl.t)
-    q_log.append(q)
-    corners_all.append(box_corners(pl.com, pl.psi + th, half))
-    viol = _violation(np.asarray(corners_all), polys)
+    T = np.asarray(logs["t"])
+    com = np.asarray(logs["com"])
+    hd = np.asarray(logs["heading"])
+    De = np.asarray(logs["Delta"])
+    bc = np.asarray(logs["bc"])
+    idx_all = np.asarray([logs["idx"][0] if logs["idx"] else 0] + logs["idx"], int)
+    # the robot's box (eq. 6 about its centre, plus the link radius: the links are capsules) at every
+    # plant sample, against the union of the corridor polygons
+    c, sn = np.cos(hd), np.sin(hd)
+    signs = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]], float)
+    loc = bc[:, None, :2] + signs[None] * (De[:, None, :2] + desc.radius)
+    corners = com[:, None, :2] + np.stack([c[:, None] * loc[..., 0] - sn[:, None] * loc[..., 1],
+                                           sn[:, None] * loc[..., 0] + c[:, None] * loc[..., 1]], -1)
+    viol = _violation(corners, polys)
     sm = np.asarray(solve_ms, float)
     wall = time.perf_counter() - wall0
     if not sched_t:
         sched_t, sched_U = [0.0], [u]
     metrics = {
         "reached": status == "reached",
-        "final_distance_m": float(np.linalg.norm(goal - pl.com)),
+        "final_distance_m": float(np.linalg.norm(goal - com[-1, :2])),
         "corridor_violation_max_m": viol,
         "nmpc_solve_ms": {
             "median": float(np.median(sm)) if sm.size else 0.0,
@@ -330,21 +390,22 @@ def run_closed_loop(
             "max": float(np.max(sm)) if sm.size else 0.0,
         },
         "nmpc_solves": int(sm.size),
-        "solver_failures": int(failures),
+        "solver_failures": int(total_fail),
         "plan_wall_s": wall,
-        "traverse_time_s": float(pl.t),
+        "traverse_time_s": float(T[-1]),
     }
+    sl = slice(None, None, traj_decimation)
     return GaitPlanResult(
         status=status,
         reason=reason,
-        t=np.asarray(T_log),
-        com=np.asarray(C_log),
-        heading=np.asarray(H_log),
-        box_half_extents=np.asarray(B_log),
-        corridor_index=np.asarray(I_log, int),
-        schedule=CPGSchedule(np.asarray(sched_t) - 0.0, np.asarray(sched_U)),
-        joints_t=np.asarray(qt_log),
-        joints_q=np.asarray(q_log),
+        t=T[sl],
+        com=com[sl],
+        heading=hd[sl],
+        box_half_extents=De[sl],
+        corridor_index=idx_all[sl],
+        schedule=CPGSchedule(np.asarray(sched_t), np.asarray(sched_U)),
+        joints_t=T,
+        joints_q=np.asarray(logs["q"]),
         joint_names=desc.joint_names,
         solve_ms=sm,
         gait_numbers=np.asarray(gait_log).reshape(-1, 5),

@@ -80,23 +80,15 @@ def load_nmpc_settings(path=None) -> NMPCSettings:
 
 
 def gait_vectors(g, desc: RobotDescription):
-    """Gait numbers g = (A_pitch, A_yaw, kappa, delta, f) -> CPG inputs u = [a (n); omega (n); phi (n-1)].
+    """Gait numbers g = (A_pitch, A_yaw, Omega, delta, f) -> CPG inputs u = [a (n); omega (n); phi (n-1)]
+    through the gait library's one map (:func:`cobra_cli.robot.gaits.gait_vectors`, taper and offset
+    gradient zero). numpy arrays in, numpy out; CasADi SX in, SX column out."""
+    from cobra_cli.robot import gaits
 
-    Joint i's phase varphi_i = kappa i + delta [i is a yaw joint]; phi_i = varphi_{i+1} - varphi_i; all
-    oscillators share omega = 2 pi f; a_i = A_pitch or A_yaw by axis. Works on numpy arrays and CasADi SX.
-    """
-    n = desc.n_joints
-    yaw = np.array([ax == "yaw" for ax in desc.axes], dtype=float)
-    pit = 1.0 - yaw
-    dyaw = np.diff(yaw)
-    sym = isinstance(g, (ca.SX, ca.MX))
-    if sym:
-        a = g[0] * ca.DM(pit) + g[1] * ca.DM(yaw)
-        om = 2 * np.pi * g[4] * ca.DM.ones(n)
-        ph = g[2] * ca.DM.ones(n - 1) + g[3] * ca.DM(dyaw)
+    a, om, ph = gaits.gait_vectors(desc, g[0], g[1], g[2], g[3], g[4])
+    if isinstance(g, (ca.SX, ca.MX)):
         return ca.vertcat(a, om, ph)
-    g = np.asarray(g, dtype=float)
-    return np.concatenate([g[0] * pit + g[1] * yaw, np.full(n, 2 * np.pi * g[4]), g[2] + g[3] * dyaw])
+    return np.concatenate([np.ravel(a), np.ravel(om), np.ravel(ph)]).astype(float)
 
 
 def gait_params(g, desc: RobotDescription) -> CPGParams:
@@ -260,13 +252,13 @@ class NMPC:
                 raise ValueError("solver gauss-newton needs formulation: condensed")
             r = ca.vertcat(*res)
             cin = ca.vertcat(*cons_in)
-            self.gn_fun = ca.Function("gn", [g, pv], [r, ca.jacobian(r, g), cin, ca.jacobian(cin, g)])
+            seeds = ca.DM.eye(N_GAIT)  # forward mode, one direction per gait number
+            self.gn_fun = ca.Function("gn", [g, pv], [r, ca.jtimes(r, g, seeds), cin, ca.jtimes(cin, g, seeds)])
             self.gn_fun0 = ca.Function("gn0", [g, pv], [r, cin])
             H = ca.DM.ones(N_GAIT + 1, N_GAIT + 1)
             Asp = ca.DM.ones(cin.numel(), N_GAIT + 1)
-            self.qp = ca.conic("gnqp", "qrqp", {"h": H.sparsity(), "a": Asp.sparsity()},
-                               {"print_iter": False, "print_header": False, "error_on_fail": False,
-                                "print_info": False})
+            self.qp = ca.conic("gnqp", "qpoases", {"h": H.sparsity(), "a": Asp.sparsity()},
+                               {"printLevel": "none", "error_on_fail": False})
             self.solver = None
         else:
             self.solver = ca.nlpsol("nmpc", s.solver, nlp, opts)

@@ -121,7 +121,7 @@ def _grid_graph(occ: np.ndarray, goal: tuple[int, int]) -> tuple[csr_array, np.n
 
 def _reduced_search(G: csr_array, si: int, gi: int, h_start: float, upper: float | None) -> np.ndarray | None:
     """Dijkstra on reduced costs with a growing limit; returns the predecessor array, or None (no path)."""
-    lim = (upper - h_start + 1e-6) if upper is not None else 0.05 * h_start + 4.0
+    lim = max(upper - h_start, 1.0) if upper is not None else 0.05 * h_start + 4.0
     while True:
         D, P = dijkstra(G, indices=si, return_predecessors=True, limit=lim)
         if np.isfinite(D[gi]):
@@ -179,7 +179,10 @@ def band_astar(occ: np.ndarray, start: tuple[int, int], goal: tuple[int, int], f
     # crop to the band's bounding box: the graph is built on that window only
     ii, jj = np.nonzero(mask)
     i0, i1, j0, j1 = ii.min(), ii.max() + 1, jj.min(), jj.max() + 1
-    path = grid_astar(sub[i0:i1, j0:j1], (start[0] - i0, start[1] - j0), (goal[0] - i0, goal[1] - j0))
+    # the coarse path's length in fine cells estimates the optimum: A* limit just above it (grown if short)
+    estimate = float(np.hypot(*np.diff(cpath, axis=0).T).sum()) * factor
+    upper = 1.03 * estimate + 2 * factor
+    path = grid_astar(sub[i0:i1, j0:j1], (start[0] - i0, start[1] - j0), (goal[0] - i0, goal[1] - j0), upper)
     if path is None:
         return grid_astar(occ, start, goal)
     return path + np.array([i0, j0])

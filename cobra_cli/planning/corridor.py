@@ -211,10 +211,32 @@ def _halfplanes_to_polygon(A: np.ndarray, b: np.ndarray, v: np.ndarray, lab: lis
 
 @dataclass(frozen=True)
 class _Pieces:
-    """Obstacle pieces for one segment: proxy polygons (for the ellipse metric), with the exact support."""
+    """Obstacle pieces for one segment, concatenated: proxy polygons (clipped polygon pieces, or
+    circumscribed polygons of discs) for the ellipse metric, and the exact discs for the supports.
 
-    verts: list[np.ndarray]  # world (V, 2), convex CCW: clipped polygon pieces or circumscribed discs
-    disc: list[tuple[float, float, float] | None]  # the exact disc for disc proxies
+    V: (T, 2) all vertices (world), piece k owns V[starts[k]:starts[k + 1]] (CCW); nxt: (T,) index of
+    the next vertex of the same piece; disc: (P, 3) exact (cx, cy, r) rows, NaN for polygon pieces.
+    """
+
+    V: np.ndarray
+    starts: np.ndarray
+    nxt: np.ndarray
+    disc: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.starts)
+
+    def piece(self, k: int) -> np.ndarray:
+        end = self.starts[k + 1] if k + 1 < len(self.starts) else len(self.V)
+        return self.V[self.starts[k] : end]
+
+    def supports(self, n: np.ndarray) -> np.ndarray:
+        """min over each piece of n.x, exact for discs (n.c - r |n|), (P,)."""
+        sup = np.minimum.reduceat(self.V @ n, self.starts)
+        d = ~np.isnan(self.disc[:, 0])
+        if np.any(d):
+            sup[d] = self.disc[d, :2] @ n - self.disc[d, 2] * float(np.hypot(*n))
+        return sup
 
 
 def _circumscribed(cx: float, cy: float, r: float, sides: int) -> np.ndarray:
@@ -223,17 +245,28 @@ def _circumscribed(cx: float, cy: float, r: float, sides: int) -> np.ndarray:
     return np.column_stack([cx + R * np.cos(ang), cy + R * np.sin(ang)])
 
 
-def _gather(obs: ObstacleSet, box_poly: Polygon, box_aabb: np.ndarray, sides: int) -> _Pieces:
+def _gather(obs: ObstacleSet, box_v: np.ndarray, box_A: np.ndarray, box_b: np.ndarray, sides: int) -> _Pieces:
+    """Pieces meeting the convex region {A x <= b} (vertices box_v), polygon pieces clipped to it."""
     verts: list[np.ndarray] = []
     disc: list = []
+    lo, hi = box_v.min(axis=0), box_v.max(axis=0)
     if obs.polys:
-        cand = []
-        for k, p in enumerate(obs.polys):
-            lo, hi = p.min(axis=0), p.max(axis=0)
-            if lo[0] <= box_aabb[2] and hi[0] >= box_aabb[0] and lo[1] <= box_aabb[3] and hi[1] >= box_aabb[1]:
-                cand.append(k)
-        if cand:
-            clipped = shapely.intersection(np.asarray(obs.shapes, dtype=object)[cand], box_poly)
+        bb = obs.aabb
+        cand = np.nonzero((bb[:, 0] <= hi[0]) & (bb[:, 2] >= lo[0]) & (bb[:, 1] <= hi[1]) & (bb[:, 3] >= lo[1]))[0]
+        Vall, starts = obs.vertices
+        side = Vall @ box_A.T - box_b <= 0  # (T, sides): vertex inside each side's half-plane
+        inside = np.logical_and.reduceat(side.all(axis=1), starts)
+        cut = np.logical_or.reduceat(side, starts, axis=0)  # piece has a vertex inside that side
+        to_clip = []
+        for k in cand:
+            if inside[k]:
+                verts.append(obs.polys[k])  # entirely inside: no clipping needed
+                disc.append((np.nan, np.nan, np.nan))
+            elif cut[k].all():  # not cut off by a single side: clip it
+                to_clip.append(k)
+        if to_clip:
+            region = Polygon(box_v)
+            clipped = shapely.intersection(np.asarray(obs.shapes, dtype=object)[to_clip], region)
             for g in clipped:
                 for part in shapely.get_parts(g):
                     if isinstance(part, Polygon) and part.area > 1e-14:
@@ -241,61 +274,73 @@ def _gather(obs: ObstacleSet, box_poly: Polygon, box_aabb: np.ndarray, sides: in
                         if shapely.is_ccw(part.exterior) is False:
                             c = c[::-1]
                         verts.append(c)
-                        disc.append(None)
-    for cx, cy, r in obs.discs:
-        if (
-            cx + r >= box_aabb[0]
-            and cx - r <= box_aabb[2]
-            and cy + r >= box_aabb[1]
-            and cy - r <= box_aabb[3]
-            and box_poly.distance(Point(cx, cy)) < r
-        ):
-            verts.append(_circumscribed(cx, cy, r, sides))
-            disc.append((float(cx), float(cy), float(r)))
-    return _Pieces(verts, disc)
+                        disc.append((np.nan, np.nan, np.nan))
+    D = obs.discs
+    if len(D):
+        near = (D[:, 0] + D[:, 2] >= lo[0]) & (D[:, 0] - D[:, 2] <= hi[0])
+        near &= (D[:, 1] + D[:, 2] >= lo[1]) & (D[:, 1] - D[:, 2] <= hi[1])
+        near &= np.all(D[:, :2] @ box_A.T - box_b < D[:, 2:3], axis=1)  # within r of every side's line
+        if np.any(near):
+            dist = shapely.distance(Polygon(box_v), shapely.points(D[near, :2]))
+            for (cx, cy, r), dd in zip(D[near], dist, strict=True):
+                if dd < r:  # the disc meets the region
+                    verts.append(_circumscribed(cx, cy, r, sides))
+                    disc.append((float(cx), float(cy), float(r)))
+    if not verts:
+        return _Pieces(np.zeros((0, 2)), np.zeros(0, dtype=int), np.zeros(0, dtype=int), np.zeros((0, 3)))
+    sizes = np.array([len(v) for v in verts])
+    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+    idx = np.arange(sizes.sum())
+    nxt = idx + 1
+    ends = starts + sizes - 1
+    nxt[ends] = starts
+    return _Pieces(np.vstack(verts), starts, nxt, np.asarray(disc, dtype=float))
 
 
-def _shrink_minor_axis(loc: list[np.ndarray], a: float) -> float:
+def _shrink_minor_axis(L: np.ndarray, nxt: np.ndarray, a: float) -> float:
     """Largest b <= a such that the ellipse x^2/a^2 + y^2/b^2 < 1 contains no point of the convex
-    polygons ``loc`` (segment frame, centred). Closed form per vertex and per edge tangency."""
+    pieces (vertices L in the segment frame, centred; nxt the next vertex of each). Closed form: the
+    smallest b that touches a vertex, or an edge at its point of tangency (a^2 nx^2 + b^2 ny^2 = d^2)."""
     best = a * a
-    for V in loc:
-        x, y = V[:, 0], V[:, 1]
-        inside = np.abs(x) < a
-        if np.any(inside):
-            f = y[inside] ** 2 / (1.0 - (x[inside] / a) ** 2)
-            best = min(best, float(f.min()))
-        P, Q = V, np.roll(V, -1, axis=0)
-        e = Q - P
-        L = np.hypot(e[:, 0], e[:, 1])
-        ok = L > 1e-15
-        nx = np.where(ok, e[:, 1] / np.where(ok, L, 1), 0.0)
-        ny = np.where(ok, -e[:, 0] / np.where(ok, L, 1), 0.0)
-        d = nx * P[:, 0] + ny * P[:, 1]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            b2 = (d * d - a * a * nx * nx) / (ny * ny)
-            tx = a * a * nx / d
-            ty = b2 * ny / d
-            s = ((tx - P[:, 0]) * e[:, 0] + (ty - P[:, 1]) * e[:, 1]) / (L * L)
-        good = ok & (np.abs(ny) > 1e-12) & (np.abs(d) > 1e-15) & (b2 > 0) & (s >= 0) & (s <= 1)
-        if np.any(good):
-            best = min(best, float(b2[good].min()))
+    if not len(L):
+        return a
+    x, y = L[:, 0], L[:, 1]
+    inside = np.abs(x) < a
+    if np.any(inside):
+        best = min(best, float((y[inside] ** 2 / (1.0 - (x[inside] / a) ** 2)).min()))
+    P, Q = L, L[nxt]
+    e = Q - P
+    Ln = np.hypot(e[:, 0], e[:, 1])
+    ok = Ln > 1e-15
+    Ls = np.where(ok, Ln, 1.0)
+    nx, ny = e[:, 1] / Ls, -e[:, 0] / Ls
+    d = nx * P[:, 0] + ny * P[:, 1]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        b2 = (d * d - a * a * nx * nx) / (ny * ny)
+        tx = a * a * nx / d
+        ty = b2 * ny / d
+        s = ((tx - P[:, 0]) * e[:, 0] + (ty - P[:, 1]) * e[:, 1]) / (Ls * Ls)
+    good = ok & (np.abs(ny) > 1e-12) & (np.abs(d) > 1e-15) & (b2 > 0) & (s >= 0) & (s <= 1)
+    if np.any(good):
+        best = min(best, float(b2[good].min()))
     return math.sqrt(max(best, 0.0))
 
 
-def _closest_in_metric(Vs: np.ndarray) -> tuple[float, np.ndarray]:
-    """Closest point to the origin of the convex polygon Vs (scaled frame): (distance, point)."""
-    P, Q = Vs, np.roll(Vs, -1, axis=0)
+def _closest_in_metric(S: np.ndarray, nxt: np.ndarray, starts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per piece, the closest point to the origin (scaled frame): distances (P,), points (P, 2)."""
+    P, Q = S, S[nxt]
     e = Q - P
     ee = np.einsum("ij,ij->i", e, e)
     t = np.clip(np.where(ee > 0, -np.einsum("ij,ij->i", P, e) / np.where(ee > 0, ee, 1), 0.0), 0.0, 1.0)
     C = P + t[:, None] * e
     d = np.hypot(C[:, 0], C[:, 1])
-    k = int(np.argmin(d))
-    return float(d[k]), C[k]
+    pid = np.repeat(np.arange(len(starts)), np.diff(np.append(starts, len(S))))
+    order = np.lexsort((d, pid))
+    first = order[np.concatenate([[0], np.flatnonzero(np.diff(pid[order])) + 1])]
+    return d[first], C[first]
 
 
-def _keep_separating(keep: np.ndarray, piece: np.ndarray, disc) -> tuple[np.ndarray, float, float] | None:
+def _keep_separating(keep: np.ndarray, piece: np.ndarray, disc: np.ndarray | None) -> tuple[np.ndarray, float, float] | None:
     """Euclidean separating half-plane between the convex keep set (points) and a piece:
     (unit normal n pointing to the piece, offset = min over the piece of n.x, gap); None if they meet."""
     K = MultiPoint(keep).convex_hull if len(keep) > 2 else LineString(keep) if len(keep) == 2 else Point(keep[0])
@@ -339,19 +384,16 @@ def _decompose_segment(
     xmin, ymin, xmax, ymax = bounds
     A_bnd = np.array([[-1.0, 0.0], [1.0, 0.0], [0.0, -1.0], [0.0, 1.0]])
     b_bnd = np.array([-xmin, xmax, -ymin, ymax])
-    A_list = [*A_box, *A_bnd]
-    b_list = [*b_box, *b_bnd]
-
     box_v, box_lab = corners, [0, 1, 2, 3]
     for k in range(4):
         box_v, box_lab = clip_convex(box_v, box_lab, A_bnd[k], b_bnd[k], 4 + k)
-    box_poly = Polygon(box_v)
-    aabb = np.array([*box_v.min(axis=0), *box_v.max(axis=0)])
-    pieces = _gather(obs, box_poly, aabb, st.corridor_circle_sides)
+    A_reg = np.vstack([A_box, A_bnd])
+    b_reg = np.concatenate([b_box, b_bnd])
+    pieces = _gather(obs, box_v, A_reg, b_reg, st.corridor_circle_sides)
 
     R = np.column_stack([u, w])  # world = c + R @ local
-    loc = [(V - c) @ R for V in pieces.verts]
-    b_minor = max(_shrink_minor_axis(loc, a), 1e-9)
+    Lc = (pieces.V - c) @ R
+    b_minor = max(_shrink_minor_axis(Lc, pieces.nxt, a), 1e-9)
     scale = np.array([1.0 / a, 1.0 / b_minor])
 
     seg_pts = np.array([p, q])
@@ -361,53 +403,36 @@ def _decompose_segment(
     body = np.zeros((0, 2))
     if extra_keep is not None:
         cand = np.vstack([seg_pts, extra_keep])
-        hull = MultiPoint(cand).convex_hull
-        ok = all(
-            Polygon(V).distance(hull) > r_body for V, dsc in zip(pieces.verts, pieces.disc, strict=True) if dsc is None
-        )
-        ok = ok and all(
-            hull.distance(Point(dsc[0], dsc[1])) > dsc[2] + r_body for dsc in pieces.disc if dsc is not None
-        )
-        ok = ok and box_poly.buffer(-r_body).contains(hull)
-        if ok:
+        if _hull_clear(cand, obs, bounds, r_body) and np.all(cand @ A_reg.T <= b_reg - r_body):
             keep = cand
             body = np.asarray(extra_keep, dtype=float)
 
-    # Liu's ordering: ellipse-metric distance of every piece
-    dist = np.empty(len(loc))
-    close = np.zeros((len(loc), 2))
-    for k, V in enumerate(loc):
-        dist[k], close[k] = _closest_in_metric(V * scale)
-    alive = np.ones(len(loc), dtype=bool)
-    order = np.argsort(dist, kind="stable")
-    for k in order:
-        if not alive[k]:
-            continue
-        V = pieces.verts[k]
-        dsc = pieces.disc[k]
-        p_loc = close[k] / scale  # closest point, segment frame
-        g = np.array([p_loc[0] / a**2, p_loc[1] / b_minor**2])  # gradient of the ellipse's quadratic form
-        n = R @ g
-        nn = float(np.hypot(*n))
-        if nn < 1e-15:
-            n = R @ np.array([0.0, 1.0 if p_loc[1] >= 0 else -1.0])
-        else:
-            n = n / nn
-        off = (float(n @ dsc[:2]) - dsc[2]) if dsc is not None else _support_min(V, n)
-        if float(np.max(seg_pts @ n)) + r_keep > off or (len(body) and float(np.max(body @ n)) + r_body > off):
-            sep = _keep_separating(keep, V, dsc)
-            if sep is not None:
-                n, off, _ = sep
-        off -= _EPS_OFFSET
-        A_list.append(n)
-        b_list.append(off)
-        alive[k] = False
-        # drop pieces entirely outside the new half-plane
-        for j in np.nonzero(alive)[0]:
-            dj = pieces.disc[j]
-            sj = (float(n @ dj[:2]) - dj[2]) if dj is not None else _support_min(pieces.verts[j], n)
-            if sj >= off:
-                alive[j] = False
+    A_list = [*A_reg]
+    b_list = [*b_reg]
+    if len(pieces):
+        # Liu's ordering: ellipse-metric distance of every piece
+        dist, close = _closest_in_metric(Lc * scale, pieces.nxt, pieces.starts)
+        alive = np.ones(len(pieces), dtype=bool)
+        for k in np.argsort(dist, kind="stable"):
+            if not alive[k]:
+                continue
+            dsc = None if np.isnan(pieces.disc[k, 0]) else pieces.disc[k]
+            p_loc = close[k] / scale  # closest point, segment frame
+            g = np.array([p_loc[0] / a**2, p_loc[1] / b_minor**2])  # gradient of the ellipse's quadratic form
+            n = R @ g
+            nn = float(np.hypot(*n))
+            n = R @ np.array([0.0, 1.0 if p_loc[1] >= 0 else -1.0]) if nn < 1e-15 else n / nn
+            V = pieces.piece(k)
+            off = (float(n @ dsc[:2]) - dsc[2]) if dsc is not None else _support_min(V, n)
+            if float(np.max(seg_pts @ n)) + r_keep > off or (len(body) and float(np.max(body @ n)) + r_body > off):
+                sep = _keep_separating(keep, V, dsc)
+                if sep is not None:
+                    n, off, _ = sep
+            off -= _EPS_OFFSET
+            A_list.append(n)
+            b_list.append(off)
+            alive[k] = False
+            alive &= pieces.supports(n) < off  # drop the pieces entirely outside the new half-plane
 
     A = np.asarray(A_list)
     b = np.asarray(b_list)
@@ -424,6 +449,33 @@ def start_body_segment(start: tuple[float, float, float], front: float, back: fl
     return np.array([np.array([x, y]) + front * e, np.array([x, y]) - back * e])
 
 
+def _hull_clear(pts: np.ndarray, obs: ObstacleSet, bounds: tuple[float, float, float, float], gap: float) -> bool:
+    """Whether the convex hull of pts stays more than gap from every obstacle and inside the bounds."""
+    hull = MultiPoint(pts).convex_hull
+    xmin, ymin, xmax, ymax = bounds
+    if pts[:, 0].min() < xmin + gap or pts[:, 0].max() > xmax - gap:
+        return False
+    if pts[:, 1].min() < ymin + gap or pts[:, 1].max() > ymax - gap:
+        return False
+    if obs.shapes and float(shapely.distance(hull, np.asarray(obs.shapes, dtype=object)).min()) <= gap:
+        return False
+    return all(hull.distance(Point(cx, cy)) > r + gap for cx, cy, r in obs.discs)
+
+
+def _fit_first_segment(wp: np.ndarray, obs: ObstacleSet, bounds, body: np.ndarray) -> np.ndarray:
+    """If the hull of the first segment and the initial body touches an obstacle, split the first
+    segment so that a shorter first piece fits together with the body (when any does)."""
+    if _hull_clear(np.vstack([wp[:2], body]), obs, bounds, _BODY_GAP):
+        return wp
+    if not _hull_clear(np.vstack([wp[:1], body]), obs, bounds, _BODY_GAP):
+        return wp  # the body itself is not clear: nothing to gain
+    for frac in (0.5, 0.25, 0.125, 0.0625):
+        mid = wp[0] + frac * (wp[1] - wp[0])
+        if _hull_clear(np.vstack([wp[:1], mid[None], body]), obs, bounds, _BODY_GAP):
+            return np.vstack([wp[:1], mid[None], wp[1:]])
+    return wp
+
+
 def decompose(
     path: np.ndarray,
     obstacles: ObstacleSet,
@@ -434,9 +486,12 @@ def decompose(
     """Safety corridor along ``path`` (M, 2): one polygon per (split) segment, in path order.
 
     start_body: optional (2, 2) head/tail points of the initial straight body, kept inside the first
-    polygon where the obstacles allow (see the module docstring).
+    polygon where the obstacles allow (see the module docstring); if the hull of the body and the first
+    segment touches an obstacle, the first segment is split so that a shorter first piece fits.
     """
     wp = split_path(path, settings.corridor_max_segment_m)
+    if start_body is not None and settings.corridor_contain_start_body:
+        wp = _fit_first_segment(wp, obstacles, bounds, np.asarray(start_body, dtype=float))
     polys = []
     for i in range(len(wp) - 1):
         extra = start_body if (i == 0 and settings.corridor_contain_start_body) else None

@@ -46,6 +46,9 @@ class ObstacleSet:
     discs: np.ndarray
     disc_owner: np.ndarray
     _shapes: tuple = field(default=(), repr=False, compare=False)
+    _aabb: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)), repr=False, compare=False)
+    _V: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)), repr=False, compare=False)
+    _starts: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int), repr=False, compare=False)
 
     @staticmethod
     def from_obstacles(obstacles: tuple[Obstacle, ...] | list[Obstacle]) -> ObstacleSet:
@@ -73,17 +76,31 @@ class ObstacleSet:
         shapes = tuple(Polygon(p) for p in polys)
         for s in shapes:
             shapely.prepare(s)
+        aabb = np.array([[*p.min(axis=0), *p.max(axis=0)] for p in polys]).reshape(-1, 4)
         return ObstacleSet(
             tuple(polys),
             np.asarray(owner, dtype=int),
             np.asarray(discs, dtype=float).reshape(-1, 3),
             np.asarray(downer, dtype=int),
             shapes,
+            aabb,
+            np.vstack(polys) if polys else np.zeros((0, 2)),
+            np.concatenate([[0], np.cumsum([len(p) for p in polys])[:-1]]).astype(int) if polys else np.zeros(0, dtype=int),
         )
 
     @staticmethod
     def from_world(world: World) -> ObstacleSet:
         return ObstacleSet.from_obstacles(world.obstacles)
+
+    @property
+    def aabb(self) -> np.ndarray:
+        """(P, 4) bounding boxes (xmin, ymin, xmax, ymax) of the polygon pieces."""
+        return self._aabb
+
+    @property
+    def vertices(self) -> tuple[np.ndarray, np.ndarray]:
+        """All polygon-piece vertices concatenated (T, 2), and the start index of each piece (P,)."""
+        return self._V, self._starts
 
     @property
     def shapes(self) -> tuple[Polygon, ...]:
@@ -112,7 +129,12 @@ class ObstacleSet:
         q = np.asarray(q, dtype=float)
         d = math.inf
         if len(self.discs):
-            d = min(d, float((point_segment_distance(self.discs[:, :2], p, q) - self.discs[:, 2]).min()))
+            v = q - p
+            vv = float(v @ v)
+            C = self.discs[:, :2] - p
+            t = np.minimum(np.maximum(C @ v / vv, 0.0), 1.0) if vv > 0 else np.zeros(len(C))
+            E = C - t[:, None] * v
+            d = min(d, float((np.sqrt(np.einsum("ij,ij->i", E, E)) - self.discs[:, 2]).min()))
         if self.polys:
             line = LineString([p, q]) if np.any(p != q) else Point(p)
             d = min(d, float(shapely.distance(line, np.asarray(self._shapes, dtype=object)).min()))
@@ -166,15 +188,18 @@ class FreeSpace:
             dx = discs[:, 0] - x
             dy = discs[:, 1] - y
             rr = discs[:, 2] + c
-            if np.any(dx * dx + dy * dy < rr * rr):
+            if np.any(dx * dx + dy * dy < rr * rr) or (c == 0 and np.any(dx * dx + dy * dy <= rr * rr)):
                 return False
         shapes = self.obstacles.shapes
         if shapes:
             pt = Point(x, y)
-            # dwithin is "distance <= c": a point exactly at the clearance counts as valid
+            # dwithin is "distance <= c" (cheap with prepared shapes); exactly at the clearance is valid,
+            # touching or inside never is (clearance 0)
             for s in shapes:
-                if shapely.dwithin(s, pt, c) and s.distance(pt) < c:
-                    return False
+                if shapely.dwithin(s, pt, c):
+                    d = s.distance(pt)
+                    if d < c or d == 0.0:
+                        return False
         return True
 
     def segment_valid(self, p: np.ndarray, q: np.ndarray) -> bool:
@@ -183,7 +208,8 @@ class FreeSpace:
         for x, y in (p, q):
             if not (xmin - 1e-12 <= x <= xmax + 1e-12 and ymin - 1e-12 <= y <= ymax + 1e-12):
                 return False
-        return self.obstacles.distance_segment(p, q) >= self.clearance * (1.0 - 1e-9)
+        d = self.obstacles.distance_segment(p, q)
+        return d > 0.0 and d >= self.clearance * (1.0 - 1e-9)
 
     def path_valid(self, path: np.ndarray) -> bool:
         return all(self.segment_valid(path[i], path[i + 1]) for i in range(len(path) - 1))
@@ -196,7 +222,7 @@ def shortcut(path: np.ndarray, free: FreeSpace, passes: int = 3, step: float = 0
        a valid straight segment.
     2. ``passes`` rounds of: subdivide every segment every ``step`` m (so that line of sight can reach
        points part way along a segment), step 1 again, then a pattern search that slides each interior
-       waypoint (steps of ``step`` halved down to 0.5 mm) while that shortens the path and keeps it valid.
+       waypoint (steps of ``step`` halved down to 2 mm) while that shortens the path and keeps it valid.
     path: (M, 2) valid polyline -> (M', 2) valid polyline, never longer.
     """
     path = _dedupe(np.asarray(path, dtype=float))
@@ -219,9 +245,13 @@ def _line_of_sight(path: np.ndarray, free: FreeSpace) -> np.ndarray:
     out = [path[0]]
     i = 0
     while i < n - 1:
+        # farthest visible later waypoint: scan down in strides, then refine upwards from the first hit
         j = n - 1
+        stride = max(1, (j - i) // 16)
         while j > i + 1 and not free.segment_valid(path[i], path[j]):
-            j -= 1
+            j = max(i + 1, j - stride)
+        while j + 1 < n and j + 1 < (n if j == n - 1 else j + stride) and free.segment_valid(path[i], path[j + 1]):
+            j += 1
         out.append(path[j])
         i = j
     return _dedupe(np.asarray(out))
@@ -239,7 +269,7 @@ def _subdivide(path: np.ndarray, step: float) -> np.ndarray:
 _DIRS = np.array([[np.cos(a), np.sin(a)] for a in np.arange(8) * np.pi / 4])
 
 
-def _pull(path: np.ndarray, free: FreeSpace, delta: float = 0.05, delta_min: float = 5e-4) -> np.ndarray:
+def _pull(path: np.ndarray, free: FreeSpace, delta: float = 0.05, delta_min: float = 2e-3) -> np.ndarray:
     """Pattern search on the interior waypoints: move one by +-delta in 8 directions whenever that
     shortens |a - w| + |w - b| and keeps both segments valid; halve delta when no move helps. It slides
     waypoints along obstacle boundaries (where moving straight to the chord is blocked)."""
@@ -249,7 +279,13 @@ def _pull(path: np.ndarray, free: FreeSpace, delta: float = 0.05, delta_min: flo
         for i in range(1, len(path) - 1):
             a, w, b = path[i - 1], path[i], path[i + 1]
             best = float(np.hypot(*(a - w)) + np.hypot(*(w - b)))
-            cands = w + delta * _DIRS
+            dirs = [_DIRS]
+            for t in (a, b, 0.5 * (a + b)):  # towards either neighbour (along a tangent) or the chord
+                v = t - w
+                nv = float(np.hypot(*v))
+                if nv > 1e-12:
+                    dirs.append((v / nv)[None])
+            cands = w + delta * np.vstack(dirs)
             lens = np.hypot(*(cands - a).T) + np.hypot(*(cands - b).T)
             for k in np.argsort(lens):
                 if lens[k] >= best - 1e-12:

@@ -45,15 +45,12 @@ def euler_xyz(Phi):
     return rot_z(Phi[2]) @ rot_y(Phi[1]) @ rot_x(Phi[0])
 
 
-def fk_expr(X_b, desc: RobotDescription):
-    """Paper eq. (1): link origins P_links = F(X_b), a 3 x N CasADi expression.
-
-    X_b: CasADi vector of length 6 + n_joints (SX, MX or DM).
-    """
+def _chain(X_b, desc: RobotDescription):
+    """The serial chain of eq. (1): (link origins [3 x 1] * N, link orientations [3 x 3] * N)."""
     nj = desc.n_joints
     p = X_b[0:3]
     R = euler_xyz(X_b[3:6])
-    cols = [p]
+    cols, rots = [p], [R]
     for i in range(nj):
         half = float(desc.spacing[i]) / 2.0
         back = ca.DM([-half, 0.0, 0.0])
@@ -62,7 +59,44 @@ def fk_expr(X_b, desc: RobotDescription):
         R = R @ (rot_y(qi) if desc.axes[i] == "pitch" else rot_z(qi))
         p = joint + R @ back
         cols.append(p)
-    return ca.horzcat(*cols)
+        rots.append(R)
+    return cols, rots
+
+
+def fk_expr(X_b, desc: RobotDescription):
+    """Paper eq. (1): link origins P_links = F(X_b), a 3 x N CasADi expression.
+
+    X_b: CasADi vector of length 6 + n_joints (SX, MX or DM).
+    """
+    return ca.horzcat(*_chain(X_b, desc)[0])
+
+
+def link_frames_expr(X_b, desc: RobotDescription):
+    """Link orientations of the same chain as :func:`fk_expr`: a 3 x 3N expression [R_1 ... R_N]
+    (columns of R_i: link i's x axis along the body toward the head, y, z)."""
+    return ca.horzcat(*_chain(X_b, desc)[1])
+
+
+class _Buffered:
+    """A CasADi Function of one dense input and one dense output evaluated through its FunctionBuffer
+    (no DM conversion: about 3x less overhead than ``f(x).full()`` for the small calls made here)."""
+
+    def __init__(self, f: ca.Function):
+        self.f = f
+        self.buf, self.ev = f.buffer()
+        si, so = f.sparsity_in(0), f.sparsity_out(0)
+        # CasADi is column-major: a C-ordered array of the transposed shape has the same memory layout
+        self.x = np.zeros((si.size2(), si.size1()))
+        self.y = np.zeros((so.size2(), so.size1()))
+        self.buf.set_arg(0, memoryview(self.x))
+        self.buf.set_res(0, memoryview(self.y))
+
+    def __call__(self, xT: np.ndarray) -> np.ndarray:
+        """xT: the input transposed (rows = columns of the CasADi input). Returns the output transposed
+        (a view of the internal buffer: copy it before the next call)."""
+        self.x[...] = xT
+        self.ev()
+        return self.y
 
 
 class Kinematics:
@@ -86,6 +120,42 @@ class Kinematics:
         return ca.Function("fk", [X], [P], ["X_b"], ["P_links"])
 
     @cached_property
+    def fk_frames_fun(self) -> ca.Function:
+        """CasADi Function X_b -> (P_links (3 x N), R_links (3 x 3N))."""
+        X, P = self._sym
+        return ca.Function("fk_frames", [X], [P, link_frames_expr(X, self.desc)], ["X_b"], ["P_links", "R_links"])
+
+    @cached_property
+    def _frames_stacked_fun(self) -> ca.Function:
+        """X_b -> one 12 x N matrix: rows 0-2 the link origin, rows 3-11 its rotation (column-major)."""
+        X, P = self._sym
+        Rl = link_frames_expr(X, self.desc)
+        N = self.n_links
+        cols = [ca.vertcat(P[:, i], ca.vec(Rl[:, 3 * i : 3 * i + 3])) for i in range(N)]
+        return ca.Function("fk_frames_stacked", [X], [ca.horzcat(*cols)])
+
+    def fk_frames_batch(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """X (T, nx) -> (P (T, 3, N), R (T, N, 3, 3)) link origins and orientations (one CasADi call and
+        one conversion per block of samples)."""
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        T, N = X.shape[0], self.n_links
+        cache = self.__dict__.setdefault("_frames_maps", {})
+        B = T if T <= 64 else 512
+        f = cache.get(B)
+        if f is None:
+            f = cache[B] = _Buffered(self._frames_stacked_fun.map(B))
+        Ps, Rs = [], []
+        for k0 in range(0, T, B):
+            Xk = X[k0 : k0 + B]
+            n = Xk.shape[0]
+            if n < B:
+                Xk = np.vstack([Xk, np.repeat(Xk[-1:], B - n, axis=0)])
+            M = f(Xk).reshape(B, N, 12)[:n].copy()  # (n, N, 12): per link [p, vec(R) column-major]; copy: buffer reused
+            Ps.append(M[:, :, 0:3].transpose(0, 2, 1))
+            Rs.append(M[:, :, 3:12].reshape(n, N, 3, 3).transpose(0, 1, 3, 2))  # [col][row] -> [row][col]
+        return np.concatenate(Ps), np.concatenate(Rs)
+
+    @cached_property
     def jac_fun(self) -> ca.Function:
         """CasADi Function X_b -> J (3N x nx), J = d vec(P_links) / d X_b, vec stacking link by link."""
         X, P = self._sym
@@ -101,7 +171,7 @@ class Kinematics:
 
     def fk(self, X_b: np.ndarray) -> np.ndarray:
         """X_b (nx,) -> P_links (3, N)."""
-        return np.asarray(self.fk_fun(np.asarray(X_b, dtype=float)))
+        return self._fk_map(1)(np.asarray(X_b, dtype=float).reshape(1, -1)).T.copy()
 
     def jacobian(self, X_b: np.ndarray) -> np.ndarray:
         """X_b (nx,) -> J (3N, nx); rows 3i..3i+2 are link i's x, y, z."""
@@ -112,12 +182,12 @@ class Kinematics:
         P, Pd = self.vel_fun(np.asarray(X_b, dtype=float), np.asarray(Xdot_b, dtype=float))
         return np.asarray(P), np.asarray(Pd)
 
-    def _fk_map(self, T: int) -> ca.Function:
+    def _fk_map(self, T: int) -> _Buffered:
         """fk_fun mapped over T samples, cached (building a map Function costs far more than calling it)."""
         cache = self.__dict__.setdefault("_fk_maps", {})
         f = cache.get(T)
         if f is None:
-            f = cache[T] = self.fk_fun.map(T)
+            f = cache[T] = _Buffered(self.fk_fun.map(T))
         return f
 
     def fk_batch(self, X: np.ndarray) -> np.ndarray:
@@ -125,9 +195,10 @@ class Kinematics:
         X = np.atleast_2d(np.asarray(X, dtype=float))
         T = X.shape[0]
         # Evaluate in blocks of a few fixed sizes so that only a handful of mapped Functions are built.
+        N = self.n_links
         if T <= 64:
-            out = np.asarray(self._fk_map(T)(X.T))  # (3, N*T), link blocks per sample
-            return out.reshape(3, T, self.n_links).transpose(1, 0, 2)
+            out = self._fk_map(T)(X)  # (N*T, 3): the (3, N*T) output transposed, link blocks per sample
+            return out.reshape(T, N, 3).transpose(0, 2, 1).copy()
         B = 512
         parts = []
         for k0 in range(0, T, B):
@@ -135,8 +206,7 @@ class Kinematics:
             n = Xk.shape[0]
             if n < B:
                 Xk = np.vstack([Xk, np.repeat(Xk[-1:], B - n, axis=0)])
-            out = np.asarray(self._fk_map(B)(Xk.T)).reshape(3, B, self.n_links).transpose(1, 0, 2)
-            parts.append(out[:n])
+            parts.append(self._fk_map(B)(Xk).reshape(B, N, 3).transpose(0, 2, 1)[:n].copy())  # buffer reused
         return np.concatenate(parts, axis=0)
 
 

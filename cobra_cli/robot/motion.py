@@ -23,13 +23,21 @@ Ground-plane rule (numpy plant, exact)
 On flat ground the body rests on the facet of the lower convex hull of its links that lies under
 its CoM: the plane below all links that is highest at the CoM (an LP; its dual is "the triangle of
 links around the CoM with the lowest interpolated height", so the support is one link, a pair or a
-triple). Candidates are the single links, pairs and triples among the 7 lowest links (after a
-least-squares pre-levelling); a candidate is accepted if no link is more than ``support_tolerance_m``
-below its plane and the CoM's ground projection lies inside its triangle, or within
-``support_margin_m`` (the capsule radius) of a pair or single; among the accepted, the least tilted
-wins. Where none is accepted, or the tilt exceeds 3 degrees (the CoM's projection then moves relative
-to the support), the search is repeated in the new frame (among all links if the lowest 7 do not
-hold it). Checked on 400 random shapes: the CoM is always over the support (tests). This tilts a pitch wave onto its lowest front and back links, so that a
+triple). Quasi-static: the body starts from its previous up direction (pre-levelling, the one
+sequential step, :meth:`GroundRule.prelevel_normals`) and tips onto the nearest facet. Candidates are
+the single links, pairs and triples among the 7 lowest links in that frame; a candidate is accepted
+if no link is more than ``support_tolerance_m`` below its plane and the CoM's ground projection lies
+inside its triangle, or within ``support_margin_m`` (the capsule radius) of a pair or single; among
+the accepted, the least tilted wins. Where none is accepted, or the tilt exceeds 3 degrees (the CoM's
+projection then moves relative to the support), the search is repeated in the new frame (among all
+links if the lowest 7 do not hold it). Checked on 400 random shapes: the CoM is always over the
+support (tests).
+
+Rolling contact (``rolling_contact``): a capsule turning about its own long axis rolls on its
+circular cross-section, so the no-slip point is its lowest point, not its centre (NOTES: a
+link-centre model predicts almost nothing for arc rolling). Measured against the MuJoCo engine, 10 s
+of each preset from a straight start: roll -1.04 m sideways (MuJoCo -1.13; without the term -0.01),
+sidewind-left 2.49 m (MuJoCo 2.39 m). This tilts a pitch wave onto its lowest front and back links, so that a
 travelling pitch wave propels (NOTES: without it, it only rocks), and stays defined for a straight
 or pitch-only body (pairs with no cross slope). The levelled shape G(q) then gives the contacts
 (eq. 7) and the planar no-slip solve.
@@ -114,7 +122,7 @@ def _rot_to_up(n: np.ndarray) -> np.ndarray:
     With n normalised and h = sqrt(ny^2 + nz^2): R = [[h, -nx ny/h, -nx nz/h], [0, nz/h, -ny/h], n^T]."""
     n = n / np.sqrt((n * n).sum(-1))[:, None]
     nx, ny, nz = n[:, 0], n[:, 1], n[:, 2]
-    h = np.sqrt(ny * ny + nz * nz)
+    h = np.maximum(np.sqrt(ny * ny + nz * nz), 1e-12)
     R = np.zeros((n.shape[0], 3, 3))
     R[:, 0, 0] = h
     R[:, 0, 1] = -nx * ny / h
@@ -209,7 +217,7 @@ class GroundRule:
         ex, ey = px - t * ux, py - t * uy
         d2 = ex * ex + ey * ey
         contains = np.where(cs["triple"], inside_tri, d2 <= s.support_margin_m**2)
-        score = np.where(feasible & contains, b * b + c * c, np.inf)
+        score = np.where(feasible & contains, b * b + c * c, np.inf)  # least tilt from the pre-level frame
         best = score.argmin(1)
         rows = np.arange(T)
         found = np.isfinite(score[rows, best])
@@ -222,24 +230,42 @@ class GroundRule:
         n[:, 0], n[:, 1] = -b[rows, best], -c[rows, best]
         return n, found
 
-    def level(self, S: np.ndarray, block: int = 512) -> tuple[np.ndarray, np.ndarray]:
-        """Head-frame shapes S (T, 3, N) -> (R (T, 3, 3), G (T, 3, N)): the rotation that rests each shape on
-        its support, and the levelled shape G = R S + (0, 0, h) with the lowest link centre at the link
-        radius above the ground z = 0. The head stays at the horizontal origin."""
+    def prelevel_normals(self, S: np.ndarray, up0=None) -> np.ndarray:
+        """Approximate up directions (T, 3), in head coordinates, of the shapes S (T, 3, N) resting
+        quasi-statically: the body keeps its previous up direction (``up0`` before the first sample,
+        default the head's z axis) unless its link cloud has a distinct plane (smallest principal axis of
+        the scatter, eigenvalue below half the middle one) within 45 degrees of it, which it then follows
+        with a continuous sign. So a flat arc whose bend direction rotates in the head frame rolls (the
+        head turns over), while a body bent only in pitch stays upright (its plane is vertical)."""
+        D = S - S.mean(-1)[..., None]
+        w, V = np.linalg.eigh(D @ np.swapaxes(D, -1, -2))
+        npca = V[:, :, 0].tolist()
+        ok = ((w[:, 1] > 1e-6) & (w[:, 0] < 0.5 * w[:, 1])).tolist()
+        px, py, pz = (0.0, 0.0, 1.0) if up0 is None else (float(up0[0]), float(up0[1]), float(up0[2]))
+        cos45 = 0.7071067811865476
+        out = np.empty((S.shape[0], 3))
+        for k in range(S.shape[0]):  # sequential: the one history-dependent step, plain floats
+            if ok[k]:
+                cx, cy, cz = npca[k]
+                d = cx * px + cy * py + cz * pz
+                if d >= cos45:
+                    px, py, pz = cx, cy, cz
+                elif d <= -cos45:
+                    px, py, pz = -cx, -cy, -cz
+            out[k] = (px, py, pz)
+        return out
+
+    def level(self, S: np.ndarray, up0=None, block: int = 512) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Head-frame shapes S (T, 3, N) -> (R (T, 3, 3), G (T, 3, N), up (T, 3)): the rotation that rests
+        each shape on its support, the levelled shape G = R S + (0, 0, h) with the lowest link centre at
+        the link radius above the ground z = 0 (the head stays at the horizontal origin), and the
+        pre-levelling up directions (:meth:`prelevel_normals`; pass ``up[-1]`` as ``up0`` to continue)."""
         T = S.shape[0]
         R = np.empty((T, 3, 3))
+        up = self.prelevel_normals(S, up0)
         for k0 in range(0, T, block):
             Sk = S[k0 : k0 + block]
-            # pre-level with a regularised least-squares plane (slopes -> 0 where undetermined)
-            D = Sk - Sk.mean(-1)[..., None]
-            dx, dy, dz = D[:, 0], D[:, 1], D[:, 2]
-            lam = 1e-3 * Sk.shape[-1]
-            Sxx, Syy, Sxy = (dx * dx).sum(-1) + lam, (dy * dy).sum(-1) + lam, (dx * dy).sum(-1)
-            Sxz, Syz = (dx * dz).sum(-1), (dy * dz).sum(-1)
-            det = Sxx * Syy - Sxy * Sxy
-            b = (Syy * Sxz - Sxy * Syz) / det
-            c = (Sxx * Syz - Sxy * Sxz) / det
-            R0 = _rot_to_up(np.stack([-b, -c, np.ones_like(b)], -1))
+            R0 = _rot_to_up(up[k0 : k0 + block])
             n, found = self.support_normal(R0 @ Sk)
             R1 = _rot_to_up(n) @ R0
             # look again, among all links and in the new frame, where the support was not among the
@@ -259,7 +285,7 @@ class GroundRule:
             R[k0 : k0 + block] = R1
         G = R @ S
         G[:, 2, :] += self.desc.radius - G[:, 2, :].min(axis=-1, keepdims=True)
-        return R, G
+        return R, G, up
 
 
 # ---- the numpy plant --------------------------------------------------------------------------------
@@ -282,12 +308,15 @@ class LevelledShapes:
     """Shapes resting on flat ground, in the level frame (head at the horizontal origin, yaw psi = 0).
 
     q (T, n); R (T, 3, 3) head orientation in the level frame; G (T, 3, N) link positions; C (T, N) bool
-    contacts (eq. 7 on G)."""
+    contacts (eq. 7 on G); RL (T, N, 3, 3) link orientations in the level frame (None if not needed);
+    up (T, 3) the ground rule's pre-levelling up directions in head coordinates (its history)."""
 
     q: np.ndarray
     R: np.ndarray
     G: np.ndarray
     C: np.ndarray
+    RL: np.ndarray | None = None
+    up: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -337,16 +366,32 @@ class MotionModel:
         return np.asarray(self.desc.mass, float)
 
     # -- shapes ------------------------------------------------------------------------------------
-    def level(self, q: np.ndarray) -> LevelledShapes:
-        """q (T, n) -> LevelledShapes."""
+    def level(self, q: np.ndarray, up0=None) -> LevelledShapes:
+        """q (T, n) -> LevelledShapes. ``up0``: the body's up direction in head coordinates before the
+        first sample (default: the head's z axis, i.e. the head upright)."""
+        return self._level(q, up0)[0]
+
+    def _level(self, q: np.ndarray, up0=None, X_extra: np.ndarray | None = None):
+        """(LevelledShapes, world link positions (3, N) of the base state X_extra or None): one FK call."""
         q = np.atleast_2d(np.asarray(q, float))
-        X = np.zeros((q.shape[0], 6 + self.nj))
-        X[:, 6:] = q
-        S = self.kin.fk_batch(X)
-        R, G = self.ground.level(S)
+        T = q.shape[0]
+        X = np.zeros((T + (X_extra is not None), 6 + self.nj))
+        X[:T, 6:] = q
+        if X_extra is not None:
+            X[T] = X_extra
+        if self.settings.rolling_contact:
+            S, RL = self.kin.fk_frames_batch(X)
+            RL = RL[:T]
+        else:
+            S, RL = self.kin.fk_batch(X), None
+        P_extra = S[T] if X_extra is not None else None
+        S = S[:T]
+        R, G, up = self.ground.level(S, up0)
+        if RL is not None:
+            RL = R[:, None] @ RL
         z = G[:, 2, :]
         C = z <= z.min(axis=-1, keepdims=True) + self.settings.epsilon_m  # eq. (7), z^ vertical
-        return LevelledShapes(q=q, R=R, G=G, C=C)
+        return LevelledShapes(q=q, R=R, G=G, C=C, RL=RL, up=up), P_extra
 
     def increments(self, L: LevelledShapes) -> tuple[np.ndarray, np.ndarray]:
         """Planar body-frame increments between consecutive shapes: (dpsi (T-1,), tau (T-1, 2)) such that
@@ -355,7 +400,22 @@ class MotionModel:
         G0, G1 = L.G[:-1], L.G[1:]
         w = L.C[:-1].astype(float)
         Pm = 0.5 * (G0 + G1)
-        v, wz, o = planar_twist_about(Pm, G1 - G0, w, self.settings.damping_translation, self.settings.damping_rotation_m2)
+        D = G1 - G0
+        if L.RL is not None:
+            # rolling contact: a capsule turning about its own long axis a^ (its cross-section there is a
+            # circle of radius r) rolls: its no-slip point is its lowest point c = p - r z^, not its
+            # centre. With th the link's rotation increment (rotation vector of RL_k+1 RL_k^T) and
+            # th_a = (th . a^) a^ its part about the axis, dc = dp + th_a x (-r z^). (Turning about any
+            # other axis tips the capsule over an end cap: no rolling.)
+            dR = L.RL[1:] @ np.swapaxes(L.RL[:-1], -1, -2)  # (T-1, N, 3, 3)
+            th = np.stack([dR[..., 2, 1] - dR[..., 1, 2], dR[..., 0, 2] - dR[..., 2, 0], dR[..., 1, 0] - dR[..., 0, 1]], -1) * 0.5
+            a = 0.5 * (L.RL[1:, :, :, 0] + L.RL[:-1, :, :, 0])  # (T-1, N, 3) link axes over the step
+            tha = (th * a).sum(-1)[..., None] * a / (a * a).sum(-1)[..., None]
+            r = self.desc.radius
+            D = D.copy()
+            D[:, 0, :] -= r * tha[..., 1]
+            D[:, 1, :] += r * tha[..., 0]
+        v, wz, o = planar_twist_about(Pm, D, w, self.settings.damping_translation, self.settings.damping_rotation_m2)
         # exact rotation by wz about o (in the k+1 coordinates, o approx. the midpoint centroid)
         c, s = np.cos(wz), np.sin(wz)
         ox, oy = o[:, 0], o[:, 1]
@@ -388,13 +448,19 @@ class MotionModel:
         return P, X
 
     # -- poses from base states ----------------------------------------------------------------------
-    def pose_from_base_state(self, X_b: np.ndarray, G: np.ndarray | None = None) -> np.ndarray:
+    @staticmethod
+    def head_up(X_b: np.ndarray) -> np.ndarray:
+        """World up in the head frame of X_b: R_b^T e_z, R_b = Rz(yaw) Ry(pitch) Rx(roll)."""
+        r, p = float(X_b[3]), float(X_b[4])
+        return np.array([-np.sin(p), np.cos(p) * np.sin(r), np.cos(p) * np.cos(r)])
+
+    def pose_from_base_state(self, X_b: np.ndarray, G: np.ndarray | None = None, P_links: np.ndarray | None = None) -> np.ndarray:
         """Planar pose (x, y, psi) that places the levelled shape of X_b's q best onto X_b's links in the
         ground plane (2-D Procrustes, mass weighted). Accepts any X_b, e.g. a simulated one. ``G``: the
-        levelled shape (3, N) of X_b's q if already known."""
+        levelled shape (3, N) of X_b's q, ``P_links`` the links of X_b, if already known."""
         X_b = np.asarray(X_b, float)
-        Pw = self.kin.fk(X_b)[:2]
-        G = (self.level(X_b[6:][None, :]).G[0] if G is None else G)[:2]
+        Pw = (self.kin.fk(X_b) if P_links is None else P_links)[:2]
+        G = (self.level(X_b[6:][None, :], self.head_up(X_b)).G[0] if G is None else G)[:2]
         m = self.masses / self.masses.sum()
         cw, cg = Pw @ m, G @ m
         A, B = Pw - cw[:, None], G - cg[:, None]
@@ -425,18 +491,22 @@ class MotionModel:
         heading0: float | None = None,
         chunk: int = 4000,
         progress=None,
+        up0=None,
     ) -> KinematicRun:
         """Integrate the motion model along joint samples q (T, n) spaced dt from pose0 (x, y, psi).
 
-        Evaluated vectorised in chunks of ``chunk`` steps; ``progress(done, total)`` is called after each."""
+        Evaluated vectorised in chunks of ``chunk`` steps; ``progress(done, total)`` is called after each.
+        ``up0``: the body's up direction in head coordinates at the start (default: head upright)."""
         q = np.atleast_2d(np.asarray(q, float))
         T = q.shape[0]
         poses, Gs, Rs, Cs = [], [], [], []
         pose = np.asarray(pose0, float)
         k0 = 0
+        up = up0
         while True:
             k1 = min(k0 + chunk, T - 1)
-            L = self.level(q[k0 : k1 + 1])
+            L = self.level(q[k0 : k1 + 1], up)
+            up = L.up[-1]
             dpsi, tau = self.increments(L)
             pc = self.compose(pose, dpsi, tau)
             sl = slice(0 if k0 == 0 else 1, None)
@@ -450,7 +520,7 @@ class MotionModel:
             if k1 >= T - 1:
                 break
             k0 = k1
-        L = LevelledShapes(q=q, R=np.concatenate(Rs), G=np.concatenate(Gs), C=np.concatenate(Cs))
+        L = LevelledShapes(q=q, R=np.concatenate(Rs), G=np.concatenate(Gs), C=np.concatenate(Cs))  # RL not kept
         pose = np.concatenate(poses)
         P, X = self.place(pose, L)
         rom = rom_batch(P, self.masses, self.settings.epsilon_m, heading0)
@@ -462,8 +532,8 @@ class MotionModel:
         samples q (T, n) (q[0] the joints at X_b0; T - 1 steps of dt). The increments use consecutive
         samples of q, so no q' is needed. Returns the KinematicRun (CoM: ``.com`` (T, 3))."""
         q = np.atleast_2d(np.asarray(q, float))
-        L = self.level(q)
-        pose0 = self.pose_from_base_state(X_b0, L.G[0])
+        L, P0 = self._level(q, self.head_up(X_b0), np.asarray(X_b0, float))
+        pose0 = self.pose_from_base_state(X_b0, L.G[0], P0)
         dpsi, tau = self.increments(L)
         pose = self.compose(pose0, dpsi, tau)
         P, X = self.place(pose, L)

@@ -61,6 +61,7 @@ class ROMSettings:
     damping_rotation_m2: float = 1e-4
     support_tolerance_m: float = 0.001
     support_margin_m: float = 0.035
+    rolling_contact: bool = True
 
 
 def load_rom_settings(path=None) -> ROMSettings:

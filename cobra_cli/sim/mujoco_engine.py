@@ -22,10 +22,10 @@ from pathlib import Path
 
 import numpy as np
 
-from cobra_cli.errors import InvalidInput
+from cobra_cli.errors import InvalidInput, PlanningFailed
 from cobra_cli.robot.cpg import JointTrajectory
 from cobra_cli.robot.description import RobotDescription
-from cobra_cli.robot.kinematics import Kinematics, straight_base_state
+from cobra_cli.robot.kinematics import straight_base_state
 from cobra_cli.sim.mjcf import (
     MujocoSettings,
     build_model,
@@ -90,18 +90,24 @@ class MujocoRun:
 
 
 def initial_base_state(desc: RobotDescription, start_pose, q0: np.ndarray | None = None) -> np.ndarray:
-    """X_b (6 + n_joints,) of the body resting on the ground with its CoM at start_pose[:2] and the
-    head heading start_pose[2]; joints at ``q0`` (default straight)."""
+    """X_b (6 + n_joints,) of the body resting on the ground in shape ``q0`` (default straight) with its
+    CoM at start_pose[:2] and its CoM-frame heading start_pose[2]. A bent shape is rested on its
+    supporting links by the motion model's ground rule (cobra_cli.robot.motion), as the kinematic
+    engine does, with its lowest link origin at the capsule radius."""
     x, y, yaw = (float(v) for v in start_pose)
-    X = straight_base_state(desc, (x, y), yaw, z=desc.radius)
-    if q0 is not None and np.any(np.asarray(q0) != 0.0):
-        X[6:] = q0
-        P = Kinematics(desc).fk(X)
-        com = P @ desc.mass / desc.mass.sum()
-        X[0] += x - com[0]
-        X[1] += y - com[1]
-        X[2] += desc.radius - P[2].min()
-    return X
+    if q0 is None or not np.any(np.asarray(q0) != 0.0):
+        X = straight_base_state(desc, (x, y), yaw, z=desc.radius)
+        if q0 is not None:
+            X[6:] = q0
+        return X
+    from cobra_cli.robot.motion import MotionModel
+
+    mm = MotionModel(desc)
+    q0 = np.asarray(q0, dtype=float)
+    L = mm.level(q0[None, :])
+    pose = mm.pose_from_com(q0, (x, y), yaw)
+    _, X = mm.place(pose[None, :], L)
+    return X[0]
 
 
 def _contact_normal_forces(adr, dim, efc, elliptic: bool) -> np.ndarray:
@@ -243,12 +249,12 @@ def simulate_run(
                 if bar is not None:
                     bar.update(task, completed=tick)
                 if not np.isfinite(data.qpos).all():
-                    raise InvalidInput(f"MuJoCo: simulation diverged at t = {data.time:.3f} s")
+                    raise PlanningFailed(f"MuJoCo: simulation diverged at t = {data.time:.3f} s")
         data.ctrl[:] = q_ref[n_ticks]
         mujoco.mj_forward(model, data)
         log(n_samples - 1, data.qpos.copy(), data.qvel.copy(), data.time)
         if not np.isfinite(qpos).all():
-            raise InvalidInput("MuJoCo: simulation diverged")
+            raise PlanningFailed("MuJoCo: simulation diverged")
 
         # Post-processing (vectorised over the run; counted in the wall time).
         X_b = base_states(qpos, idx)

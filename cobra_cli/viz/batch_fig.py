@@ -43,6 +43,7 @@ def batch_figure(rows: Sequence[Row], until: str | None = None) -> Any:
     ax2.set_title("plan time by map family (bar: median)")
     ax2.set_ylim(bottom=0)
     for ax in (ax1, ax2):
+        ax.set_xlim(-0.6, len(names) - 0.4)
         ax.set_xticks(x)
         ax.set_xticklabels(names, rotation=30, ha="right", fontsize=8)
         ax.grid(axis="y", alpha=0.3)

@@ -45,35 +45,48 @@ def com_prediction_figure(t: np.ndarray, com: np.ndarray, start: np.ndarray, pre
     plt = _plt()
     from matplotlib.collections import LineCollection
 
-    fig = plt.figure(figsize=(8, 9))
-    gs = fig.add_gridspec(3, 1, height_ratios=[2.2, 1, 1])
-    ax = fig.add_subplot(gs[0])
+    fig = plt.figure(figsize=(11, 9))
+    gs = fig.add_gridspec(3, 2, height_ratios=[2.2, 1, 1], width_ratios=[1.4, 1])
     cmap = plt.get_cmap("viridis")
     norm = plt.Normalize(float(t[0]), float(t[-1]))
+    dt = float(t[1] - t[0])
     pts = com[:, None, :2]
     seg = np.concatenate([pts[:-1], pts[1:]], axis=1)
-    lc = LineCollection(seg, cmap=cmap, norm=norm, linewidths=5, alpha=0.55)
-    lc.set_array(t[:-1])
-    ax.add_collection(lc)
-    dt = float(t[1] - t[0])
-    for k, p in zip(start, pred, strict=True):
-        ax.plot(p[:, 0], p[:, 1], color=cmap(norm(t[k])), lw=1.0)
-        ax.plot(p[-1, 0], p[-1, 1], ".", color=cmap(norm(t[k] + dt * (len(p) - 1))), ms=3)
-    if open_loop is not None:
-        ax.plot(open_loop[:, 0], open_loop[:, 1], "--", color="0.4", lw=1, label="open-loop prediction")
-        ax.legend(loc="best", fontsize=8)
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.autoscale_view()
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    fig.colorbar(lc, ax=ax, label="time (s)", fraction=0.04)
-    title = "CoM: simulation (thick) and 0.1 s predictions (thin)"
-    if summary:
-        title += (f"\nmedian error {1000 * summary['median_error_m']:.1f} mm, "
-                  f"median relative {summary['median_relative_error']:.2f}")
-    ax.set_title(title, fontsize=10)
+    # zoom: about 1 s in the middle of the run, so that the 0.1 s offshoots are visible
+    k_mid = len(t) // 2
+    k0, k1 = max(0, k_mid - int(0.5 / dt)), min(len(t) - 1, k_mid + int(0.5 / dt))
+    for col, zoom in ((0, False), (1, True)):
+        ax = fig.add_subplot(gs[0, col])
+        lc = LineCollection(seg, cmap=cmap, norm=norm, linewidths=6 if zoom else 5, alpha=0.45)
+        lc.set_array(t[:-1])
+        ax.add_collection(lc)
+        for k, p in zip(start, pred, strict=True):
+            if zoom and not (k0 <= k <= k1):
+                continue
+            ax.plot(p[:, 0], p[:, 1], color=cmap(norm(t[k])), lw=1.2 if zoom else 0.8)
+            ax.plot(p[-1, 0], p[-1, 1], ".", color=cmap(norm(t[k] + dt * (len(p) - 1))), ms=4 if zoom else 2)
+        if open_loop is not None and not zoom:
+            ax.plot(open_loop[:, 0], open_loop[:, 1], "--", color="0.4", lw=1, label="open-loop prediction")
+            ax.legend(loc="best", fontsize=8)
+        if zoom:
+            xs, ys = com[k0 : k1 + 1, 0], com[k0 : k1 + 1, 1]
+            pad = 0.02
+            ax.set_xlim(xs.min() - pad, xs.max() + pad)
+            ax.set_ylim(ys.min() - pad, ys.max() + pad)
+            ax.set_title(f"zoom: t = {t[k0]:.1f} .. {t[k1]:.1f} s", fontsize=10)
+        else:
+            ax.autoscale_view()
+            title = "CoM: simulation (thick) and 0.1 s predictions (thin)"
+            if summary:
+                title += (f"\nmedian error {1000 * summary['median_error_m']:.1f} mm, "
+                          f"median relative {summary['median_relative_error']:.2f}")
+            ax.set_title(title, fontsize=10)
+        ax.set_aspect("equal", adjustable="box" if zoom else "datalim")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+    fig.colorbar(lc, ax=ax, label="time (s)", fraction=0.05)
     for j, name in enumerate(("x", "y")):
-        a = fig.add_subplot(gs[1 + j])
+        a = fig.add_subplot(gs[1 + j, :])
         a.plot(t, com[:, j], color="k", lw=2.0, alpha=0.6, label="simulation")
         for n, (k, p) in enumerate(zip(start, pred, strict=True)):
             tt = t[k] + dt * np.arange(len(p))

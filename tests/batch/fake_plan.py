@@ -36,6 +36,19 @@ if "gait" in name:
         "plan_wall_s": 3.0,
         "traverse_time_s": 8.0,
     }
+if "cpg" in name:  # a gait plan `cobra simulate` can replay: 4 s of a constant sidewinding-like CPG input
+    plan["map"].update(
+        start=[0.0, 0.0, 0.0], goal=[0.05, 0.0] if "near" in name else [0.0, 5.0], goal_tolerance=0.15
+    )
+    h = 0.3 if "tight" in name else 1.5
+    plan["corridor"] = [{"vertices": [[-h, -h], [h, -h], [h, h], [-h, h]]}]
+    plan["cpg"] = {
+        "t": [0.0],
+        "amplitude": [[0.35, 0.7] * 5 + [0.35]],
+        "frequency": [[3.1416] * 11],
+        "phase": [[0.7] * 10],
+        "duration_s": 4.0,
+    }
 Path(out).mkdir(parents=True, exist_ok=True)
 (Path(out) / "plan.json").write_text(json.dumps(plan))
 if plan["status"] == "failed":

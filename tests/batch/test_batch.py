@@ -228,3 +228,26 @@ def test_unreachable_scheduler_is_invalid_input(small_maps, tmp_path):
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: --scheduler: cannot connect"), lines
+
+
+def test_engine_replays_gait_plans_and_reports_the_simulated_outcome(tmp_path):
+    import numpy as np
+
+    maps = _fake_maps(tmp_path / "maps", ["far-gait-ok-cpg", "near-gait-ok-cpg-tight", "plain"])
+    res = run_batch(
+        [str(maps)], tmp_path / "out", workers=2, progress=False, program=FAKE, engine="kinematic"
+    )
+    rows = {r.map: r for r in res.rows}
+    far, near, plain = rows["far-gait-ok-cpg"], rows["near-gait-ok-cpg-tight"], rows["plain"]
+    sim = json.loads((tmp_path / "out" / "runs" / "far-gait-ok-cpg" / "sim" / "sim.json").read_text())
+    # the plan claimed "reached"; the replay on the engine decides: the goal 5 m away is not reached
+    assert far.extra["plan_status"] == "reached" and far.status == "failed" and far.reached is False
+    assert far.final_distance_m == pytest.approx(
+        float(np.linalg.norm(np.asarray(sim["com"])[-1, :2] - [0.0, 5.0]))
+    )
+    assert far.traverse_time_s is None and far.corridor_violation_max_m == 0.0
+    assert far.error == "goal not reached on the kinematic engine"
+    assert (near.status, near.reached, near.traverse_time_s, near.error) == ("reached", True, 0.0, "")
+    assert near.corridor_violation_max_m > 0.3  # the 1.7 m body's box sticks out of a 0.6 m square
+    assert plain.status == "corridor" and "engine" not in plain.extra  # no gait plan: nothing to replay
+    assert res.summary["batch"]["engine"] == "kinematic"

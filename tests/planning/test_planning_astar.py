@@ -146,10 +146,16 @@ obstacles:
     # around the left end of the wall (x = -1.6) with the clearance
     assert path[:, 0].min() <= -1.6 - ST.clearance_m + 1e-6
     assert FreeSpace.from_world(w, ST.clearance_m).path_valid(path)
-    # near-optimal: the taut string around the wall corner
-    corner = np.array([-1.6 - ST.clearance_m, 0.0])
-    taut = math.dist(w.start[:2], corner) + math.dist(corner, w.goal)
-    assert path_length(path) <= taut * 1.01
+    # near-optimal: the shortest path around the inflated wall end is tangent - arc (r = clearance) -
+    # straight 0.2 m - arc - tangent, symmetric about y = 0
+    r = ST.clearance_m
+    c1 = np.array([-1.6, -0.1])
+    d = math.dist(w.start[:2], c1)
+    tangent = math.sqrt(d * d - r * r)
+    heading_in = math.atan2(c1[1] - w.start[1], c1[0] - w.start[0]) + math.asin(r / d)
+    arc = r * (heading_in - math.pi / 2)
+    optimum = 2 * (tangent + arc) + 0.2
+    assert optimum - 1e-9 <= path_length(path) <= optimum * 1.01
 
 
 def test_no_path_when_walled_off() -> None:
@@ -192,3 +198,22 @@ def test_shortcut_keeps_validity() -> None:
 def test_plan_astar_rejects_invalid_endpoints() -> None:
     free = FreeSpace(ObstacleSet.from_obstacles([]), (-1.0, -1.0, 1.0, 1.0), 0.1, 0.1)
     assert plan_astar(free, np.array([0.95, 0.0]), np.array([0.0, 0.0]), 0.02) is None
+
+
+def test_zero_clearance_still_refuses_obstacles() -> None:
+    from shapely.geometry import Point as P
+    from shapely.geometry import box as sbox
+
+    from cobra_cli.world.model import Obstacle
+
+    obs = ObstacleSet.from_obstacles(
+        [
+            Obstacle("circle", {"center": (0.0, 0.0), "radius": 0.3}, P(0, 0).buffer(0.3)),
+            Obstacle("box", {"center": (1.0, 0.0), "size": (0.2, 0.2), "yaw": 0.0}, sbox(0.9, -0.1, 1.1, 0.1)),
+        ]
+    )
+    free = FreeSpace(obs, (-2.0, -2.0, 2.0, 2.0), 0.0, 0.0)
+    assert not free.point_valid(0.0, 0.1) and not free.point_valid(1.0, 0.0)
+    assert free.point_valid(0.0, 0.31) and free.point_valid(1.0, 0.11)
+    assert not free.segment_valid(np.array([-1.0, 0.0]), np.array([1.5, 0.0]))
+    assert free.segment_valid(np.array([-1.0, 0.5]), np.array([1.5, 0.5]))

@@ -46,7 +46,7 @@ def _assert_guarantees(cor: Corridor, obstacles: list[Obstacle]) -> None:
         seg = LineString(cor.path[s : s + 2]) if np.any(cor.path[s] != cor.path[s + 1]) else Point(cor.path[s])
         assert sh.buffer(1e-9).contains(seg), f"polygon {i} does not contain its segment"
         # half-planes and vertices agree
-        assert np.all(poly.A @ poly.vertices.T <= poly.b[:, None] + 1e-9)
+        assert np.all(poly.vertices @ poly.A.T <= poly.b[None, :] + 1e-9)
         assert np.allclose(np.hypot(*poly.A.T), 1.0)
         for o in obstacles:
             if o.kind == "circle":

@@ -91,15 +91,13 @@ def _ray_height(model, data, x, y):
     return 2.0 - d, int(gid[0])
 
 
-def test_obstacles_become_walls():
-    L = Polygon([(2, 0), (3, 0), (3, 0.3), (2.3, 0.3), (2.3, 1.0), (2, 1.0)])  # non-convex
-    tri = Polygon([(-2, -2), (-1, -2), (-1.5, -1.2)])
-    rect = box(-0.2, -0.1, 0.2, 0.1)
+def _synthetic_world():
     from shapely import affinity
 
-    rect = affinity.rotate(rect, 30, origin="centroid", use_radians=False)
-    rect = affinity.translate(rect, 0.0, 2.0)
-    world = World(
+    L = Polygon([(2, 0), (3, 0), (3, 0.3), (2.3, 0.3), (2.3, 1.0), (2, 1.0)])  # non-convex
+    tri = Polygon([(-2, -2), (-1, -2), (-1.5, -1.2)])
+    rect = affinity.translate(affinity.rotate(box(-0.2, -0.1, 0.2, 0.1), 30, origin="centroid"), 0.0, 2.0)
+    return World(
         name="t", file="t", bounds=(-4, -4, 4, 4), start=(0, 0, 0), goal=(1, 1), goal_tolerance=0.1,
         obstacles=(
             Obstacle("circle", {"center": [-2, 2], "radius": 0.3}, Point(-2, 2).buffer(0.3, 64)),
@@ -108,26 +106,43 @@ def test_obstacles_become_walls():
             Obstacle("polygon", {}, L),
         ),
     )
+
+
+@pytest.mark.parametrize("which", ["synthetic", "maps/scattered.yaml"])
+def test_obstacles_become_walls(which):
+    """A ray cast down inside any obstacle hits a wall top at the wall height; outside, the ground."""
+    if which == "synthetic":
+        world = _synthetic_world()
+    else:
+        from cobra_cli.world.mapfile import load_map
+
+        world = load_map(which)
     s = mjcf.load_mujoco_settings()
-    model = mjcf.build_model(load_description(), s, world)
+    desc = load_description()
+    model = mjcf.build_model(desc, s, world)
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
-    idx = mjcf.model_index(model, load_description())
-    assert len(idx.obstacles) >= 4
+    idx = mjcf.model_index(model, desc)
+    assert len(idx.obstacles) >= len(world.obstacles)
+    robot = box(-1.9, -0.05, 0.15, 0.05)  # the robot lies there (head at the origin, heading +x)
     rng = np.random.default_rng(0)
     h = s.walls.height_m
     union = world.obstacle_union
-    for _ in range(400):
-        x, y = rng.uniform(-3, 3.5), rng.uniform(-3, 3)
-        if 2.5 > x > -0.5 and abs(y) < 0.3:  # the robot lies there
+    inner, outer = union.buffer(-0.01), union.buffer(0.01)
+    x0, y0, x1, y1 = world.bounds
+    n_in = 0
+    for _ in range(600):
+        p = Point(rng.uniform(x0, x1), rng.uniform(y0, y1))
+        if robot.contains(p):
             continue
-        p = Point(x, y)
-        if union.buffer(-0.01).contains(p):
-            z, g = _ray_height(model, data, x, y)
-            assert z == pytest.approx(h, abs=1e-6) and g in idx.obstacles, (x, y)
-        elif not union.buffer(0.01).contains(p):
-            z, g = _ray_height(model, data, x, y)
-            assert g == idx.ground and z == pytest.approx(0.0, abs=1e-9), (x, y)
+        if inner.contains(p):
+            z, g = _ray_height(model, data, p.x, p.y)
+            assert z == pytest.approx(h, abs=1e-6) and g in idx.obstacles, (p.x, p.y)
+            n_in += 1
+        elif not outer.contains(p):
+            z, g = _ray_height(model, data, p.x, p.y)
+            assert g == idx.ground and z == pytest.approx(0.0, abs=1e-9), (p.x, p.y)
+    assert n_in >= 5
 
 
 def test_mjcf_command_writes_a_loadable_model(tmp_path):

@@ -85,3 +85,40 @@ def test_video_reason_is_one_line(monkeypatch):
     msg = video_unavailable_reason("x.gif")
     assert msg and "MUJOCO_GL" in msg and "\n" not in msg
     assert "gif" in video_unavailable_reason("x.avi")
+
+
+@pytest.mark.parametrize("cone", ["pyramidal", "elliptic"])
+def test_normal_forces_match_mj_contact_force(cone):
+    import dataclasses
+
+    import mujoco
+
+    from cobra_cli.sim import mjcf
+    from cobra_cli.sim.mujoco_engine import _contact_normal_forces, initial_base_state
+
+    desc = load_description()
+    s = load_mujoco_settings()
+    s = dataclasses.replace(s, physics=dataclasses.replace(s.physics, cone=cone))
+    model = mjcf.build_model(desc, s)
+    data = mujoco.MjData(model)
+    idx = mjcf.model_index(model, desc)
+    X = initial_base_state(desc, (0, 0, 0), np.linspace(-0.4, 0.4, desc.n_joints))
+    mjcf.set_base_state(model, data, desc, X, idx)
+    data.ctrl[:] = X[6:]
+    mujoco.mj_step(model, data, nstep=300)
+    totals = []
+    f6 = np.zeros(6)
+    for _ in range(200):  # per physics step: the stiff contact chatters, so average the total
+        mujoco.mj_step(model, data)
+        con = data.contact
+        fn = _contact_normal_forces(np.array(con.efc_address), np.array(con.dim), np.array(data.efc_force),
+                                    cone == "elliptic")
+        ref = []
+        for i in range(data.ncon):
+            mujoco.mj_contactForce(model, data, i, f6)
+            ref.append(f6[0])
+        np.testing.assert_allclose(fn, ref, rtol=1e-9, atol=1e-9)
+        ground = [i for i in range(data.ncon) if idx.ground in con.geom[i]]
+        totals.append(sum(ref[i] for i in ground))
+    # at rest the ground carries the weight
+    assert np.mean(totals) == pytest.approx(desc.total_mass * 9.81, rel=0.05)

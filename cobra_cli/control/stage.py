@@ -1,0 +1,61 @@
+"""The gait stage of ``cobra plan``: corridor record -> closed-loop NMPC gait plan -> plan.json sections."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cobra_cli.control.closed_loop import GaitPlanResult, as_polygons, run_closed_loop
+from cobra_cli.control.nmpc import NMPC, load_nmpc_settings
+
+
+def result_sections(res: GaitPlanResult, n_joints: int, rate_hz: float) -> dict:
+    """plan.json sections (JSON-ready) of a closed-loop result."""
+    U = np.asarray(res.schedule.U)
+    n = n_joints
+    return {
+        "trajectory": {
+            "t": res.t,
+            "com": res.com,
+            "heading": res.heading,
+            "box_half_extents": res.box_half_extents,
+            "corridor_index": res.corridor_index,
+        },
+        "cpg": {
+            "t": res.schedule.t,
+            "amplitude": U[:, :n],
+            "frequency": U[:, n : 2 * n],
+            "phase": U[:, 2 * n :],
+            "gait_numbers": res.gait_numbers,
+        },
+        "joints": {"rate_hz": rate_hz, "names": res.joint_names, "t": res.joints_t, "q": res.joints_q},
+        "metrics": res.metrics,
+    }
+
+
+def gait_stage(world, record, config=None, plant: str = "kinematic", progress: bool = True):
+    """Run the NMPC closed loop along ``record``'s nominal path inside its corridor.
+
+    Returns (new PlanRecord with status "reached"/"failed" and the sections of :func:`result_sections`,
+    the GaitPlanResult)."""
+    from cobra_cli.robot.cpg import load_cpg_settings
+    from cobra_cli.robot.description import load_description
+
+    s = load_nmpc_settings(config)
+    desc = load_description()
+    cs = load_cpg_settings()
+    polys = as_polygons(record.corridor)
+    k = max(len(p.b) for p in polys)
+    if k > s.max_polygon_sides:
+        from dataclasses import replace
+
+        s = replace(s, max_polygon_sides=k)
+    mpc = NMPC(desc, cs, s)
+    res = run_closed_loop(world, record.nominal_path, polys, s, desc, cs, plant=plant, progress=progress, nmpc=mpc)
+    rec = record.with_status(res.status, gait_s=res.metrics["plan_wall_s"])
+    for name, val in result_sections(res, desc.n_joints, cs.rate_hz).items():
+        rec = rec.with_section(name, val)
+    rec = rec.with_section(
+        "gait_plan",
+        {"plant": plant, "solver": s.solver, "formulation": s.formulation, "reason": res.reason},
+    )
+    return rec, res

@@ -1,0 +1,146 @@
+"""NMPC over CPG parameters (issue 5): formulation pieces, single solves judged by the motion the
+chosen parameters produce in the plant, and (slow) closed loops."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from cobra_cli.control.body_model import BodyModel
+from cobra_cli.control.closed_loop import KinematicPlant, as_polygons, box_corners, run_closed_loop
+from cobra_cli.control.nmpc import NMPC, gait_params, gait_vectors, load_nmpc_settings
+from cobra_cli.robot.cpg import CPG, load_cpg_settings, run_schedule
+from cobra_cli.robot.description import load_description
+
+DESC = load_description()
+CS = load_cpg_settings()
+OPEN = [np.array([[-3.0, -3.0], [3.0, -3.0], [3.0, 3.0], [-3.0, 3.0]])]
+CORRIDOR = [np.array([[-1.5, -0.15], [2.0, -0.15], [2.0, 0.15], [-1.5, 0.15]])]  # narrow_corridor.yaml
+
+
+@pytest.fixture(scope="module")
+def fast_settings():
+    s = load_nmpc_settings()
+    return replace(s, formulation="condensed", solver="gauss-newton", max_iter=10)
+
+
+@pytest.fixture(scope="module")
+def gn(fast_settings):
+    return NMPC(DESC, CS, fast_settings)
+
+
+def test_gait_vectors_symbolic_matches_numeric():
+    g = np.array([0.3, 0.6, -0.7, 1.2, 0.45])
+    gs = ca.SX.sym("g", 5)
+    f = ca.Function("f", [gs], [gait_vectors(gs, DESC)])
+    assert np.allclose(np.asarray(f(g)).ravel(), gait_vectors(g, DESC))
+    p = gait_params(g, DESC)
+    assert p.amplitude.shape == (11,) and p.phase.shape == (10,)
+    assert np.allclose(p.amplitude[DESC.yaw_joints], 0.6) and np.allclose(p.amplitude[DESC.pitch_joints], 0.3)
+
+
+def test_straight_body_model():
+    bm = BodyModel(DESC)
+    tw, th, half, C, z = bm.evaluate(np.zeros(11), np.zeros(11))
+    assert np.allclose(tw, 0, atol=1e-9)
+    assert abs(th) < 1e-6
+    # the optimiser's box is centred on the CoM (conservative): its half length is the CoM's distance to
+    # the farther end, the tail (the head module is heavier)
+    s_link = np.concatenate([[0.0], np.cumsum(DESC.spacing)])
+    d_head = float(np.dot(DESC.mass, s_link) / DESC.total_mass)
+    assert np.allclose(half[:2], [DESC.length - d_head + DESC.radius, DESC.radius], atol=1e-6)
+    assert C.sum() == DESC.n_links
+    # smooth weights used inside the optimiser agree on a straight body
+    _, _, _, Cs, _ = bm.evaluate(np.zeros(11), np.zeros(11), smooth=True)
+    assert np.all(Cs > 0.9)
+
+
+def _settled_plant(g, start=(0.0, 0.0, 0.0)):
+    pl = KinematicPlant(DESC, CS, BodyModel(DESC), start)
+    u = gait_vectors(np.asarray(g, float), DESC)
+    pl.x = pl.cpg.initial_state(gait_params(g, DESC), settled=True)
+    return pl, u
+
+
+def _run_params(g, seconds, start=(0.0, 0.0, 0.0)):
+    """Settled gait g held for ``seconds`` in the kinematic plant: (com (T, 3), heading (T,), Delta (T, 3))."""
+    pl, u = _settled_plant(g, start)
+    t, com, hd, De, _, _ = pl.advance(u, int(round(seconds / pl.dt)))
+    return com, hd, De
+
+
+def test_lateral_goal_chooses_sideways_motion(gn):
+    """Open field, goal 1.5 m to the body's left: the chosen parameters, run in the plant from the same
+    state, move the CoM mostly sideways and toward the goal."""
+    pl, u = _settled_plant(gn.s.presets["forward"])  # start from a gait that does NOT go sideways
+    pl_start = pl.com.copy()
+    P = as_polygons(OPEN)[0]
+    starts = [np.asarray(v) for v in gn.s.presets.values()]
+    sol = gn.solve(pl.x, pl.com, pl.psi, np.array([0.0, 1.5]), P.A, P.b, np.asarray(gn.s.presets["forward"]), starts)
+    assert sol.ok, sol.status
+    assert sol.com_pred[-1, 1] > 0.3  # the model's own prediction
+    # the plant (exact contacts) from the same state under the chosen parameters, one horizon
+    _, com, _, _, _, _ = pl.advance(sol.u, int(round(2.0 / pl.dt)))
+    d = com[-1, :2] - pl_start
+    assert d[1] > 0.3, d
+    assert abs(d[1]) > abs(d[0]), d
+    assert sol.g[1] > 0.2  # a yaw wave is used (sidewinding / rolling), not a pure pitch wave
+
+
+def test_corridor_goal_narrow_footprint(gn):
+    """0.3 m corridor, goal ahead along the axis: yaw amplitude near zero, motion along the axis toward
+    the goal, and the box stays inside in the plant."""
+    pl, u = _settled_plant(gn.s.presets["forward"])
+    P = as_polygons(CORRIDOR)[0]
+    starts = [np.asarray(v) for v in gn.s.presets.values()]
+    sol = gn.solve(pl.x, pl.com, pl.psi, np.array([0.6, 0.0]), P.A, P.b, np.asarray(gn.s.presets["forward"]), starts)
+    assert sol.ok, sol.status
+    assert sol.g[1] < 0.05, sol.g  # yaw amplitude (rad)
+    _, com, hd, De, _, _ = pl.advance(sol.u, int(round(2.0 / pl.dt)))
+    d = com[-1, :2] - com[0, :2]
+    assert d[0] > 0.01 and abs(d[1]) < 0.01, d
+    corners = np.stack([box_corners(c[:2], h, D[:2] + DESC.radius) for c, h, D in zip(com, hd, De, strict=True)])
+    assert np.max(np.abs(corners[..., 1])) <= 0.15 + 0.01
+
+
+def test_solver_failure_keeps_parameters_and_stops(fast_settings):
+    """An impossible corridor (smaller than the body): every solve fails, the loop holds the last
+    parameters, counts the failures and stops with status failed after max_failures."""
+    from types import SimpleNamespace
+
+    s = replace(fast_settings, max_failures=2, presets={"forward": fast_settings.presets["forward"]})
+    tiny = [np.array([[-0.2, -0.05], [0.2, -0.05], [0.2, 0.05], [-0.2, 0.05]])]
+    world = SimpleNamespace(start=(0.0, 0.0, 0.0), goal=(0.6, 0.0), goal_tolerance=0.15)
+    res = run_closed_loop(world, np.array([[0, 0], [0.6, 0]]), tiny, s, DESC, CS, progress=False, time_limit_s=5.0)
+    assert res.status == "failed" and "consecutive NMPC failures" in res.reason
+    assert res.metrics["solver_failures"] == 2
+    assert res.metrics["corridor_violation_max_m"] > 0.5  # the body never fitted: reported, not hidden
+
+
+@pytest.mark.slow
+def test_closed_loop_open_field_lateral(fast_settings):
+    from cobra_cli.world.mapfile import load_map
+
+    w = load_map("maps/open_field.yaml")
+    res = run_closed_loop(w, np.array([w.start[:2], w.goal]), OPEN, fast_settings, DESC, CS, progress=False,
+                          time_limit_s=20.0)
+    assert res.status == "reached", res.reason
+    assert res.metrics["corridor_violation_max_m"] <= 0.01
+    # the CPG schedule recorded regenerates the joint trajectory exactly
+    jt, _ = run_schedule(CPG(DESC.n_joints, CS), res.schedule, float(res.joints_t[-1]))
+    assert np.allclose(jt.q, res.joints_q, atol=1e-9)
+
+
+@pytest.mark.slow
+def test_closed_loop_narrow_corridor(fast_settings):
+    from cobra_cli.world.mapfile import load_map
+
+    w = load_map("maps/narrow_corridor.yaml")
+    res = run_closed_loop(w, np.array([w.start[:2], w.goal]), CORRIDOR, fast_settings, DESC, CS, progress=False,
+                          time_limit_s=30.0)
+    assert res.status == "reached", res.reason
+    assert res.metrics["corridor_violation_max_m"] <= 0.01
+    assert np.max(res.gait_numbers[:, 1]) < 0.05  # yaw amplitude stays near zero
