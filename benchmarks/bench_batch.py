@@ -90,6 +90,11 @@ def run() -> dict[str, Any]:
         "wall_s_dask2": t_dask,
         "ratio_workers2_over_1": ratio,
         "identical_results": same,
+        "rows_workers1": [
+            {"map": r.map, "status": r.status, "final_distance_m": r.final_distance_m,
+             "corridor_violation_max_m": r.corridor_violation_max_m, "job_wall_s": r.wall_s}
+            for r in r1.rows
+        ],  # fmt: skip
         "targets": {
             "success_rate": f">= {TARGET_SUCCESS}",
             "corridor_violations": "0",

@@ -2,7 +2,7 @@
 
 Targets: CoM displacement >= 1.0 m; real-time factor >= 30 (simulated time / wall time of the run
 including logging and post-processing; model compile excluded). Also reported: the same run with
-the pyramidal friction cone (cheaper constraint solve) for comparison.
+the other friction cone (configs/mujoco.yaml uses pyramidal; elliptic costs more per step).
 
 Environment knob: COBRA_BENCH_MUJOCO_REPEATS (default 3; the best run counts, the machine is shared).
 """
@@ -41,16 +41,18 @@ def run() -> dict[str, Any]:
     s = load_mujoco_settings()
     r = _best(desc, joints, s, repeats)
     dist = float(np.linalg.norm(r.com[-1, :2] - r.com[0, :2]))
-    pyr = dataclasses.replace(s, physics=dataclasses.replace(s.physics, cone="pyramidal"))
-    rp = _best(desc, joints, pyr, repeats)
+    other = "elliptic" if s.physics.cone == "pyramidal" else "pyramidal"
+    rp = _best(desc, joints, dataclasses.replace(s, physics=dataclasses.replace(s.physics, cone=other)), repeats)
     return {
         "timestep_s": s.physics.timestep_s,
         "cone": s.physics.cone,
         "distance_m": dist,
         "realtime_factor": r.realtime_factor,
         "wall_time_s": r.wall_time_s,
-        "pyramidal_realtime_factor": rp.realtime_factor,
-        "pyramidal_distance_m": float(np.linalg.norm(rp.com[-1, :2] - rp.com[0, :2])),
+        "other_cone": other,
+        "other_cone_realtime_factor": rp.realtime_factor,
+        "other_cone_distance_m": float(np.linalg.norm(rp.com[-1, :2] - rp.com[0, :2])),
+        "load_average_1min": os.getloadavg()[0],
         "target_distance_m": TARGET_DISTANCE_M,
         "target_realtime_factor": TARGET_RTF,
         "distance_ok": dist >= TARGET_DISTANCE_M,

@@ -11,15 +11,15 @@ import time
 import numpy as np
 
 
-def _best(fn, n: int, repeat: int = 5) -> float:
-    """Best of ``repeat`` means over ``n`` calls, seconds per call."""
+def _best(fn, n: int, repeat: int = 5, clock=time.perf_counter) -> float:
+    """Best of ``repeat`` means over ``n`` calls, seconds per call (wall clock by default)."""
     fn()
     best = float("inf")
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = clock()
         for _ in range(n):
             fn()
-        best = min(best, (time.perf_counter() - t0) / n)
+        best = min(best, (clock() - t0) / n)
     return best
 
 
@@ -42,12 +42,18 @@ def run() -> dict:
     V = np.random.default_rng(0).normal(size=P.shape)
     w = np.ones(desc.n_links)
 
+    eye = np.eye(3)
+    t_ref = _best(lambda: eye @ eye, 2000)  # machine-speed reference: one tiny numpy call
     t_rom = _best(lambda: rom.evaluate(X_b), 200)
     t_twist = _best(lambda: planar_twist(P, V, w), 500)
     t_step = _best(lambda: model.step(X_b, x, u), 100)
     t_h20 = _best(lambda: model.predict(X_b, x, u, 20), 100)
     t_10s = _best(lambda: model.run_params(p, 10.0), 1, repeat=3)
+    # CPU time of this process: less sensitive to other jobs on a shared machine
+    c_h20 = _best(lambda: model.predict(X_b, x, u, 20), 100, clock=time.process_time)
+    c_10s = _best(lambda: model.run_params(p, 10.0), 1, repeat=3, clock=time.process_time)
     return {
+        "reference_numpy_3x3_matmul_us": t_ref * 1e6,
         "rom_evaluation_us": t_rom * 1e6,
         "motion_core_twist_us": t_twist * 1e6,
         "motion_step_us": t_step * 1e6,
@@ -57,6 +63,8 @@ def run() -> dict:
         "open_loop_10s_realtime_factor": 10.0 / t_10s,
         "open_loop_10s_target_factor": 50.0,
         "open_loop_10s_ok": 10.0 / t_10s >= 50.0,
+        "horizon_20_steps_cpu_ms": c_h20 * 1e3,
+        "open_loop_10s_cpu_realtime_factor": 10.0 / c_10s,
     }
 
 

@@ -313,16 +313,15 @@ def validate_rom_cmd(
 ) -> None:
     """Validate the reduced-order model against MuJoCo (the paper's evaluation): contact estimate
     (eq. 7), 0.1 s CoM predictions (eq. 9) and a whole-run open-loop prediction.
-    Writes OUT/validation.json and figures."""
+    Writes OUT/validation.json and figures. --config may hold `mujoco:` and `rom:` sections."""
     from cobra_cli.robot.description import load_description
-    from cobra_cli.sim.mjcf import load_mujoco_settings
-    from cobra_cli.sim.validation import run_validation, write_validation
+    from cobra_cli.sim.validation import load_validation_settings, run_validation, write_validation
 
     desc = load_description(robot)
-    settings = load_mujoco_settings(config)
+    settings, rom_settings = load_validation_settings(config)
     v = settings.validation
     report = run_validation(desc, gait or v.gait, v.duration_s if duration is None else duration, settings,
-                            progress=sys.stderr.isatty())
+                            progress=sys.stderr.isatty(), rom_settings=rom_settings)
     paths = write_validation(report, out, settings, desc)
     j = report.to_json()
     cp, ol, sim = j["com_prediction"], j["open_loop"], j["simulation"]
@@ -445,7 +444,10 @@ def generate_map_cmd(
 @app.command("batch")
 def batch_cmd(
     maps: Annotated[
-        list[str], typer.Argument(help="Map files, directories or glob patterns (quote them).", show_default=False)
+        list[str],
+        typer.Argument(
+            metavar="MAPS_OR_GLOB", help="Map files, directories or glob patterns (quote them).", show_default=False
+        ),
     ],
     out: Annotated[Path, typer.Option("--out", help="Output folder.", show_default=False)],
     workers: Annotated[

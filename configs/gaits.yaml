@@ -27,5 +27,5 @@ presets:
     description: large-amplitude, long-wavelength sidewinding; shortest box (largest half extent ~0.52 m instead of 0.85 m)
     numbers: {pitch_amplitude: 0.2, yaw_amplitude: 1.3, spatial_phase: -0.5, offset: 1.5707963, frequency_hz: 0.35}
   roll:
-    description: arc rolling (no spatial phase, pitch and yaw a quarter period apart); rolls sideways
+    description: arc rolling (no spatial phase, pitch and yaw a quarter period apart); rolls sideways, to the right with this offset
     numbers: {pitch_amplitude: 0.2, yaw_amplitude: 0.2, spatial_phase: 0.0, offset: 1.5707963, frequency_hz: 0.5}

@@ -18,10 +18,13 @@ clutter:
   goal_clear_radius_m: 0.4             # no obstacle within this distance of the goal
   boundary_margin_m: 0.3               # goal at least this far inside the bounds
   connect_clearance_m: 0.25            # start and goal must be joined by free space of this clearance
+  # count: obstacles drawn; size_m: disc radius / box half side; on_line_fraction: share drawn near the
+  # start-goal segment; min_gap_m: free distance between obstacles; goal_bearing_spread_deg: the goal lies
+  # within this angle of the start body's sideways axis (the fast sidewinding direction; 90 = anywhere).
   levels:
-    easy:     {count: 6,  size_m: [0.10, 0.25], on_line_fraction: 0.2, min_gap_m: 0.6}
-    moderate: {count: 12, size_m: [0.10, 0.30], on_line_fraction: 0.35, min_gap_m: 0.5}
-    hard:     {count: 20, size_m: [0.12, 0.35], on_line_fraction: 0.5, min_gap_m: 0.4}
+    easy:     {count: 6,  size_m: [0.10, 0.25], on_line_fraction: 0.2, min_gap_m: 0.6, goal_bearing_spread_deg: 30}
+    moderate: {count: 12, size_m: [0.10, 0.30], on_line_fraction: 0.35, min_gap_m: 0.5, goal_bearing_spread_deg: 45}
+    hard:     {count: 20, size_m: [0.12, 0.35], on_line_fraction: 0.5, min_gap_m: 0.4, goal_bearing_spread_deg: 90}
 
 # A straight walled corridor (the paper's experiment: 0.3 m wide, robot 1.7 m long); the goal lies ahead of
 # the start along the body, so the robot must crawl forward (pitch wave).

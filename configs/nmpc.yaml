@@ -13,8 +13,8 @@ max_iter: 60
 tolerance: 1.0e-4
 # Gait numbers chosen by the optimiser, mapped to the full CPG vectors (a 11, omega 11, phi 10):
 # [pitch amplitude rad, yaw amplitude rad, phase per joint rad, yaw-wave offset rad, frequency Hz]
-gait_lower: [0.0, 0.0, -1.5, -3.1416, 0.3]
-gait_upper: [0.6, 0.8, 1.5, 3.1416, 0.6]
+gait_lower: [0.0, 0.0, -1.0, -3.1416, 0.3]
+gait_upper: [0.6, 0.8, 1.0, 3.1416, 0.6]
 # Cost: sum_i w_track ||P_com,i - P_des||^2 + w_reg ||g - g_prev||^2_S (S scales each gait number)
 #       + w_yaw_amp * A_yaw^2 (a narrow footprint is preferred when it costs nothing).
 w_track: 1.0
@@ -22,7 +22,10 @@ w_terminal: 4.0              # extra weight on the last step
 w_reg: 0.02
 w_yaw_amp: 0.01
 lookahead_m: 1.0             # P_des: point this far along the nominal path ahead of the CoM's projection
-corridor_margin_m: 0.02      # box kept this far inside the polygon (the optimiser checks 0.1 s samples)
+corridor_margin_m: 0.03      # box kept this far inside the polygon (the optimiser checks 0.1 s samples)
+# CoM height bound at every step: the smooth ground rule can otherwise stand a folded body on its end
+# (a closed loop in the 0.3 m corridor reached the goal with the CoM 0.61 m high).
+max_com_height_m: 0.2
 # Multi-start: warm start from the previous solution, plus these presets (gait numbers) on the first
 # solve, after a failure, and every `multistart_every` solves (0 = never again after the first).
 multistart_every: 4
@@ -45,3 +48,4 @@ model:
   plane_regularisation: 1.0e-3
   wls_damping: 1.0e-4
   box_smoothing_m: 0.01
+  tilt_rate: false

@@ -13,7 +13,11 @@ damping_rotation_m2: 1.0e-4      # added to sum(w |r|^2), m^2: one contact -> no
 # within support_margin_m of the facet (the capsules' width makes a thin support stable).
 support_tolerance_m: 0.001
 support_margin_m: 0.035
-# No-slip point of a contact link: true = the capsule's lowest point (link radius from configs/cobra.yaml),
-# so that a link rolling about its own axis moves its centre (arc rolling; NOTES: a link-centre model
-# predicts almost nothing for rolling); false = the link origin, as eq. (9) is written.
-rolling_contact: true
+support_candidates: 7            # supports searched among the lowest links first (all links if none fits)
+support_recheck_tilt_deg: 8.0    # search again in the new frame after a larger tilt
+support_passes: 2                # at most this many such repeated searches
+# No-slip point of a contact link (motion.py): "origin" = the link origin, as eq. (9) is written;
+# "roll" = a capsule turning about its own long axis rolls on its circular cross-section (arc rolling;
+# NOTES: a link-centre model predicts almost nothing for rolling); "capsule" = the material point at
+# the capsule's lowest point (the link pivots about its lower end cap and rolls on it).
+contact_point: roll

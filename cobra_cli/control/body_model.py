@@ -17,10 +17,11 @@ cross-slope is regularised to zero). ``L(q)`` are the levelled positions relativ
 
 Outputs of :func:`body_expr` (all in the level frame):
   twist (3,): (vx, vy, wz) of the CoM by damped weighted least squares on eq. (9), planar rows only
-  heading offset theta_p: principal axis of the planar link cloud (eq. 4, planar), 0 for a straight body
-  half extents (3,): Delta_x, Delta_y along/across that axis (eq. 6) plus the link radius, Delta_z
+  heading offset theta_p: principal axis of the planar link cloud (eq. 4, levelled), 0 for a straight body
+  half extents (3,): Delta (eq. 6) along/across that axis and vertical, plus the link radius (capsules)
   contacts (N,): the contact weights used (eq. 7)
   height: the CoM's height above the ground (lowest link minus its radius)
+  box_center (2,): the box centre in the CoM frame (eq. 6: the box is not centred on the CoM)
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
+from cobra_cli.robot import motion, rom
 from cobra_cli.robot.description import RobotDescription
 from cobra_cli.robot.kinematics import fk_expr
 
@@ -44,8 +46,13 @@ class BodyModelSettings:
     softmin_m: float = 0.003  # softmin temperature for the lowest link inside the optimiser
     ground_weight_m: float = 0.01  # lowness scale of the second ground-plane fit
     plane_regularisation: float = 1e-3  # m^2 per unit slope^2 in the plane fit (keeps it defined)
-    wls_damping: float = 1e-4  # damping of the least squares (m^2), keeps one or zero contacts finite
+    wls_damping: float = 1e-4  # rotational damping of the least squares (m^2): one contact -> no spin
+    wls_damping_translation: float = 1e-6  # translational damping (weight units): zero contacts -> hold
     box_smoothing_m: float = 0.01  # log-sum-exp width of the smooth box extent (an over-approximation)
+    # Include the rate of the ground tilt in the link velocities. Off: the tilt is held over each step,
+    # so a change of support re-levels the body without moving it (with it on, support switches of the
+    # smooth ground rule produced momentary CoM speeds of 20-36 m/s in a scan of random gaits).
+    tilt_rate: bool = False
 
 
 def _softmin(z, tau):
@@ -82,8 +89,8 @@ def _level_rotation(alpha, beta):
     return ca.DM.eye(3) + K + (K @ K) / (1 + c)
 
 
-def level_shape(q, desc: RobotDescription, s: BodyModelSettings):
-    """L (3 x N): link positions relative to the CoM in the level frame (eqs. 1-3 + ground rule)."""
+def _level(q, desc: RobotDescription, s: BodyModelSettings):
+    """(L, R, H~): levelled CoM-relative positions, the levelling rotation, head-frame relative positions."""
     nj = desc.n_joints
     X = ca.vertcat(ca.SX.zeros(6), q) if isinstance(q, ca.SX) else ca.vertcat(ca.DM.zeros(6), q)
     H = fk_expr(X, desc)  # eq. (1), head frame
@@ -95,54 +102,43 @@ def level_shape(q, desc: RobotDescription, s: BodyModelSettings):
     a2, b2 = _plane_slopes(H, w2, s.plane_regularisation, ca.vertcat(a1, b1))
     R = _level_rotation(a2, b2)
     com = H @ m / float(desc.total_mass)  # eq. (2)
-    return R @ (H - ca.repmat(com, 1, nj + 1))  # eq. (3), levelled
+    return R @ (H - ca.repmat(com, 1, nj + 1)), R, H - ca.repmat(com, 1, nj + 1)  # eq. (3), levelled
+
+
+def level_shape(q, desc: RobotDescription, s: BodyModelSettings):
+    """L (3 x N): link positions relative to the CoM in the level frame (eqs. 1-3 + ground rule)."""
+    return _level(q, desc, s)[0]
 
 
 def body_expr(q, qd, desc: RobotDescription, s: BodyModelSettings, smooth: bool):
     """(twist (3), theta_p, half_extents (2), contacts (N)) as CasADi expressions of (q, qd)."""
     N = desc.n_links
     qs, qds = ca.SX.sym("q", desc.n_joints), ca.SX.sym("qd", desc.n_joints)
-    Ls = level_shape(qs, desc, s)
-    shape = ca.Function("shape", [qs, qds], [Ls, ca.jtimes(Ls, qs, qds)])
-    L, Ld = shape(q, qd)  # Ld: shape velocity (includes the rate of the ground tilt)
-    z = L[2, :].T
+    Ls, Rs, Hs = _level(qs, desc, s)
+    if s.tilt_rate:
+        Lds = ca.jtimes(Ls, qs, qds)
+    else:  # the joints' motion in the level frame with the tilt held (see BodyModelSettings.tilt_rate)
+        Lds = Rs @ ca.jtimes(Hs, qs, qds)
+    shape = ca.Function("shape", [qs, qds], [Ls, Lds])
+    L, Ld = shape(q, qd)
+    # robot/rom.py: heading (eq. 4, levelled: principal axis of the ground projection, the sense nearest
+    # the head's), frame coordinates (eq. 5), box (eq. 6, smooth log-sum-exp in the optimiser), contact
+    # weights (eq. 7 smoothed); robot/motion.py: the planar no-slip least squares (eq. 9).
+    theta_p = rom.heading_angle(L, 0.0)
+    Pbar = rom.frame_coordinates(L, theta_p)
+    z = L[2, :]
     if smooth:
-        zmin = _softmin(z, s.softmin_m)
-        w = 1 / (1 + ca.exp(-(s.contact_epsilon_m - (z - zmin)) / s.contact_smoothing_m))  # eq. (7) smoothed
+        w = rom.contact_weights(Pbar, s.contact_epsilon_m, s.contact_smoothing_m, s.softmin_m)
+        D, bc = rom.box_extents(Pbar, s.box_smoothing_m)
     else:
         w = ca.if_else(z - ca.mmin(z) <= s.contact_epsilon_m, 1.0, 0.0)  # eq. (7), exact
-    # eq. (9), planar: v + wz x L_i + Ld_i = 0 for links in contact, damped weighted least squares.
-    x, y = L[0, :].T, L[1, :].T
-    ux, uy = Ld[0, :].T, Ld[1, :].T
-    lam = s.wls_damping
-    sw, swx, swy = ca.sum1(w), ca.dot(w, x), ca.dot(w, y)
-    swr = ca.dot(w, x * x + y * y)
-    M = ca.vertcat(
-        ca.horzcat(sw + lam, 0, -swy),
-        ca.horzcat(0, sw + lam, swx),
-        ca.horzcat(-swy, swx, swr + lam),
-    )
-    rhs = -ca.vertcat(ca.dot(w, ux), ca.dot(w, uy), ca.dot(w, x * uy - y * ux))
-    twist = ca.solve(M, rhs)
-    # eq. (4) in the plane: principal axis of the link cloud; eq. (6): extents along it.
-    m = ca.DM(desc.mass) / float(desc.total_mass)
-    Sxx, Syy, Sxy = ca.dot(m, x * x), ca.dot(m, y * y), ca.dot(m, x * y)
-    theta_p = 0.5 * ca.atan2(2 * Sxy, Sxx - Syy + 1e-9)
-    c, sn = ca.cos(theta_p), ca.sin(theta_p)
-    px, py = c * x + sn * y, -sn * x + c * y
-    if smooth:
-        t = s.box_smoothing_m
-        dx = t * ca.log(ca.sum1(ca.exp(px / t)) + ca.sum1(ca.exp(-px / t)))
-        dy = t * ca.log(ca.sum1(ca.exp(py / t)) + ca.sum1(ca.exp(-py / t)))
-    else:
-        dx = ca.fmax(ca.mmax(px), -ca.mmin(px))
-        dy = ca.fmax(ca.mmax(py), -ca.mmin(py))
-    # eq. (6) vertical extent and the CoM height above the ground (exact, reporting only)
-    dz = 0.5 * (ca.mmax(z) - ca.mmin(z)) + desc.radius
+        D, bc = rom.box_extents(Pbar, None)
+    v_o, wz, o = motion.planar_twist_about(L, Ld, w, s.wls_damping_translation, s.wls_damping)  # eq. (9)
+    twist = ca.vertcat(v_o[0] + wz * o[1], v_o[1] - wz * o[0], wz)  # CoM velocity: v_o + wz e_z x (0 - o)
     height = desc.radius - ca.mmin(z)
-    half = ca.vertcat(dx, dy, dz) + ca.vertcat(desc.radius, desc.radius, 0)
+    half = ca.vertcat(D[0] + desc.radius, D[1] + desc.radius, D[2] + desc.radius)
     del N
-    return twist, theta_p, half, w, height
+    return twist, theta_p, half, w.T, height, bc[0:2]
 
 
 class BodyModel:
@@ -158,17 +154,18 @@ class BodyModel:
         nj = self.desc.n_joints
         q, qd = ca.SX.sym("q", nj), ca.SX.sym("qd", nj)
         out = body_expr(q, qd, self.desc, self.settings, smooth=False)
-        return ca.Function("body_hard", [q, qd], list(out), ["q", "qd"], ["twist", "theta_p", "half", "C", "height"])
+        return ca.Function("body_hard", [q, qd], list(out), ["q", "qd"], ["twist", "theta_p", "half", "C", "height", "box_center"])
 
     @cached_property
     def smooth_fun(self) -> ca.Function:
         nj = self.desc.n_joints
         q, qd = ca.SX.sym("q", nj), ca.SX.sym("qd", nj)
         out = body_expr(q, qd, self.desc, self.settings, smooth=True)
-        return ca.Function("body_smooth", [q, qd], list(out), ["q", "qd"], ["twist", "theta_p", "half", "C", "height"])
+        return ca.Function("body_smooth", [q, qd], list(out), ["q", "qd"], ["twist", "theta_p", "half", "C", "height", "box_center"])
 
     def evaluate(self, q: np.ndarray, qd: np.ndarray, smooth: bool = False):
-        """numpy: (twist (3,), theta_p float, half (3,), contacts (N,), height float)."""
+        """numpy: (twist (3,), theta_p float, half (3,), contacts (N,), height float, box_center (2,))."""
         f = self.smooth_fun if smooth else self.hard_fun
-        tw, th, hf, C, z = f(q, qd)
-        return np.asarray(tw).ravel(), float(th), np.asarray(hf).ravel(), np.asarray(C).ravel(), float(z)
+        tw, th, hf, C, z, bc = f(q, qd)
+        return (np.asarray(tw).ravel(), float(th), np.asarray(hf).ravel(), np.asarray(C).ravel(), float(z),
+                np.asarray(bc).ravel())

@@ -138,16 +138,16 @@ class KinematicPlant:
         self.psi = float(start[2])  # straight body: the principal axis is the head's axis
         self.t = 0.0
         self.q = np.zeros(desc.n_joints)
-        _, th, half, _, z = model.evaluate(self.q, self.q)
+        _, th, half, _, z, self.bc = model.evaluate(self.q, self.q)
         self.heading, self.height = self.psi + th, z
-        self.Delta = np.array([half[0] - desc.radius, half[1] - desc.radius, half[2]])
+        self.Delta = half - desc.radius
 
     def advance(self, u: np.ndarray, n_steps: int):
         """Hold u for n_steps CPG steps; returns (t, com (n, 3), heading, Delta (n, 3), box_center (n, 3), q)."""
-        out = {k: [] for k in ("t", "com", "h", "D", "q")}
+        out = {k: [] for k in ("t", "com", "h", "D", "q", "bc")}
         for _ in range(n_steps):
             q, qd, _ = self.cpg.joints(self.x, u)
-            tw, _, _, _, _ = self.model.evaluate(q, qd)
+            tw, _, _, _, _, _ = self.model.evaluate(q, qd)
             pm = self.psi + 0.5 * self.dt * tw[2]
             c, s = np.cos(pm), np.sin(pm)
             self.com = self.com + self.dt * np.array([c * tw[0] - s * tw[1], s * tw[0] + c * tw[1]])
@@ -155,17 +155,17 @@ class KinematicPlant:
             self.x = self.cpg.step(self.x, u)
             self.t += self.dt
             self.q = self.x[self.desc.n_joints : 2 * self.desc.n_joints] * np.sin(self.x[: self.desc.n_joints])
-            _, th, half, _, z = self.model.evaluate(self.q, qd)
+            _, th, half, _, z, self.bc = self.model.evaluate(self.q, qd)
             self.heading, self.height = self.psi + th, z
-            self.Delta = np.array([half[0] - self.desc.radius, half[1] - self.desc.radius, half[2]])
+            self.Delta = half - self.desc.radius
             out["t"].append(self.t)
             out["com"].append([self.com[0], self.com[1], z])
             out["h"].append(self.heading)
             out["D"].append(self.Delta.copy())
             out["q"].append(self.q.copy())
-        n = len(out["t"])
+            out["bc"].append([self.bc[0], self.bc[1], 0.0])
         return (np.asarray(out["t"]), np.asarray(out["com"]), np.asarray(out["h"]), np.asarray(out["D"]),
-                np.zeros((n, 3)), np.asarray(out["q"]))
+                np.asarray(out["bc"]), np.asarray(out["q"]))
 
     def level_psi(self, u: np.ndarray) -> float:
         return self.psi
@@ -194,6 +194,7 @@ class RobotMotionPlant:
         self.com = run.rom.P_com[0, :2].copy()
         self.heading = float(run.rom.heading[0])
         self.Delta = run.rom.Delta[0].copy()
+        self.bc = run.rom.box_center[0].copy()
         self.height = float(run.rom.P_com[0, 2])
 
     def advance(self, u: np.ndarray, n_steps: int):
@@ -207,6 +208,7 @@ class RobotMotionPlant:
         self.com = run.rom.P_com[-1, :2].copy()
         self.heading = float(run.rom.heading[-1])
         self.Delta = run.rom.Delta[-1].copy()
+        self.bc = run.rom.box_center[-1].copy()
         self.height = float(run.rom.P_com[-1, 2])
         t = self.t + self.dt * np.arange(1, n_steps + 1)
         self.t = float(t[-1])
@@ -215,7 +217,7 @@ class RobotMotionPlant:
     def level_psi(self, u: np.ndarray) -> float:
         """Heading of the optimiser's level frame consistent with the observed ROM heading."""
         _, qd, _ = self.cpg.joints(self.x, u)
-        _, th, _, _, _ = self.model.evaluate(self.q, qd)
+        _, th, _, _, _, _ = self.model.evaluate(self.q, qd)
         return self.heading - th
 
 
@@ -320,7 +322,10 @@ def run_closed_loop(
                 break
             # ---- NMPC solve from the observed state
             half = np.asarray(pl.Delta[:2]) + desc.radius
-            idx = active_polygon(polys, box_corners(pl.com, pl.heading, half), pl.com)
+            c_, s_ = np.cos(pl.heading), np.sin(pl.heading)
+            bc0 = np.asarray(pl.bc[:2]) if hasattr(pl, "bc") else np.zeros(2)
+            centre = pl.com + np.array([c_ * bc0[0] - s_ * bc0[1], s_ * bc0[0] + c_ * bc0[1]])
+            idx = active_polygon(polys, box_corners(centre, pl.heading, half), pl.com)
             P = polys[idx]
             p_des = goal if dist <= s.lookahead_m or len(path) < 2 else lookahead_point(path, pl.com, s.lookahead_m)
             nsol = len(solve_ms)

@@ -55,7 +55,8 @@ class NMPCSettings:
     w_reg: float = 0.02
     w_yaw_amp: float = 0.01
     lookahead_m: float = 1.0
-    corridor_margin_m: float = 0.02
+    corridor_margin_m: float = 0.03
+    max_com_height_m: float = 0.2
     max_polygon_sides: int = 12
     multistart_every: int = 4
     presets: dict[str, list[float]] = field(default_factory=dict)
@@ -69,7 +70,25 @@ class NMPCSettings:
 def load_nmpc_settings(path=None) -> NMPCSettings:
     from cobra_cli.errors import InvalidInput
 
-    s = load_settings(NMPCSettings, "nmpc", path)
+    if path is None:
+        s = load_settings(NMPCSettings, "nmpc", None)
+    else:  # --config FILE: its "nmpc" section (or the whole file) overrides configs/nmpc.yaml key by key
+        from pathlib import Path
+
+        from cobra_cli.config import config_path, from_mapping, read_yaml
+
+        base = read_yaml(config_path("nmpc"), what="config file") or {}
+        over = read_yaml(Path(path), what="config file") or {}
+        if not isinstance(over, dict):
+            raise InvalidInput(f"{path}: expected a mapping")
+        if "nmpc" in over:
+            over = over["nmpc"] or {}
+        elif any(k in over for k in ("planning", "world", "cpg", "rom")):
+            over = {}  # a multi-section file without an nmpc section
+        merged = {**base, **over}
+        if isinstance(over.get("model"), dict):
+            merged["model"] = {**(base.get("model") or {}), **over["model"]}
+        s = from_mapping(NMPCSettings, merged, str(path))
     if s.formulation not in ("lifted", "condensed"):
         raise InvalidInput(f"nmpc: formulation: must be 'lifted' or 'condensed', got {s.formulation!r}")
     if s.solver not in SOLVERS:
@@ -159,17 +178,19 @@ class NMPC:
         gprev = ca.SX.sym("g_prev", N_GAIT)
         u = gait_vectors(g, self.desc)
         # per-step body quantities (depend on g and x0 only)
-        tw, thp, half = [], [], []
+        tw, thp, half, bcs, heights = [], [], [], [], []
         for k in range(N):
             xk = ca.DM(Phis[k]) @ x0 + ca.DM(Gams[k]) @ u
             th, r, rd = xk[:n], xk[n : 2 * n], xk[2 * n :]
             thd = (ca.DM(Ac) @ xk + ca.DM(Bc) @ u)[:n]
             q = r * ca.sin(th)  # eq. (8)
             qd = rd * ca.sin(th) + r * thd * ca.cos(th)
-            t_, p_, hf_, _C, _z = body_expr(q, qd, self.desc, s.model, smooth=True)
+            t_, p_, hf_, _C, _z, bc_ = body_expr(q, qd, self.desc, s.model, smooth=True)
+            heights.append(_z)
             tw.append(t_)
             thp.append(p_)
             half.append(hf_)
+            bcs.append(bc_)
 
         def step(Pk, psik, k):
             v, wz = tw[k][0:2], tw[k][2]
@@ -177,11 +198,12 @@ class NMPC:
             Rm = ca.vertcat(ca.horzcat(ca.cos(pm), -ca.sin(pm)), ca.horzcat(ca.sin(pm), ca.cos(pm)))
             return Pk + h * (Rm @ v), psik + h * wz, pm
 
-        def corners(Pm, hd, hf):
+        def corners(Pm, hd, hf, bc):
             c, sn = ca.cos(hd), ca.sin(hd)
             out = []
             for sx, sy in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
-                out.append(Pm + ca.vertcat(c * sx * hf[0] - sn * sy * hf[1], sn * sx * hf[0] + c * sy * hf[1]))
+                lx, ly = bc[0] + sx * hf[0], bc[1] + sy * hf[1]
+                out.append(Pm + ca.vertcat(c * lx - sn * ly, sn * lx + c * ly))
             return out
 
         lifted = s.formulation == "lifted"
@@ -198,8 +220,9 @@ class NMPC:
                 cons_eq.append(ca.vertcat(Pv[:, k] - Pn, Sv[0, k] - psin))  # eq. (9) prediction, gap form
                 Pn, psin = Pv[:, k], Sv[0, k]
                 w_list += [Pv[:, k], Sv[0, k]]
-            for cpt in corners(Pmid, pm + thp[k], half[k]):
+            for cpt in corners(Pmid, pm + thp[k], half[k], bcs[k]):
                 cons_in.append(A @ cpt - b + s.corridor_margin_m)
+            cons_in.append(heights[k] - s.max_com_height_m)  # the body stays low (no standing on end)
             wk = s.w_track + (s.w_terminal if k == N - 1 else 0.0)
             J += wk * ca.sumsqr(Pn - pdes)
             res.append(np.sqrt(wk) * (Pn - pdes))

@@ -25,28 +25,30 @@ its CoM: the plane below all links that is highest at the CoM (an LP; its dual i
 links around the CoM with the lowest interpolated height", so the support is one link, a pair or a
 triple). Quasi-static: the body starts from its previous up direction (pre-levelling, the one
 sequential step, :meth:`GroundRule.prelevel_normals`) and tips onto the nearest facet. Candidates are
-the single links, pairs and triples among the 7 lowest links in that frame; a candidate is accepted
-if no link is more than ``support_tolerance_m`` below its plane and the CoM's ground projection lies
-inside its triangle, or within ``support_margin_m`` (the capsule radius) of a pair or single; among
-the accepted, the least tilted wins. Where none is accepted, or the tilt exceeds 3 degrees (the CoM's
-projection then moves relative to the support), the search is repeated in the new frame (among all
-links if the lowest 7 do not hold it). Checked on 400 random shapes: the CoM is always over the
-support (tests).
+the single links, pairs and triples among the ``support_candidates`` lowest links in that frame; a
+candidate is accepted if no link is more than ``support_tolerance_m`` below its plane and the CoM's
+ground projection lies inside its triangle, or within ``support_margin_m`` (the capsule radius) of a
+pair or single; among the accepted, the least tilted wins. Where none is accepted, or the tilt
+exceeds ``support_recheck_tilt_deg`` (the CoM's projection then moves relative to the support), the
+search is repeated in the new frame (among all links if the lowest do not hold it). Checked on 400
+random shapes: the CoM is always over the support (tests). This tilts a pitch wave onto its lowest
+front and back links, so that a travelling pitch wave propels (NOTES: without it, it only rocks),
+and stays defined for a straight or pitch-only body (pairs with no cross slope). The levelled shape
+G(q) then gives the contacts (eq. 7) and the planar no-slip solve.
 
-Rolling contact (``rolling_contact``): a capsule turning about its own long axis rolls on its
-circular cross-section, so the no-slip point is its lowest point, not its centre (NOTES: a
-link-centre model predicts almost nothing for arc rolling). Measured against the MuJoCo engine, 10 s
-of each preset from a straight start: roll -1.04 m sideways (MuJoCo -1.13; without the term -0.01),
-sidewind-left 2.49 m (MuJoCo 2.39 m). This tilts a pitch wave onto its lowest front and back links, so that a
-travelling pitch wave propels (NOTES: without it, it only rocks), and stays defined for a straight
-or pitch-only body (pairs with no cross slope). The levelled shape G(q) then gives the contacts
-(eq. 7) and the planar no-slip solve.
+Contact point (``contact_point``, default "roll"): a capsule turning about its own long axis rolls
+on its circular cross-section, so its no-slip point is its lowest point, not its centre (NOTES: a
+link-centre model predicts almost nothing for arc rolling). Measured against the MuJoCo engine
+(`cobra validate-rom`, 10 s from a straight start, whole-run open loop from the first simulated
+state): roll relative error 0.08 (0.99 with "origin"), sidewind-left 0.11 (0.10 with "origin",
+0.24 with "capsule", the lower-end-cap pivot).
 
-Because contacts and tilt depend on q alone on flat ground, the body-frame increment of each step is a
-function of (q_k, q_k+1) only: an open-loop run is evaluated vectorised over time and only the planar
-poses are composed sequentially (cheap). The plant integrates at the displacement level: the
-velocities of one step are the exact differences of the levelled shapes (they include the change of
-tilt), and the planar increment is applied as an exact rotation about the contact centroid.
+Because contacts and tilt depend on q (and the ground rule's up history) alone on flat ground, the
+body-frame increment of each step is a function of (q_k, q_k+1): an open-loop run is evaluated
+vectorised over time and only the planar poses are composed sequentially (cheap). The plant
+integrates at the displacement level: the velocities of one step are the exact differences of the
+levelled shapes (they include the change of tilt), and the planar increment is applied as an exact
+rotation about the contact centroid.
 """
 
 from __future__ import annotations
@@ -140,13 +142,13 @@ class GroundRule:
     (i, j, j) whose plane has no cross slope (third vertex: virtual, perpendicular to the pair at the
     same height), or a single link (i, i, i) with a horizontal plane."""
 
-    def __init__(self, desc: RobotDescription, settings: ROMSettings, n_candidates: int = 7, passes: int = 2):
+    def __init__(self, desc: RobotDescription, settings: ROMSettings):
         self.desc = desc
         self.s = settings
-        self.passes = passes
+        self.passes = settings.support_passes
         self.m = np.asarray(desc.mass, float) / desc.total_mass
-        self.sets = [self._candidates(min(n_candidates, desc.n_links)), self._candidates(desc.n_links)]
-        self._cos_recheck = float(np.cos(np.radians(3.0)))
+        self.sets = [self._candidates(min(settings.support_candidates, desc.n_links)), self._candidates(desc.n_links)]
+        self._cos_recheck = float(np.cos(np.radians(settings.support_recheck_tilt_deg)))
 
     @staticmethod
     def _candidates(M: int) -> dict:
@@ -184,7 +186,8 @@ class GroundRule:
         cs = self.sets[1 if full else 0]
         order = np.argsort(Q[:, 2, :], axis=-1)[:, : cs["M"]]  # (T, M) lowest links
         cxy = Q[:, :2, :] @ self.m  # (T, 2) CoM ground projection
-        L = np.take_along_axis(Q, order[:, None, :], 2)  # (T, 3, M)
+        rows = np.arange(T)
+        L = Q[rows[:, None], :, order].transpose(0, 2, 1)  # (T, 3, M)
         A = L @ cs["Sa"]  # (T, 3, K) first vertex
         U = L @ cs["Du"] + cs["Eu"]
         V = L @ cs["Dv"] + cs["Ev"]
@@ -198,14 +201,7 @@ class GroundRule:
         nzs = nz + (~ok)  # avoid division by zero where not ok
         b = (uz * vy - uy * vz) / nzs  # -n_x / n_z
         c = (ux * vz - uz * vx) / nzs  # -n_y / n_z
-        # feasibility: no link more than the tolerance below the candidate plane
-        Qh = Q.copy()
-        Qh[:, 2] = 1.0  # rows (x, y, 1)
-        coef = np.empty((T, b.shape[1], 3))
-        coef[..., 0], coef[..., 1] = b, c
-        coef[..., 2] = A[:, 2] - b * A[:, 0] - c * A[:, 1]
-        plane = coef @ Qh  # (T, K, N) plane height under each link
-        feasible = ok & ((Q[:, None, 2, :] - plane).min(-1) >= -s.support_tolerance_m)
+        a0 = A[:, 2] - b * A[:, 0] - c * A[:, 1]  # plane z = a0 + b x + c y
         # support contains the CoM projection: triples strictly (barycentric), pairs and singles within
         # the margin (the capsules' width)
         px, py = cxy[:, 0, None] - A[:, 0], cxy[:, 1, None] - A[:, 1]
@@ -216,73 +212,105 @@ class GroundRule:
         t = np.clip((px * ux + py * uy) / (L2 + 1e-18), 0.0, 1.0) * (1 - cs["single"])
         ex, ey = px - t * ux, py - t * uy
         d2 = ex * ex + ey * ey
-        contains = np.where(cs["triple"], inside_tri, d2 <= s.support_margin_m**2)
-        score = np.where(feasible & contains, b * b + c * c, np.inf)  # least tilt from the pre-level frame
+        contains = ok & np.where(cs["triple"], inside_tri, d2 <= s.support_margin_m**2)
+
+        def feasible(ti, ki):
+            """No link more than the tolerance below the plane of candidates (ti, ki)."""
+            Qs = Q[ti]  # (m, 3, N)
+            under = Qs[:, 2] - (a0[ti, ki, None] + b[ti, ki, None] * Qs[:, 0] + c[ti, ki, None] * Qs[:, 1])
+            return under.min(-1) >= -s.support_tolerance_m
+
+        # feasibility only where the CoM is contained (a few candidates per sample)
+        ti, ki = np.nonzero(contains)
+        score = np.full(contains.shape, np.inf)
+        fe = feasible(ti, ki)
+        score[ti[fe], ki[fe]] = (b * b + c * c)[ti[fe], ki[fe]]  # least tilt from the pre-level frame
         best = score.argmin(1)
-        rows = np.arange(T)
         found = np.isfinite(score[rows, best])
         if not found.all():
             # the support under the CoM includes higher links: tip toward the CoM onto the feasible pair
             # or single nearest to it; the caller looks again from there
-            d2 = np.where(feasible & ~cs["triple"], d2, np.inf)
-            best = np.where(found, best, d2.argmin(1))
+            nf = np.flatnonzero(~found)
+            sub = ok[nf] & ~cs["triple"]
+            ti, ki = np.nonzero(sub)
+            dd = np.full(sub.shape, np.inf)
+            fe = feasible(nf[ti], ki)
+            dd[ti[fe], ki[fe]] = d2[nf[ti[fe]], ki[fe]]
+            best[nf] = dd.argmin(1)
         n = np.ones((T, 3))
         n[:, 0], n[:, 1] = -b[rows, best], -c[rows, best]
         return n, found
 
     def prelevel_normals(self, S: np.ndarray, up0=None) -> np.ndarray:
         """Approximate up directions (T, 3), in head coordinates, of the shapes S (T, 3, N) resting
-        quasi-statically: the body keeps its previous up direction (``up0`` before the first sample,
-        default the head's z axis) unless its link cloud has a distinct plane (smallest principal axis of
-        the scatter, eigenvalue below half the middle one) within 45 degrees of it, which it then follows
-        with a continuous sign. So a flat arc whose bend direction rotates in the head frame rolls (the
-        head turns over), while a body bent only in pitch stays upright (its plane is vertical)."""
+        quasi-statically, the start of the support search. The body keeps a continuous up direction
+        (``up0`` before the first sample, default the head's z axis): a nearly planar link cloud
+        (smallest scatter eigenvalue below 5 % of the middle one) lies in its plane if that is within 45
+        degrees of the previous up, otherwise the up is the normal of the regularised least-squares plane
+        z = a + b x + c y (slopes -> 0 where undetermined) if within 45 degrees, else the previous up is
+        kept. So a flat arc whose bend direction rotates in the head frame rolls (the head turns over),
+        while a body bent only in pitch (planar, but its plane vertical) stays upright."""
         D = S - S.mean(-1)[..., None]
         w, V = np.linalg.eigh(D @ np.swapaxes(D, -1, -2))
         npca = V[:, :, 0].tolist()
-        ok = ((w[:, 1] > 1e-6) & (w[:, 0] < 0.5 * w[:, 1])).tolist()
+        planar = ((w[:, 1] > 1e-6) & (w[:, 0] < 0.05 * w[:, 1])).tolist()
+        dx, dy, dz = D[:, 0], D[:, 1], D[:, 2]
+        lam = 1e-3 * S.shape[-1]
+        Sxx, Syy, Sxy = (dx * dx).sum(-1) + lam, (dy * dy).sum(-1) + lam, (dx * dy).sum(-1)
+        Sxz, Syz = (dx * dz).sum(-1), (dy * dz).sum(-1)
+        det = Sxx * Syy - Sxy * Sxy
+        nls = np.stack([-(Syy * Sxz - Sxy * Syz) / det, -(Sxx * Syz - Sxy * Sxz) / det, np.ones(len(det))], -1)
+        nls = (nls / np.sqrt((nls * nls).sum(-1))[:, None]).tolist()
         px, py, pz = (0.0, 0.0, 1.0) if up0 is None else (float(up0[0]), float(up0[1]), float(up0[2]))
         cos45 = 0.7071067811865476
         out = np.empty((S.shape[0], 3))
         for k in range(S.shape[0]):  # sequential: the one history-dependent step, plain floats
-            if ok[k]:
-                cx, cy, cz = npca[k]
+            for cand, use in ((npca[k], planar[k]), (nls[k], True)):
+                if not use:
+                    continue
+                cx, cy, cz = cand
                 d = cx * px + cy * py + cz * pz
                 if d >= cos45:
                     px, py, pz = cx, cy, cz
-                elif d <= -cos45:
+                    break
+                if d <= -cos45:
                     px, py, pz = -cx, -cy, -cz
+                    break
             out[k] = (px, py, pz)
         return out
+
+    def _rest(self, Sk: np.ndarray, R0: np.ndarray) -> np.ndarray:
+        """Rotations (T, 3, 3) resting the shapes Sk (T, 3, N) on their support, searched from the
+        pre-levelling rotations R0 (T, 3, 3) (the least tilted accepted facet from there)."""
+        n, found = self.support_normal(R0 @ Sk)
+        R1 = _rot_to_up(n) @ R0
+        # look again, among all links and in the new frame, where the support was not among the lowest
+        # M (then the normal was tipped toward the CoM) or the tilt was large (then the CoM's ground
+        # projection has moved relative to the support)
+        miss = np.flatnonzero(~found | (n[:, 2] / np.sqrt((n * n).sum(-1)) < self._cos_recheck))
+        for _ in range(self.passes):
+            if miss.size == 0:
+                break
+            Qm = R1[miss] @ Sk[miss]
+            n, found = self.support_normal(Qm)  # in the new frame the support is among the lowest
+            if not found.all():
+                nf = np.flatnonzero(~found)
+                n[nf], found[nf] = self.support_normal(Qm[nf], full=True)
+            R1[miss] = _rot_to_up(n) @ R1[miss]
+            miss = miss[~found | (n[:, 2] / np.sqrt((n * n).sum(-1)) < self._cos_recheck)]
+        return R1
 
     def level(self, S: np.ndarray, up0=None, block: int = 512) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Head-frame shapes S (T, 3, N) -> (R (T, 3, 3), G (T, 3, N), up (T, 3)): the rotation that rests
         each shape on its support, the levelled shape G = R S + (0, 0, h) with the lowest link centre at
         the link radius above the ground z = 0 (the head stays at the horizontal origin), and the
-        pre-levelling up directions (:meth:`prelevel_normals`; pass ``up[-1]`` as ``up0`` to continue)."""
+        pre-levelling up directions in head coordinates, the rule's history (:meth:`prelevel_normals`;
+        pass ``up[-1]`` as ``up0`` to continue a run)."""
         T = S.shape[0]
         R = np.empty((T, 3, 3))
         up = self.prelevel_normals(S, up0)
         for k0 in range(0, T, block):
-            Sk = S[k0 : k0 + block]
-            R0 = _rot_to_up(up[k0 : k0 + block])
-            n, found = self.support_normal(R0 @ Sk)
-            R1 = _rot_to_up(n) @ R0
-            # look again, among all links and in the new frame, where the support was not among the
-            # lowest M (then the normal was tipped toward the CoM) or the tilt was large (then the CoM's
-            # ground projection has moved relative to the support)
-            miss = np.flatnonzero(~found | (n[:, 2] / np.sqrt((n * n).sum(-1)) < self._cos_recheck))
-            for _ in range(self.passes):
-                if miss.size == 0:
-                    break
-                Qm = R1[miss] @ Sk[miss]
-                n, found = self.support_normal(Qm)  # in the new frame the support is among the lowest
-                if not found.all():
-                    nf = np.flatnonzero(~found)
-                    n[nf], found[nf] = self.support_normal(Qm[nf], full=True)
-                R1[miss] = _rot_to_up(n) @ R1[miss]
-                miss = miss[~found | (n[:, 2] / np.sqrt((n * n).sum(-1)) < self._cos_recheck)]
-            R[k0 : k0 + block] = R1
+            R[k0 : k0 + block] = self._rest(S[k0 : k0 + block], _rot_to_up(up[k0 : k0 + block]))
         G = R @ S
         G[:, 2, :] += self.desc.radius - G[:, 2, :].min(axis=-1, keepdims=True)
         return R, G, up
@@ -325,7 +353,9 @@ class KinematicRun:
 
     pose (T, 3): (x, y, psi) of the level frame (head's ground position and level-frame yaw);
     X_b (T, 6 + n): base states; P (T, 3, N) world link positions; rom: the ROM along the run (eqs.
-    2-7, heading continuous); contacts (T, N) bool used by the no-slip solve."""
+    2-7, heading continuous); contacts (T, N) bool used by the no-slip solve; up (T, 3) the ground
+    rule's history (body up direction in head coordinates): to continue a run in pieces, pass
+    ``pose[-1]``, ``rom.heading[-1]`` and ``up[-1]`` as run_joints' pose0, heading0 and up0."""
 
     t: np.ndarray
     pose: np.ndarray
@@ -333,6 +363,7 @@ class KinematicRun:
     P: np.ndarray
     rom: ROMTrajectory
     contacts: np.ndarray
+    up: np.ndarray | None = None
 
     @property
     def com(self) -> np.ndarray:
@@ -379,7 +410,7 @@ class MotionModel:
         X[:T, 6:] = q
         if X_extra is not None:
             X[T] = X_extra
-        if self.settings.rolling_contact:
+        if self.settings.contact_point != "origin":
             S, RL = self.kin.fk_frames_batch(X)
             RL = RL[:T]
         else:
@@ -402,25 +433,43 @@ class MotionModel:
         Pm = 0.5 * (G0 + G1)
         D = G1 - G0
         if L.RL is not None:
-            # rolling contact: a capsule turning about its own long axis a^ (its cross-section there is a
-            # circle of radius r) rolls: its no-slip point is its lowest point c = p - r z^, not its
-            # centre. With th the link's rotation increment (rotation vector of RL_k+1 RL_k^T) and
-            # th_a = (th . a^) a^ its part about the axis, dc = dp + th_a x (-r z^). (Turning about any
-            # other axis tips the capsule over an end cap: no rolling.)
-            dR = L.RL[1:] @ np.swapaxes(L.RL[:-1], -1, -2)  # (T-1, N, 3, 3)
-            th = np.stack([dR[..., 2, 1] - dR[..., 1, 2], dR[..., 0, 2] - dR[..., 2, 0], dR[..., 1, 0] - dR[..., 0, 1]], -1) * 0.5
-            a = 0.5 * (L.RL[1:, :, :, 0] + L.RL[:-1, :, :, 0])  # (T-1, N, 3) link axes over the step
-            tha = (th * a).sum(-1)[..., None] * a / (a * a).sum(-1)[..., None]
-            r = self.desc.radius
-            D = D.copy()
-            D[:, 0, :] -= r * tha[..., 1]
-            D[:, 1, :] += r * tha[..., 0]
+            D = D + self._contact_point_motion(L)
         v, wz, o = planar_twist_about(Pm, D, w, self.settings.damping_translation, self.settings.damping_rotation_m2)
         # exact rotation by wz about o (in the k+1 coordinates, o approx. the midpoint centroid)
         c, s = np.cos(wz), np.sin(wz)
         ox, oy = o[:, 0], o[:, 1]
         tau = np.stack([ox - (c * ox - s * oy) + v[:, 0], oy - (s * ox + c * oy) + v[:, 1]], -1)
         return wz, tau
+
+    def _contact_point_motion(self, L: LevelledShapes) -> np.ndarray:
+        """(T-1, 3, N): displacement of each link's no-slip point relative to its origin over each step.
+
+        th: the link's rotation increment (rotation vector of RL_k+1 RL_k^T); a^: its long axis.
+        "roll": the capsule rolls on its circular cross-section about a^ only: d = (th . a^) a^ x (-r z^).
+        "capsule": the material point at the capsule's lowest point c = p + e - r z^, with e the offset of
+        its lower end cap, e = -h tanh(a_z / 0.035) a^ (h = half the capsule's straight part, e -> 0 for
+        a level capsule), moves by th x (c - p): the link pivots about its lower end and rolls on it.
+        """
+        dR = L.RL[1:] @ np.swapaxes(L.RL[:-1], -1, -2)  # (T-1, N, 3, 3)
+        th = 0.5 * np.stack([dR[..., 2, 1] - dR[..., 1, 2], dR[..., 0, 2] - dR[..., 2, 0], dR[..., 1, 0] - dR[..., 0, 1]], -1)
+        a = 0.5 * (L.RL[1:, :, :, 0] + L.RL[:-1, :, :, 0])  # (T-1, N, 3) link axes over the step
+        a = a / np.sqrt((a * a).sum(-1))[..., None]
+        r = self.desc.radius
+        if self.settings.contact_point == "roll":
+            th = (th * a).sum(-1)[..., None] * a
+            d = np.zeros_like(a)
+        else:
+            d = -self._capsule_half[None, :, None] * np.tanh(a[..., 2:3] / 0.035) * a
+        d[..., 2] -= r
+        out = np.cross(th, d)  # (T-1, N, 3)
+        return np.swapaxes(out, -1, -2)
+
+    @cached_property
+    def _capsule_half(self) -> np.ndarray:
+        """(N,) half length of each link capsule's straight part: half the link pitch minus the radius."""
+        sp = np.asarray(self.desc.spacing, float)
+        pitch = np.concatenate([[sp[0]], 0.5 * (sp[1:] + sp[:-1]), [sp[-1]]])
+        return np.maximum(0.5 * pitch - self.desc.radius, 0.0)
 
     @staticmethod
     def compose(pose0, dpsi: np.ndarray, tau: np.ndarray) -> np.ndarray:
@@ -499,7 +548,7 @@ class MotionModel:
         ``up0``: the body's up direction in head coordinates at the start (default: head upright)."""
         q = np.atleast_2d(np.asarray(q, float))
         T = q.shape[0]
-        poses, Gs, Rs, Cs = [], [], [], []
+        poses, Gs, Rs, Cs, Us = [], [], [], [], []
         pose = np.asarray(pose0, float)
         k0 = 0
         up = up0
@@ -514,6 +563,7 @@ class MotionModel:
             Gs.append(L.G[sl])
             Rs.append(L.R[sl])
             Cs.append(L.C[sl])
+            Us.append(L.up[sl])
             pose = pc[-1]
             if progress is not None:
                 progress(k1, T - 1)
@@ -525,7 +575,7 @@ class MotionModel:
         P, X = self.place(pose, L)
         rom = rom_batch(P, self.masses, self.settings.epsilon_m, heading0)
         t = t0 + dt * np.arange(T)
-        return KinematicRun(t=t, pose=pose, X_b=X, P=P, rom=rom, contacts=L.C)
+        return KinematicRun(t=t, pose=pose, X_b=X, P=P, rom=rom, contacts=L.C, up=np.concatenate(Us))
 
     def predict_from_joints(self, X_b0: np.ndarray, q: np.ndarray, dt: float, heading0: float | None = None) -> KinematicRun:
         """Open-loop prediction from an externally given base state X_b0 (e.g. simulated) along joint
@@ -538,7 +588,7 @@ class MotionModel:
         pose = self.compose(pose0, dpsi, tau)
         P, X = self.place(pose, L)
         rom = rom_batch(P, self.masses, self.settings.epsilon_m, heading0)
-        return KinematicRun(t=dt * np.arange(q.shape[0]), pose=pose, X_b=X, P=P, rom=rom, contacts=L.C)
+        return KinematicRun(t=dt * np.arange(q.shape[0]), pose=pose, X_b=X, P=P, rom=rom, contacts=L.C, up=L.up)
 
     def _cpg_powers(self, n_steps: int) -> tuple[np.ndarray, np.ndarray]:
         """(Ad^k, sum_{j<k} Ad^j) for k = 0..n_steps, cached: X_k = Ad^k X_0 + S_k Bd u for a held u."""

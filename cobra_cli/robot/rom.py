@@ -40,6 +40,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Literal
 
 import casadi as ca
 import numpy as np
@@ -61,7 +62,10 @@ class ROMSettings:
     damping_rotation_m2: float = 1e-4
     support_tolerance_m: float = 0.001
     support_margin_m: float = 0.035
-    rolling_contact: bool = True
+    support_candidates: int = 7
+    support_recheck_tilt_deg: float = 8.0
+    support_passes: int = 2
+    contact_point: Literal["origin", "roll", "capsule"] = "roll"
 
 
 def load_rom_settings(path=None) -> ROMSettings:

@@ -120,7 +120,10 @@ def joints_from_plan(path, desc: RobotDescription, duration: float | None = None
     a = _plan_array(cpg_rec, "amplitude", M, n, str(p))
     w = _plan_array(cpg_rec, "frequency", M, n, str(p))
     ph = _plan_array(cpg_rec, "phase", M, n - 1, str(p))
+    rec = plan.get("joints") if isinstance(plan.get("joints"), dict) else None
     dur = duration if duration is not None else cpg_rec.get("duration_s", plan.get("duration_s"))
+    if dur is None and rec is not None and isinstance(rec.get("t"), list) and rec["t"]:
+        dur = rec["t"][-1]
     if dur is None:
         raise InvalidInput(f"{p}: cpg.duration_s: missing (or give --duration)")
     try:
@@ -148,4 +151,17 @@ def joints_from_plan(path, desc: RobotDescription, duration: float | None = None
     cpg = CPG(n, load_cpg_settings())
     sched = CPGSchedule(t=t, U=np.hstack([a, w, ph]))
     joints, _ = run_schedule(cpg, sched, dur)
+    if rec is not None:  # the plan's own record of the joints: say so if the schedule does not reproduce it
+        try:
+            q_rec = np.asarray(rec["q"], dtype=float)
+            k = min(len(q_rec), len(joints.q))
+            err = float(np.max(np.abs(q_rec[:k] - joints.q[:k]))) if k else 0.0
+        except (KeyError, TypeError, ValueError):
+            err = float("nan")
+        if not err <= 1e-6:
+            import logging
+
+            logging.getLogger("cobra").warning(
+                "%s: joints: the cpg schedule regenerates them only to %.3g rad; simulating the schedule", p, err
+            )
     return joints, start, world

@@ -349,6 +349,22 @@ def validate_run(
                             open_loop=ol, diagnostics=diag)
 
 
+def load_validation_settings(path=None):
+    """(MujocoSettings, ROMSettings) for validate-rom. ``path`` (--config) may hold a ``mujoco:`` and/or
+    a ``rom:`` section (configs/rom.yaml keys); a file with neither is the mujoco section itself."""
+    from cobra_cli.config import read_yaml
+    from cobra_cli.robot.rom import load_rom_settings
+    from cobra_cli.sim.mjcf import load_mujoco_settings
+
+    if path is None:
+        return load_mujoco_settings(), load_rom_settings()
+    data = read_yaml(path, what="config file")
+    sections = set(data) if isinstance(data, dict) else set()
+    mujoco = load_mujoco_settings(path) if ("mujoco" in sections or "rom" not in sections) else load_mujoco_settings()
+    rom = load_rom_settings(path) if "rom" in sections else load_rom_settings()
+    return mujoco, rom
+
+
 def gait_trajectory(desc: RobotDescription, gait: str, duration: float):
     """JointTrajectory of a gait preset run open loop from the straight body at rest (the same
     reference the ``simulate`` command uses)."""
@@ -358,7 +374,7 @@ def gait_trajectory(desc: RobotDescription, gait: str, duration: float):
 
 
 def run_validation(desc: RobotDescription, gait: str, duration: float, settings: MujocoSettings,
-                   progress: bool = False) -> ValidationReport:
+                   progress: bool = False, rom_settings=None) -> ValidationReport:
     """Simulate ``gait`` for ``duration`` s in MuJoCo from the straight body at the origin and
     validate the ROM on that run."""
     from cobra_cli.sim.mujoco_engine import simulate_run
@@ -367,7 +383,7 @@ def run_validation(desc: RobotDescription, gait: str, duration: float, settings:
         raise InvalidInput(f"--duration: must be a positive number of seconds, got {duration}")
     joints = gait_trajectory(desc, gait, duration)
     run = simulate_run(desc, joints, (0.0, 0.0, 0.0), settings=settings, progress=progress)
-    return validate_run(run, desc, settings)
+    return validate_run(run, desc, settings, rom_settings)
 
 
 def write_validation(report: ValidationReport, out_dir, settings: MujocoSettings, desc: RobotDescription) -> list:

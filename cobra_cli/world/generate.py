@@ -49,6 +49,7 @@ class ClutterLevel:
     size_m: Range  # disc radius / box half side, m
     on_line_fraction: float  # share of obstacles drawn near the start-goal segment
     min_gap_m: float  # free distance kept between obstacles, m
+    goal_bearing_spread_deg: float = 90.0  # goal direction within this of the body's sideways axis
 
 
 @dataclass(frozen=True)
@@ -272,7 +273,11 @@ def _clutter(rng, st: ClutterSettings, level: ClutterLevel, size: float, ext: Bo
     m = st.boundary_margin_m
     for _ in range(200):
         d = _u(rng, st.start_goal_distance_m)
-        a = float(rng.uniform(-math.pi, math.pi))
+        # sidewinding moves the body sideways (~0.2 m/s), crawling along it is ~10x slower: the goal
+        # bearing is drawn around the start body's sideways axis (either side)
+        side = math.pi / 2 if rng.uniform() < 0.5 else -math.pi / 2
+        spread = math.radians(level.goal_bearing_spread_deg)
+        a = syaw + side + float(rng.uniform(-spread, spread))
         gx, gy = sx + d * math.cos(a), sy + d * math.sin(a)
         if -half + m < gx < half - m and -half + m < gy < half - m:
             break

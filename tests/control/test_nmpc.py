@@ -44,17 +44,19 @@ def test_gait_vectors_symbolic_matches_numeric():
 
 def test_straight_body_model():
     bm = BodyModel(DESC)
-    tw, th, half, C, z = bm.evaluate(np.zeros(11), np.zeros(11))
+    tw, th, half, C, z, bc = bm.evaluate(np.zeros(11), np.zeros(11))
     assert np.allclose(tw, 0, atol=1e-9)
     assert abs(th) < 1e-6
-    # the optimiser's box is centred on the CoM (conservative): its half length is the CoM's distance to
-    # the farther end, the tail (the head module is heavier)
+    # eq. (6): half extents of the link centres plus the capsule radius; the box centre sits behind the
+    # CoM (the head module is heavier, so the CoM is nearer the head)
     s_link = np.concatenate([[0.0], np.cumsum(DESC.spacing)])
     d_head = float(np.dot(DESC.mass, s_link) / DESC.total_mass)
-    assert np.allclose(half[:2], [DESC.length - d_head + DESC.radius, DESC.radius], atol=1e-6)
+    assert np.allclose(half[:2], [DESC.length / 2 + DESC.radius, DESC.radius], atol=1e-6)
+    assert np.allclose(bc, [d_head - DESC.length / 2, 0.0], atol=1e-6)
     assert C.sum() == DESC.n_links
     # smooth weights used inside the optimiser agree on a straight body
-    _, _, _, Cs, _ = bm.evaluate(np.zeros(11), np.zeros(11), smooth=True)
+    _, _, hs, Cs, _, _ = bm.evaluate(np.zeros(11), np.zeros(11), smooth=True)
+    assert np.all(hs[:2] >= half[:2] - 1e-9)  # the smooth box over-approximates
     assert np.all(Cs > 0.9)
 
 
@@ -63,6 +65,10 @@ def _settled_plant(g, start=(0.0, 0.0, 0.0)):
     u = gait_vectors(np.asarray(g, float), DESC)
     pl.x = pl.cpg.initial_state(gait_params(g, DESC), settled=True)
     return pl, u
+
+
+def _rot(h):
+    return np.array([[np.cos(h), -np.sin(h)], [np.sin(h), np.cos(h)]])
 
 
 def _run_params(g, seconds, start=(0.0, 0.0, 0.0)):
@@ -99,10 +105,11 @@ def test_corridor_goal_narrow_footprint(gn):
     sol = gn.solve(pl.x, pl.com, pl.psi, np.array([0.6, 0.0]), P.A, P.b, np.asarray(gn.s.presets["forward"]), starts)
     assert sol.ok, sol.status
     assert sol.g[1] < 0.05, sol.g  # yaw amplitude (rad)
-    _, com, hd, De, _, _ = pl.advance(sol.u, int(round(2.0 / pl.dt)))
+    _, com, hd, De, bcs, _ = pl.advance(sol.u, int(round(2.0 / pl.dt)))
     d = com[-1, :2] - com[0, :2]
     assert d[0] > 0.01 and abs(d[1]) < 0.01, d
-    corners = np.stack([box_corners(c[:2], h, D[:2] + DESC.radius) for c, h, D in zip(com, hd, De, strict=True)])
+    corners = np.stack([box_corners(c[:2] + _rot(h) @ b[:2], h, D[:2] + DESC.radius)
+                        for c, h, D, b in zip(com, hd, De, bcs, strict=True)])
     assert np.max(np.abs(corners[..., 1])) <= 0.15 + 0.01
 
 

@@ -127,3 +127,53 @@ def test_mirror_gaits_are_mirrored(model, gaits):
     tl = model.run_params(gaits["turn-left"].params, 4.0).rom.heading
     tr = model.run_params(gaits["turn-right"].params, 4.0).rom.heading
     assert np.allclose(tl - tl[0], -(tr - tr[0]), atol=1e-6)
+
+
+def test_rolling_contact_makes_arc_rolling_move(desc, gaits):
+    """Arc rolling: the links turn about their own axes, so the no-slip point is the capsule's lowest
+    point. With it the roll preset moves sideways (MuJoCo, same joints: 1.13 m in 10 s); a link-centre
+    model predicts almost nothing (NOTES)."""
+    import dataclasses
+
+    from cobra_cli.sim.engines import joints_for_gait
+
+    j = joints_for_gait(desc, "roll", 10.0)
+    out = {}
+    for rolling in (True, False):
+        m = MotionModel(desc, dataclasses.replace(load_rom_settings(), contact_point="roll" if rolling else "origin"))
+        r = m.run_joints(j.q, 0.005, m.pose_from_com(j.q[0], (0, 0), 0.0), heading0=0.0)
+        out[rolling] = r.com[-1, :2] - r.com[0, :2]
+    d = out[True]
+    assert np.hypot(*d) >= 0.5 and abs(d[1]) > 2 * abs(d[0])  # sideways
+    assert np.hypot(*out[False]) < 0.1
+
+
+def test_upside_down_start_is_accepted(model, desc):
+    """A base state rolled over by pi (head upside down) rests the same body on the ground: the
+    prediction starts from the given orientation's up direction."""
+    X_b = straight_base_state(desc, (0.0, 0.0), 0.0)
+    q = np.zeros((5, desc.n_joints))
+    q[:, desc.yaw_joints] = 0.3
+    X_b[6:] = q[0]
+    X_up = X_b.copy()
+    X_dn = X_b.copy()
+    X_dn[3] = np.pi
+    a = model.predict_from_joints(X_up, q, 0.005)
+    b = model.predict_from_joints(X_dn, q, 0.005)
+    # the yaw bend appears mirrored when seen upside down: same box, both flat on the ground
+    assert np.allclose(a.rom.Delta, b.rom.Delta, atol=1e-9)
+    assert np.allclose(b.P[:, 2], desc.radius)
+
+
+def test_run_in_pieces_equals_one_run(model, desc):
+    from cobra_cli.sim.engines import joints_for_gait
+
+    j = joints_for_gait(desc, "roll", 3.0)
+    pose0 = model.pose_from_com(j.q[0], (0, 0), 0.0)
+    whole = model.run_joints(j.q, 0.005, pose0, heading0=0.0)
+    a = model.run_joints(j.q[:301], 0.005, pose0, heading0=0.0)
+    b = model.run_joints(j.q[300:], 0.005, a.pose[-1], heading0=a.rom.heading[-1], up0=a.up[-1])
+    assert np.allclose(np.vstack([a.com, b.com[1:]]), whole.com, atol=1e-9)
+    # chunked evaluation inside one run gives the same result too
+    chunked = model.run_joints(j.q, 0.005, pose0, heading0=0.0, chunk=97)
+    assert np.allclose(chunked.com, whole.com, atol=1e-9)

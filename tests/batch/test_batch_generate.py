@@ -112,3 +112,13 @@ def test_generate_map_command(tmp_path):
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: --size: a clutter map must be at least"), lines
     assert not bad.exists()
+
+
+def test_clutter_goal_lies_toward_the_sidewinding_direction():
+    spread = load_generate_settings().clutter.levels["moderate"].goal_bearing_spread_deg
+    for seed in range(15):
+        w = generate_map("clutter", seed).world
+        sx, sy, yaw = w.start
+        bearing = math.atan2(w.goal[1] - sy, w.goal[0] - sx) - yaw
+        off_side = math.degrees(math.asin(abs(math.cos(bearing))))  # 0 = straight sideways, 90 = along the body
+        assert off_side <= spread + 0.5

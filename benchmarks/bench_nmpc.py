@@ -1,0 +1,105 @@
+"""NMPC solve times per solver, and closed-loop plan wall time against traverse time (issue 5)."""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import replace
+
+import numpy as np
+
+TITLE = "NMPC over CPG parameters (issue 5)"
+NOTES = (
+    "solve/<solver>: one NMPC solve (horizon 20 x 0.1 s, 960 corridor rows), single start from the "
+    "state's own gait (warm), over 6 problems (3 settled gaits x {open field lateral goal, 0.3 m corridor "
+    "axial goal}); the multistart row is 1 + 5 presets as the closed loop does on its first solve. "
+    "Excludes the one-off build (SX + expand). closed/<map>: run_closed_loop with the kinematic plant, "
+    "gauss-newton, corridor = map bounds (open field) or the 0.3 m corridor; wall includes the solver "
+    "build. Targets: median <= 50 ms, p95 <= 200 ms, wall <= 0.5 x traverse."
+)
+
+OPEN = [np.array([[-3.0, -3.0], [3.0, -3.0], [3.0, 3.0], [-3.0, 3.0]])]
+CORRIDOR = [np.array([[-1.5, -0.15], [2.0, -0.15], [2.0, 0.15], [-1.5, 0.15]])]
+
+
+def _problems(s):
+    from cobra_cli.control.closed_loop import as_polygons
+    from cobra_cli.control.nmpc import gait_params
+    from cobra_cli.robot.cpg import CPG, load_cpg_settings
+    from cobra_cli.robot.description import load_description
+
+    desc, cs = load_description(), load_cpg_settings()
+    cpg = CPG(desc.n_joints, cs)
+    out = []
+    for name in ("forward", "sidewind-left", "roll"):
+        g = np.asarray(s.presets[name], float)
+        x = cpg.initial_state(gait_params(g, desc), settled=True)
+        for goal, corr in (((0.0, 1.5), OPEN), ((0.6, 0.0), CORRIDOR)):
+            P = as_polygons(corr)[0]
+            out.append((x, np.zeros(2), 0.0, np.array(goal), P.A, P.b, g))
+    return desc, cs, out
+
+
+def run() -> dict:
+    from cobra_cli.control.closed_loop import run_closed_loop
+    from cobra_cli.control.nmpc import NMPC, load_nmpc_settings
+    from cobra_cli.world.mapfile import load_map
+
+    quick = os.environ.get("BENCH_QUICK") == "1"
+    base = load_nmpc_settings()
+    results: dict = {}
+    variants = {
+        "gauss-newton (condensed)": replace(base, formulation="condensed", solver="gauss-newton", max_iter=10),
+        "ipopt L-BFGS (lifted)": replace(base, formulation="lifted", solver="ipopt"),
+        "sqpmethod+qrqp (lifted)": replace(base, formulation="lifted", solver="sqpmethod"),
+    }
+    if quick:
+        variants = dict(list(variants.items())[:1])
+    for label, s in variants.items():
+        desc, cs, probs = _problems(s)
+        t0 = time.perf_counter()
+        mpc = NMPC(desc, cs, s)
+        build = time.perf_counter() - t0
+        ms, fails = [], 0
+        for x, c0, psi0, goal, A, b, g in probs[: 2 if quick else None]:
+            sol = mpc.solve(x, c0, psi0, goal, A, b, g, [g])
+            ms.append(sol.solve_ms)
+            fails += 0 if sol.ok else 1
+        x, c0, psi0, goal, A, b, g = probs[0]
+        starts = [g] + [np.asarray(v) for v in s.presets.values()]
+        multi = mpc.solve(x, c0, psi0, goal, A, b, g, starts).solve_ms
+        results[f"solve/{label}"] = {
+            "median_ms": float(np.median(ms)),
+            "p95_ms": float(np.percentile(ms, 95)),
+            "max_ms": float(np.max(ms)),
+            "multistart_ms": float(multi),
+            "failed": fails,
+            "of": len(ms),
+            "build_s": build,
+            "target": "median <= 50, p95 <= 200",
+            "met": bool(np.median(ms) <= 50 and np.percentile(ms, 95) <= 200),
+        }
+    if not quick:
+        s = variants["gauss-newton (condensed)"]
+        from cobra_cli.robot.cpg import load_cpg_settings
+        from cobra_cli.robot.description import load_description
+
+        desc, cs = load_description(), load_cpg_settings()
+        for mp, corr in (("maps/open_field.yaml", OPEN), ("maps/narrow_corridor.yaml", CORRIDOR)):
+            w = load_map(mp)
+            t0 = time.perf_counter()
+            res = run_closed_loop(w, np.array([w.start[:2], w.goal]), corr, s, desc, cs, progress=False)
+            wall = time.perf_counter() - t0
+            m = res.metrics
+            results[f"closed/{w.name}"] = {
+                "status": res.status,
+                "wall_s": wall,
+                "traverse_s": m["traverse_time_s"],
+                "ratio": wall / max(m["traverse_time_s"], 1e-9),
+                "solve_median_ms": m["nmpc_solve_ms"]["median"],
+                "solve_p95_ms": m["nmpc_solve_ms"]["p95"],
+                "violation_m": m["corridor_violation_max_m"],
+                "target": "ratio <= 0.5",
+                "met": bool(wall <= 0.5 * m["traverse_time_s"]),
+            }
+    return results
