@@ -301,7 +301,7 @@ def run_closed_loop(
     sched_t, sched_U, solve_ms, gait_log = [], [], [], []
     logs = {"t": [pl.t], "com": [[*pl.com, pl.height]], "heading": [pl.heading], "Delta": [pl.Delta],
             "bc": [np.zeros(3)], "q": [pl.q.copy()], "idx": []}
-    consecutive, total_fail = 0, 0
+    consecutive, total_fail, recoveries = 0, 0, 0
     status, reason = "failed", "time limit"
     prog = task = None
     if progress:
@@ -339,6 +339,7 @@ def run_closed_loop(
             solve_ms.append(sol.solve_ms)
             if sol.ok:
                 g_last, good, consecutive = sol.g, True, 0
+                recoveries += sol.status.startswith("recovery")
             else:
                 consecutive += 1
                 total_fail += 1
@@ -396,6 +397,7 @@ def run_closed_loop(
         },
         "nmpc_solves": int(sm.size),
         "solver_failures": int(total_fail),
+        "nmpc_recoveries": int(recoveries),  # infeasible solves accepted because they reduce the violation
         "plan_wall_s": wall,
         "traverse_time_s": float(T[-1]),
     }

@@ -287,12 +287,18 @@ class NMPC:
             self.solver = ca.nlpsol("nmpc", s.solver, nlp, opts)
         # a condensed rollout for initial guesses and reporting
         Pk, psik = c0, psi0
-        Ps, Ss = [c0], [psi0]
+        Ps, Ss, cc = [c0], [psi0], []
         for k in range(N):
-            Pk, psik, _ = step(Pk, psik, k)
+            Pn, psin, pm = step(Pk, psik, k)
+            for cpt in corners(0.5 * (Pk + Pn), pm + thp[k], half[k], bcs[k]):
+                cc.append(A @ cpt - b + s.corridor_margin_m)
+            cc.append(heights[k] - s.max_com_height_m)
+            Pk, psik = Pn, psin
             Ps.append(Pk)
             Ss.append(psik)
         self.rollout = ca.Function("rollout", [g, x0, c0, psi0], [ca.horzcat(*Ps), ca.horzcat(*Ss)])
+        # condensed inequality constraints of any g (max violation: feasibility of fallbacks)
+        self.violation_fun = ca.Function("violation", [g, pv], [ca.mmax(ca.vertcat(*cc))])
         self.constraint_fun = ca.Function("cons", [wv, pv], [gcon])
 
     # ---- solve --------------------------------------------------------------------------------------
@@ -376,7 +382,7 @@ class NMPC:
         lbw[:N_GAIT], ubw[:N_GAIT] = self.lb, self.ub
         lbg = np.concatenate([np.zeros(self.n_eq), np.full(self.n_in, -np.inf)])
         ubg = np.zeros(self.n_eq + self.n_in)
-        best = None
+        best = least = None
         statuses = []
         for g0 in starts:
             g0 = np.clip(np.asarray(g0, float), self.lb, self.ub)
@@ -386,6 +392,8 @@ class NMPC:
                 statuses.append(st)
                 if np.all(np.isfinite(w)) and viol <= 1e-4 and (best is None or f < best[0]):
                     best = (f, w)
+                if np.all(np.isfinite(w)) and (least is None or viol < least[0]):
+                    least = (viol, w)
                 continue
             try:
                 res = self.solver(x0=w0, p=p, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)
@@ -400,13 +408,25 @@ class NMPC:
                 float(np.max(np.abs(gv[: self.n_eq]), initial=0.0)),
                 float(np.max(gv[self.n_eq :], initial=-1.0)),
             )
-            if not np.all(np.isfinite(w)) or viol > 1e-4:
-                continue
             f = float(res["f"])
-            if best is None or f < best[0]:
+            if np.all(np.isfinite(w)) and viol <= 1e-4 and (best is None or f < best[0]):
                 best = (f, w)
+            if np.all(np.isfinite(w)) and (least is None or viol < least[0]):
+                least = (viol, w)
         ms = 1e3 * (time.perf_counter() - t0)
         self._n_solves += 1
+        if best is None and least is not None:
+            # Recovery: no start satisfies the constraints (typically the plant state is already outside
+            # the model's feasible set). Accept the least-violating solution only if it violates them
+            # less than the previous parameters would from this state; reported in the status.
+            v_prev = float(self.violation_fun(np.clip(np.asarray(g_prev, float), self.lb, self.ub), p))
+            v_new = float(self.violation_fun(least[1][:N_GAIT], p))
+            if v_new < v_prev:
+                g = least[1][:N_GAIT]
+                P, S = self.rollout(g, x_cpg0, com0, psi0)
+                return NMPCSolution(g, gait_vectors(g, self.desc), np.asarray(P).T, np.asarray(S).ravel(),
+                                    float("nan"), True, f"recovery (violation {v_new:.3f} < {v_prev:.3f} m)",
+                                    ms, len(starts))
         if best is None:
             g = np.clip(np.asarray(starts[0], float), self.lb, self.ub)
             P, S = self.rollout(g, x_cpg0, com0, psi0)

@@ -440,6 +440,11 @@ def parse_map(
     for key, (x, y) in (("start", start[:2]), ("goal", goal)):
         if not (xmin < x < xmax and ymin < y < ymax):
             ctx.fail([key], f"({x:g}, {y:g}) is outside the bounds [{xmin:g}, {ymin:g}, {xmax:g}, {ymax:g}]")
+        edge = min(x - xmin, xmax - x, y - ymin, ymax - y)
+        if edge < clearance:  # the planners treat the bounds as walls
+            ctx.fail(
+                [key], f"({x:g}, {y:g}) is {edge:.3f} m from the map bounds, closer than the clearance {clearance:g} m"
+            )
         for i, o in enumerate(obstacles):
             d = signed_distance(o, x, y)
             ref = f"obstacle {i} ({o.kind}{f', line {o.line}' if o.line else ''})"

@@ -2,20 +2,12 @@
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 from shapely.geometry import Polygon
 
+from benchmarks import bench_planning, run  # pyproject's pytest pythonpath puts the repo root on sys.path
 from cobra_cli.world.mapfile import parse_map
-
-ROOT = str(Path(__file__).resolve().parents[2])
-if ROOT not in sys.path:  # benchmarks/ is not an installed package; pytest does not put the root on the path
-    sys.path.insert(0, ROOT)
-
-from benchmarks import bench_planning, run  # noqa: E402
 
 
 def test_discover_and_tables() -> None:

@@ -252,6 +252,11 @@ REFUSALS = [
         r":4: goal: \(0, 3\) is outside the bounds",
     ),
     (
+        "goal_too_close_to_bounds",
+        _replace(VALID, "goal: [0, 1.5]", "goal: [0, 2.95]"),
+        r":4: goal: \(0, 2\.95\) is 0\.050 m from the map bounds, closer than the clearance 0\.1 m",
+    ),
+    (
         "start_inside_obstacle",
         VALID + "  - circle: {center: [0.1, 0.1], radius: 0.3}\n",
         r":3: start: \(0, 0\) is inside obstacle 3 \(circle, line 10\)",
