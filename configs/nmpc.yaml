@@ -25,7 +25,7 @@ lookahead_m: 1.0             # P_des: point this far along the nominal path ahea
 corridor_margin_m: 0.03      # box kept this far inside the polygon (the optimiser checks 0.1 s samples)
 # CoM height bound at every step: the smooth ground rule can otherwise stand a folded body on its end
 # (a closed loop in the 0.3 m corridor reached the goal with the CoM 0.61 m high).
-max_com_height_m: 0.2
+max_com_height_m: 0.25
 # Multi-start: warm start from the previous solution, plus these presets (gait numbers) on the first
 # solve, after a failure, and every `multistart_every` solves (0 = never again after the first).
 multistart_every: 4

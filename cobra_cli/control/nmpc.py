@@ -56,7 +56,7 @@ class NMPCSettings:
     w_yaw_amp: float = 0.01
     lookahead_m: float = 1.0
     corridor_margin_m: float = 0.03
-    max_com_height_m: float = 0.2
+    max_com_height_m: float = 0.25
     max_polygon_sides: int = 12
     multistart_every: int = 4
     presets: dict[str, list[float]] = field(default_factory=dict)

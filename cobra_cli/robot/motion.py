@@ -254,6 +254,7 @@ class GroundRule:
         w, V = np.linalg.eigh(D @ np.swapaxes(D, -1, -2))
         npca = V[:, :, 0].tolist()
         planar = ((w[:, 1] > 1e-6) & (w[:, 0] < 0.05 * w[:, 1])).tolist()
+        # (the least-squares normals below are unit vectors with n_z > 0 in head coordinates)
         dx, dy, dz = D[:, 0], D[:, 1], D[:, 2]
         lam = 1e-3 * S.shape[-1]
         Sxx, Syy, Sxy = (dx * dx).sum(-1) + lam, (dy * dy).sum(-1) + lam, (dx * dy).sum(-1)
@@ -261,8 +262,24 @@ class GroundRule:
         det = Sxx * Syy - Sxy * Sxy
         nls = np.stack([-(Syy * Sxz - Sxy * Syz) / det, -(Sxx * Syz - Sxy * Sxz) / det, np.ones(len(det))], -1)
         nls = (nls / np.sqrt((nls * nls).sum(-1))[:, None]).tolist()
-        px, py, pz = (0.0, 0.0, 1.0) if up0 is None else (float(up0[0]), float(up0[1]), float(up0[2]))
         cos45 = 0.7071067811865476
+        u0 = np.array([0.0, 0.0, 1.0]) if up0 is None else np.asarray(up0, float)
+        # fast path: where the chain never has to fall back or choose, it is the planes' normals (PCA where
+        # planar, else least squares) with a continuous sign
+        N_ = np.asarray(nls)
+        pl = np.asarray(planar)
+        if pl.any():
+            P_ = V[:, :, 0]
+            agree = np.abs((P_ * N_).sum(-1)) >= cos45
+            N_ = np.where((pl & agree)[:, None], P_, N_)
+            fast = bool(np.all(agree[pl]))
+        else:
+            fast = True
+        if fast:
+            d = np.concatenate([[N_[0] @ u0], (N_[1:] * N_[:-1]).sum(-1)])
+            if np.all(np.abs(d) >= cos45):
+                return N_ * np.cumprod(np.sign(d))[:, None]
+        px, py, pz = float(u0[0]), float(u0[1]), float(u0[2])
         out = np.empty((S.shape[0], 3))
         for k in range(S.shape[0]):  # sequential: the one history-dependent step, plain floats
             for cand, use in ((npca[k], planar[k]), (nls[k], True)):
@@ -450,16 +467,22 @@ class MotionModel:
         its lower end cap, e = -h tanh(a_z / 0.035) a^ (h = half the capsule's straight part, e -> 0 for
         a level capsule), moves by th x (c - p): the link pivots about its lower end and rolls on it.
         """
+        r = self.desc.radius
+        if self.settings.contact_point == "roll":
+            # the rotation about the link axis over the step, small angle: phi = (z_k . y_k+1 - y_k . z_k+1) / 2;
+            # then d = phi a^ x (-r z^) = -r phi (a_y, -a_x, 0)
+            R0, R1 = L.RL[:-1], L.RL[1:]
+            phi = 0.5 * ((R0[..., 2] * R1[..., 1]).sum(-1) - (R0[..., 1] * R1[..., 2]).sum(-1))  # columns: axes
+            a = 0.5 * (R0[..., 0] + R1[..., 0])
+            out = np.zeros((phi.shape[0], 3, phi.shape[1]))
+            out[:, 0, :] = -r * phi * a[..., 1]
+            out[:, 1, :] = r * phi * a[..., 0]
+            return out
         dR = L.RL[1:] @ np.swapaxes(L.RL[:-1], -1, -2)  # (T-1, N, 3, 3)
         th = 0.5 * np.stack([dR[..., 2, 1] - dR[..., 1, 2], dR[..., 0, 2] - dR[..., 2, 0], dR[..., 1, 0] - dR[..., 0, 1]], -1)
         a = 0.5 * (L.RL[1:, :, :, 0] + L.RL[:-1, :, :, 0])  # (T-1, N, 3) link axes over the step
         a = a / np.sqrt((a * a).sum(-1))[..., None]
-        r = self.desc.radius
-        if self.settings.contact_point == "roll":
-            th = (th * a).sum(-1)[..., None] * a
-            d = np.zeros_like(a)
-        else:
-            d = -self._capsule_half[None, :, None] * np.tanh(a[..., 2:3] / 0.035) * a
+        d = -self._capsule_half[None, :, None] * np.tanh(a[..., 2:3] / 0.035) * a
         d[..., 2] -= r
         out = np.cross(th, d)  # (T-1, N, 3)
         return np.swapaxes(out, -1, -2)

@@ -285,7 +285,9 @@ def rom_batch(P: np.ndarray, masses: np.ndarray, epsilon: float = 0.015, heading
     x, y = Pt[:, 0, :], Pt[:, 1, :]
     Sxx, Syy, Sxy = np.sum(x * x, -1), np.sum(y * y, -1), np.sum(x * y, -1)
     two_t = np.arctan2(2 * Sxy, Sxx - Syy)  # 2 x axis angle, defined modulo 2 pi
-    two_t = np.unwrap(two_t)  # continuity: successive axes differ by less than 90 degrees
+    d = np.diff(two_t)
+    two_t = two_t[0] + np.concatenate([[0.0], np.cumsum(d - 2 * np.pi * np.round(d / (2 * np.pi)))])  # unwrap:
+    # continuity, successive axes differ by less than 90 degrees
     ref = float(head_direction(Pt[0])) if heading0 is None else float(heading0)
     first = float(heading_angle(Pt[0], ref))
     h = 0.5 * two_t + (first - 0.5 * two_t[0])

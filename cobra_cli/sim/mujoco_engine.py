@@ -264,7 +264,7 @@ def simulate_run(
         collisions = np.zeros(n_samples, dtype=int)
         ground_contacts = GroundContacts.empty()
         if raw:
-            ks = np.concatenate([np.full(len(r[1]), r[0]) for r in raw])
+            ks = np.repeat(np.array([r[0] for r in raw]), [len(r[1]) for r in raw])
             geoms = np.concatenate([r[1] for r in raw])
             dist = np.concatenate([r[4] for r in raw])
             offsets = np.cumsum([0] + [len(r[5]) for r in raw[:-1]])

@@ -113,18 +113,24 @@ def test_corridor_goal_narrow_footprint(gn):
     assert np.max(np.abs(corners[..., 1])) <= 0.15 + 0.01
 
 
-def test_solver_failure_keeps_parameters_and_stops(fast_settings):
-    """An impossible corridor (smaller than the body): every solve fails, the loop holds the last
-    parameters, counts the failures and stops with status failed after max_failures."""
+def test_impossible_corridor_is_reported_not_hidden(fast_settings):
+    """A corridor smaller than the body: never reached, the violation is reported, and with no preset to
+    fall back on the solver failures are counted and the loop stops with status failed after
+    max_failures (the hold gait is kept meanwhile)."""
     from types import SimpleNamespace
 
-    s = replace(fast_settings, max_failures=2, presets={"forward": fast_settings.presets["forward"]})
     tiny = [np.array([[-0.2, -0.05], [0.2, -0.05], [0.2, 0.05], [-0.2, 0.05]])]
     world = SimpleNamespace(start=(0.0, 0.0, 0.0), goal=(0.6, 0.0), goal_tolerance=0.15)
-    res = run_closed_loop(world, np.array([[0, 0], [0.6, 0]]), tiny, s, DESC, CS, progress=False, time_limit_s=5.0)
-    assert res.status == "failed" and "consecutive NMPC failures" in res.reason
+    path = np.array([[0, 0], [0.6, 0]])
+    res = run_closed_loop(world, path, tiny, fast_settings, DESC, CS, progress=False, time_limit_s=2.0)
+    assert res.status == "failed"
+    assert res.metrics["solver_failures"] + res.metrics["nmpc_recoveries"] >= 1
+    assert res.metrics["corridor_violation_max_m"] > 0.5
+    s = replace(fast_settings, max_failures=2, presets={})
+    res = run_closed_loop(world, path, tiny, s, DESC, CS, progress=False, time_limit_s=5.0)
+    assert res.status == "failed" and "2 consecutive NMPC failures" in res.reason
     assert res.metrics["solver_failures"] == 2
-    assert res.metrics["corridor_violation_max_m"] > 0.5  # the body never fitted: reported, not hidden
+    assert np.allclose(res.gait_numbers, np.asarray(s.hold))  # the hold gait was kept
 
 
 @pytest.mark.slow
