@@ -42,6 +42,11 @@ corridor:
 room_turn:
   size_m: 0.0                          # room side (--size), m; 0 = drawn from the level's room_m
   connect_clearance_m: 0.1
+  tail_margin_m: 0.2                   # free length behind the tail in the first corridor, m
+  entry_fraction: [0.3, 0.6]           # first corridor's axis above the room bottom, share of the room side
+  wall_margin_m: 0.2                   # corridor mouths at least this far from the room's corners, m
+  exit_offset_m: [0.2, 0.6]            # second corridor's wall from the room's far wall, m
+  exit_length_m: 0.8                   # second corridor's length beyond the goal, m
   levels:
     easy:     {width_m: [0.55, 0.65], room_m: [2.6, 3.0], approach_m: [0.0, 0.1], goal_depth_m: [0.0, 0.05]}
     moderate: {width_m: [0.45, 0.55], room_m: [2.3, 2.7], approach_m: [0.0, 0.3], goal_depth_m: [0.0, 0.2]}
@@ -52,6 +57,8 @@ room_turn:
 gap:
   size_m: 5.0                          # square map side (--size), m
   connect_clearance_m: 0.1
+  wall_min_m: 0.4                      # shortest wall piece beside the gap, m
+  edge_margin_m: 0.3                   # start and goal at least this far inside the bounds, m
   levels:
     easy:     {gap_extra_m: [0.7, 0.9], approach_m: [0.6, 0.8], beyond_m: [0.5, 0.7], offset_m: [0.0, 0.1]}
     moderate: {gap_extra_m: [0.45, 0.6], approach_m: [0.6, 1.0], beyond_m: [0.6, 1.0], offset_m: [0.0, 0.2]}

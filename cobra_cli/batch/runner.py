@@ -184,11 +184,14 @@ def make_jobs(
 # the job
 
 
-def _error_line(stderr: str, limit: int) -> str:
-    """The one-line message of a failed run: its last ``error: ...`` line, else its last line."""
+def _error_line(stderr: str, limit: int, map_path: str = "") -> str:
+    """The one-line message of a failed run: its last ``error: ...`` line, else its last line; a leading
+    ``MAP_PATH:`` is shortened to the file name (messages then do not depend on where the maps are)."""
     lines = [ln.strip() for ln in stderr.splitlines() if ln.strip()]
     msg = next((ln for ln in reversed(lines) if ln.startswith("error:")), lines[-1] if lines else "")
     msg = msg.removeprefix("error:").strip()
+    if map_path and msg.startswith(map_path + ":"):
+        msg = Path(map_path).name + msg[len(map_path) :]
     return msg if len(msg) <= limit else msg[: limit - 3] + "..."
 
 
@@ -283,7 +286,7 @@ def _run_job(job: Job, t0: float) -> Row:
             wall_s=time.perf_counter() - t0,
         )
     wall = time.perf_counter() - t0
-    msg = _error_line(err, job.max_error_chars) if rc != 0 else ""
+    msg = _error_line(err, job.max_error_chars, job.map_path) if rc != 0 else ""
     if rc in (0, 1) and plan_file.is_file():
         try:
             plan = json.loads(plan_file.read_text(encoding="utf-8"))

@@ -418,10 +418,3 @@ def run_closed_loop(
         gait_numbers=np.asarray(gait_log).reshape(-1, 5),
         metrics=metrics,
     )
-
-
-def open_polygon(world, margin: float = 0.0) -> list[np.ndarray]:
-    """The map bounds as one polygon (a corridor for maps without obstacles), vertices (4, 2)."""
-    x0, y0, x1, y1 = world.bounds
-    return [np.array([[x0 + margin, y0 + margin], [x1 - margin, y0 + margin], [x1 - margin, y1 - margin],
-                      [x0 + margin, y1 - margin]])]

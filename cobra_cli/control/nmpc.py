@@ -10,7 +10,15 @@ exact affine function of its initial state and of u(g) (matrix exponential of th
 
 Sampling: step k covers [t_k, t_k + h]; the twist is sampled at the step's midpoint (exact CPG state
 there) and integrated with the midpoint heading. The box (eq. 6) at that midpoint pose must lie inside
-the active convex corridor polygon, A c <= b - margin for its four corners c.
+the active convex corridor polygon, A c <= b - margin for its four corners c; the CoM height stays
+below ``max_com_height_m`` (the smooth ground rule can otherwise stand a folded body on its end).
+
+Solvers (``solver`` in configs/nmpc.yaml): ipopt (default; L-BFGS Hessian by default, exact selectable)
+and sqpmethod + qrqp on either formulation; gauss-newton (condensed only): a Gauss-Newton SQP with AD
+forward Jacobians (5 directions) and one 6-variable elastic QP (qpOASES) per iteration, the fast option.
+Every solve tries the given starts (previous solution, presets) and keeps the best feasible one; if
+none is feasible, the least-violating one is used only if it violates less than the previous
+parameters would ("recovery", counted), otherwise the solve has failed.
 
 Cost: sum_i w_track ||P_com,i - P_des||^2 + w_terminal ||P_com,N - P_des||^2
       + w_reg ||(g - g_prev) / (g_max - g_min)||^2   (smooth changes between solves)
@@ -28,7 +36,7 @@ from scipy.linalg import expm
 
 from cobra_cli.config import load_settings
 from cobra_cli.control.body_model import BodyModelSettings, body_expr
-from cobra_cli.robot.cpg import CPG, CPGParams, CPGSettings, continuous_system
+from cobra_cli.robot.cpg import CPGParams, CPGSettings, continuous_system
 from cobra_cli.robot.description import RobotDescription
 
 N_GAIT = 5
@@ -436,7 +444,3 @@ class NMPC:
         P, S = self.rollout(g, x_cpg0, com0, psi0)
         return NMPCSolution(g, gait_vectors(g, self.desc), np.asarray(P).T, np.asarray(S).ravel(),
                             best[0], True, "; ".join(statuses), ms, len(starts))
-
-
-def cpg_for_plant(desc: RobotDescription, cpg_settings: CPGSettings) -> CPG:
-    return CPG(desc.n_joints, cpg_settings)

@@ -44,11 +44,10 @@ def gait_stage(world, record, config=None, plant: str = "kinematic", progress: b
     desc = load_description()
     cs = load_cpg_settings()
     polys = as_polygons(record.corridor)
-    k = max(len(p.b) for p in polys)
-    if k > s.max_polygon_sides:
-        from dataclasses import replace
+    from dataclasses import replace
 
-        s = replace(s, max_polygon_sides=k)
+    # the solver is built for this corridor's largest polygon (fewer padded rows, a faster QP)
+    s = replace(s, max_polygon_sides=max(len(p.b) for p in polys))
     mpc = NMPC(desc, cs, s)
     res = run_closed_loop(world, record.nominal_path, polys, s, desc, cs, plant=plant, progress=progress, nmpc=mpc)
     rec = record.with_status(res.status, gait_s=res.metrics["plan_wall_s"])

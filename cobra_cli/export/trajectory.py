@@ -249,9 +249,10 @@ def plan_trajectory(plan: PlanGait, cpg: CPG, settings: ExportSettings) -> CPGSa
 
 
 def preset_trajectory(params, duration_s: float, cpg: CPG) -> CPGSamples:
-    """A preset gait (CPGParams) held for ``duration_s`` from the CPG's rest state (straight body),
-    at the CPG rate."""
-    return _cpg_samples(cpg, CPGSchedule.constant(params), duration_s)
+    """A preset gait (CPGParams) held for ``duration_s`` from the straight body at rest, at the CPG rate:
+    the amplitudes ramp in within the rate limits (:meth:`CPGSchedule.ramped_start`), exactly as
+    ``cobra simulate --gait`` runs it."""
+    return _cpg_samples(cpg, CPGSchedule.ramped_start(params, cpg.settings), duration_s)
 
 
 def resample(samples: CPGSamples | JointTrajectory, rate_hz: float) -> JointTrajectory:

@@ -33,6 +33,49 @@ def _convex_pieces(poly: Polygon) -> list[np.ndarray]:
 
 
 @dataclass(frozen=True)
+class PieceArrays:
+    """The polygon pieces as padded arrays for vectorised geometry (built once per map).
+
+    P pieces, at most W vertices each. V: (P, W, 2) CCW vertices, padded by repeating the last one;
+    V1: (P, W, 2) end of edge w (vertex w + 1, cyclic); mask: (P, W) edge w exists; N: (P, W, 2)
+    outward unit edge normals and c: (P, W) offsets, the piece being {x : N x <= c} (padding rows
+    0 x <= 1); aabb: (P, 4) xmin, ymin, xmax, ymax.
+    """
+
+    V: np.ndarray
+    V1: np.ndarray
+    mask: np.ndarray
+    N: np.ndarray
+    c: np.ndarray
+    aabb: np.ndarray
+
+    @staticmethod
+    def from_polys(polys: tuple[np.ndarray, ...] | list[np.ndarray]) -> PieceArrays:
+        P = len(polys)
+        W = max((len(p) for p in polys), default=0)
+        V = np.zeros((P, W, 2))
+        V1 = np.zeros((P, W, 2))
+        mask = np.zeros((P, W), dtype=bool)
+        N = np.zeros((P, W, 2))
+        c = np.ones((P, W))
+        for k, p in enumerate(polys):
+            n = len(p)
+            V[k, :n] = p
+            V[k, n:] = p[-1]
+            V1[k, :n] = np.roll(p, -1, axis=0)
+            V1[k, n:] = p[-1]
+            e = V1[k, :n] - p
+            le = np.hypot(e[:, 0], e[:, 1])
+            ok = le > 1e-15
+            mask[k, :n] = ok
+            nrm = np.column_stack([e[:, 1], -e[:, 0]]) / np.where(ok, le, 1.0)[:, None]
+            N[k, :n][ok] = nrm[ok]
+            c[k, :n][ok] = np.einsum("ij,ij->i", nrm, p)[ok]
+        aabb = np.concatenate([V.min(axis=1), V.max(axis=1)], axis=1) if P else np.zeros((0, 4))
+        return PieceArrays(V, V1, mask, N, c, aabb)
+
+
+@dataclass(frozen=True)
 class ObstacleSet:
     """Convex pieces of a map's obstacles.
 
@@ -49,6 +92,7 @@ class ObstacleSet:
     _aabb: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)), repr=False, compare=False)
     _V: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)), repr=False, compare=False)
     _starts: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int), repr=False, compare=False)
+    _arrays: PieceArrays | None = field(default=None, repr=False, compare=False)
 
     @staticmethod
     def from_obstacles(obstacles: tuple[Obstacle, ...] | list[Obstacle]) -> ObstacleSet:
@@ -86,6 +130,7 @@ class ObstacleSet:
             aabb,
             np.vstack(polys) if polys else np.zeros((0, 2)),
             np.concatenate([[0], np.cumsum([len(p) for p in polys])[:-1]]).astype(int) if polys else np.zeros(0, dtype=int),
+            PieceArrays.from_polys(polys),
         )
 
     @staticmethod
@@ -101,6 +146,13 @@ class ObstacleSet:
     def vertices(self) -> tuple[np.ndarray, np.ndarray]:
         """All polygon-piece vertices concatenated (T, 2), and the start index of each piece (P,)."""
         return self._V, self._starts
+
+    @property
+    def arrays(self) -> PieceArrays:
+        """The polygon pieces as padded arrays (see :class:`PieceArrays`)."""
+        if self._arrays is None:  # built directly rather than by from_obstacles
+            object.__setattr__(self, "_arrays", PieceArrays.from_polys(self.polys))
+        return self._arrays
 
     @property
     def shapes(self) -> tuple[Polygon, ...]:

@@ -20,7 +20,7 @@ Parameters may change at any step; theta and r are states, so q stays continuous
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.linalg import expm
@@ -29,10 +29,27 @@ from cobra_cli.config import load_settings
 
 
 @dataclass(frozen=True)
+class RampSettings:
+    """Rate limits on the commanded CPG inputs (configs/cpg.yaml ``ramp``).
+
+    The CPG smooths a parameter change, but not gently enough for the servos: a step in the relative
+    phases phi is corrected at rate mu * (B dphi), e.g. 31 rad/s for a sidewinding direction flip at
+    mu = 10, and a step in amplitude makes r' peak near 0.54 gamma da. So every change of the inputs is
+    sent as a ramp of small steps, one row every ``row_period_s``, each no larger than rate * period.
+    """
+
+    amplitude_rate: float = 0.5  # rad/s
+    frequency_rate: float = 1.0  # rad/s^2
+    phase_rate: float = 0.5  # rad/s
+    row_period_s: float = 0.02
+
+
+@dataclass(frozen=True)
 class CPGSettings:
     rate_hz: float = 200.0
     mu: float = 10.0
     gamma: float = 20.0
+    ramp: RampSettings = field(default_factory=RampSettings)
 
     @property
     def dt(self) -> float:
@@ -188,7 +205,38 @@ class CPGSchedule:
 
     @classmethod
     def constant(cls, params: CPGParams) -> CPGSchedule:
+        """The inputs ``params`` from t = 0 on, without a ramp (tests and analysis only: the amplitude step
+        at t = 0 drives the joints faster than the servos allow; use :meth:`ramped_start`)."""
         return cls(np.array([0.0]), params.as_vector()[None, :])
+
+    @classmethod
+    def ramped_start(cls, params: CPGParams, settings: CPGSettings) -> CPGSchedule:
+        """Start from the straight body (amplitudes 0, frequency and phases of ``params``) and ramp the
+        amplitudes in at the rate limits of ``settings.ramp``."""
+        u = params.as_vector()
+        n = params.amplitude.shape[0]
+        u0 = u.copy()
+        u0[:n] = 0.0
+        return cls(np.array([0.0]), u0[None, :]).then(0.0, u, settings)
+
+    def then(self, t0: float, u_new: np.ndarray, settings: CPGSettings) -> CPGSchedule:
+        """This schedule up to ``t0``, then a rate-limited ramp from the input in force at ``t0`` to ``u_new``
+        (3n-1,). ``t0`` is rounded to the CPG step grid; rows at or after ``t0`` are replaced."""
+        dt = settings.dt
+        k0 = int(round(t0 / dt))
+        k_rows = np.round(np.asarray(self.t) / dt).astype(int)
+        keep = k_rows < k0
+        if not np.any(keep):  # replace the whole schedule: ramp from its first row
+            u_from = np.asarray(self.U)[0]
+            t_kept, U_kept = np.zeros(0), np.zeros((0, len(u_new)))
+        else:
+            u_from = np.asarray(self.U)[np.flatnonzero(keep)[-1]]
+            t_kept, U_kept = np.asarray(self.t)[keep], np.asarray(self.U)[keep]
+        rows_t, rows_U = ramp_rows(u_from, np.asarray(u_new, dtype=float), k0 * dt, settings)
+        if not np.any(keep) and k0 > 0:  # keep the first row in force before t0
+            rows_t = np.concatenate([[0.0], rows_t])
+            rows_U = np.vstack([u_from[None, :], rows_U])
+        return CPGSchedule(np.concatenate([t_kept, rows_t]), np.vstack([U_kept, rows_U]))
 
     def params_at(self, j: int, n: int) -> CPGParams:
         return CPGParams.from_vector(self.U[j], n)
@@ -200,15 +248,40 @@ class CPGSchedule:
         return np.asarray(self.U)[np.clip(idx, 0, None)]
 
 
+def ramp_rows(u_from: np.ndarray, u_to: np.ndarray, t0: float, settings: CPGSettings) -> tuple[np.ndarray, np.ndarray]:
+    """Rows (t (K,), U (K, 3n-1)) of a linear ramp from ``u_from`` to ``u_to`` starting at ``t0``, one row every
+    ``ramp.row_period_s`` (rounded to whole CPG steps), each step within the rate limits; the last row is
+    ``u_to`` exactly. K = 1 when the change is already within one step's limits."""
+    n = (len(u_to) + 1) // 3
+    r = settings.ramp
+    steps_per_row = max(1, int(round(r.row_period_s / settings.dt)))
+    period = steps_per_row * settings.dt
+    rate = np.concatenate([np.full(n, r.amplitude_rate), np.full(n, r.frequency_rate), np.full(n - 1, r.phase_rate)])
+    du = u_to - u_from
+    K = max(1, int(np.ceil(np.max(np.abs(du) / (rate * period)) - 1e-9)))
+    frac = np.arange(1, K + 1) / K
+    U = u_from[None, :] + frac[:, None] * du[None, :]
+    U[-1] = u_to
+    t = t0 + np.arange(K) * period
+    return t, U
+
+
+def start_state(cpg: CPG, schedule: CPGSchedule) -> np.ndarray:
+    """The CPG state every plan, simulation and export starts from: the straight body at rest (r = 0, so
+    q = 0) with the phases already locked to the first row's phi, so that no re-phasing transient
+    follows (with r = 0 the phases do not move the body)."""
+    return cpg.initial_state(schedule.params_at(0, cpg.n), phase_locked=True)
+
+
 def run_schedule(
     cpg: CPG, schedule: CPGSchedule, duration: float, x0: np.ndarray | None = None
 ) -> tuple[JointTrajectory, np.ndarray]:
-    """Integrate the CPG under ``schedule`` for ``duration`` seconds from ``x0`` (default: straight body
-    at rest). Returns (JointTrajectory with T = round(duration/dt) + 1 samples at the CPG rate, the CPG
-    states X (T, 3n)). This is the one code path that plans, simulations and exports share."""
+    """Integrate the CPG under ``schedule`` for ``duration`` seconds from ``x0`` (default:
+    :func:`start_state`). Returns (JointTrajectory with T = round(duration/dt) + 1 samples at the CPG
+    rate, the CPG states X (T, 3n)). This is the one code path that plans, simulations and exports share."""
     n_steps = int(round(duration / cpg.dt))
     U = schedule.step_inputs(max(n_steps, 1), cpg.dt)
-    x0 = cpg.initial_state() if x0 is None else np.asarray(x0, dtype=float)
+    x0 = start_state(cpg, schedule) if x0 is None else np.asarray(x0, dtype=float)
     X, q, qd = cpg.rollout(x0, U)
     X, q, qd = X[: n_steps + 1], q[: n_steps + 1], qd[: n_steps + 1]
     t = np.arange(n_steps + 1) * cpg.dt

@@ -55,17 +55,16 @@ def simulate(
 
 
 def joints_for_gait(desc: RobotDescription, gait_name: str, duration: float) -> JointTrajectory:
-    """Joint reference of a preset run open loop for ``duration`` s from the straight body at rest: CPG
-    phases already locked to the preset's phi, amplitudes 0 (q = 0 exactly), growing in with gamma.
-    (From the all-zero CPG state the phases re-lock first, at up to ~15 rad/s, which briefly curls the
-    body into near-circles.)"""
+    """Joint reference of a preset run open loop for ``duration`` s from the straight body at rest: the
+    CPG schedule :meth:`CPGSchedule.ramped_start` (phases locked from the start, amplitudes ramped in
+    within the servo's velocity limit), the same one ``cobra export-gait --gait`` writes."""
     from cobra_cli.robot.cpg import CPG, CPGSchedule, load_cpg_settings, run_schedule
     from cobra_cli.robot.gaits import get_gait, load_gaits
 
     g = get_gait(gait_name, load_gaits(desc=desc))
-    cpg = CPG(desc.n_joints, load_cpg_settings())
-    x0 = cpg.initial_state(g.params, phase_locked=True)
-    joints, _ = run_schedule(cpg, CPGSchedule.constant(g.params), duration, x0=x0)
+    settings = load_cpg_settings()
+    cpg = CPG(desc.n_joints, settings)
+    joints, _ = run_schedule(cpg, CPGSchedule.ramped_start(g.params, settings), duration)
     return joints
 
 

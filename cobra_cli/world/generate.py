@@ -90,6 +90,11 @@ class RoomTurnLevel:
 class RoomTurnSettings:
     size_m: float = 0.0
     connect_clearance_m: float = 0.1
+    tail_margin_m: float = 0.2  # free length behind the tail in the first corridor
+    entry_fraction: Range = (0.3, 0.6)  # first corridor's axis above the room bottom, share of the room side
+    wall_margin_m: float = 0.2  # corridor mouths at least this far from the room's corners
+    exit_offset_m: Range = (0.2, 0.6)  # second corridor's wall from the room's far wall
+    exit_length_m: float = 0.8  # second corridor's length beyond the goal
     levels: dict[str, RoomTurnLevel] = field(default_factory=dict)
 
 
@@ -105,6 +110,8 @@ class GapLevel:
 class GapSettings:
     size_m: float = 5.0
     connect_clearance_m: float = 0.1
+    wall_min_m: float = 0.4  # shortest wall piece beside the gap
+    edge_margin_m: float = 0.3  # start and goal at least this far inside the bounds
     levels: dict[str, GapLevel] = field(default_factory=dict)
 
 
@@ -353,12 +360,12 @@ def _room_turn(
         )
     approach = _u(rng, level.approach_m)
     depth = _u(rng, level.goal_depth_m)
-    c1 = approach + ext.front + ext.back + 0.2  # first corridor length: tail 0.2 m from its closed end
-    y0 = -float(rng.uniform(0.3, 0.6)) * room  # room bottom; the first corridor enters at y = 0
-    y0 = min(y0, -w / 2 - 0.2)
-    y0 = max(y0, w / 2 + 0.2 - room)
-    x2 = room - w / 2 - float(rng.uniform(0.2, 0.6))  # second corridor's centre line
-    c2 = depth + 0.8
+    c1 = approach + ext.front + ext.back + st.tail_margin_m  # first corridor's length
+    y0 = -_u(rng, st.entry_fraction) * room  # room bottom; the first corridor's axis is y = 0
+    y0 = min(y0, -w / 2 - st.wall_margin_m)
+    y0 = max(y0, w / 2 + st.wall_margin_m - room)
+    x2 = room - w / 2 - _u(rng, st.exit_offset_m)  # second corridor's centre line
+    c2 = depth + st.exit_length_m
     top = y0 + room
     bounds = [-c1, y0 - t, room + t, top + c2]
     free = [(-c1, -w / 2, 0.0, w / 2), (0.0, y0, room, top), (x2 - w / 2, top, x2 + w / 2, top + c2)]
@@ -375,19 +382,19 @@ def _gap(rng, st: GapSettings, level: GapLevel, size: float, ext: BodyExtent, t:
     half = size / 2
     gw = ext.length + _u(rng, level.gap_extra_m)
     offset = _u(rng, level.offset_m) * (1 if rng.uniform() < 0.5 else -1)
-    if size < gw + 2 * abs(offset) + 1.0:
-        raise InvalidInput(
-            f"--size: a gap map must be at least {gw + 2 * abs(offset) + 1.0:.2f} m wide, got {size:g}"
-        )
-    lo, hi = -half + 0.4 + gw / 2 + abs(offset), half - 0.4 - gw / 2 - abs(offset)
+    need = gw + 2 * abs(offset) + 2 * st.wall_min_m + 0.2
+    if size < need:
+        raise InvalidInput(f"--size: a gap map must be at least {need:.2f} m wide, got {size:g}")
+    lo, hi = -half + st.wall_min_m + gw / 2 + abs(offset), half - st.wall_min_m - gw / 2 - abs(offset)
     xc = float(rng.uniform(lo, hi)) if hi > lo else 0.0
     approach = _u(rng, level.approach_m)
     beyond = _u(rng, level.beyond_m)
     yaw = 0.0 if rng.uniform() < 0.5 else math.pi
-    # the straight body centred on the gap (minus the offset): its CoM is (front - back) / 2 off its middle
-    mid_to_com = (ext.front - ext.back) / 2 * math.cos(yaw)
-    sx = xc - offset + mid_to_com
-    if approach > half - 0.3 or beyond > half - 0.3:
+    # the straight body's middle on the gap centre (minus the offset); the middle is (front - back) / 2
+    # ahead of the CoM along the heading
+    com_to_mid = (ext.front - ext.back) / 2 * math.cos(yaw)
+    sx = xc - offset - com_to_mid
+    if approach > half - st.edge_margin_m or beyond > half - st.edge_margin_m:
         raise InvalidInput(
             f"--size: a gap map of {size:g} m is too small for the approach and goal distances"
         )

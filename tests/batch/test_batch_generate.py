@@ -120,5 +120,23 @@ def test_clutter_goal_lies_toward_the_sidewinding_direction():
         w = generate_map("clutter", seed).world
         sx, sy, yaw = w.start
         bearing = math.atan2(w.goal[1] - sy, w.goal[0] - sx) - yaw
-        off_side = math.degrees(math.asin(abs(math.cos(bearing))))  # 0 = straight sideways, 90 = along the body
+        off_side = math.degrees(
+            math.asin(abs(math.cos(bearing)))
+        )  # 0 = straight sideways, 90 = along the body
         assert off_side <= spread + 0.5
+
+
+def test_gap_body_sidewinds_straight_through_the_gap():
+    """Translated sideways onto the wall line, the straight start body fits the gap (no wall touched)."""
+    from shapely import affinity
+
+    ext = body_extent()
+    for seed in range(10):
+        w = generate_map("gap", seed).world
+        (ax, ay), (bx, by) = (o.params["center"] for o in w.obstacles)
+        ux, uy = (bx - ax) / math.hypot(bx - ax, by - ay), (by - ay) / math.hypot(bx - ax, by - ay)
+        sx, sy, yaw = w.start
+        assert abs(ux * math.sin(yaw) - uy * math.cos(yaw)) < 1e-3  # body parallel to the wall
+        d = -uy * (sx - ax) + ux * (sy - ay)  # signed distance of the CoM from the wall line
+        body = affinity.translate(body_footprint(w.start, ext, 0.035), d * uy, -d * ux)
+        assert all(not body.intersects(o.geometry) for o in w.obstacles), seed

@@ -78,7 +78,10 @@ def test_crash_timeout_and_refusal_become_rows(tmp_path):
     assert rows["a-sleep"].status == "timeout" and "timed out after 3 s" in rows["a-sleep"].error
     assert rows["a-sleep"].wall_s < 30
     assert rows["b-abort"].status == "error" and "signal" in rows["b-abort"].error
-    assert rows["c-refuse"].status == "invalid" and rows["c-refuse"].error.endswith("bounds: degenerate")
+    assert (
+        rows["c-refuse"].status == "invalid"
+        and rows["c-refuse"].error == "c-refuse.yaml:1: bounds: degenerate"
+    )
     ok, bad = rows["d-gait-ok"], rows["e-gait-bad"]
     assert (ok.status, ok.reached, ok.error) == ("reached", True, "")
     assert (ok.final_distance_m, ok.traverse_time_s, ok.plan_wall_s, ok.nmpc_solve_ms_median) == (
@@ -183,7 +186,7 @@ def test_workers_1_2_and_dask_give_identical_results(small_maps, tmp_path):
         "gap-moderate-s0003",
     ]
     broken = by_map["broken"]
-    assert broken["status"] == "invalid" and "bounds" in broken["error"]
+    assert broken["status"] == "invalid" and broken["error"].startswith("broken.yaml:1: bounds"), broken
     for name in ("clutter-moderate-s0001", "corridor-moderate-s0002", "gap-moderate-s0003"):
         assert by_map[name]["status"] == UNTIL, by_map[name]
         assert by_map[name]["error"] == ""

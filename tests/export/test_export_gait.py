@@ -20,7 +20,15 @@ from cobra_cli.export.formats import from_ticks
 from cobra_cli.export.gait_export import export_gait
 from cobra_cli.export.limits import clamp, find_violations
 from cobra_cli.export.trajectory import resample
-from cobra_cli.robot.cpg import CPG, CPGParams, CPGSchedule, JointTrajectory, load_cpg_settings, run_schedule
+from cobra_cli.robot.cpg import (
+    CPG,
+    CPGParams,
+    CPGSchedule,
+    JointTrajectory,
+    load_cpg_settings,
+    run_schedule,
+    start_state,
+)
 from cobra_cli.robot.description import load_description
 
 DESC = load_description()
@@ -47,7 +55,7 @@ def _closed_loop_joints(schedule: CPGSchedule, duration: float):
     cpg = CPG(N, CPG_SETTINGS)
     n = int(round(duration / cpg.dt))
     U = schedule.step_inputs(n + 1, cpg.dt)
-    x = cpg.initial_state()
+    x = start_state(cpg, schedule)  # the planner's convention: straight body, phases locked
     t, q, qd = [], [], []
     for k in range(n + 1):
         qk, qdk, _ = cpg.joints(x, U[k])
@@ -208,7 +216,7 @@ def test_ticks_direction_and_offset():
     )
     sched = _schedule()
     res = export_gait(gait="x", duration_s=1.0, units="ticks", fmt="json", desc=desc, gaits=_gaits(sched))
-    tr, _ = run_schedule(CPG(N, CPG_SETTINGS), CPGSchedule.constant(sched.params_at(0, N)), 1.0)
+    tr, _ = run_schedule(CPG(N, CPG_SETTINGS), CPGSchedule.ramped_start(sched.params_at(0, N), CPG_SETTINGS), 1.0)
     expect = np.rint(2048 + desc.servo_direction * tr.q * 4096 / (2 * math.pi) + desc.servo_zero_offset)
     np.testing.assert_array_equal(res.servo.positions, expect.astype(int))
     assert np.max(np.abs(from_ticks(res.servo.positions, desc) - tr.q)) <= math.pi / 4096 + 1e-12
@@ -223,7 +231,7 @@ def _gaits(schedule: CPGSchedule):
 def test_preset_equals_run_schedule():
     sched = _schedule()
     res = export_gait(gait="x", duration_s=2.0, fmt="csv", gaits=_gaits(sched))
-    tr, _ = run_schedule(CPG(N, CPG_SETTINGS), CPGSchedule.constant(sched.params_at(0, N)), 2.0)
+    tr, _ = run_schedule(CPG(N, CPG_SETTINGS), CPGSchedule.ramped_start(sched.params_at(0, N), CPG_SETTINGS), 2.0)
     np.testing.assert_array_equal(res.servo.positions, tr.q)
     assert res.servo.metadata["source"] == {
         "kind": "preset",

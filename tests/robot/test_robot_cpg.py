@@ -32,3 +32,43 @@ def test_presets_settle_and_q_stays_continuous_under_switching():
     assert np.max(np.abs(joints.q)) <= 0.7 * 1.2  # amplitude overshoot of a damping ratio of 0.5: 16 %
     p = g["sidewind-left"].params
     assert np.max(np.abs(np.diff(X[-1, :n]) - p.phase)) < 1e-3
+
+
+def test_ramped_schedules_respect_rate_limits_and_servo_velocity():
+    """Every preset started from the straight body, and a switch between presets, stays within the
+    servo's velocity limit; the unramped step start does not (why the ramp exists)."""
+    import itertools
+
+    from cobra_cli.robot.cpg import CPG, CPGSchedule, load_cpg_settings, ramp_rows, run_schedule
+    from cobra_cli.robot.description import load_description
+    from cobra_cli.robot.gaits import load_gaits
+
+    desc = load_description()
+    settings = load_cpg_settings()
+    cpg = CPG(desc.n_joints, settings)
+    gaits = load_gaits(desc=desc)
+    vmax = desc.velocity_limit
+    for g in gaits.values():
+        jt, _ = run_schedule(cpg, CPGSchedule.ramped_start(g.params, settings), 8.0)
+        assert np.all(np.abs(jt.qd) <= vmax), g.name
+        assert np.all(jt.q <= desc.q_max) and np.all(jt.q >= desc.q_min), g.name
+    sw = gaits["sidewind-left"].params
+    step_start, _ = run_schedule(cpg, CPGSchedule.constant(sw), 8.0)
+    assert np.abs(step_start.qd).max() > vmax.max()
+    for a, b in itertools.permutations(["sidewind-left", "sidewind-right", "forward", "turn-left"], 2):
+        sched = CPGSchedule.ramped_start(gaits[a].params, settings).then(4.0, gaits[b].params.as_vector(), settings)
+        jt, _ = run_schedule(cpg, sched, 12.0)
+        assert np.all(np.abs(jt.qd) <= vmax), (a, b)
+        # the switch is recorded as rows from t = 4.0 on, ending exactly at the new inputs
+        assert np.all(np.diff(sched.t) > 0) and sched.t[np.searchsorted(sched.t, 4.0)] == 4.0
+        np.testing.assert_array_equal(sched.U[-1], gaits[b].params.as_vector())
+    n = desc.n_joints
+    u0, u1 = np.zeros(3 * n - 1), np.concatenate([np.full(n, 1.0), np.full(n, 3.0), np.full(n - 1, -1.0)])
+    t, U = ramp_rows(u0, u1, 1.0, settings)
+    period = t[1] - t[0]
+    steps = np.abs(np.diff(np.vstack([u0, U]), axis=0))
+    r = settings.ramp
+    assert np.all(steps[:, :n] <= r.amplitude_rate * period + 1e-12)
+    assert np.all(steps[:, n : 2 * n] <= r.frequency_rate * period + 1e-12)
+    assert np.all(steps[:, 2 * n :] <= r.phase_rate * period + 1e-12)
+    assert t[0] == 1.0
