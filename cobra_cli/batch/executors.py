@@ -15,7 +15,7 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from typing import Any
 
-from cobra_cli.batch.runner import STATUS_ERROR, Job, Row, run_job
+from cobra_cli.batch.runner import STATUS_ERROR, Job, Row, kill_running, run_job
 from cobra_cli.errors import InvalidInput
 
 OnDone = Callable[[Row], None]
@@ -30,13 +30,19 @@ def run_local(jobs: Sequence[Job], workers: int, on_done: OnDone | None = None) 
     if workers < 1:
         raise InvalidInput(f"--workers: expected at least 1, got {workers}")
     rows: list[Row] = []
-    with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="cobra-batch") as pool:
+    pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="cobra-batch")
+    try:
         futures = {pool.submit(run_job, job): job for job in jobs}
         for fut in as_completed(futures):
             row = fut.result()  # run_job never raises
             rows.append(row)
             if on_done is not None:
                 on_done(row)
+    except BaseException:  # Ctrl-C: drop the queued maps and kill the running plans
+        pool.shutdown(wait=False, cancel_futures=True)
+        kill_running()
+        raise
+    pool.shutdown()
     return _sorted(rows)
 
 
@@ -52,8 +58,6 @@ def connect(address: str, timeout_s: float) -> Any:
 
 def run_dask(jobs: Sequence[Job], client: Any, on_done: OnDone | None = None) -> list[Row]:
     """Run the jobs on a Dask cluster through ``client`` (a dask.distributed.Client)."""
-    from dask.distributed import as_completed as dask_as_completed
-
     if not jobs:
         return []
     token = uuid.uuid4().hex[:8]
@@ -62,6 +66,18 @@ def run_dask(jobs: Sequence[Job], client: Any, on_done: OnDone | None = None) ->
     )
     by_key = {f.key: job for f, job in zip(futures, jobs, strict=True)}
     rows: list[Row] = []
+    try:
+        _collect(futures, by_key, rows, on_done)
+    except BaseException:  # Ctrl-C: cancel what the cluster has not finished
+        client.cancel(futures)
+        kill_running()  # plans started by in-process workers (LocalCluster(processes=False))
+        raise
+    return _sorted(rows)
+
+
+def _collect(futures: list, by_key: dict, rows: list[Row], on_done: OnDone | None) -> None:
+    from dask.distributed import as_completed as dask_as_completed
+
     for fut in dask_as_completed(futures):
         job = by_key[fut.key]
         try:
@@ -76,7 +92,6 @@ def run_dask(jobs: Sequence[Job], client: Any, on_done: OnDone | None = None) ->
         rows.append(row)
         if on_done is not None:
             on_done(row)
-    return _sorted(rows)
 
 
 __all__ = ["connect", "run_dask", "run_local"]

@@ -17,6 +17,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -330,6 +331,20 @@ def _env(job: Job) -> dict[str, str]:
     return env
 
 
+_LIVE: set[int] = set()  # process groups of the running jobs in this process (see kill_running)
+_LIVE_LOCK = threading.Lock()
+
+
+def kill_running() -> int:
+    """Kill the process groups of all jobs this process is running (on Ctrl-C); returns how many."""
+    with _LIVE_LOCK:
+        pgids = list(_LIVE)
+    for pgid in pgids:
+        with contextlib.suppress(ProcessLookupError, PermissionError):
+            os.killpg(pgid, signal.SIGKILL)
+    return len(pgids)
+
+
 def _call(cmd: list[str], job: Job, timeout: float) -> tuple[int | None, str]:
     """Run ``cmd`` in its own process group; (exit code or None on timeout, stderr)."""
     proc = subprocess.Popen(
@@ -342,6 +357,8 @@ def _call(cmd: list[str], job: Job, timeout: float) -> tuple[int | None, str]:
         env=_env(job),
         start_new_session=True,  # own process group: a timeout kills the run and all its children
     )
+    with _LIVE_LOCK:
+        _LIVE.add(proc.pid)
     try:
         _out, err = proc.communicate(timeout=max(timeout, 0.001))
     except subprocess.TimeoutExpired:
@@ -353,6 +370,8 @@ def _call(cmd: list[str], job: Job, timeout: float) -> tuple[int | None, str]:
         if proc.poll() is None:  # interrupted while waiting: do not leave it running
             with contextlib.suppress(ProcessLookupError):
                 os.killpg(proc.pid, signal.SIGKILL)
+        with _LIVE_LOCK:
+            _LIVE.discard(proc.pid)
     return proc.returncode, err
 
 

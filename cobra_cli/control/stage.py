@@ -37,9 +37,13 @@ def gait_stage(world, record, config=None, plant: str = "kinematic", progress: b
 
     Returns (new PlanRecord with status "reached"/"failed" and the sections of :func:`result_sections`,
     the GaitPlanResult)."""
+    from cobra_cli.control.closed_loop import PLANTS
+    from cobra_cli.errors import InvalidInput
     from cobra_cli.robot.cpg import load_cpg_settings
     from cobra_cli.robot.description import load_description
 
+    if plant not in PLANTS:
+        raise InvalidInput(f"--plant {plant}: not wired to the NMPC loop (one of {', '.join(PLANTS)})")
     s = load_nmpc_settings(config)
     desc = load_description()
     cs = load_cpg_settings()

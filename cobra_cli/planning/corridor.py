@@ -24,6 +24,11 @@ exact discs) instead of sampled points:
 
 Circle obstacles use a circumscribed polygon (``corridor_circle_sides``) only to shrink the ellipse and to
 pick the half-plane direction; the offsets use the exact circle.
+
+Implementation: all segments and pieces are processed together in array operations (see the section
+"the decomposition" below); the only per-segment Python work is Liu's greedy scan over precomputed
+bitmask-like rows and the final clipping of a few vertices. The polygon pieces' padded arrays are built
+once per map (:class:`~cobra_cli.planning.geometry.PieceArrays`).
 """
 
 from __future__ import annotations
@@ -184,88 +189,92 @@ def clip_convex(verts: np.ndarray, labels: list[int], n: np.ndarray, off: float,
 
 
 # ------------------------------------------------------------------------------------------------------
-# the decomposition, vectorised over all segments of the path
+# the decomposition, vectorised over all segments of the path and all pieces
 #
-# Obstacle pieces are kept as "edge soups": the boundary of (piece ∩ region R) as a padded set of
-# directed segments (slots) per (path segment, piece) pair, R = local box ∩ map bounds. For a convex
-# polygon piece, boundary(P ∩ R) = (edges of P clipped to R) ∪ (edges of R clipped to P), both by
-# Cyrus-Beck, so the clipped piece is exact without ordering its vertices; its support min n.x is the
-# min over the slot end points. Discs keep their exact (cx, cy, r) for supports and a circumscribed
-# polygon (unclipped) for the ellipse metric.
+# Each (path segment, obstacle piece) pair is an "edge soup": the boundary of piece ∩ R (R = local box ∩
+# map bounds) as a padded set of directed slots. For a convex polygon piece P, boundary(P ∩ R) =
+# (edges of P clipped to R) ∪ (edges of R clipped to P): one Cyrus-Beck clip of all those slots
+# against the half-planes of both, so the clipped piece is exact without ordering its vertices, and its
+# support min n.x is the min over the slot ends. A disc keeps its exact (cx, cy, r) for supports and a
+# circumscribed polygon (unclipped) for the ellipse metric.
+# A piece's tangent half-plane depends only on that piece (its closest point in the ellipse metric and
+# its own support), so all candidate half-planes and which pieces each one cuts off are computed at
+# once; Liu's greedy order is then a scan over bitmasks.
 
 _A_BND = np.array([[-1.0, 0.0], [1.0, 0.0], [0.0, -1.0], [0.0, 1.0]])  # map bounds: left, right, bottom, top
 _BOX_SU = np.array([-1.0, 1.0, 1.0, -1.0])  # box corner k = c + su_k hx u + sw_k hy w (CCW)
 _BOX_SW = np.array([-1.0, -1.0, 1.0, 1.0])
+_NEXT4 = np.array([1, 2, 3, 0])
 _T_EMPTY = 1e-12  # a clipped slot shorter than this (in its parameter) is dropped
-_VERT_TOL = 1e-9  # vertex enumeration: feasibility, merge distance and edge tightness (m)
+_PAR_TOL = 1e-9  # a slot parallel to a half-plane's line is kept if at most this far outside (m)
 
 
 def _clip_t(X0: np.ndarray, D: np.ndarray, N: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Cyrus-Beck: the part X0 + t D, t in [t0, t1] of the segments (..., 2) inside every {N_k x <= c_k}
-    (N (..., K, 2), c (..., K), broadcast against X0[..., None, :]); ok (...) False when that part is
-    empty or shorter than _T_EMPTY in t (then t0 = t1 = 0)."""
+    """Cyrus-Beck: the part X0 + t D, t in [t0, t1] (finite, within [0, 1]) of the segments (..., 2)
+    inside every {N_k x <= c_k} (N (..., K, 2) unit normals, c (..., K), broadcast against
+    X0[..., None, :]); ok (...) False when that part is empty or shorter than _T_EMPTY in t. A segment
+    parallel to a line (|N D| <= 1e-13 m) is kept if it lies at most _PAR_TOL outside it."""
     x0, y0 = X0[..., 0, None], X0[..., 1, None]
-    dx, dy = D[..., 0, None], D[..., 1, None]
     nx, ny = N[..., 0], N[..., 1]
     num = c - (nx * x0 + ny * y0)
-    den = nx * dx + ny * dy
-    par = np.abs(den) <= 1e-12 * (np.abs(dx) + np.abs(dy))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        r = num / den
-    t1 = np.minimum(np.min(np.where(~par & (den > 0), r, np.inf), axis=-1), 1.0)
-    t0 = np.maximum(np.max(np.where(~par & (den < 0), r, -np.inf), axis=-1), 0.0)
-    ok = (t1 > t0 + _T_EMPTY) & ~np.any(par & (num < -_VERT_TOL), axis=-1)
-    return np.where(ok, t0, 0.0), np.where(ok, t1, 0.0), ok
+    den = nx * D[..., 0, None] + ny * D[..., 1, None]
+    r = num / den
+    t1 = np.minimum(np.where(den > 1e-13, r, np.inf).min(axis=-1), 1.0)
+    t0 = np.maximum(np.where(den < -1e-13, r, -np.inf).max(axis=-1), 0.0)
+    ok = (t1 > t0 + _T_EMPTY) & ~((np.abs(den) <= 1e-13) & (num < -_PAR_TOL)).any(axis=-1)
+    return t0, t1, ok
+
+
+_UNIT_POLY: dict[int, np.ndarray] = {}
 
 
 def _unit_circumscribed(sides: int) -> np.ndarray:
-    """Vertices (sides, 2) of the regular polygon circumscribing the unit circle."""
-    ang = 2 * np.pi * np.arange(sides) / sides
-    return np.column_stack([np.cos(ang), np.sin(ang)]) / math.cos(math.pi / sides)
+    """Vertices (sides + 1, 2) of the regular polygon circumscribing the unit circle, first repeated."""
+    if sides not in _UNIT_POLY:
+        ang = 2 * np.pi * np.arange(sides + 1) / sides
+        _UNIT_POLY[sides] = np.column_stack([np.cos(ang), np.sin(ang)]) / math.cos(math.pi / sides)
+    return _UNIT_POLY[sides]
 
 
 def _shrink_b2(x0, y0, x1, y1, ok, a):  # noqa: ANN001, ANN202
-    """Per row, the smallest b^2 <= a^2 at which the ellipse x^2/a^2 + y^2/b^2 = 1 (segment frame)
-    touches the slots (x0, y0) -> (x1, y1) (rows of slots, mask ok; a (rows, 1)): closed form, a vertex
-    on the ellipse or an edge at its point of tangency (a^2 nx^2 + b^2 ny^2 = d^2). (rows,), inf if none."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        xa = x0 / a
-        vb = np.where(ok & (np.abs(x0) < a), y0 * y0 / (1.0 - xa * xa), np.inf)
-        ex, ey = x1 - x0, y1 - y0
-        ll = ex * ex + ey * ey
-        ln = np.sqrt(ll)
-        nx, ny = ey / ln, -ex / ln
-        d = nx * x0 + ny * y0
-        b2 = (d * d - a * a * nx * nx) / (ny * ny)
-        tx = a * a * nx / d
-        ty = b2 * ny / d
-        s = ((tx - x0) * ex + (ty - y0) * ey) / ll
-        good = ok & (ln > 1e-15) & (np.abs(ny) > 1e-12) & (np.abs(d) > 1e-15) & (b2 > 0) & (s >= 0) & (s <= 1)
-    tb = np.where(good, b2, np.inf)
-    return np.minimum(vb.min(axis=1), tb.min(axis=1))
+    """Per row, the smallest b^2 at which the ellipse x^2/a^2 + y^2/b^2 = 1 (segment frame) touches
+    the slots (x0, y0) -> (x1, y1) (rows of slots, mask ok; a (rows, 1)): closed form, a vertex on the
+    ellipse or an edge at its point of tangency (a^2 nx^2 + b^2 ny^2 = d^2). (rows,), inf if none."""
+    xa = x0 / a
+    vb = np.where(ok & (np.abs(x0) < a), y0 * y0 / (1.0 - xa * xa), np.inf)
+    ex, ey = x1 - x0, y1 - y0
+    ll = ex * ex + ey * ey
+    ln = np.sqrt(ll)
+    nx, ny = ey / ln, -ex / ln
+    d = nx * x0 + ny * y0
+    b2 = (d * d - a * a * nx * nx) / (ny * ny)
+    s = ((a * a * nx / d - x0) * ex + (b2 * ny / d - y0) * ey) / ll  # where the tangency point lies
+    good = ok & (b2 > 0) & (np.abs(s - 0.5) <= 0.5)  # degenerate edges give NaN here, never True
+    return np.minimum(vb.min(axis=1), np.where(good, b2, np.inf).min(axis=1))
 
 
 def _closest_to_origin(x0, y0, x1, y1, ok):  # noqa: ANN001, ANN202
-    """Per row, the point of the slots closest to the origin: distances (rows,), points (rows, 2)."""
+    """Per row, the point of the slots closest to the origin: distances (rows,), points x, y (rows,)."""
     ex, ey = x1 - x0, y1 - y0
     ee = ex * ex + ey * ey
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.clip(np.where(ee > 0, -(x0 * ex + y0 * ey) / ee, 0.0), 0.0, 1.0)
+    t = np.minimum(np.maximum(np.where(ee > 0, -(x0 * ex + y0 * ey) / ee, 0.0), 0.0), 1.0)
     cx, cy = x0 + t * ex, y0 + t * ey
     d = np.where(ok, np.hypot(cx, cy), np.inf)
-    j = np.argmin(d, axis=1)
+    j = d.argmin(axis=1)
     r = np.arange(len(d))
-    return d[r, j], np.column_stack([cx[r, j], cy[r, j]])
+    return d[r, j], cx[r, j], cy[r, j]
 
 
 def _point_segment_closest(P: np.ndarray, S0: np.ndarray, S1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Closest points on segments S0 -> S1 (..., 2) to points P (..., 2) (broadcast): distances, points."""
     e = S1 - S0
-    ee = np.einsum("...i,...i->...", e, e)
+    ee = e[..., 0] * e[..., 0] + e[..., 1] * e[..., 1]
+    rel = P - S0
     with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.clip(np.where(ee > 0, np.einsum("...i,...i->...", P - S0, e) / ee, 0.0), 0.0, 1.0)
-    C = S0 + t[..., None] * e
-    return np.hypot(*np.moveaxis(P - C, -1, 0)), C
+        t = np.where(ee > 0, (rel[..., 0] * e[..., 0] + rel[..., 1] * e[..., 1]) / ee, 0.0)
+    C = S0 + np.minimum(np.maximum(t, 0.0), 1.0)[..., None] * e
+    dd = P - C
+    return np.hypot(dd[..., 0], dd[..., 1]), C
 
 
 def _keep_separating(
@@ -274,13 +283,14 @@ def _keep_separating(
     """Euclidean separating half-plane between the convex keep set (hull of the points keep (k, 2)) and
     a piece (its points pts (m, 2) and boundary slots s0 -> s1 (e, 2)) or a disc (cx, cy, r): unit
     normal n pointing to the piece and offset = min over the piece of n.x; None if they meet."""
-    ii, jj = np.triu_indices(len(keep), 1) if len(keep) > 1 else (np.zeros(1, int), np.zeros(1, int))
+    k = len(keep)
+    ii = [i for i in range(k) for j in range(i + 1, k)] or [0]
+    jj = [j for i in range(k) for j in range(i + 1, k)] or [0]
     k0, k1 = keep[ii], keep[jj]  # all point pairs: the hull's edges and (farther) diagonals
     if disc is not None:
-        c = disc[:2]
-        dist, C = _point_segment_closest(c[None], k0, k1)
+        dist, C = _point_segment_closest(disc[None, :2], k0, k1)
         i = int(np.argmin(dist))
-        k_pt, o_pt = C[i], c
+        k_pt, o_pt = C[i], disc[:2]
     else:
         d1, C1 = _point_segment_closest(keep[:, None], s0[None], s1[None])  # keep points to piece slots
         d2, C2 = _point_segment_closest(pts[:, None], k0[None], k1[None])  # piece points to keep edges
@@ -290,7 +300,7 @@ def _keep_separating(
         else:
             k_pt, o_pt = C2[i2], pts[i2[0]]
     dvec = o_pt - k_pt
-    dist = float(np.hypot(*dvec))
+    dist = math.hypot(dvec[0], dvec[1])
     if dist <= 1e-12:
         return None
     n = dvec / dist
@@ -300,72 +310,40 @@ def _keep_separating(
     return n, off
 
 
-def _polygons_from_halfplanes(A: np.ndarray, b: np.ndarray) -> list[tuple[np.ndarray, list[int]] | None]:
-    """Vertices of the bounded convex polygons {x : A_s x <= b_s}, A (S, K, 2), b (S, K) (rows 0 x <= 1
-    unused), by enumerating all line pairs at once: per polygon, (CCW vertices (V, 2), the row of each
-    edge in order) or None when the enumeration is not exact to _VERT_TOL (the caller then clips)."""
-    S, K = b.shape
-    iu, ju = np.triu_indices(K, 1)
-    ax, ay = A[..., 0], A[..., 1]
-    aix, aiy, ajx, ajy, bi, bj = ax[:, iu], ay[:, iu], ax[:, ju], ay[:, ju], b[:, iu], b[:, ju]
-    det = aix * ajy - aiy * ajx
-    ok = np.abs(det) > 1e-10
-    det = np.where(ok, det, 1.0)
-    x = (bi * ajy - bj * aiy) / det
-    y = (aix * bj - ajx * bi) / det
-    res = ax[:, :, None] * x[:, None, :] + ay[:, :, None] * y[:, None, :] - b[:, :, None]  # (S, K, pairs)
-    feas = ok & (res.max(axis=1) <= _VERT_TOL)
-    nf = np.maximum(feas.sum(axis=1), 1)
-    mx = np.where(feas, x, 0.0).sum(axis=1) / nf
-    my = np.where(feas, y, 0.0).sum(axis=1) / nf
-    order = np.argsort(np.where(feas, np.arctan2(y - my[:, None], x - mx[:, None]), np.inf), axis=1)
-    xs, ys, fs = (np.take_along_axis(z, order, axis=1) for z in (x, y, feas))
-    keep = fs.copy()
-    keep[:, 1:] &= np.hypot(np.diff(xs, axis=1), np.diff(ys, axis=1)) > _VERT_TOL  # merge repeats
-    pos = np.argsort(~keep, axis=1, kind="stable")
-    nv = keep.sum(axis=1)
-    vm = int(nv.max())
-    vx = np.take_along_axis(xs, pos[:, :vm], axis=1)
-    vy = np.take_along_axis(ys, pos[:, :vm], axis=1)
-    rows = np.arange(S)
-    last = np.maximum(nv - 1, 0)
-    nv = nv - ((nv > 1) & (np.hypot(vx[rows, last] - vx[:, 0], vy[rows, last] - vy[:, 0]) <= _VERT_TOL))
-    nxt = (np.arange(vm)[None, :] + 1) % np.maximum(nv, 1)[:, None]
-    wx, wy = np.take_along_axis(vx, nxt, axis=1), np.take_along_axis(vy, nxt, axis=1)
-    r0 = np.abs(ax[:, :, None] * vx[:, None, :] + ay[:, :, None] * vy[:, None, :] - b[:, :, None])
-    r1 = np.abs(ax[:, :, None] * wx[:, None, :] + ay[:, :, None] * wy[:, None, :] - b[:, :, None])
-    er = np.maximum(r0, r1)  # (S, K, V): row k is tight along edge v
-    lab = np.argmin(er, axis=1)
-    lres = np.take_along_axis(er, lab[:, None, :], axis=1)[:, 0, :]
-    out: list[tuple[np.ndarray, list[int]] | None] = []
-    for s in range(S):
-        n = int(nv[s])
-        if n < 3 or float(lres[s, :n].max()) > _VERT_TOL:
-            out.append(None)
-            continue
-        out.append((np.column_stack([vx[s, :n], vy[s, :n]]), list(dict.fromkeys(lab[s, :n].tolist()))))
-    return out
-
-
-def _clip_polygon(A: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, list[int]]:
-    """Fallback of _polygons_from_halfplanes for one polygon: A (K, 2), b (K,) with rows 0-3 the local
-    box (a bounded start), by sequential Sutherland-Hodgman clipping."""
-    v = _polygon_of_box(A[:4], b[:4])
-    lab = [0, 1, 2, 3]
-    for k in range(4, len(b)):
-        if np.any(A[k] != 0):
-            v, lab = clip_convex(v, lab, A[k], float(b[k]), k)
-    return v, list(dict.fromkeys(lab))
-
-
-def _polygon_of_box(A: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Corners (4, 2) of the box whose edge half-planes are A (4, 2), b (4,) (edge k from corner k)."""
-    out = []
-    for k in range(4):
-        i, j = (k - 1) % 4, k
-        M = np.array([A[i], A[j]])
-        out.append(np.linalg.solve(M, np.array([b[i], b[j]])))
-    return np.asarray(out)
+def _clip_list(V: list, lab: list, nx: float, ny: float, off: float, label: int) -> tuple[list, list]:
+    """clip_convex on plain lists (fast for the few vertices of one polygon): V [(x, y), ...] CCW,
+    lab[i] the label of edge V[i] -> V[i + 1]; keeps {x : nx x + ny y <= off}."""
+    s = [nx * x + ny * y - off for x, y in V]
+    if max(s) <= 0.0:
+        return V, lab
+    if min(s) > 0.0:
+        return [], []
+    n = len(V)
+    out: list = []
+    ol: list = []
+    for i in range(n):
+        j = i + 1 if i + 1 < n else 0
+        si, sj = s[i], s[j]
+        if si <= 0.0:
+            out.append(V[i])
+            ol.append(lab[i])
+            if sj > 0.0:  # leaving: the crossing point starts the new edge
+                t = si / (si - sj)
+                (xi, yi), (xj, yj) = V[i], V[j]
+                out.append((xi + t * (xj - xi), yi + t * (yj - yi)))
+                ol.append(label)
+        elif sj <= 0.0:  # entering
+            t = si / (si - sj)
+            (xi, yi), (xj, yj) = V[i], V[j]
+            out.append((xi + t * (xj - xi), yi + t * (yj - yi)))
+            ol.append(lab[i])
+    # drop repeated vertices (a clip through a vertex)
+    m = len(out)
+    keep = [math.hypot(out[i][0] - out[(i + 1) % m][0], out[i][1] - out[(i + 1) % m][1]) > 1e-12 for i in range(m)]
+    if not all(keep):
+        out = [v for v, k in zip(out, keep, strict=True) if k]
+        ol = [x for x, k in zip(ol, keep, strict=True) if k]
+    return out, ol
 
 
 def _decompose_segments(
@@ -377,37 +355,93 @@ def _decompose_segments(
 ) -> list[CorridorPolygon]:
     """One polygon per segment wp[i] -> wp[i + 1] (wp (S + 1, 2)); start_body (2, 2) or None is kept in
     polygon 0 where it stays clear (see the module docstring)."""
-    p, q = wp[:-1], wp[1:]
-    S = len(p)
-    rows = np.arange(S)
-    d = q - p
-    L = np.hypot(d[:, 0], d[:, 1])
-    long_ = L > 1e-12
-    u = np.where(long_[:, None], d / np.where(long_, L, 1.0)[:, None], np.array([1.0, 0.0]))
-    w = np.column_stack([-u[:, 1], u[:, 0]])
-    c = 0.5 * (p + q)
-    a = np.maximum(0.5 * L, 1e-6)  # semi-major axis: half the segment
-    m = st.corridor_box_margin_m
-    hx, hy = 0.5 * L + m, m
-    xmin, ymin, xmax, ymax = (float(v) for v in bounds)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        return _decompose(wp, obs, bounds, st, start_body)
 
-    # region R = local box ∩ bounds: A_reg x <= b_reg, rows: box (-w, u, w, -u), bounds (l, r, b, t)
-    A_reg = np.empty((S, 8, 2))
-    A_reg[:, 0], A_reg[:, 1], A_reg[:, 2], A_reg[:, 3] = -w, u, w, -u
-    A_reg[:, 4:] = _A_BND
-    cu, cw = np.einsum("ij,ij->i", c, u), np.einsum("ij,ij->i", c, w)
-    b_reg = np.column_stack([hy - cw, cu + hx, cw + hy, hx - cu, np.broadcast_to([-xmin, xmax, -ymin, ymax], (S, 4))])
-    corners = c[:, None] + (_BOX_SU[None] * hx[:, None])[..., None] * u[:, None] + (_BOX_SW * hy)[None, :, None] * w[:, None]
+
+def _decompose(wp, obs, bounds, st, start_body):  # noqa: ANN001, ANN202, C901, PLR0915
+    S = len(wp) - 1
+    m = float(st.corridor_box_margin_m)
+    xmin, ymin, xmax, ymax = (float(v) for v in bounds)
+    # per segment, in plain floats (a handful of segments: cheaper than array calls): frame u, w, centre
+    # c, semi-major axis a = half the segment, region R = local box ∩ bounds as rows A x <= b (box sides
+    # -w, u, w, -u from corner k to k + 1, then bounds l, r, b, t), box corners, bounding box of R
+    fr, Arows, brows, crn, inbl, lohi = [], [], [], [], [], []
+    bnd_rows = [(-1.0, 0.0), (1.0, 0.0), (0.0, -1.0), (0.0, 1.0)]
+    pl = wp.tolist()
+    for i in range(S):
+        (px, py), (qx, qy) = pl[i], pl[i + 1]
+        dx, dy = qx - px, qy - py
+        L = math.hypot(dx, dy)
+        ux, uy = (dx / L, dy / L) if L > 1e-12 else (1.0, 0.0)
+        wx, wy = -uy, ux
+        cx, cy = 0.5 * (px + qx), 0.5 * (py + qy)
+        hx, hy = 0.5 * L + m, m
+        cu, cw = cx * ux + cy * uy, cx * wx + cy * wy
+        fr.append((ux, uy, wx, wy, cx, cy, max(0.5 * L, 1e-6)))
+        Arows.append([(-wx, -wy), (ux, uy), (wx, wy), (-ux, -uy), *bnd_rows])
+        brows.append([hy - cw, cu + hx, cw + hy, hx - cu, -xmin, xmax, -ymin, ymax])
+        cc = [(cx + su * hx * ux + sw * hy * wx, cy + su * hx * uy + sw * hy * wy) for su, sw in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+        crn.append(cc)
+        xs, ys = [v[0] for v in cc], [v[1] for v in cc]
+        inbl.append(min(xs) >= xmin and min(ys) >= ymin and max(xs) <= xmax and max(ys) <= ymax)
+        lohi.append((max(min(xs), xmin), max(min(ys), ymin), min(max(xs), xmax), min(max(ys), ymax)))
+    sel_n: list[list] = [[] for _ in range(S)]
+    sel_b: list[list[float]] = [[] for _ in range(S)]
+    PA, D = obs.arrays, obs.discs
+    if len(PA.V) or len(D):
+        _tangent_halfplanes(wp, obs, bounds, st, start_body, fr, Arows, brows, crn, inbl, lohi, sel_n, sel_b)
+
+    # ---- polygons: R ∩ the tangent half-planes (R: the box clipped by the bounds)
+    out = []
+    for s in range(S):
+        V, lab = crn[s], [0, 1, 2, 3]
+        rows_s, b_s = Arows[s], brows[s]
+        if not inbl[s]:
+            for k in range(4):
+                V, lab = _clip_list(V, lab, rows_s[4 + k][0], rows_s[4 + k][1], b_s[4 + k], 4 + k)
+        if sel_n[s]:
+            rows_s, b_s = rows_s + sel_n[s], b_s + sel_b[s]
+            for k in range(8, len(b_s)):
+                V, lab = _clip_list(V, lab, rows_s[k][0], rows_s[k][1], b_s[k], k)
+        idx = list(dict.fromkeys(lab))
+        out.append(
+            CorridorPolygon(
+                np.array([rows_s[k] for k in idx], dtype=float).reshape(-1, 2),
+                np.array([b_s[k] for k in idx], dtype=float),
+                np.array(V, dtype=float).reshape(-1, 2),
+                s,
+            )
+        )
+    return out
+
+
+def _tangent_halfplanes(wp, obs, bounds, st, start_body, fr, Arows, brows, crn, inbl, lohi, sel_n, sel_b):  # noqa: ANN001, ANN202, C901, PLR0912, PLR0915
+    """Liu's tangent half-planes of every segment (steps 3-5 of the module docstring), appended to
+    sel_n[s] (unit normals (x, y)) and sel_b[s] (offsets) in the order they were chosen."""
+    S = len(wp) - 1
+    p, q = wp[:-1], wp[1:]
+    xmin, ymin, xmax, ymax = (float(v) for v in bounds)
+    F = np.array(fr)
+    c, a = F[:, 4:6], F[:, 6]
+    A_reg = np.array(Arows)
+    b_reg = np.array(brows)
+    corners = np.array(crn)
+    LH = np.array(lohi)
+    lo, hi = LH[:, :2], LH[:, 2:]
     # R's edges: box sides and bounds sides, each clipped to R
-    bc = np.array([[xmin, ymax], [xmax, ymin], [xmin, ymin], [xmax, ymax]])
-    bd = np.array([[xmin, ymin], [xmax, ymax], [xmax, ymin], [xmin, ymax]])
-    E0 = np.concatenate([corners, np.broadcast_to(bc, (S, 4, 2))], axis=1)
-    E1 = np.concatenate([np.roll(corners, -1, axis=1), np.broadcast_to(bd, (S, 4, 2))], axis=1)
-    ED = E1 - E0
-    t0, t1, R_ok = _clip_t(E0, ED, A_reg[:, None], b_reg[:, None])
-    R0, R1 = E0 + t0[..., None] * ED, E0 + t1[..., None] * ED
-    lo = np.maximum(corners.min(axis=1), [xmin, ymin])
-    hi = np.minimum(corners.max(axis=1), [xmax, ymax])
+    R0 = np.empty((S, 8, 2))
+    R1 = np.empty((S, 8, 2))
+    R0[:, :4], R1[:, :4] = corners, corners[:, _NEXT4]
+    R0[:, 4:] = ((xmin, ymax), (xmax, ymin), (xmin, ymin), (xmax, ymax))
+    R1[:, 4:] = ((xmin, ymin), (xmax, ymax), (xmax, ymin), (xmin, ymax))
+    if all(inbl):  # the bounds do not cut any box
+        R_ok = np.zeros((S, 8), dtype=bool)
+        R_ok[:, :4] = True
+    else:
+        ED = R1 - R0
+        t0, t1, R_ok = _clip_t(R0, ED, A_reg[:, None], b_reg[:, None])
+        R0, R1 = R0 + t0[..., None] * ED, R0 + t1[..., None] * ED
 
     # keep sets: the segment (+ r_keep); for segment 0 the start body too (+ r_body) when it is clear
     r_keep = min(st.corridor_keep_radius_m, 0.5 * st.clearance_m) if st.clearance_m > 0 else st.corridor_keep_radius_m
@@ -419,171 +453,149 @@ def _decompose_segments(
             body = np.asarray(start_body, dtype=float)
 
     # ---- obstacle pieces meeting R, per segment: polygon pairs (edge soups) and disc pairs
-    seg_p = np.zeros(0, dtype=int)
+    Gp = Gd = 0
     PA = obs.arrays
     if len(PA.V):
         bb = PA.aabb
-        ov = (bb[None, :, 0] <= hi[:, None, 0]) & (bb[None, :, 2] >= lo[:, None, 0])
-        ov &= (bb[None, :, 1] <= hi[:, None, 1]) & (bb[None, :, 3] >= lo[:, None, 1])
-        ps, pj = np.nonzero(ov)
-        if len(ps):  # separating axes: R's sides
-            Ar = A_reg[ps]
-            proj = np.einsum("gwd,gkd->gkw", PA.V[pj], Ar).min(axis=2)
-            sel = ~np.any(proj > b_reg[ps], axis=1)
-            ps, pj, Ar = ps[sel], pj[sel], Ar[sel]
+        ov = (bb[:, 0] <= hi[:, None, 0]) & (bb[:, 2] >= lo[:, None, 0]) & (bb[:, 1] <= hi[:, None, 1]) & (bb[:, 3] >= lo[:, None, 1])
+        ps, pj = ov.nonzero()
         if len(ps):
-            X0a = PA.V[pj]
-            Da = PA.V1[pj] - X0a
-            ta0, ta1, oka = _clip_t(X0a, Da, Ar[:, None], b_reg[ps][:, None])
-            oka &= PA.mask[pj]
-            Rb0 = R0[ps]
-            Db = R1[ps] - Rb0
-            tb0, tb1, okb = _clip_t(Rb0, Db, PA.N[pj][:, None], PA.c[pj][:, None])
-            okb &= R_ok[ps]
-            okb &= np.hypot(Db[..., 0], Db[..., 1]) * (tb1 - tb0) > 1e-12
-            X0 = np.concatenate([X0a + ta0[..., None] * Da, Rb0 + tb0[..., None] * Db], axis=1)
-            X1 = np.concatenate([X0a + ta1[..., None] * Da, Rb0 + tb1[..., None] * Db], axis=1)
-            okp = np.concatenate([oka, okb], axis=1)
-            Q0, Q1 = X0 - c[ps][:, None], X1 - c[ps][:, None]
-            area = 0.5 * np.where(okp, Q0[..., 0] * Q1[..., 1] - Q0[..., 1] * Q1[..., 0], 0.0).sum(axis=1)
-            sel = area > 1e-14  # pieces that only touch R are not obstacles inside it
-            ps, X0, X1, Q0, Q1, okp = ps[sel], X0[sel], X1[sel], Q0[sel], Q1[sel], okp[sel]
-            seg_p = ps
-    seg_d = np.zeros(0, dtype=int)
+            Ar, br = A_reg[ps], b_reg[ps]
+            V, V1, okp = PA.V[pj], PA.V1[pj], PA.mask[pj]
+            proj = Ar[:, :, None, 0] * V[:, None, :, 0] + Ar[:, :, None, 1] * V[:, None, :, 1]  # (G, 8, W)
+            if (proj <= br[..., None]).all() and R_ok[ps].all():
+                X0, X1 = V, V1  # every piece lies inside its R: no clipping
+            else:
+                # slots: the piece's edges, then R's; each clipped to the piece and to R
+                Wn = V.shape[1]
+                X0 = np.concatenate([V, R0[ps]], axis=1)
+                XD = np.concatenate([V1, R1[ps]], axis=1) - X0
+                Nc = np.concatenate([Ar, PA.N[pj]], axis=1)[:, None]
+                cc = np.concatenate([br, PA.c[pj]], axis=1)[:, None]
+                t0, t1, okc = _clip_t(X0, XD, Nc, cc)
+                okc[:, :Wn] &= okp
+                okc[:, Wn:] &= R_ok[ps]
+                X0, X1 = X0 + t0[..., None] * XD, X0 + t1[..., None] * XD
+                okp = okc
+                # pieces that only touch R (no area inside it) are not obstacles there
+                cps = c[ps][:, None]
+                Q0, Q1 = X0 - cps, X1 - cps
+                area = np.where(okp, Q0[..., 0] * Q1[..., 1] - Q0[..., 1] * Q1[..., 0], 0.0).sum(axis=1)
+                sel = area > 2e-14
+                if not sel.all():
+                    ps, X0, X1, okp = ps[sel], X0[sel], X1[sel], okp[sel]
+            Gp = len(ps)
     D = obs.discs
     if len(D):
-        near = (D[None, :, 0] + D[None, :, 2] >= lo[:, None, 0]) & (D[None, :, 0] - D[None, :, 2] <= hi[:, None, 0])
-        near &= (D[None, :, 1] + D[None, :, 2] >= lo[:, None, 1]) & (D[None, :, 1] - D[None, :, 2] <= hi[:, None, 1])
-        ds, dj = np.nonzero(near)
+        near = (D[:, 0] + D[:, 2] >= lo[:, None, 0]) & (D[:, 0] - D[:, 2] <= hi[:, None, 0])
+        near &= (D[:, 1] + D[:, 2] >= lo[:, None, 1]) & (D[:, 1] - D[:, 2] <= hi[:, None, 1])
+        ds, dj = near.nonzero()
         if len(ds):
             Dc, Dr = D[dj, :2], D[dj, 2]
-            inside = np.all(np.einsum("gkd,gd->gk", A_reg[ds], Dc) <= b_reg[ds], axis=1)
+            Ad, bd = A_reg[ds], b_reg[ds]
+            inside = ((Ad[..., 0] * Dc[:, None, 0] + Ad[..., 1] * Dc[:, None, 1]) <= bd).all(axis=1)
             dist, _ = _point_segment_closest(Dc[:, None], R0[ds], R1[ds])
             meet = inside | (np.where(R_ok[ds], dist, np.inf).min(axis=1) < Dr)  # the disc meets R
-            ds, Dc, Dr, dj = ds[meet], Dc[meet], Dr[meet], dj[meet]
-            seg_d = ds
-    Gp, Gd = len(seg_p), len(seg_d)
+            if not meet.all():
+                ds, Dc, Dr = ds[meet], Dc[meet], Dr[meet]
+            Gd = len(ds)
     G = Gp + Gd
-
-    # ---- ellipse: shrink the minor axis until it touches the nearest piece (closed form)
-    b2 = a * a
-    if Gp:
-        ua, wa = u[seg_p][:, None], w[seg_p][:, None]
-        lx0 = Q0[..., 0] * ua[..., 0] + Q0[..., 1] * ua[..., 1]
-        ly0 = Q0[..., 0] * wa[..., 0] + Q0[..., 1] * wa[..., 1]
-        lx1 = Q1[..., 0] * ua[..., 0] + Q1[..., 1] * ua[..., 1]
-        ly1 = Q1[..., 0] * wa[..., 0] + Q1[..., 1] * wa[..., 1]
-        np.minimum.at(b2, seg_p, _shrink_b2(lx0, ly0, lx1, ly1, okp, a[seg_p][:, None]))
-    if Gd:
-        U = _unit_circumscribed(st.corridor_circle_sides)
-        rel = Dc - c[seg_d]
-        cxl = np.einsum("ij,ij->i", rel, u[seg_d])[:, None]
-        cyl = np.einsum("ij,ij->i", rel, w[seg_d])[:, None]
-        # the circumscribed polygon in the segment frame (rotate U by the frame: local = R^T (world))
-        ux, uy = u[seg_d][:, 0:1], u[seg_d][:, 1:2]
-        dx0 = cxl + Dr[:, None] * (U[None, :, 0] * ux + U[None, :, 1] * uy)
-        dy0 = cyl + Dr[:, None] * (-U[None, :, 0] * uy + U[None, :, 1] * ux)
-        dx1, dy1 = np.roll(dx0, -1, axis=1), np.roll(dy0, -1, axis=1)
-        okd = np.ones(dx0.shape, dtype=bool)
-        np.minimum.at(b2, seg_d, _shrink_b2(dx0, dy0, dx1, dy1, okd, a[seg_d][:, None]))
-    bm = np.maximum(np.sqrt(np.maximum(b2, 0.0)), 1e-9)
-
-    # ---- tangent half-planes, in Liu's order (ellipse-metric distance), all segments in lockstep
-    kcount = np.zeros(S, dtype=int)
-    HA = np.zeros((S, max(G, 1), 2))
-    Hb = np.ones((S, max(G, 1)))
     if G:
-        dist_all = np.empty(G)
-        close = np.empty((G, 2))  # closest point, scaled segment frame
+        # ---- all pairs together: slots in the segment frame (discs: their circumscribed polygons)
+        sides = st.corridor_circle_sides
+        W = max(X0.shape[1] if Gp else 0, sides if Gd else 0)
+        seg = np.empty(G, dtype=int)
+        PX0 = np.empty((G, W, 2))
+        PX1 = np.empty((G, W, 2))
+        ok = np.zeros((G, W), dtype=bool)
+        rr = np.zeros(G)
         if Gp:
-            ia, ib = a[seg_p][:, None], bm[seg_p][:, None]
-            dist_all[:Gp], close[:Gp] = _closest_to_origin(lx0 / ia, ly0 / ib, lx1 / ia, ly1 / ib, okp)
-            # support points: the slot ends, unused slots filled with a used one (exact minima)
-            first = np.argmax(okp, axis=1)
-            g = np.arange(Gp)
-            okp2 = np.concatenate([okp, okp], axis=1)
-            SPx = np.concatenate([X0[..., 0], X1[..., 0]], axis=1)
-            SPy = np.concatenate([X0[..., 1], X1[..., 1]], axis=1)
-            SPx = np.where(okp2, SPx, X0[g, first, 0][:, None])
-            SPy = np.where(okp2, SPy, X0[g, first, 1][:, None])
+            wn = X0.shape[1]
+            seg[:Gp] = ps
+            PX0[:Gp, :wn], PX1[:Gp, :wn], ok[:Gp, :wn] = X0, X1, okp
+            if wn < W:
+                PX0[:Gp, wn:] = PX1[:Gp, wn:] = X0[:, :1]
         if Gd:
-            ia, ib = a[seg_d][:, None], bm[seg_d][:, None]
-            dist_all[Gp:], close[Gp:] = _closest_to_origin(dx0 / ia, dy0 / ib, dx1 / ia, dy1 / ib, okd)
-        seg = np.concatenate([seg_p, seg_d])
-        order = np.lexsort((dist_all, seg))
+            U = _unit_circumscribed(sides)
+            seg[Gp:] = ds
+            pr = Dc[:, None] + Dr[:, None, None] * U
+            PX0[Gp:, :sides], PX1[Gp:, :sides], ok[Gp:, :sides] = pr[:, :-1], pr[:, 1:], True
+            if sides < W:
+                PX0[Gp:, sides:] = PX1[Gp:, sides:] = pr[:, :1]
+            rr[Gp:] = Dr
+        M = F[:, :4].reshape(S, 2, 2).transpose(0, 2, 1)  # columns u, w: local = (x - c) @ M
+        Mseg, cseg, aseg = M[seg], c[seg][:, None], a[seg][:, None]
+        L0, L1 = (PX0 - cseg) @ Mseg, (PX1 - cseg) @ Mseg  # (G, W, 2) segment frame
+        lx0, ly0, lx1, ly1 = L0[..., 0], L0[..., 1], L1[..., 0], L1[..., 1]
+
+        # ---- ellipse: shrink the minor axis until it touches the nearest piece (closed form)
+        b2 = a * a
+        np.minimum.at(b2, seg, _shrink_b2(lx0, ly0, lx1, ly1, ok, aseg))
+        bm = np.maximum(np.sqrt(b2), 1e-9)
+        bseg = bm[seg][:, None]
+
+        # ---- every pair's tangent half-plane at its closest point in the ellipse metric
+        dist, gx, gy = _closest_to_origin(lx0 / aseg, ly0 / bseg, lx1 / aseg, ly1 / bseg, ok)
+        gl = np.empty((G, 2, 1))
+        gl[:, 0, 0], gl[:, 1, 0] = gx / aseg[:, 0], gy / bseg[:, 0]  # gradient of the ellipse's form (/2)
+        n = (Mseg @ gl)[..., 0]
+        nn = np.hypot(n[:, 0], n[:, 1])
+        tiny = nn < 1e-15
+        n /= np.where(tiny, 1.0, nn)[:, None]
+        if tiny.any():
+            n[tiny] = Mseg[tiny, :, 1] * np.where(gy[tiny] >= 0, 1.0, -1.0)[:, None]
+        # support points: polygon pairs their slot ends (unused slots repeat a used one), discs their
+        # centre (support = min n.x - r, exact for discs)
+        first = ok.argmax(axis=1)
+        SP = np.concatenate([PX0, PX1], axis=1)  # (G, 2W, 2)
+        SP = np.where(np.concatenate([ok, ok], axis=1)[..., None], SP, PX0[np.arange(G), first][:, None])
+        if Gd:
+            SP[Gp:] = Dc[:, None]
+        off = (SP @ n[:, :, None])[..., 0].min(axis=1) - rr
+
+        # ---- Liu's order per segment; kill[s, i, j]: pair j lies entirely outside pair i's half-plane
+        order = np.lexsort((dist, seg))
         cnt = np.bincount(seg, minlength=S)
-        starts = np.concatenate([[0], np.cumsum(cnt)[:-1]])
-        ss = seg[order]
-        ord2d = np.full((S, int(cnt.max())), G)
-        ord2d[ss, np.arange(G) - starts[ss]] = order
-        alive = ord2d < G
-        nseg = np.zeros((S, 2))
-
-        def supports() -> np.ndarray:
-            """min n.x over each piece for its segment's current normal nseg, exact for discs; (G + 1,)."""
-            out = np.empty(G + 1)
-            if Gp:
-                n_ = nseg[seg_p]
-                out[:Gp] = (SPx * n_[:, 0:1] + SPy * n_[:, 1:2]).min(axis=1)
-            if Gd:
-                n_ = nseg[seg_d]
-                out[Gp:G] = Dc[:, 0] * n_[:, 0] + Dc[:, 1] * n_[:, 1] - Dr
-            out[G] = np.inf
-            return out
-
-        while True:
-            act = np.flatnonzero(alive.any(axis=1))
-            if not len(act):
-                break
-            col = alive[act].argmax(axis=1)
-            k = ord2d[act, col]
-            sa, sb = a[act], bm[act]
-            gx, gy = close[k, 0] / sa, close[k, 1] / sb  # gradient of the ellipse's quadratic form (/2)
-            n = gx[:, None] * u[act] + gy[:, None] * w[act]
-            nn = np.hypot(n[:, 0], n[:, 1])
-            tiny = nn < 1e-15
-            n = np.where(tiny[:, None], w[act] * np.where(close[k, 1] >= 0, 1.0, -1.0)[:, None], n / np.where(tiny, 1.0, nn)[:, None])
-            nseg[act] = n
-            sup = supports()
-            off = sup[k]
-            # a tangent half-plane cutting into the keep set is replaced by the Euclidean separating one
-            need = np.maximum(np.einsum("ij,ij->i", p[act], n), np.einsum("ij,ij->i", q[act], n)) + r_keep > off
-            if body is not None and act[0] == 0:
-                need[0] |= float(np.max(body @ n[0])) + r_body > off[0]
-            if np.any(need):
-                for i in np.flatnonzero(need):
-                    s, kk = int(act[i]), int(k[i])
+        so = seg[order]
+        gm = int(cnt.max())
+        ord2d = np.zeros((S, gm), dtype=int)  # pairs of segment s in Liu's order (padding: cnt[s] on)
+        ord2d[so, np.arange(G) - (np.cumsum(cnt) - cnt)[so]] = order
+        nI, oI, rJ = n[ord2d], off[ord2d], rr[ord2d]  # (S, gm, 2), (S, gm), (S, gm)
+        SPI = SP[ord2d]  # (S, gm, 2W, 2)
+        sup = (SPI.reshape(S, 1, -1, 2) @ nI[..., None]).reshape(S, gm, gm, -1).min(axis=3) - rJ[:, None]
+        kill = sup >= (oI - _EPS_OFFSET)[..., None]  # (S, gm, gm)
+        # keep sets: a tangent half-plane cutting into one is replaced by the Euclidean separating one
+        need = np.maximum(nI @ p[:, :, None], nI @ q[:, :, None])[..., 0] + r_keep > oI
+        if body is not None:
+            need[0] |= (body @ nI[0].T).max(axis=0) + r_body > oI[0]
+        pv = ord2d
+        killl, needl, ordl, cntl = kill.tolist(), need.tolist(), pv.tolist(), cnt.tolist()
+        for s in range(S):
+            gs = cntl[s]
+            alive = [True] * gs
+            ks, nd, og = killl[s], needl[s], ordl[s]
+            for i in range(gs):
+                if not alive[i]:
+                    continue
+                kk = og[i]
+                ni, oi = n[kk], float(off[kk])
+                krow = ks[i]
+                if nd[i]:
                     keep = np.vstack([wp[s : s + 2], body]) if (s == 0 and body is not None) else wp[s : s + 2]
                     if kk < Gp:
-                        sl = okp[kk]
-                        sep = _keep_separating(keep, np.vstack([X0[kk][sl], X1[kk][sl]]), X0[kk][sl], X1[kk][sl], None)
+                        sl = ok[kk]
+                        sep = _keep_separating(keep, np.vstack([PX0[kk][sl], PX1[kk][sl]]), PX0[kk][sl], PX1[kk][sl], None)
                     else:
                         j = kk - Gp
                         sep = _keep_separating(keep, np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), np.array([*Dc[j], Dr[j]]))
                     if sep is not None:
-                        n[i], off[i] = sep
-                nseg[act] = n
-                sup = supports()
-            off = off - _EPS_OFFSET
-            HA[act, kcount[act]] = n
-            Hb[act, kcount[act]] = off
-            kcount[act] += 1
-            alive[act, col] = False
-            alive[act] &= sup[ord2d[act]] < off[:, None]  # drop the pieces entirely outside the new half-plane
+                        ni, oi = sep
+                        krow = ((SPI[s, :gs] @ ni).min(axis=1) - rJ[s, :gs] >= oi - _EPS_OFFSET).tolist()
+                sel_n[s].append((float(ni[0]), float(ni[1])))
+                sel_b[s].append(oi - _EPS_OFFSET)
+                alive[i] = False
+                alive = [al and not kl for al, kl in zip(alive, krow, strict=False)]
 
-    # ---- polygons: R ∩ the tangent half-planes
-    kmax = int(kcount.max())
-    A = np.concatenate([A_reg, HA[:, :kmax]], axis=1)
-    b = np.concatenate([b_reg, Hb[:, :kmax]], axis=1)
-    polys = _polygons_from_halfplanes(A, b)
-    out = []
-    for s in rows:
-        res = polys[s]
-        if res is None:
-            res = _clip_polygon(A[s], b[s])
-        v, idx = res
-        out.append(CorridorPolygon(A[s, idx].copy(), b[s, idx].copy(), v, int(s)))
-    return out
 
 
 def start_body_segment(start: tuple[float, float, float], front: float, back: float) -> np.ndarray:

@@ -254,3 +254,39 @@ def test_engine_replays_gait_plans_and_reports_the_simulated_outcome(tmp_path):
     assert near.corridor_violation_max_m > 0.3  # the 1.7 m body's box sticks out of a 0.6 m square
     assert plain.status == "corridor" and "engine" not in plain.extra  # no gait plan: nothing to replay
     assert res.summary["batch"]["engine"] == "kinematic"
+
+
+def test_ctrl_c_stops_the_batch_and_its_running_plans(tmp_path):
+    import os
+    import signal
+    import time
+
+    maps = _fake_maps(tmp_path / "maps", ["a-sleep", "b-sleep", "c-sleep"])
+    script = (
+        "import sys; from cobra_cli.batch.evaluate import run_batch; "
+        f"run_batch([{str(maps)!r}], {str(tmp_path / 'out')!r}, workers=2, progress=False, program={FAKE!r})"
+    )
+    proc = subprocess.Popen([sys.executable, "-c", script], stderr=subprocess.PIPE, text=True)
+
+    def running_fakes() -> int:
+        n = 0
+        for pid in filter(str.isdigit, os.listdir("/proc")):
+            if int(pid) == proc.pid:  # the batch itself (its -c script names the fake too)
+                continue
+            try:
+                cmd = Path(f"/proc/{pid}/cmdline").read_bytes()
+            except OSError:
+                continue
+            n += str(maps).encode() in cmd and b"fake_plan.py" in cmd
+        return n
+
+    deadline = time.monotonic() + 30
+    while running_fakes() < 2 and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert running_fakes() == 2  # two workers: two plans at once
+    proc.send_signal(signal.SIGINT)
+    proc.wait(timeout=20)  # well before the 60 s the fake plans sleep
+    assert proc.returncode != 0
+    time.sleep(0.5)
+    assert running_fakes() == 0
+    assert not (tmp_path / "out" / "results.csv").exists()

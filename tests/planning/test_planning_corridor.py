@@ -207,3 +207,60 @@ def test_settings_file_has_corridor_keys() -> None:
     assert st.clearance_m == pytest.approx(0.10)
     assert st.corridor_box_margin_m >= body_extent().back  # the body fits around its CoM
     assert 0 < st.corridor_keep_radius_m < st.clearance_m
+
+
+def _same_polygon(p, q) -> bool:
+    return Polygon(p.vertices).symmetric_difference(Polygon(q.vertices)).area <= 1e-12
+
+
+def test_batched_segments_match_single_segment_decompositions() -> None:
+    """All segments are decomposed in one vectorised pass: each polygon must be exactly the one its
+    segment gets on its own (no mixing of pieces, normals or keep sets between segments)."""
+    obs_list = [
+        _circle(0.5, 0.45, 0.2),
+        _circle(2.2, -0.5, 0.3),
+        _poly([(0.9, -0.6), (1.6, -0.5), (1.3, -0.2)]),
+        _poly([(1.8, 0.3), (3.5, 0.3), (3.5, 0.5), (1.8, 0.5)]),
+        _poly([(-1, -1.2), (2, -1.2), (2, -0.9), (-1, -0.9), (-1, -1.05), (1.5, -1.05), (1.5, -1.1), (-1, -1.1)]),
+    ]
+    obs = ObstacleSet.from_obstacles(obs_list)
+    path = np.array([[0.0, 0.0], [1.0, 0.1], [1.9, -0.05], [2.8, 0.05], [3.0, -0.6]])
+    bounds = (-1.5, -1.5, 3.2, 1.4)
+    cor = decompose(path, obs, bounds, ST)
+    _assert_guarantees(cor, obs_list)
+    for i, poly in enumerate(cor.polygons):
+        alone = decompose(cor.path[i : i + 2], obs, bounds, ST).polygons[0]
+        assert _same_polygon(poly, alone), f"segment {i}"
+        assert np.allclose(np.sort(poly.b), np.sort(alone.b))
+
+
+def test_pieces_clipped_exactly_at_box_and_bounds() -> None:
+    """Obstacles reaching past the local box and past the map bounds are clipped exactly: a wall
+    beside the segment bounds the polygon at its face, whatever lies outside the region."""
+    wall = _poly([(-10.0, 0.3), (10.0, 0.3), (10.0, 0.5), (-10.0, 0.5)])  # far beyond box and bounds
+    tilted = _poly([(-0.3, -0.25), (4.0, -1.6), (4.0, -3.0), (-0.3, -3.0)])  # crosses the bounds
+    obs_list = [wall, tilted]
+    path = np.array([[0.0, 0.0], [1.0, 0.0]])
+    cor = decompose(path, ObstacleSet.from_obstacles(obs_list), (-0.6, -2.0, 1.8, 2.0), ST)
+    _assert_guarantees(cor, obs_list)
+    v = cor.polygons[0].vertices
+    assert v[:, 1].max() == pytest.approx(0.3, abs=1e-6)  # the wall's face
+    assert v[:, 0].min() == pytest.approx(-0.6, abs=1e-9) and v[:, 0].max() == pytest.approx(1.8, abs=1e-9)  # bounds
+    sh = Polygon(v)
+    assert sh.distance(Polygon(tilted.params["points"])) == pytest.approx(0.0, abs=1e-6)  # touches it
+
+
+def test_piece_arrays_are_the_pieces() -> None:
+    """The padded per-map arrays the corridor works on describe the same convex pieces."""
+    u = _poly([(-1, -1), (2, -1), (2, 1), (-1, 1), (-1, 0.5), (1.5, 0.5), (1.5, -0.5), (-1, -0.5)])
+    sq = _poly([(3, 3), (4, 3), (4, 4), (3, 4)])
+    obs = ObstacleSet.from_obstacles([u, sq])
+    pa = obs.arrays
+    assert pa.V.shape[0] == len(obs.polys) and pa.aabb.shape == (len(obs.polys), 4)
+    for k, piece in enumerate(obs.polys):
+        n = len(piece)
+        assert pa.mask[k, :n].all() and not pa.mask[k, n:].any()
+        inside = piece.mean(axis=0)
+        assert np.all(pa.N[k] @ inside <= pa.c[k] - 1e-9)  # the centroid is strictly inside every side
+        assert np.allclose(np.einsum("ij,ij->i", pa.N[k, :n], piece), pa.c[k, :n])  # vertex k on side k
+        assert np.allclose(np.hypot(*pa.N[k, :n].T), 1.0)

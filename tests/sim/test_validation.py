@@ -58,18 +58,18 @@ def test_simulation_moves(report):
     assert report[1]["simulation"]["displacement_m"] >= 1.0
 
 
-@pytest.mark.xfail(strict=True, reason="measured 0.83 (target 0.90): eq. 7 tests link origins; a tilted "
+@pytest.mark.xfail(strict=True, reason="measured 0.82 (target 0.90): eq. 7 tests link origins; a tilted "
                    "link touches with its capsule end while its origin is ~18 mm above the lowest origin "
-                   "(missed), links ~1.7 mm off the ground count as touching (false). Eq. 7 on the capsule "
-                   "low points with epsilon 2 mm gives 0.91 (diagnostics)")
+                   "(missed), links ~1.5 mm off the ground count as touching (false). Eq. 7 on the capsule "
+                   "low points with epsilon 2 mm gives 0.90 (validation.json diagnostics)")
 def test_contact_agreement_target(report):
     assert report[1]["contact_agreement"] >= 0.90
 
 
-@pytest.mark.xfail(strict=True, reason="measured median relative error 0.28 (target 0.15): eq. 9 holds the "
-                   "origins of the touching links still, but they move 5x faster (median 6.7 cm/s) than the "
-                   "actual contact points (1.3 cm/s): the links pivot about their capsule ends. Over 0.5 s "
-                   "horizons the error is 0.15, over 2 s 0.04 (diagnostics)")
+@pytest.mark.xfail(strict=True, reason="measured median relative error 0.29 (target 0.15; 0.25 with the "
+                   "simulated joints): eq. 9 holds the touching links still, but their origins move 4-5x "
+                   "faster (median 5.6 cm/s) than the actual contact points (1.2 cm/s); the error is "
+                   "within-cycle: 0.19 over 0.5 s horizons, 0.09 over 2 s (validation.json diagnostics)")
 def test_com_prediction_target(report):
     assert report[1]["com_prediction"]["median_relative_error"] <= 0.15
 
