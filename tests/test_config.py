@@ -95,3 +95,12 @@ def test_read_yaml_constructor_errors_are_invalid_input(tmp_path: Path, text: st
     f.write_text(text)
     with pytest.raises(InvalidInput, match="not valid YAML"):
         read_yaml(f)
+
+
+def test_atomic_write_uses_the_usual_file_mode(tmp_path: Path):
+    import os
+
+    p = write_json(tmp_path / "m.json", {"a": 1})
+    mask = os.umask(0)
+    os.umask(mask)
+    assert (p.stat().st_mode & 0o777) == (0o666 & ~mask)

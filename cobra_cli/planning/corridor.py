@@ -210,14 +210,13 @@ _PAR_TOL = 1e-9  # a slot parallel to a half-plane's line is kept if at most thi
 
 
 def _clip_t(X0: np.ndarray, D: np.ndarray, N: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Cyrus-Beck: the part X0 + t D, t in [t0, t1] (finite, within [0, 1]) of the segments (..., 2)
-    inside every {N_k x <= c_k} (N (..., K, 2) unit normals, c (..., K), broadcast against
-    X0[..., None, :]); ok (...) False when that part is empty or shorter than _T_EMPTY in t. A segment
-    parallel to a line (|N D| <= 1e-13 m) is kept if it lies at most _PAR_TOL outside it."""
-    x0, y0 = X0[..., 0, None], X0[..., 1, None]
-    nx, ny = N[..., 0], N[..., 1]
-    num = c - (nx * x0 + ny * y0)
-    den = nx * D[..., 0, None] + ny * D[..., 1, None]
+    """Cyrus-Beck: the part X0 + t D, t in [t0, t1] (finite, within [0, 1]) of the segments X0, D
+    (..., M, 2) inside every {N_k x <= c_k} (N (..., K, 2) unit normals, c (..., K)); ok (..., M) False
+    when that part is empty or shorter than _T_EMPTY in t. A segment parallel to a line (|N D| <= 1e-13
+    m) is kept if it lies at most _PAR_TOL outside it."""
+    Nt = np.swapaxes(N, -1, -2)
+    num = c[..., None, :] - X0 @ Nt  # (..., M, K)
+    den = D @ Nt
     r = num / den
     t1 = np.minimum(np.where(den > 1e-13, r, np.inf).min(axis=-1), 1.0)
     t0 = np.maximum(np.where(den < -1e-13, r, -np.inf).max(axis=-1), 0.0)
@@ -440,7 +439,7 @@ def _tangent_halfplanes(wp, obs, bounds, st, start_body, fr, Arows, brows, crn, 
         R_ok[:, :4] = True
     else:
         ED = R1 - R0
-        t0, t1, R_ok = _clip_t(R0, ED, A_reg[:, None], b_reg[:, None])
+        t0, t1, R_ok = _clip_t(R0, ED, A_reg, b_reg)
         R0, R1 = R0 + t0[..., None] * ED, R0 + t1[..., None] * ED
 
     # keep sets: the segment (+ r_keep); for segment 0 the start body too (+ r_body) when it is clear
@@ -460,19 +459,19 @@ def _tangent_halfplanes(wp, obs, bounds, st, start_body, fr, Arows, brows, crn, 
         ov = (bb[:, 0] <= hi[:, None, 0]) & (bb[:, 2] >= lo[:, None, 0]) & (bb[:, 1] <= hi[:, None, 1]) & (bb[:, 3] >= lo[:, None, 1])
         ps, pj = ov.nonzero()
         if len(ps):
+            K = PA.packed[pj]  # (G, W, 7): vertex, edge vector, outward normal, offset
+            V, okp = K[..., 0:2], PA.mask[pj]
             Ar, br = A_reg[ps], b_reg[ps]
-            V, V1, okp = PA.V[pj], PA.V1[pj], PA.mask[pj]
-            proj = Ar[:, :, None, 0] * V[:, None, :, 0] + Ar[:, :, None, 1] * V[:, None, :, 1]  # (G, 8, W)
-            if (proj <= br[..., None]).all() and R_ok[ps].all():
-                X0, X1 = V, V1  # every piece lies inside its R: no clipping
+            if (V @ np.swapaxes(Ar, 1, 2) <= br[:, None]).all() and R_ok[ps].all():
+                X0, X1 = V, V + K[..., 2:4]  # every piece lies inside its R: no clipping
             else:
                 # slots: the piece's edges, then R's; each clipped to the piece and to R
                 Wn = V.shape[1]
-                X0 = np.concatenate([V, R0[ps]], axis=1)
-                XD = np.concatenate([V1, R1[ps]], axis=1) - X0
-                Nc = np.concatenate([Ar, PA.N[pj]], axis=1)[:, None]
-                cc = np.concatenate([br, PA.c[pj]], axis=1)[:, None]
-                t0, t1, okc = _clip_t(X0, XD, Nc, cc)
+                R0p = R0[ps]
+                X0 = np.concatenate([V, R0p], axis=1)
+                XD = np.concatenate([K[..., 2:4], R1[ps] - R0p], axis=1)
+                NC = np.concatenate([np.concatenate([Ar, br[..., None]], axis=2), K[..., 4:7]], axis=1)
+                t0, t1, okc = _clip_t(X0, XD, NC[..., 0:2], NC[..., 2])
                 okc[:, :Wn] &= okp
                 okc[:, Wn:] &= R_ok[ps]
                 X0, X1 = X0 + t0[..., None] * XD, X0 + t1[..., None] * XD
@@ -500,10 +499,12 @@ def _tangent_halfplanes(wp, obs, bounds, st, start_body, fr, Arows, brows, crn, 
                 ds, Dc, Dr = ds[meet], Dc[meet], Dr[meet]
             Gd = len(ds)
     G = Gp + Gd
-    if G:
-        # ---- all pairs together: slots in the segment frame (discs: their circumscribed polygons)
+    # ---- all pairs together: slots in the segment frame (discs: their circumscribed polygons)
+    if G and not Gd:  # polygon pieces only: the soups as they are
+        seg, PX0, PX1, ok, rr = ps, X0, X1, okp, np.zeros(G)
+    elif G:
         sides = st.corridor_circle_sides
-        W = max(X0.shape[1] if Gp else 0, sides if Gd else 0)
+        W = max(X0.shape[1] if Gp else 0, sides)
         seg = np.empty(G, dtype=int)
         PX0 = np.empty((G, W, 2))
         PX1 = np.empty((G, W, 2))
@@ -523,6 +524,7 @@ def _tangent_halfplanes(wp, obs, bounds, st, start_body, fr, Arows, brows, crn, 
             if sides < W:
                 PX0[Gp:, sides:] = PX1[Gp:, sides:] = pr[:, :1]
             rr[Gp:] = Dr
+    if G:
         M = F[:, :4].reshape(S, 2, 2).transpose(0, 2, 1)  # columns u, w: local = (x - c) @ M
         Mseg, cseg, aseg = M[seg], c[seg][:, None], a[seg][:, None]
         L0, L1 = (PX0 - cseg) @ Mseg, (PX1 - cseg) @ Mseg  # (G, W, 2) segment frame

@@ -39,7 +39,8 @@ class PieceArrays:
     P pieces, at most W vertices each. V: (P, W, 2) CCW vertices, padded by repeating the last one;
     V1: (P, W, 2) end of edge w (vertex w + 1, cyclic); mask: (P, W) edge w exists; N: (P, W, 2)
     outward unit edge normals and c: (P, W) offsets, the piece being {x : N x <= c} (padding rows
-    0 x <= 1); aabb: (P, 4) xmin, ymin, xmax, ymax.
+    0 x <= 1); aabb: (P, 4) xmin, ymin, xmax, ymax; packed: (P, W, 7) the columns V, V1 - V, N, c
+    side by side (one gather per use).
     """
 
     V: np.ndarray
@@ -48,31 +49,37 @@ class PieceArrays:
     N: np.ndarray
     c: np.ndarray
     aabb: np.ndarray
+    packed: np.ndarray
 
     @staticmethod
     def from_polys(polys: tuple[np.ndarray, ...] | list[np.ndarray]) -> PieceArrays:
         P = len(polys)
-        W = max((len(p) for p in polys), default=0)
-        V = np.zeros((P, W, 2))
-        V1 = np.zeros((P, W, 2))
-        mask = np.zeros((P, W), dtype=bool)
+        if not P:
+            z = np.zeros((0, 0, 2))
+            return PieceArrays(z, z, np.zeros((0, 0), bool), z, np.zeros((0, 0)), np.zeros((0, 4)), np.zeros((0, 0, 7)))
+        sizes = np.array([len(p) for p in polys])
+        W = int(sizes.max())
+        Vall = np.vstack(polys)
+        starts = np.concatenate([[0], np.cumsum(sizes)[:-1]])
+        ends = starts + sizes - 1
+        rows = np.repeat(np.arange(P), sizes)
+        cols = np.arange(len(Vall)) - np.repeat(starts, sizes)
+        nxt = np.arange(1, len(Vall) + 1)
+        nxt[ends] = starts
+        V = np.repeat(Vall[ends][:, None], W, axis=1)  # padding: the last vertex
+        V1 = V.copy()
+        V[rows, cols] = Vall
+        V1[rows, cols] = Vall[nxt]
+        e = V1 - V
+        le = np.hypot(e[..., 0], e[..., 1])
+        mask = le > 1e-15
         N = np.zeros((P, W, 2))
-        c = np.ones((P, W))
-        for k, p in enumerate(polys):
-            n = len(p)
-            V[k, :n] = p
-            V[k, n:] = p[-1]
-            V1[k, :n] = np.roll(p, -1, axis=0)
-            V1[k, n:] = p[-1]
-            e = V1[k, :n] - p
-            le = np.hypot(e[:, 0], e[:, 1])
-            ok = le > 1e-15
-            mask[k, :n] = ok
-            nrm = np.column_stack([e[:, 1], -e[:, 0]]) / np.where(ok, le, 1.0)[:, None]
-            N[k, :n][ok] = nrm[ok]
-            c[k, :n][ok] = np.einsum("ij,ij->i", nrm, p)[ok]
-        aabb = np.concatenate([V.min(axis=1), V.max(axis=1)], axis=1) if P else np.zeros((0, 4))
-        return PieceArrays(V, V1, mask, N, c, aabb)
+        N[..., 0] = np.where(mask, e[..., 1], 0.0) / np.where(mask, le, 1.0)
+        N[..., 1] = np.where(mask, -e[..., 0], 0.0) / np.where(mask, le, 1.0)
+        c = np.where(mask, N[..., 0] * V[..., 0] + N[..., 1] * V[..., 1], 1.0)
+        aabb = np.concatenate([V.min(axis=1), V.max(axis=1)], axis=1)
+        packed = np.concatenate([V, e, N, c[..., None]], axis=2)
+        return PieceArrays(V, V1, mask, N, c, aabb, packed)
 
 
 @dataclass(frozen=True)
