@@ -10,7 +10,7 @@ import numpy as np
 
 TITLE = "NMPC over CPG parameters (issue 5)"
 NOTES = (
-    "solve/<solver>: one NMPC solve (horizon 20 x 0.1 s, 960 corridor rows), single start from the "
+    "solve/<solver>: one NMPC solve (horizon 20 x 0.1 s, 4-sided polygon: 320 corridor rows + 20 height rows), single start from the "
     "state's own gait (warm), over 6 problems (3 settled gaits x {open field lateral goal, 0.3 m corridor "
     "axial goal}); the multistart row is 1 + 5 presets as the closed loop does on its first solve. "
     "Excludes the one-off build (SX + expand). closed/<map>: run_closed_loop with the kinematic plant, "
@@ -46,12 +46,12 @@ def run() -> dict:
     from cobra_cli.world.mapfile import load_map
 
     quick = os.environ.get("BENCH_QUICK") == "1"
-    base = load_nmpc_settings()
+    base = replace(load_nmpc_settings(), max_polygon_sides=4)  # the bundled maps' polygons have 4 sides
     results: dict = {}
     variants = {
         "gauss-newton (condensed)": replace(base, formulation="condensed", solver="gauss-newton", max_iter=10),
         "ipopt L-BFGS (lifted)": replace(base, formulation="lifted", solver="ipopt"),
-        "sqpmethod+qrqp (lifted)": replace(base, formulation="lifted", solver="sqpmethod"),
+        "sqpmethod+qrqp (lifted)": replace(base, formulation="lifted", solver="sqpmethod", max_iter=20),
     }
     if quick:
         variants = dict(list(variants.items())[:1])
