@@ -5,6 +5,10 @@ The default plant is the kinematic motion model at the CPG rate (200 Hz) with th
 threshold of eq. (7) (:class:`KinematicPlant`); the optimiser uses the same model with smoothed
 contacts. A solver failure keeps the last good parameters (or the hold gait before any), is logged and
 counted; after ``max_failures`` consecutive failures the run stops with status "failed".
+
+Each new parameter set is sent as the rate-limited ramp of :meth:`CPGSchedule.then` (configs/cpg.yaml
+``ramp``), so the servo velocity limit holds; the NMPC predicts as if the new inputs applied at once
+(a known mismatch: a large phase change takes up to 2 s to ramp in at 0.5 rad/s).
 """
 
 from __future__ import annotations
@@ -17,7 +21,7 @@ import numpy as np
 
 from cobra_cli.control.body_model import BodyModel
 from cobra_cli.control.nmpc import NMPC, NMPCSettings, gait_vectors
-from cobra_cli.robot.cpg import CPG, CPGSchedule, CPGSettings
+from cobra_cli.robot.cpg import CPG, CPGSchedule, CPGSettings, start_state
 from cobra_cli.robot.description import RobotDescription
 
 log = logging.getLogger("cobra.control")
@@ -142,10 +146,11 @@ class KinematicPlant:
         self.heading, self.height = self.psi + th, z
         self.Delta = half - desc.radius
 
-    def advance(self, u: np.ndarray, n_steps: int):
-        """Hold u for n_steps CPG steps; returns (t, com (n, 3), heading, Delta (n, 3), box_center (n, 3), q)."""
+    def advance(self, U: np.ndarray):
+        """Apply the inputs U (n, 3n-1), one row per CPG step; returns (t, com (n, 3), heading, Delta (n, 3),
+        box_center (n, 3), q (n, n_joints)) after each step."""
         out = {k: [] for k in ("t", "com", "h", "D", "q", "bc")}
-        for _ in range(n_steps):
+        for u in np.atleast_2d(U):
             q, qd, _ = self.cpg.joints(self.x, u)
             tw, _, _, _, _, _ = self.model.evaluate(q, qd)
             pm = self.psi + 0.5 * self.dt * tw[2]
@@ -197,10 +202,11 @@ class RobotMotionPlant:
         self.bc = run.rom.box_center[0].copy()
         self.height = float(run.rom.P_com[0, 2])
 
-    def advance(self, u: np.ndarray, n_steps: int):
-        """Hold u for n_steps CPG steps. Returns (t (n,), com (n, 3), heading (n,), Delta (n, 3),
-        box_center (n, 3) in CoM-frame coordinates, q (n, n_joints)) for the samples after each step."""
-        U = np.broadcast_to(u, (n_steps, len(u)))
+    def advance(self, U: np.ndarray):
+        """Apply the inputs U (n, 3n-1), one row per CPG step. Returns (t (n,), com (n, 3), heading (n,),
+        Delta (n, 3), box_center (n, 3) in CoM-frame coordinates, q (n, n_joints)) after each step."""
+        U = np.atleast_2d(U)
+        n_steps = U.shape[0]
         X, q, _ = self.cpg.rollout(self.x, U)
         q[0] = self.q
         run = self.mm.run_joints(q, self.dt, self.pose, heading0=self.heading)
@@ -297,8 +303,9 @@ def run_closed_loop(
     presets = [np.asarray(v, float) for v in s.presets.values()]
     g_hold = np.asarray(s.hold, float)
     g_last, good = g_hold.copy(), False
-    u = gait_vectors(g_last, desc)
-    sched_t, sched_U, solve_ms, gait_log = [], [], [], []
+    u = gait_vectors(g_last, desc)  # the input row in force
+    sched: CPGSchedule | None = None  # what is actually sent: each update as a rate-limited ramp
+    solve_ms, gait_log = [], []
     logs = {"t": [pl.t], "com": [[*pl.com, pl.height]], "heading": [pl.heading], "Delta": [pl.Delta],
             "bc": [np.zeros(3)], "q": [pl.q.copy()], "idx": []}
     consecutive, total_fail, recoveries = 0, 0, 0
@@ -348,12 +355,18 @@ def run_closed_loop(
                     status, reason = "failed", f"{consecutive} consecutive NMPC failures: {sol.status}"
                     break
             gait_log.append(np.asarray(g_last, float))
-            u = gait_vectors(g_last, desc)
-            sched_t.append(pl.t)
-            sched_U.append(u.copy())
+            u_new = gait_vectors(g_last, desc)
+            if sched is None:  # start: straight body at rest, phases locked to the first row (cpg.start_state)
+                sched = CPGSchedule(np.array([0.0]), u[None, :]).then(0.0, u_new, cpg_settings)
+                pl.x = start_state(pl.cpg, sched)
+            else:
+                sched = sched.then(pl.t, u_new, cpg_settings)
             # ---- advance the plant (stop at the goal or the time limit inside the chunk)
             n_adv = min(steps_per_update, max(1, int(round((T_lim - pl.t) / pl.dt))))
-            t, com, hd, De, bc, q = pl.advance(u, n_adv)
+            k0 = int(round(pl.t / pl.dt))
+            U_steps = sched.step_inputs(k0 + n_adv, pl.dt)[k0:]
+            u = U_steps[-1]
+            t, com, hd, De, bc, q = pl.advance(U_steps)
             d = np.linalg.norm(com[:, :2] - goal[None, :], axis=1)
             hit = np.nonzero(d <= tol)[0]
             keep = int(hit[0]) + 1 if hit.size else len(t)
@@ -384,8 +397,8 @@ def run_closed_loop(
     viol = _violation(corners, polys)
     sm = np.asarray(solve_ms, float)
     wall = time.perf_counter() - wall0
-    if not sched_t:
-        sched_t, sched_U = [0.0], [u]
+    if sched is None:
+        sched = CPGSchedule(np.array([0.0]), u[None, :])
     metrics = {
         "reached": status == "reached",
         "final_distance_m": float(np.linalg.norm(goal - com[-1, :2])),
@@ -410,7 +423,7 @@ def run_closed_loop(
         heading=hd[sl],
         box_half_extents=De[sl],
         corridor_index=idx_all[sl],
-        schedule=CPGSchedule(np.asarray(sched_t), np.asarray(sched_U)),
+        schedule=sched,
         joints_t=T,
         joints_q=np.asarray(logs["q"]),
         joint_names=desc.joint_names,

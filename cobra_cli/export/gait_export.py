@@ -98,7 +98,7 @@ def export_gait(
         if duration_s is not None:
             raise InvalidInput("--duration: only with --gait (a plan's duration is its own)")
         pg = read_plan_gait(plan, desc, settings.max_duration_s)
-        samples = plan_trajectory(pg, cpg, settings)
+        samples = plan_trajectory(pg, cpg, settings.match_tolerance_rad)
         source = {"kind": "plan", "file": str(plan), "map": pg.map_name, "plan_status": pg.status}
         if pg.joints_t is None:
             warnings.append(

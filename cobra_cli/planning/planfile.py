@@ -21,9 +21,12 @@ import numpy as np
 from cobra_cli.errors import InvalidInput
 from cobra_cli.io import to_jsonable, write_json
 from cobra_cli.planning.corridor import Corridor, CorridorPolygon
+from cobra_cli.robot.cpg import CPG, CPGSchedule, JointTrajectory, run_schedule
+from cobra_cli.robot.description import RobotDescription
 from cobra_cli.world.model import World
 
 FORMAT = "cobra-plan/1"
+PLAN_FORMAT = FORMAT
 STATUSES = ("path", "corridor", "no_path", "reached", "failed")
 _CORE = ("format", "status", "map", "nominal_path", "corridor", "timings")
 
@@ -69,7 +72,12 @@ class PlanRecord:
             "corridor": None
             if self.corridor is None
             else [
-                {"A": to_jsonable(p.A), "b": to_jsonable(p.b), "vertices": to_jsonable(p.vertices), "segment": p.segment_index}
+                {
+                    "A": to_jsonable(p.A),
+                    "b": to_jsonable(p.b),
+                    "vertices": to_jsonable(p.vertices),
+                    "segment": p.segment_index,
+                }
                 for p in self.corridor
             ],
             "timings": to_jsonable(self.timings),
@@ -106,7 +114,9 @@ def _array(v: Any, shape_tail: tuple[int, ...], where: str) -> np.ndarray:
     except (TypeError, ValueError):
         raise InvalidInput(f"{where}: expected numbers") from None
     if a.ndim != 1 + len(shape_tail) or a.shape[1:] != shape_tail or not np.all(np.isfinite(a)):
-        raise InvalidInput(f"{where}: expected finite numbers of shape (n, {', '.join(map(str, shape_tail))})")
+        raise InvalidInput(
+            f"{where}: expected finite numbers of shape (n, {', '.join(map(str, shape_tail))})"
+        )
     return a
 
 
@@ -144,7 +154,9 @@ def read_plan(path: str | os.PathLike[str]) -> PlanRecord:
         if (
             not isinstance(v, list)
             or len(v) != n
-            or not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v)
+            or not all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v
+            )
         ):
             raise InvalidInput(f"{p}: map.{k}: expected {n} finite numbers")
     path = None
@@ -188,3 +200,217 @@ def read_plan(path: str | os.PathLike[str]) -> PlanRecord:
         planner=d.get("planner"),
         message=d.get("message"),
     )
+
+
+# ---- the gait part of a plan: read by `cobra simulate PLAN` and `cobra export-gait PLAN` ----------------
+
+
+@dataclass(frozen=True)
+class PlanGait:
+    """The gait part of a plan file.
+
+    schedule: CPGSchedule (t (M,), U (M, 3n-1)); joints_t (J,), joints_q (J, n) as recorded at
+    ``rate_hz``; map_name and status for the export's metadata."""
+
+    file: str
+    map_name: str | None
+    status: str | None
+    schedule: CPGSchedule
+    joint_names: list[str]
+    rate_hz: float
+    joints_t: np.ndarray | None
+    joints_q: np.ndarray | None
+    duration_s: float | None = None  # cpg.duration_s, used only when the plan has no joints record
+    start: tuple[float, float, float] | None = None  # map.start [x, y, yaw], where the plan starts
+    map_file: str | None = None  # map.file
+
+
+def _matrix(f: str, data: dict, key: str, cols: int, where: str) -> np.ndarray:
+    if key not in data:
+        raise InvalidInput(f"{f}: {where}.{key}: missing")
+    v = data[key]
+    try:
+        arr = np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidInput(f"{f}: {where}.{key}: expected a list of {cols}-number rows") from None
+    if isinstance(v, bool) or arr.ndim != 2 or arr.shape[1] != cols or arr.shape[0] == 0:
+        raise InvalidInput(f"{f}: {where}.{key}: expected a non-empty list of rows of {cols} numbers")
+    if _has_bool(v):
+        raise InvalidInput(f"{f}: {where}.{key}: expected numbers, got true/false")
+    if not np.all(np.isfinite(arr)):
+        raise InvalidInput(f"{f}: {where}.{key}: values must be finite numbers")
+    return arr
+
+
+def _vector(f: str, data: dict, key: str, where: str) -> np.ndarray:
+    if key not in data:
+        raise InvalidInput(f"{f}: {where}.{key}: missing")
+    v = data[key]
+    try:
+        arr = np.asarray(v, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidInput(f"{f}: {where}.{key}: expected a list of numbers") from None
+    if arr.ndim != 1 or arr.size == 0 or _has_bool(v):
+        raise InvalidInput(f"{f}: {where}.{key}: expected a non-empty list of numbers")
+    if not np.all(np.isfinite(arr)):
+        raise InvalidInput(f"{f}: {where}.{key}: values must be finite numbers")
+    return arr
+
+
+def _has_bool(v: Any) -> bool:
+    if isinstance(v, bool):
+        return True
+    if isinstance(v, list):
+        return any(_has_bool(x) for x in v)
+    return False
+
+
+def _section(f: str, plan: dict, key: str) -> dict:
+    if key not in plan or plan[key] is None:
+        status = plan.get("status")
+        hint = (
+            f" (plan status '{status}': make the plan with the gait stage)" if isinstance(status, str) else ""
+        )
+        raise InvalidInput(f"{f}: {key}: missing, the plan has no gait{hint}")
+    if not isinstance(plan[key], dict):
+        raise InvalidInput(f"{f}: {key}: expected an object")
+    return plan[key]
+
+
+def read_plan_gait(
+    path: str | os.PathLike[str], desc: RobotDescription, max_duration_s: float = 3600.0
+) -> PlanGait:
+    """Read and validate the gait part of ``plan.json``. Missing, corrupt or other-format files raise
+    InvalidInput (exit 2) with one line; so does a gait longer than ``max_duration_s``."""
+    p = Path(path)
+    f = str(p)
+    try:
+        raw = p.read_bytes()
+    except FileNotFoundError:
+        raise InvalidInput(f"{f}: plan file not found") from None
+    except IsADirectoryError:
+        raise InvalidInput(f"{f}: is a directory, expected a plan.json file") from None
+    except OSError as exc:
+        raise InvalidInput(f"{f}: cannot read: {exc.strerror}") from None
+    try:
+        plan = json.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise InvalidInput(f"{f}: not UTF-8 text, expected a plan.json file") from None
+    except json.JSONDecodeError as exc:
+        raise InvalidInput(f"{f}:{exc.lineno}: not valid JSON: {exc.msg}") from None
+    except RecursionError:
+        raise InvalidInput(f"{f}: not valid JSON: nested too deeply") from None
+    if not isinstance(plan, dict):
+        raise InvalidInput(f"{f}: expected a JSON object of format '{PLAN_FORMAT}'")
+    fmt = plan.get("format")
+    if fmt != PLAN_FORMAT:
+        raise InvalidInput(f"{f}: format: expected '{PLAN_FORMAT}', got {json.dumps(fmt)}")
+    n = desc.n_joints
+    cpg = _section(f, plan, "cpg")
+    if plan.get("joints") is None and "duration_s" in cpg:
+        joints = None  # a schedule without the recorded joints: exported unverified (with a warning)
+    else:
+        joints = _section(f, plan, "joints")
+    t = _vector(f, cpg, "t", "cpg")
+    a = _matrix(f, cpg, "amplitude", n, "cpg")
+    w = _matrix(f, cpg, "frequency", n, "cpg")
+    ph = _matrix(f, cpg, "phase", n - 1, "cpg")
+    if not (len(t) == len(a) == len(w) == len(ph)):
+        raise InvalidInput(
+            f"{f}: cpg: t, amplitude, frequency and phase must have the same number of rows, "
+            f"got {len(t)}, {len(a)}, {len(w)}, {len(ph)}"
+        )
+    if t[0] != 0.0 or np.any(np.diff(t) < 0):
+        raise InvalidInput(f"{f}: cpg.t: must start at 0 and never decrease")
+    m = plan.get("map")
+    map_name = m.get("name") if isinstance(m, dict) and isinstance(m.get("name"), str) else None
+    status = plan.get("status") if isinstance(plan.get("status"), str) else None
+    schedule = CPGSchedule(t=t, U=np.hstack([a, w, ph]))
+    start = _start_pose(m)
+    map_file = m.get("file") if isinstance(m, dict) and isinstance(m.get("file"), str) else None
+    if joints is None:
+        d = cpg["duration_s"]
+        if isinstance(d, bool) or not isinstance(d, (int, float)) or not math.isfinite(d) or d <= 0:
+            raise InvalidInput(f"{f}: cpg.duration_s: expected a positive number, got {d!r}")
+        if d > max_duration_s:
+            raise InvalidInput(
+                f"{f}: cpg.duration_s: {d:g} s is longer than the {max_duration_s:g} s accepted"
+            )
+        return PlanGait(
+            f, map_name, status, schedule, desc.joint_names, 1.0, None, None, float(d), start, map_file
+        )
+    names = joints.get("names")
+    if not isinstance(names, list) or names != desc.joint_names:
+        raise InvalidInput(f"{f}: joints.names: expected {desc.joint_names} (the robot file), got {names!r}")
+    rate = joints.get("rate_hz")
+    if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not math.isfinite(rate) or rate <= 0:
+        raise InvalidInput(f"{f}: joints.rate_hz: expected a positive number, got {rate!r}")
+    jt = _vector(f, joints, "t", "joints")
+    jq = _matrix(f, joints, "q", n, "joints")
+    if len(jt) != len(jq):
+        raise InvalidInput(f"{f}: joints: t has {len(jt)} samples but q has {len(jq)}")
+    if jt[0] < 0 or np.any(np.diff(jt) <= 0):
+        raise InvalidInput(f"{f}: joints.t: must be >= 0 and increasing")
+    if jt[-1] > max_duration_s:
+        raise InvalidInput(f"{f}: joints.t: {jt[-1]:g} s is longer than the {max_duration_s:g} s accepted")
+    return PlanGait(f, map_name, status, schedule, list(names), float(rate), jt, jq, None, start, map_file)
+
+
+@dataclass(frozen=True)
+class CPGSamples:
+    """CPG output at its own rate: traj (t (T,), q (T, n), qd (T, n), qd[k] with the input of step k, as
+    the plant and run_schedule use it) and qd_left (T, n): q' at sample k with the input of step k-1 (the
+    left limit; row 0 equals qd[0])."""
+
+    traj: JointTrajectory
+    qd_left: np.ndarray
+
+
+def cpg_samples(cpg: CPG, schedule: CPGSchedule, duration_s: float) -> CPGSamples:
+    traj, X = run_schedule(cpg, schedule, duration_s)
+    n, T = cpg.n, len(traj.t)
+    U = schedule.step_inputs(max(T - 1, 1), cpg.dt)  # (T-1, 3n-1), input of each step
+    qd_left = traj.qd.copy()
+    if T > 1:
+        Xk = X[1:]
+        thd = (Xk @ cpg.Ac.T + U[: T - 1] @ cpg.Bc.T)[:, :n]  # theta' with the previous step's input
+        theta, r, rd = Xk[:, :n], Xk[:, n : 2 * n], Xk[:, 2 * n :]
+        qd_left[1:] = rd * np.sin(theta) + r * thd * np.cos(theta)  # eq. (8)
+    return CPGSamples(traj, qd_left)
+
+
+def plan_trajectory(plan: PlanGait, cpg: CPG, match_tolerance_rad: float = 1.0e-5) -> CPGSamples:
+    """Re-run the plan's CPG schedule (the planner's code path) and check it against the recorded joints.
+
+    Returns the samples at the CPG rate, T = round(t_end rate) + 1."""
+    rate = 1.0 / cpg.dt
+    if plan.joints_t is None or plan.joints_q is None:
+        return cpg_samples(cpg, plan.schedule, float(plan.duration_s))
+    if abs(plan.rate_hz - rate) > 1e-9 * rate:
+        raise InvalidInput(
+            f"{plan.file}: joints.rate_hz: the plan was made at {plan.rate_hz:g} Hz, the CPG runs at {rate:g} Hz "
+            "(configs/cpg.yaml rate_hz)"
+        )
+    k = np.round(plan.joints_t * rate).astype(int)
+    if np.any(np.abs(k / rate - plan.joints_t) > 1e-6):
+        raise InvalidInput(f"{plan.file}: joints.t: samples are not on the {rate:g} Hz CPG grid")
+    samples = cpg_samples(cpg, plan.schedule, float(k[-1]) / rate)
+    q = samples.traj.q
+    err = np.abs(q[k] - plan.joints_q)
+    i, j = np.unravel_index(int(np.argmax(err)), err.shape)
+    if err[i, j] > match_tolerance_rad:
+        raise InvalidInput(
+            f"{plan.file}: joints.q: the plan's CPG schedule regenerates {plan.joint_names[j]} = "
+            f"{q[k[i], j]:.6f} rad at t = {plan.joints_t[i]:.3f} s but the plan recorded "
+            f"{plan.joints_q[i, j]:.6f} rad (CPG settings differ from the planner's?)"
+        )
+    return samples
+
+
+def _start_pose(m: Any) -> tuple[float, float, float] | None:
+    start = m.get("start") if isinstance(m, dict) else None
+    try:
+        pose = tuple(float(v) for v in start)
+    except (TypeError, ValueError):
+        return None
+    return pose if len(pose) == 3 and all(math.isfinite(v) for v in pose) else None  # type: ignore[return-value]

@@ -74,7 +74,7 @@ def _rot(h):
 def _run_params(g, seconds, start=(0.0, 0.0, 0.0)):
     """Settled gait g held for ``seconds`` in the kinematic plant: (com (T, 3), heading (T,), Delta (T, 3))."""
     pl, u = _settled_plant(g, start)
-    t, com, hd, De, _, _ = pl.advance(u, int(round(seconds / pl.dt)))
+    t, com, hd, De, _, _ = pl.advance(np.tile(u, (int(round(seconds / pl.dt)), 1)))
     return com, hd, De
 
 
@@ -89,7 +89,7 @@ def test_lateral_goal_chooses_sideways_motion(gn):
     assert sol.ok, sol.status
     assert sol.com_pred[-1, 1] > 0.3  # the model's own prediction
     # the plant (exact contacts) from the same state under the chosen parameters, one horizon
-    _, com, _, _, _, _ = pl.advance(sol.u, int(round(2.0 / pl.dt)))
+    _, com, _, _, _, _ = pl.advance(np.tile(sol.u, (int(round(2.0 / pl.dt)), 1)))
     d = com[-1, :2] - pl_start
     assert d[1] > 0.3, d
     assert abs(d[1]) > abs(d[0]), d
@@ -112,7 +112,7 @@ def test_corridor_goal_narrow_footprint(gn):
     sol = gn.solve(pl.x, pl.com, pl.psi, np.array([0.6, 0.0]), P.A, P.b, np.asarray(gn.s.presets["forward"]), starts)
     assert sol.ok, sol.status
     assert sol.g[1] < 0.05, sol.g  # yaw amplitude (rad)
-    _, com, hd, De, bcs, _ = pl.advance(sol.u, int(round(2.0 / pl.dt)))
+    _, com, hd, De, bcs, _ = pl.advance(np.tile(sol.u, (int(round(2.0 / pl.dt)), 1)))
     d = com[-1, :2] - com[0, :2]
     assert d[0] > 0.01 and abs(d[1]) < 0.01, d
     corners = np.stack([box_corners(c[:2] + _rot(h) @ b[:2], h, D[:2] + DESC.radius)
@@ -149,9 +149,11 @@ def test_closed_loop_open_field_lateral(fast_settings):
                           time_limit_s=20.0)
     assert res.status == "reached", res.reason
     assert res.metrics["corridor_violation_max_m"] <= 0.01
-    # the CPG schedule recorded regenerates the joint trajectory exactly
+    # the CPG schedule recorded (rate-limited ramps) regenerates the joint trajectory exactly, and the
+    # commanded joint speeds stay within the servo limit
     jt, _ = run_schedule(CPG(DESC.n_joints, CS), res.schedule, float(res.joints_t[-1]))
     assert np.allclose(jt.q, res.joints_q, atol=1e-9)
+    assert len(res.schedule.t) > len(res.solve_ms)  # updates were sent as ramps of several rows
 
 
 @pytest.mark.slow
@@ -178,7 +180,9 @@ def test_cobra_plan_gait_stage(tmp_path):
     from cobra_cli.cli import app
 
     cfg = tmp_path / "gn.yaml"
-    cfg.write_text("nmpc:\n  formulation: condensed\n  solver: gauss-newton\n  max_iter: 10\n")
+    # a multi-section --config file: the planning section (its defaults) and the fast NMPC solver
+    cfg.write_text("planning:\n  corridor_box_margin_m: 1.0\n"
+                   "nmpc:\n  formulation: condensed\n  solver: gauss-newton\n  max_iter: 10\n")
     r = CliRunner().invoke(app, ["plan", "maps/narrow_corridor.yaml", "--out", str(tmp_path / "o"), "--config", str(cfg)])
     assert r.exit_code == 0, r.output
     d = json.loads((tmp_path / "o" / "plan.json").read_text())

@@ -52,6 +52,8 @@ def test_plan_replay_matches_gait_run(desc, tmp_path):
 
     p = load_gaits(desc=desc)["forward"].params
     plan = {
+        "format": "cobra-plan/1",
+        "status": "reached",
         "map": {"start": [0.5, 0.5, 1.0]},
         "cpg": {"t": [0.0, 1.0], "amplitude": [p.amplitude.tolist()] * 2, "frequency": [p.frequency.tolist()] * 2,
                 "phase": [p.phase.tolist(), (-p.phase).tolist()], "duration_s": 2.0},
