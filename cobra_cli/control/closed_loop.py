@@ -8,7 +8,7 @@ counted; after ``max_failures`` consecutive failures the run stops with status "
 
 Each new parameter set is sent as the rate-limited ramp of :meth:`CPGSchedule.then` (configs/cpg.yaml
 ``ramp``), so the servo velocity limit holds; the NMPC predicts as if the new inputs applied at once
-(a known mismatch: a large phase change takes up to 2 s to ramp in at 0.5 rad/s).
+and the NMPC predicts that ramp (linear, from the input in force, see nmpc.py).
 """
 
 from __future__ import annotations
@@ -342,7 +342,7 @@ def run_closed_loop(
             if not starts:
                 starts = [g_hold]
             psi = pl.level_psi(u)
-            sol = mpc.solve(pl.x, pl.com, psi, p_des, P.A, P.b, g_last, starts)
+            sol = mpc.solve(pl.x, pl.com, psi, p_des, P.A, P.b, g_last, starts, u_cur=u)
             solve_ms.append(sol.solve_ms)
             if sol.ok:
                 g_last, good, consecutive = sol.g, True, 0

@@ -157,25 +157,21 @@ class NMPC:
         self._n_solves = 0
 
     # ---- symbolic model ---------------------------------------------------------------------------
-    def _midpoint_maps(self):
-        """Phi_k (3n x 3n), Gam_k (3n x 3n-1): X_cpg(t_k + h/2) = Phi_k X0 + Gam_k u for k = 0..N-1."""
+    def _step_maps(self):
+        """(Ad, Bd) over one NMPC step h and (Ah, Bh) over h/2: exact ZOH of the linear CPG."""
         Ac, Bc = continuous_system(self.n, self.cs)
         nx, nu = Ac.shape[0], Bc.shape[1]
         M = np.zeros((nx + nu, nx + nu))
         M[:nx, :nx], M[:nx, nx:] = Ac, Bc
-        E = expm(M * self.h / 2)
-        Ah, Bh = E[:nx, :nx], E[:nx, nx:]
-        Phis, Gams = [], []
-        P, G = Ah.copy(), Bh.copy()
-        for _k in range(self.N):
-            Phis.append(P.copy())
-            Gams.append(G.copy())
-            P, G = Ah @ Ah @ P, Ah @ Ah @ G + Ah @ Bh + Bh  # advance by h
-        return Ac, Bc, Phis, Gams
+        out = []
+        for T in (self.h, self.h / 2):
+            E = expm(M * T)
+            out += [E[:nx, :nx], E[:nx, nx:]]
+        return out
 
     def _build(self):
         s, n, N, h, K = self.s, self.n, self.N, self.h, self.K
-        Ac, Bc, Phis, Gams = self._midpoint_maps()
+        Ac, Bc = continuous_system(self.n, self.cs)
         g = ca.SX.sym("g", N_GAIT)
         x0 = ca.SX.sym("x_cpg0", 3 * n)
         c0 = ca.SX.sym("com0", 2)
@@ -184,13 +180,26 @@ class NMPC:
         A = ca.SX.sym("A", K, 2)
         b = ca.SX.sym("b", K)
         gprev = ca.SX.sym("g_prev", N_GAIT)
+        ucur = ca.SX.sym("u_cur", 3 * n - 1)
         u = gait_vectors(g, self.desc)
-        # per-step body quantities (depend on g and x0 only)
+        # The new inputs reach the CPG as the rate-limited ramp of CPGSchedule.then (configs/cpg.yaml):
+        # predicted as u_k = u_cur + min(1, t_k / T_ramp) (u - u_cur), T_ramp = max_i |du_i| / rate_i,
+        # held over each 0.1 s step (exact ZOH steps of the CPG; the real ramp moves every 0.02 s).
+        rp = self.cs.ramp
+        rate = ca.DM(np.concatenate([np.full(n, rp.amplitude_rate), np.full(n, rp.frequency_rate),
+                                     np.full(n - 1, rp.phase_rate)]))
+        du = u - ucur
+        T_ramp = ca.mmax(ca.sqrt(du * du + 1e-10) / rate)
+        Ad, Bd, Ah, Bh = (ca.DM(M) for M in self._step_maps())
+        # per-step body quantities (depend on g, x0 and u_cur only)
         tw, thp, half, bcs, heights = [], [], [], [], []
+        xs = x0
         for k in range(N):
-            xk = ca.DM(Phis[k]) @ x0 + ca.DM(Gams[k]) @ u
+            uk = ucur + ca.fmin(1, (k + 0.5) * h / (T_ramp + 1e-6)) * du
+            xk = Ah @ xs + Bh @ uk  # CPG state at the step's midpoint
+            xs = Ad @ xs + Bd @ uk
             th, r, rd = xk[:n], xk[n : 2 * n], xk[2 * n :]
-            thd = (ca.DM(Ac) @ xk + ca.DM(Bc) @ u)[:n]
+            thd = (ca.DM(Ac) @ xk + ca.DM(Bc) @ uk)[:n]
             q = r * ca.sin(th)  # eq. (8)
             qd = rd * ca.sin(th) + r * thd * ca.cos(th)
             t_, p_, hf_, _C, _z, bc_ = body_expr(q, qd, self.desc, s.model, smooth=True)
@@ -243,7 +252,7 @@ class NMPC:
         gcon = ca.vertcat(*(cons_eq + cons_in))
         self.n_eq = int(sum(c.numel() for c in cons_eq))
         self.n_in = int(sum(c.numel() for c in cons_in))
-        pv = ca.vertcat(x0, c0, psi0, pdes, ca.vec(A), b, gprev)
+        pv = ca.vertcat(x0, c0, psi0, pdes, ca.vec(A), b, gprev, ucur)
         nlp = {"x": wv, "f": J, "g": gcon, "p": pv}
         opts: dict = {}
         if s.solver == "ipopt":
@@ -304,13 +313,13 @@ class NMPC:
             Pk, psik = Pn, psin
             Ps.append(Pk)
             Ss.append(psik)
-        self.rollout = ca.Function("rollout", [g, x0, c0, psi0], [ca.horzcat(*Ps), ca.horzcat(*Ss)])
+        self.rollout = ca.Function("rollout", [g, x0, c0, psi0, ucur], [ca.horzcat(*Ps), ca.horzcat(*Ss)])
         # condensed inequality constraints of any g (max violation: feasibility of fallbacks)
         self.violation_fun = ca.Function("violation", [g, pv], [ca.mmax(ca.vertcat(*cc))])
         self.constraint_fun = ca.Function("cons", [wv, pv], [gcon])
 
     # ---- solve --------------------------------------------------------------------------------------
-    def _pack_params(self, x_cpg0, com0, psi0, p_des, A, b, g_prev):
+    def _pack_params(self, x_cpg0, com0, psi0, p_des, A, b, g_prev, u_cur):
         K = self.K
         A = np.asarray(A, float).reshape(-1, 2)
         b = np.asarray(b, float).ravel()
@@ -319,12 +328,12 @@ class NMPC:
         Ap = np.zeros((K, 2))
         bp = np.ones(K) * 1e3
         Ap[: A.shape[0]], bp[: A.shape[0]] = A, b
-        return np.concatenate([x_cpg0, com0, [psi0], p_des, Ap.ravel(order="F"), bp, g_prev])
+        return np.concatenate([x_cpg0, com0, [psi0], p_des, Ap.ravel(order="F"), bp, g_prev, u_cur])
 
-    def _initial_w(self, g0, x_cpg0, com0, psi0):
+    def _initial_w(self, g0, x_cpg0, com0, psi0, u_cur):
         if self.s.formulation == "condensed":
             return np.asarray(g0, float)
-        P, S = self.rollout(g0, x_cpg0, com0, psi0)
+        P, S = self.rollout(g0, x_cpg0, com0, psi0, u_cur)
         P, S = np.asarray(P), np.asarray(S).ravel()
         w = [np.asarray(g0, float)]
         for k in range(self.N):
@@ -381,10 +390,13 @@ class NMPC:
                     break
         return f0, g, float(np.max(c0, initial=0.0)), status
 
-    def solve(self, x_cpg0, com0, psi0, p_des, A, b, g_prev, starts: list[np.ndarray]) -> NMPCSolution:
-        """Solve from each start (gait numbers (5,)); return the best feasible one."""
+    def solve(self, x_cpg0, com0, psi0, p_des, A, b, g_prev, starts: list[np.ndarray], u_cur=None) -> NMPCSolution:
+        """Solve from each start (gait numbers (5,)); return the best feasible one. u_cur (3n-1,): the CPG
+        input in force now (default: that of g_prev), from which the new one is ramped in."""
+        u_cur = gait_vectors(np.asarray(g_prev, float), self.desc) if u_cur is None else np.asarray(u_cur, float)
         t0 = time.perf_counter()
-        p = self._pack_params(x_cpg0, np.asarray(com0, float), float(psi0), np.asarray(p_des, float), A, b, g_prev)
+        p = self._pack_params(x_cpg0, np.asarray(com0, float), float(psi0), np.asarray(p_des, float), A, b, g_prev,
+                              u_cur)
         lbw = np.full(self.nw, -np.inf)
         ubw = np.full(self.nw, np.inf)
         lbw[:N_GAIT], ubw[:N_GAIT] = self.lb, self.ub
@@ -394,7 +406,7 @@ class NMPC:
         statuses = []
         for g0 in starts:
             g0 = np.clip(np.asarray(g0, float), self.lb, self.ub)
-            w0 = self._initial_w(g0, x_cpg0, com0, psi0)
+            w0 = self._initial_w(g0, x_cpg0, com0, psi0, u_cur)
             if self.solver is None:
                 f, w, viol, st = self._gauss_newton(w0, p)
                 statuses.append(st)
@@ -431,16 +443,16 @@ class NMPC:
             v_new = float(self.violation_fun(least[1][:N_GAIT], p))
             if v_new < v_prev:
                 g = least[1][:N_GAIT]
-                P, S = self.rollout(g, x_cpg0, com0, psi0)
+                P, S = self.rollout(g, x_cpg0, com0, psi0, u_cur)
                 return NMPCSolution(g, gait_vectors(g, self.desc), np.asarray(P).T, np.asarray(S).ravel(),
                                     float("nan"), True, f"recovery (violation {v_new:.3f} < {v_prev:.3f} m)",
                                     ms, len(starts))
         if best is None:
             g = np.clip(np.asarray(starts[0], float), self.lb, self.ub)
-            P, S = self.rollout(g, x_cpg0, com0, psi0)
+            P, S = self.rollout(g, x_cpg0, com0, psi0, u_cur)
             return NMPCSolution(g, gait_vectors(g, self.desc), np.asarray(P).T, np.asarray(S).ravel(),
                                 float("inf"), False, "; ".join(statuses), ms, len(starts))
         g = best[1][:N_GAIT]
-        P, S = self.rollout(g, x_cpg0, com0, psi0)
+        P, S = self.rollout(g, x_cpg0, com0, psi0, u_cur)
         return NMPCSolution(g, gait_vectors(g, self.desc), np.asarray(P).T, np.asarray(S).ravel(),
                             best[0], True, "; ".join(statuses), ms, len(starts))

@@ -1,0 +1,47 @@
+"""The forward/backward presets (configs/gaits.yaml) in the MuJoCo engine: they must move along the body
+axis, in the direction the kinematic model predicts, and stay upright with a narrow footprint (the
+0.3 m corridor of issue 5 needs box half-width <= 0.15 m).
+
+Measured (gait-tuning sweep, 10 s from a straight start, `cobra simulate --gait forward --duration 10
+--engine mujoco`): kinematic model +0.30 / -0.30 m; MuJoCo with flat-bottomed (box) link geoms +0.97 /
+-0.77 m, upright, half-width 0.000 m; MuJoCo with capsule link geoms: the body topples onto its side
+within ~4 s (forward +0.21 m, lateral +0.24 m, half-width 0.25 m), whatever pitch/yaw gait numbers.
+"""
+
+import numpy as np
+import pytest
+
+from cobra_cli.robot.description import load_description
+from cobra_cli.sim.engines import joints_for_gait, simulate
+from cobra_cli.sim.mjcf import load_mujoco_settings, mjcf_xml
+
+pytestmark = pytest.mark.slow
+
+_DESC = load_description()
+# A chain of capsules bent only in pitch rests on a line of contacts: a capsule rolls freely about its
+# own axis, so the arched body is an inverted pendulum in roll (measured e-folding time ~0.1 s from
+# round-off; a 0.001 rad yaw disturbance topples it even with the symmetric elliptic cone).
+_CAPSULE_LINKS = 'type="capsule"' in mjcf_xml(_DESC, load_mujoco_settings())
+
+
+@pytest.mark.xfail(
+    condition=_CAPSULE_LINKS,
+    strict=True,
+    reason="measured with capsule links: forward preset +0.21 m, lateral +0.24 m, box half-width 0.25 m in "
+    "10 s (topples onto its side at ~4 s: capsules give no roll stiffness); target >= 0.4 m forward, "
+    "half-width <= 0.15 m. With box link geoms the same preset moves +0.97 m upright (half-width 0.000 m): "
+    "needs roll-stable link contact geometry in sim/mjcf.py",
+)
+def test_forward_and_backward_presets_move_upright_in_mujoco():
+    out = {}
+    for name in ("forward", "backward"):
+        j = joints_for_gait(_DESC, name, 10.0)
+        res = simulate("mujoco", _DESC, j, (0.0, 0.0, 0.0))
+        out[name] = (res.summary(), float(np.max(res.box_half_extents[:, 1])))
+    (fw, fw_dy), (bw, bw_dy) = out["forward"], out["backward"]
+    # upright and narrow: the pitch-only body keeps its yaw-straight footprint
+    assert fw_dy <= 0.15 and bw_dy <= 0.15, (fw_dy, bw_dy)
+    # along the axis, in the kinematic model's direction, >= ~40 % of the 0.97 / 0.77 m measured upright
+    assert fw["forward_m"] >= 0.4, fw
+    assert bw["forward_m"] <= -0.3, bw
+    assert abs(fw["lateral_m"]) <= 0.1 and abs(bw["lateral_m"]) <= 0.1, (fw, bw)
