@@ -23,6 +23,23 @@ contact:
   solimp: [0.95, 0.99, 0.001]
   margin_m: 0.0                 # contact margin (1-2 mm tried: no change to the contact chatter)
   self_collision: true          # links that are not neighbours collide with each other
+links:
+  # Collision shape of each link, spanning joint to joint (generated from configs/cobra.yaml):
+  # box = flat-bottomed 2r x 2r cross-section (r = description radius; origin rests at height r),
+  # capsule = radius r. Capsules roll freely about their axis, so a body bent only in pitch stands on
+  # one line of contacts and topples (no pitch-wave gait stays upright). Measured, 10 s from a
+  # straight start (`cobra simulate --gait G --engine mujoco`, `cobra validate-rom`):
+  #                          box      capsule
+  #   forward    fwd, m    +0.971    +0.209 (lateral +0.24, toppled, half-width 0.25 m)
+  #   backward   fwd, m    -0.770    -0.152 (lateral +0.43, toppled)
+  #   sidewind-left dist, m  2.233     2.296
+  #   roll       dist, m     0.707     1.134
+  #   turn-left  turn, rad   6.94      6.04
+  #   validate-rom: contact_agreement 0.762 / 0.817, median relative CoM error 0.34 / 0.29,
+  #   open-loop relative error 0.255 / 0.165 (the motion model's capsule arc rolling fits capsules)
+  # box is the default: only it lets the corridor's pitch wave (issue 5) stay upright.
+  shape: box
+  box_clearance_m: 0.0          # box length = link span minus this (gap at the joints; 0 = touching)
 actuator:
   kp: 30.0                      # [notes] position servo gain, N m / rad (kp 5 gave 60 % of the distance)
   kv: 0.3                       # [notes] velocity damping of the servo, N m s / rad

@@ -1,6 +1,11 @@
 # Reduced-order model (paper eqs. 2-7) and kinematic motion model (eq. 9), cobra_cli/robot/{rom,motion}.py.
 epsilon_m: 0.015                 # [paper] eq. (7): a link is in contact within epsilon of the box base
 # Smooth forms for the optimiser (the plant uses the exact eq. 6 max and eq. 7 threshold):
+# Eq. (4) guard (numpy ROM): while the ratio min/max of the planar scatter eigenvalues of the link
+# cloud exceeds this, its principal axis is ill-defined and the previous heading is kept. Measured in
+# MuJoCo (10 s): compact's curled body reaches 0.98 and its axis jumps 0.6 rad per sample above 0.72;
+# sidewind/roll stay below 0.03, turn-left below 0.37. 1.0 disables the guard.
+heading_hold_ratio: 0.5
 smooth_contact_width_m: 0.003    # sigmoid width of the smooth contact weight (NOTES prototype: 3 mm)
 softmin_temperature_m: 0.003     # softmin temperature for the lowest link height
 smooth_max_temperature_m: 0.01   # log-sum-exp temperature of the smooth box extent (over-approximates)

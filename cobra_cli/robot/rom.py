@@ -24,7 +24,11 @@ epsilon for a = 1 deg over 1.7 m. So the frame used here is the *levelled* SVD f
   frame, to the direction from the CoM to the head. Straight body: x^ is the body axis (one nonzero
   singular value, always defined). Body bent only in pitch: its ground projection is a line, x^ is
   along it. Only a body whose ground projection is isotropic has no axis; then x^ keeps the
-  previous heading (atan2(0, 0) = 0 offset).
+  previous heading (atan2(0, 0) = 0 offset). Nearly isotropic (a curled body): the axis is defined
+  but spins with tiny shape changes (measured: 0.6 rad per 5 ms sample at eigenvalue ratios above
+  0.72), so the numpy ROM keeps the previous heading while the ratio of the planar scatter
+  eigenvalues, min/max, exceeds ``heading_hold_ratio`` (configs/rom.yaml; elongated bodies, ratio
+  below it, are unaffected; the symbolic :func:`heading_angle` has no such guard).
 * z^ = world up (the most vertical direction orthogonal to the levelled x^); never tips over.
 * y^ = z^ x x^ (the paper's cross-product rule).
 
@@ -66,6 +70,7 @@ class ROMSettings:
     support_recheck_tilt_deg: float = 8.0
     support_passes: int = 2
     contact_point: Literal["origin", "roll", "capsule"] = "roll"
+    heading_hold_ratio: float = 0.5
 
 
 def load_rom_settings(path=None) -> ROMSettings:
@@ -153,6 +158,16 @@ def heading_angle(Pt, psi_ref):
     c2, s2 = o.cos(2 * psi_ref), o.sin(2 * psi_ref)
     d = Sxx - Syy
     return psi_ref + 0.5 * o.atan2(2 * Sxy * c2 - d * s2, d * c2 + 2 * Sxy * s2)
+
+
+def planar_eigen_ratio(Pt: np.ndarray) -> np.ndarray:
+    """Ratio min/max (0 = a line, 1 = isotropic) of the eigenvalues of the 2 x 2 ground-plane scatter
+    matrix of P~ (..., 3, N) (numpy): how well eq. 4's principal axis is defined. Shape (...)."""
+    x, y = Pt[..., 0, :], Pt[..., 1, :]
+    Sxx, Syy, Sxy = np.sum(x * x, -1), np.sum(y * y, -1), np.sum(x * y, -1)
+    mean = 0.5 * (Sxx + Syy)
+    rad = np.hypot(0.5 * (Sxx - Syy), Sxy)
+    return np.where(mean + rad > 0.0, (mean - rad) / np.maximum(mean + rad, 1e-300), 1.0)
 
 
 def head_direction(Pt):
@@ -253,13 +268,21 @@ class ROMState:
 
 
 def rom_from_points(
-    P_links: np.ndarray, masses: np.ndarray, epsilon: float = 0.015, prev: ROMState | float | None = None
+    P_links: np.ndarray,
+    masses: np.ndarray,
+    epsilon: float = 0.015,
+    prev: ROMState | float | None = None,
+    hold_ratio: float = ROMSettings.heading_hold_ratio,
 ) -> ROMState:
     """Eqs. (2)-(7) for one sample: P_links (3, N) -> ROMState. ``prev``: the previous ROMState (or its
-    heading) for the continuity rule; None: x^ points from the CoM toward the head."""
+    heading) for the continuity rule; None: x^ points from the CoM toward the head. A nearly round
+    ground projection (:func:`planar_eigen_ratio` > ``hold_ratio``) keeps the reference heading."""
     Pt, c = relative_positions(np.asarray(P_links, dtype=float), masses)
     ref = head_direction(Pt) if prev is None else (prev.heading if isinstance(prev, ROMState) else prev)
-    h = float(heading_angle(Pt, float(ref)))
+    if prev is not None and float(planar_eigen_ratio(Pt)) > hold_ratio:
+        h = float(ref)
+    else:
+        h = float(heading_angle(Pt, float(ref)))
     Pbar = frame_coordinates(Pt, h)
     D, bc = box_extents(Pbar)
     return ROMState(P_com=c, R_com=rotation_com(h), Delta=D, C=contact_signal(Pbar, epsilon), heading=h, box_center=bc)
@@ -276,20 +299,31 @@ class ROMTrajectory:
     C: np.ndarray
 
 
-def rom_batch(P: np.ndarray, masses: np.ndarray, epsilon: float = 0.015, heading0: float | None = None) -> ROMTrajectory:
+def rom_batch(
+    P: np.ndarray,
+    masses: np.ndarray,
+    epsilon: float = 0.015,
+    heading0: float | None = None,
+    hold_ratio: float = ROMSettings.heading_hold_ratio,
+) -> ROMTrajectory:
     """Eqs. (2)-(7) for a time series P (T, 3, N), with the continuity rule along time: each heading is
     the axis sense nearest to the previous one (first sample: nearest to ``heading0`` or, if None, to
-    the head direction)."""
+    the head direction). Samples whose ground projection is nearly round (:func:`planar_eigen_ratio`
+    > ``hold_ratio``) keep the previous heading (the first sample: the reference one)."""
     P = np.asarray(P, dtype=float)
     Pt, c = relative_positions(P, masses)
     x, y = Pt[:, 0, :], Pt[:, 1, :]
     Sxx, Syy, Sxy = np.sum(x * x, -1), np.sum(y * y, -1), np.sum(x * y, -1)
     two_t = np.arctan2(2 * Sxy, Sxx - Syy)  # 2 x axis angle, defined modulo 2 pi
+    ref = float(head_direction(Pt[0])) if heading0 is None else float(heading0)
+    hold = planar_eigen_ratio(Pt) > hold_ratio
+    if np.any(hold):  # forward-fill the axis of the last well-defined sample
+        last = np.maximum.accumulate(np.where(hold, -1, np.arange(len(two_t))))
+        two_t = np.where(last >= 0, two_t[np.maximum(last, 0)], 2.0 * ref)
     d = np.diff(two_t)
     two_t = two_t[0] + np.concatenate([[0.0], np.cumsum(d - 2 * np.pi * np.round(d / (2 * np.pi)))])  # unwrap:
     # continuity, successive axes differ by less than 90 degrees
-    ref = float(head_direction(Pt[0])) if heading0 is None else float(heading0)
-    first = float(heading_angle(Pt[0], ref))
+    first = ref if hold[0] else float(heading_angle(Pt[0], ref))
     h = 0.5 * two_t + (first - 0.5 * two_t[0])
     Pbar = frame_coordinates(Pt, h)
     D, bc = box_extents(Pbar)
@@ -310,10 +344,11 @@ class ReducedOrderModel:
 
     def evaluate(self, X_b: np.ndarray, prev: ROMState | float | None = None) -> ROMState:
         """X_b (6 + n_joints,) -> ROMState."""
-        return rom_from_points(self.kin.fk(X_b), self.masses, self.settings.epsilon_m, prev)
+        return rom_from_points(self.kin.fk(X_b), self.masses, self.settings.epsilon_m, prev,
+                               self.settings.heading_hold_ratio)
 
     def from_points(self, P_links: np.ndarray, prev: ROMState | float | None = None) -> ROMState:
-        return rom_from_points(P_links, self.masses, self.settings.epsilon_m, prev)
+        return rom_from_points(P_links, self.masses, self.settings.epsilon_m, prev, self.settings.heading_hold_ratio)
 
     def batch(self, P: np.ndarray, heading0: float | None = None) -> ROMTrajectory:
-        return rom_batch(P, self.masses, self.settings.epsilon_m, heading0)
+        return rom_batch(P, self.masses, self.settings.epsilon_m, heading0, self.settings.heading_hold_ratio)

@@ -4,7 +4,9 @@ The kinematic tree reproduces the forward kinematics of :mod:`cobra_cli.robot.ki
 eq. 1) exactly: body ``link1`` (the head, the paper's base frame) carries a free joint; link i+1 is a
 child of link i placed ``spacing[i]`` behind it along -x, with hinge ``J{i+1}`` at the midpoint about
 the link's y axis (pitch) or z axis (yaw). Each link is a point mass at its origin (explicit inertial,
-as the ROM assumes) with a capsule of the description's radius spanning one link (joint to joint).
+as the ROM assumes) with a collision geom spanning one link (joint to joint), chosen by ``links.shape``:
+a flat-bottomed box 2r wide and 2r high (default; its origin rests at height r) or a capsule of the
+description's radius r.
 Joints carry the description's limits; position servos apply at most the servo torque limit.
 
 Map obstacles become static walls of ``walls.height_m``: boxes, cylinders for circles and convex
@@ -48,6 +50,12 @@ class ContactSettings:
     solimp: tuple[float, float, float] = (0.95, 0.99, 0.001)
     margin_m: float = 0.0
     self_collision: bool = True
+
+
+@dataclass(frozen=True)
+class LinkGeometrySettings:
+    shape: str = "box"
+    box_clearance_m: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -102,6 +110,7 @@ class MujocoSettings:
 
     physics: PhysicsSettings = field(default_factory=PhysicsSettings)
     contact: ContactSettings = field(default_factory=ContactSettings)
+    links: LinkGeometrySettings = field(default_factory=LinkGeometrySettings)
     actuator: ActuatorSettings = field(default_factory=ActuatorSettings)
     walls: WallSettings = field(default_factory=WallSettings)
     control: ControlSettings = field(default_factory=ControlSettings)
@@ -128,6 +137,10 @@ def load_mujoco_settings(path: str | Path | None = None) -> MujocoSettings:
             f"{where}: contact.solref: time constant {s.contact.solref[0]} below twice the timestep "
             f"(MuJoCo would clamp it)"
         )
+    if s.links.shape not in ("box", "capsule"):
+        raise InvalidInput(f"{where}: links.shape: must be box or capsule")
+    if s.links.box_clearance_m < 0.0:
+        raise InvalidInput(f"{where}: links.box_clearance_m: must be >= 0")
     if s.ground_contact.force_off_n > s.ground_contact.force_on_n:
         raise InvalidInput(f"{where}: ground_contact: force_off_n must not exceed force_on_n")
     for key in ("joints_source", "open_loop_joints"):
@@ -350,25 +363,30 @@ def mjcf_tree(desc: RobotDescription, settings: MujocoSettings | None = None, wo
         front, back = _link_capsule(desc, i)
         m = float(desc.mass[i])
         length = front - back
-        # Point mass at the link origin (the ROM's assumption, eq. 2) with a capsule-like inertia.
-        ixx = 0.5 * m * r * r
-        iyy = m * (3 * r * r + length * length) / 12.0
-        ET.SubElement(body, "inertial", {"pos": "0 0 0", "mass": _f(m), "diaginertia": _f(ixx, iyy, iyy)})
         rgba = "0.85 0.35 0.1 1" if i == 0 else ("0.2 0.45 0.8 1" if i % 2 else "0.25 0.6 0.85 1")
-        ET.SubElement(
-            body,
-            "geom",
-            {
-                "name": f"{names[i]}_geom",
-                "type": "capsule",
-                "fromto": _f(front, 0.0, 0.0, back, 0.0, 0.0),
-                "size": _f(r),
-                "contype": "2",
-                "conaffinity": link_aff,
-                "mass": "0",
-                "rgba": rgba,
-            },
-        )
+        geom = {"name": f"{names[i]}_geom", "contype": "2", "conaffinity": link_aff, "mass": "0", "rgba": rgba}
+        if s.links.shape == "box":
+            # Flat-bottomed link, 2r wide and 2r high, spanning joint to joint less the clearance: its
+            # bottom face gives roll stiffness (a capsule rolls freely about its axis, so a body bent
+            # only in pitch would stand on one line of contacts and topple).
+            box_len = length - s.links.box_clearance_m
+            if box_len <= 0.0:
+                raise InvalidInput(
+                    f"configs/mujoco.yaml: links.box_clearance_m {s.links.box_clearance_m} is not shorter "
+                    f"than link {i + 1} ({length:g} m)"
+                )
+            geom.update({"type": "box", "pos": _f((front + back) / 2.0, 0.0, 0.0),
+                         "size": _f(box_len / 2.0, r, r)})
+            # Point mass at the link origin (the ROM's assumption, eq. 2) with a solid-box inertia.
+            ixx = m * (8.0 * r * r) / 12.0
+            iyy = m * (4.0 * r * r + length * length) / 12.0
+        else:
+            geom.update({"type": "capsule", "fromto": _f(front, 0.0, 0.0, back, 0.0, 0.0), "size": _f(r)})
+            # Point mass at the link origin (the ROM's assumption, eq. 2) with a capsule-like inertia.
+            ixx = 0.5 * m * r * r
+            iyy = m * (3 * r * r + length * length) / 12.0
+        ET.SubElement(body, "inertial", {"pos": "0 0 0", "mass": _f(m), "diaginertia": _f(ixx, iyy, iyy)})
+        ET.SubElement(body, "geom", geom)
         ET.SubElement(body, "site", {"name": f"{names[i]}_origin", "pos": "0 0 0", "size": _f(r / 4)})
         parent = body
     actuator = ET.SubElement(root, "actuator")
@@ -462,3 +480,29 @@ def base_state(data, index: ModelIndex, qpos: np.ndarray | None = None) -> np.nd
     X[3:6] = euler_xyz_from_matrix(R.reshape(3, 3))
     X[6:] = qpos[index.qpos]
     return X
+
+
+def link_low_points(model, data, index: ModelIndex) -> np.ndarray:
+    """(N,) height of the lowest surface point of each link's collision geom in the current kinematics
+    (``data.geom_xpos/xmat``): a box's lowest corner, or a capsule's lower end centre minus its radius."""
+    import mujoco
+
+    g = index.geom
+    size = model.geom_size[g]
+    zc = data.geom_xpos[g, 2]
+    Rz = data.geom_xmat[g, 6:9]  # world-z row of each geom frame: z components of the geom's axes
+    box_low = zc - np.sum(size * np.abs(Rz), axis=1)
+    cap_low = zc - size[:, 1] * np.abs(Rz[:, 2]) - size[:, 0]  # a capsule's axis is its geom z
+    return np.where(model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX, box_low, cap_low)
+
+
+def rest_on_ground(model, data, index: ModelIndex) -> float:
+    """Shift the free joint vertically so that the lowest link geom point touches z = 0 (no initial
+    penetration for any link shape); returns the shift, m. Runs ``mj_kinematics``."""
+    import mujoco
+
+    mujoco.mj_kinematics(model, data)
+    dz = -float(np.min(link_low_points(model, data, index)))
+    data.qpos[2] += dz
+    mujoco.mj_kinematics(model, data)
+    return dz

@@ -33,6 +33,7 @@ from cobra_cli.sim.mjcf import (
     load_mujoco_settings,
     model_index,
     quat_to_matrix,
+    rest_on_ground,
     set_base_state,
 )
 
@@ -93,7 +94,8 @@ def initial_base_state(desc: RobotDescription, start_pose, q0: np.ndarray | None
     """X_b (6 + n_joints,) of the body resting on the ground in shape ``q0`` (default straight) with its
     CoM at start_pose[:2] and its CoM-frame heading start_pose[2]. A bent shape is rested on its
     supporting links by the motion model's ground rule (cobra_cli.robot.motion), as the kinematic
-    engine does, with its lowest link origin at the capsule radius."""
+    engine does, with its lowest link origin at the link radius (simulate_run then lifts it so that the
+    lowest point of the link geoms, box corner or capsule end, is at z = 0)."""
     x, y, yaw = (float(v) for v in start_pose)
     if q0 is None or not np.any(np.asarray(q0) != 0.0):
         X = straight_base_state(desc, (x, y), yaw, z=desc.radius)
@@ -196,6 +198,7 @@ def simulate_run(
 
     X0 = initial_base_state(desc, start_pose, q_ref[0])
     set_base_state(model, data, desc, X0, idx)
+    rest_on_ground(model, data, idx)  # the ground rule places link origins; the geoms' shape decides
     data.ctrl[:] = q_ref[0]
     mujoco.mj_forward(model, data)
     n_settle = int(round(s.control.settle_s / s.physics.timestep_s))
@@ -316,7 +319,7 @@ def result_from_run(run: MujocoRun, desc: RobotDescription, start_pose, rom_sett
     from cobra_cli.sim.result import SimResult
 
     rs = rom_settings or load_rom_settings()
-    rom = rom_batch(run.P_links, run.mass, rs.epsilon_m, float(start_pose[2]))
+    rom = rom_batch(run.P_links, run.mass, rs.epsilon_m, float(start_pose[2]), rs.heading_hold_ratio)
     agree = float(np.mean(run.contacts == rom.C))
     n_coll = int(np.count_nonzero(run.collisions))
     return SimResult(

@@ -10,7 +10,7 @@
 (3) Open loop: one prediction over the whole run from the first simulated state.
 
 Diagnostics for where the model falls short: the contact agreement against epsilon, the slip of the
-contact points in the simulation (material velocity of the capsule at each contact point against the
+contact points in the simulation (material velocity of the link geom at each contact point against the
 velocity of the link origin, which the no-slip model holds still), and the heading error.
 """
 
@@ -210,29 +210,26 @@ def open_loop(run: MujocoRun, model, source: str, sim_heading: np.ndarray) -> Op
     )
 
 
-def capsule_low_points(run: MujocoRun, desc: RobotDescription, settings: MujocoSettings) -> np.ndarray:
-    """(T, N) height above the ground of the lowest surface point of each link's capsule (the lower of
-    its two end centres minus the radius), from the simulated states."""
+def geom_low_points(run: MujocoRun, desc: RobotDescription, settings: MujocoSettings) -> np.ndarray:
+    """(T, N) height above the ground of the lowest surface point of each link's collision geom (box
+    corner or capsule end, :func:`cobra_cli.sim.mjcf.link_low_points`), from the simulated states."""
     import mujoco
 
-    from cobra_cli.sim.mjcf import build_model, model_index
+    from cobra_cli.sim.mjcf import build_model, link_low_points, model_index
 
     model = build_model(desc, settings)
     data = mujoco.MjData(model)
     idx = model_index(model, desc)
-    half = model.geom_size[idx.geom, 1]
     low = np.empty((len(run.t), desc.n_links))
     for k in range(len(run.t)):
         data.qpos[:] = run.qpos[k]
         mujoco.mj_kinematics(model, data)
-        zc = data.geom_xpos[idx.geom, 2]
-        az = data.geom_xmat[idx.geom, 8]  # z component of each capsule's axis
-        low[k] = zc - half * np.abs(az) - desc.radius
+        low[k] = link_low_points(model, data, idx)
     return low
 
 
 def slip_statistics(run: MujocoRun, desc: RobotDescription, settings: MujocoSettings, world=None) -> dict:
-    """Horizontal speed of the capsule material at each ground contact point (true slip) and of the
+    """Horizontal speed of the link geom material at each ground contact point (true slip) and of the
     origin of the touching link (what eq. 9 holds still), force weighted, against the CoM speed."""
     import mujoco
 
@@ -293,7 +290,7 @@ def validate_run(
     v: ValidationSettings = settings.validation
     rs = rom_settings or load_rom_settings()
     model = MotionModel(desc, rs)
-    sim_rom = rom_batch(run.P_links, run.mass, rs.epsilon_m, float(run.X_b[0, 5]))
+    sim_rom = rom_batch(run.P_links, run.mass, rs.epsilon_m, float(run.X_b[0, 5]), rs.heading_hold_ratio)
     contact = contact_validation(run, rs.epsilon_m, float(run.X_b[0, 5]))
     pred = com_prediction(run, model, v.horizon_s, v.reset_period_s, v.joints_source)
     ol = open_loop(run, model, v.open_loop_joints, sim_rom.heading)
@@ -308,7 +305,8 @@ def validate_run(
             diag["physics_contact_link_origin_height_m"] = {
                 "median": float(np.median(z[Cp])),
                 "p95": float(np.percentile(z[Cp], 95)),
-                "capsule_radius": desc.radius,
+                "link_radius": desc.radius,
+                "link_shape": settings.links.shape,
             }
         other = "commanded" if v.joints_source == "simulated" else "simulated"
         diag[f"com_prediction_{other}_joints"] = com_prediction(
@@ -322,12 +320,12 @@ def validate_run(
                 "median_relative_error"]
             for h in (0.5, 2.0) if len(run.t) > int(round(h / float(run.t[1] - run.t[0]))) + 1
         }
-        low = capsule_low_points(run, desc, settings)
+        low = geom_low_points(run, desc, settings)
         Cp = run.contacts
-        # Where eq. 7 on link origins falls short: the same test on each capsule's lowest point, and
-        # a purely geometric contact (capsule within 0.5 mm of the ground), the ceiling of any
+        # Where eq. 7 on link origins falls short: the same test on each link geom's lowest point, and
+        # a purely geometric contact (geom within 0.5 mm of the ground), the ceiling of any
         # kinematic estimate against the force-based physics contact.
-        diag["contact_agreement_eq7_on_capsule_low_points"] = {
+        diag["contact_agreement_eq7_on_geom_low_points"] = {
             f"{eps:g}": float(np.mean(np.equal(low <= low.min(axis=1, keepdims=True) + eps, Cp)))
             for eps in (0.001, 0.002, 0.005, 0.015)
         }
@@ -337,11 +335,11 @@ def validate_run(
         if (~C & Cp).any() and (C & ~Cp).any():
             diag["missed_contacts"] = {
                 "origin_above_lowest_origin_median_m": float(np.median(zrel[~C & Cp])),
-                "capsule_low_point_median_m": float(np.median(low[~C & Cp])),
+                "geom_low_point_median_m": float(np.median(low[~C & Cp])),
             }
             diag["false_contacts"] = {
                 "origin_above_lowest_origin_median_m": float(np.median(zrel[C & ~Cp])),
-                "capsule_low_point_median_m": float(np.median(low[C & ~Cp])),
+                "geom_low_point_median_m": float(np.median(low[C & ~Cp])),
             }
         raw = hysteresis(run.grf, settings.ground_contact.force_on_n, settings.ground_contact.force_off_n, 1)
         diag["contact_agreement_without_debounce"] = float(np.mean(np.equal(C, raw)))

@@ -3,9 +3,10 @@ axis, in the direction the kinematic model predicts, and stay upright with a nar
 0.3 m corridor of issue 5 needs box half-width <= 0.15 m).
 
 Measured (gait-tuning sweep, 10 s from a straight start, `cobra simulate --gait forward --duration 10
---engine mujoco`): kinematic model +0.30 / -0.30 m; MuJoCo with flat-bottomed (box) link geoms +0.97 /
--0.77 m, upright, half-width 0.000 m; MuJoCo with capsule link geoms: the body topples onto its side
-within ~4 s (forward +0.21 m, lateral +0.24 m, half-width 0.25 m), whatever pitch/yaw gait numbers.
+--engine mujoco`): kinematic model +0.30 / -0.30 m; MuJoCo with flat-bottomed box link geoms (the
+default, configs/mujoco.yaml links.shape) +0.97 / -0.77 m, upright, half-width 0.000 m; MuJoCo with
+capsule link geoms: the body topples onto its side within ~4 s (forward +0.21 m, lateral +0.24 m,
+half-width 0.25 m), whatever pitch/yaw gait numbers.
 """
 
 import numpy as np
@@ -13,25 +14,16 @@ import pytest
 
 from cobra_cli.robot.description import load_description
 from cobra_cli.sim.engines import joints_for_gait, simulate
-from cobra_cli.sim.mjcf import load_mujoco_settings, mjcf_xml
 
 pytestmark = pytest.mark.slow
 
 _DESC = load_description()
-# A chain of capsules bent only in pitch rests on a line of contacts: a capsule rolls freely about its
-# own axis, so the arched body is an inverted pendulum in roll (measured e-folding time ~0.1 s from
-# round-off; a 0.001 rad yaw disturbance topples it even with the symmetric elliptic cone).
-_CAPSULE_LINKS = 'type="capsule"' in mjcf_xml(_DESC, load_mujoco_settings())
+# Needs roll-stable link contact geometry: a chain of capsules bent only in pitch rests on a line of
+# contacts and, a capsule rolling freely about its own axis, topples like an inverted pendulum in roll
+# (measured with links.shape: capsule: forward +0.21 m, lateral +0.24 m, half-width 0.25 m in 10 s).
+# configs/mujoco.yaml uses flat-bottomed box links (links.shape: box).
 
 
-@pytest.mark.xfail(
-    condition=_CAPSULE_LINKS,
-    strict=True,
-    reason="measured with capsule links: forward preset +0.21 m, lateral +0.24 m, box half-width 0.25 m in "
-    "10 s (topples onto its side at ~4 s: capsules give no roll stiffness); target >= 0.4 m forward, "
-    "half-width <= 0.15 m. With box link geoms the same preset moves +0.97 m upright (half-width 0.000 m): "
-    "needs roll-stable link contact geometry in sim/mjcf.py",
-)
 def test_forward_and_backward_presets_move_upright_in_mujoco():
     out = {}
     for name in ("forward", "backward"):

@@ -63,9 +63,33 @@ def test_limits_servos_and_masses_come_from_the_description():
     axes = model.jnt_axis[jids]
     for a, ax in zip(axes, desc.axes, strict=True):
         np.testing.assert_allclose(a, [0, 1, 0] if ax == "pitch" else [0, 0, 1])
-    np.testing.assert_allclose(model.geom_size[idx.geom, 0], desc.radius)
-    # capsule half-length: one link, joint to joint
-    np.testing.assert_allclose(2 * model.geom_size[idx.geom[2], 1], 0.5 * (desc.spacing[1] + desc.spacing[2]))
+
+
+@pytest.mark.parametrize("shape", ["box", "capsule"])
+def test_link_geoms_span_one_link_and_rest_on_the_ground(shape):
+    desc = _other_robot()
+    s0 = mjcf.load_mujoco_settings()
+    s = dataclasses.replace(s0, links=dataclasses.replace(s0.links, shape=shape, box_clearance_m=0.004))
+    model = mjcf.build_model(desc, s)
+    idx = mjcf.model_index(model, desc)
+    span = 0.5 * (desc.spacing[1] + desc.spacing[2])  # link 3: joint 2 to joint 3
+    if shape == "box":
+        assert np.all(model.geom_type[idx.geom] == mujoco.mjtGeom.mjGEOM_BOX)
+        # 2r wide, 2r high, one link long less the joint clearance
+        np.testing.assert_allclose(model.geom_size[idx.geom, 1:], desc.radius)
+        np.testing.assert_allclose(2 * model.geom_size[idx.geom[2], 0], span - 0.004)
+    else:
+        assert np.all(model.geom_type[idx.geom] == mujoco.mjtGeom.mjGEOM_CAPSULE)
+        np.testing.assert_allclose(model.geom_size[idx.geom, 0], desc.radius)
+        np.testing.assert_allclose(2 * model.geom_size[idx.geom[2], 1], span)  # joint to joint
+    # the straight body at origin height r touches the ground (z = 0) without penetrating it
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    lowest = data.geom_xpos[idx.geom, 2] - desc.radius
+    np.testing.assert_allclose(lowest, 0.0, atol=1e-9)
+    bad = dataclasses.replace(s0, links=dataclasses.replace(s0.links, box_clearance_m=1.0))
+    with pytest.raises(InvalidInput, match="box_clearance_m"):
+        mjcf.build_model(desc, bad)
 
 
 def test_settings_are_applied_and_checked(tmp_path):

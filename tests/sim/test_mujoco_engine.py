@@ -104,6 +104,8 @@ def test_normal_forces_match_mj_contact_force(cone):
     idx = mjcf.model_index(model, desc)
     X = initial_base_state(desc, (0, 0, 0), np.linspace(-0.4, 0.4, desc.n_joints))
     mjcf.set_base_state(model, data, desc, X, idx)
+    assert mjcf.rest_on_ground(model, data, idx) >= 0.0  # lifted: the bent links dip below their origins
+    np.testing.assert_allclose(mjcf.link_low_points(model, data, idx).min(), 0.0, atol=1e-12)
     data.ctrl[:] = X[6:]
     mujoco.mj_step(model, data, nstep=300)
     totals = []

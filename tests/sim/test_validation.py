@@ -58,22 +58,30 @@ def test_simulation_moves(report):
     assert report[1]["simulation"]["displacement_m"] >= 1.0
 
 
-@pytest.mark.xfail(strict=True, reason="measured 0.82 (target 0.90): eq. 7 tests link origins; a tilted "
-                   "link touches with its capsule end while its origin is ~18 mm above the lowest origin "
-                   "(missed), links ~1.5 mm off the ground count as touching (false). Eq. 7 on the capsule "
-                   "low points with epsilon 2 mm gives 0.90 (validation.json diagnostics)")
+# Measured with configs/mujoco.yaml (flat-bottomed box links; `cobra validate-rom --out DIR`). With
+# links.shape: capsule the same run gives contact agreement 0.817, median relative error 0.29 and
+# open-loop relative error 0.165, but no pitch-wave gait stays upright (tests/sim/test_gaits_mujoco.py).
+@pytest.mark.xfail(strict=True, reason="measured 0.762 (target 0.90; capsule links 0.817): eq. 7 tests link "
+                   "origins (epsilon 15 mm); missed: a tilted link touches with a box edge while its origin is "
+                   "~22 mm above the lowest origin; false: links ~8 mm above the lowest origin whose box is "
+                   "within ~0.4 mm of the ground but carries < 0.2 N. Epsilon 2 mm gives 0.88, a geometric "
+                   "contact (box within 0.5 mm) 0.86 (validation.json diagnostics)")
 def test_contact_agreement_target(report):
     assert report[1]["contact_agreement"] >= 0.90
 
 
-@pytest.mark.xfail(strict=True, reason="measured median relative error 0.29 (target 0.15; 0.25 with the "
-                   "simulated joints): eq. 9 holds the touching links still, but their origins move 4-5x "
-                   "faster (median 5.6 cm/s) than the actual contact points (1.2 cm/s); the error is "
-                   "within-cycle: 0.19 over 0.5 s horizons, 0.09 over 2 s (validation.json diagnostics)")
+@pytest.mark.xfail(strict=True, reason="measured median relative error 0.34 (target 0.15; capsule links 0.29): "
+                   "eq. 9 holds the touching links still, but their origins move ~5x faster (median 5.0 cm/s) "
+                   "than the actual contact points (1.0 cm/s) (validation.json diagnostics: slip)")
 def test_com_prediction_target(report):
     assert report[1]["com_prediction"]["median_relative_error"] <= 0.15
 
 
+@pytest.mark.xfail(strict=True, reason="measured 0.255 (target 0.20; capsule links 0.165): the box-link "
+                   "simulation turns 1.22 rad in 10 s, the motion model (robot/motion.py, contact_point roll: "
+                   "capsule arc rolling) ~0.73 rad, final heading error 28 deg (capsules 18 deg). Robust: "
+                   "0.254-0.262 for friction 0.55-0.65; contact_point origin 0.251; box widths r-2r, "
+                   "0-10 mm joint clearance, a capsule with a flat skid: 0.22-0.28")
 def test_open_loop_target(report):
     assert report[1]["open_loop"]["relative_error"] <= 0.20
 
