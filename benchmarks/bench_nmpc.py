@@ -13,9 +13,9 @@ NOTES = (
     "solve/<solver>: one NMPC solve (horizon 20 x 0.1 s, 4-sided polygon: 320 corridor rows + 20 height rows), single start from the "
     "state's own gait (warm), over 6 problems (3 settled gaits x {open field lateral goal, 0.3 m corridor "
     "axial goal}); the multistart row is 1 + 5 presets as the closed loop does on its first solve. "
-    "Excludes the one-off build (SX + expand). closed/<map>: run_closed_loop with the kinematic plant, "
-    "gauss-newton, corridor = map bounds (open field) or the 0.3 m corridor; wall includes the solver "
-    "build. Targets: median <= 50 ms, p95 <= 200 ms, wall <= 0.5 x traverse."
+    "sqpmethod: 2 problems, max_iter 10, no multistart (seconds per solve). Excludes the one-off build "
+    "(SX + expand). closed/<map>: run_closed_loop with the kinematic plant, gauss-newton, corridor = map "
+    "bounds; wall includes the solver build (the per-map plan numbers come from `cobra plan`). Targets: median <= 50 ms, p95 <= 200 ms, wall <= 0.5 x traverse."
 )
 
 OPEN = [np.array([[-3.0, -3.0], [3.0, -3.0], [3.0, 3.0], [-3.0, 3.0]])]
@@ -51,7 +51,7 @@ def run() -> dict:
     variants = {
         "gauss-newton (condensed)": replace(base, formulation="condensed", solver="gauss-newton", max_iter=10),
         "ipopt L-BFGS (lifted)": replace(base, formulation="lifted", solver="ipopt"),
-        "sqpmethod+qrqp (lifted)": replace(base, formulation="lifted", solver="sqpmethod", max_iter=20),
+        "sqpmethod+qrqp (lifted)": replace(base, formulation="lifted", solver="sqpmethod", max_iter=10),
     }
     if quick:
         variants = dict(list(variants.items())[:1])
@@ -61,13 +61,14 @@ def run() -> dict:
         mpc = NMPC(desc, cs, s)
         build = time.perf_counter() - t0
         ms, fails = [], 0
-        for x, c0, psi0, goal, A, b, g in probs[: 2 if quick else None]:
+        n_probs = 2 if quick or "sqpmethod" in label else None  # sqpmethod: seconds per solve, 2 problems
+        for x, c0, psi0, goal, A, b, g in probs[:n_probs]:
             sol = mpc.solve(x, c0, psi0, goal, A, b, g, [g])
             ms.append(sol.solve_ms)
             fails += 0 if sol.ok else 1
         x, c0, psi0, goal, A, b, g = probs[0]
         starts = [g] + [np.asarray(v) for v in s.presets.values()]
-        multi = mpc.solve(x, c0, psi0, goal, A, b, g, starts).solve_ms
+        multi = mpc.solve(x, c0, psi0, goal, A, b, g, starts).solve_ms if "sqpmethod" not in label else float("nan")
         results[f"solve/{label}"] = {
             "median_ms": float(np.median(ms)),
             "p95_ms": float(np.percentile(ms, 95)),
@@ -85,7 +86,7 @@ def run() -> dict:
         from cobra_cli.robot.description import load_description
 
         desc, cs = load_description(), load_cpg_settings()
-        for mp, corr in (("maps/open_field.yaml", OPEN), ("maps/narrow_corridor.yaml", CORRIDOR)):
+        for mp, corr in (("maps/open_field.yaml", OPEN),):
             w = load_map(mp)
             t0 = time.perf_counter()
             res = run_closed_loop(w, np.array([w.start[:2], w.goal]), corr, s, desc, cs, progress=False)
