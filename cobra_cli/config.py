@@ -156,6 +156,11 @@ def load_settings(cls: type[T], name: str, path: str | os.PathLike[str] | None =
     """
     p = Path(path) if path is not None else config_path(name)
     data = read_yaml(p, what="config file")
-    if path is not None and isinstance(data, dict) and name in data:
-        data = data[name]
+    if path is not None and isinstance(data, dict):
+        fields = {f.name for f in dataclasses.fields(cls)}
+        if name in data and name not in fields:
+            data = data[name]
+        elif data and not (set(data) & fields) and all(isinstance(v, dict) for v in data.values()):
+            # a file of other stages' sections only: this stage keeps its defaults
+            return load_settings(cls, name)
     return from_mapping(cls, data, str(p))

@@ -88,3 +88,21 @@ def save_figure(fig: Any, path: str | os.PathLike[str], dpi: int = 120) -> Path:
         fig.savefig(tmp, dpi=dpi, format=target.suffix.lstrip(".") or "png", bbox_inches="tight")
     plt.close(fig)
     return target
+
+
+@contextlib.contextmanager
+def silence_c_stdout() -> Iterator[None]:
+    """Send what C libraries print to file descriptor 1 inside the block to /dev/null (for example the
+    copyright banner qpOASES prints when a solver is built), keeping the user's stdout clean."""
+    import sys
+
+    sys.stdout.flush()
+    saved = os.dup(1)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 1)
+        yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+        os.close(devnull)

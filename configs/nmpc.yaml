@@ -5,11 +5,16 @@ step_s: 0.1                  # NMPC step; the CPG is discretised exactly over it
 update_s: 0.5                # re-solve period in closed loop (receding horizon)
 # Formulation: "lifted" = the paper's decision vector (gait numbers + P_com,1..N and heading with the
 # motion model as equality constraints); "condensed" = the CoM eliminated by forward substitution.
-formulation: lifted
-# Solver: ipopt (default) or sqpmethod (qrqp QP solver, structured/faster option).
-solver: ipopt
+formulation: condensed
+# Solver: gauss-newton (condensed only: Gauss-Newton SQP with AD Jacobians), ipopt (lifted or
+# condensed; the paper's NLP with IPOPT) or sqpmethod (qrqp QP solver). Default gauss-newton, because
+# it measured 5x faster with no failures (`python -m benchmarks.run --only nmpc`, 6 problems, one
+# warm-started solve each: gauss-newton 208 / 218 ms median / p95, 0 of 6 failed; ipopt L-BFGS on the
+# lifted form 1009 / 1063 ms, 2 of 6 failed; sqpmethod + qrqp 3801 / 5182 ms). For IPOPT set
+# formulation: lifted, solver: ipopt, max_iter: 60.
+solver: gauss-newton
 ipopt_hessian: limited-memory   # exact | limited-memory
-max_iter: 60
+max_iter: 10
 tolerance: 1.0e-4
 # Gait numbers chosen by the optimiser, mapped to the full CPG vectors (a 11, omega 11, phi 10):
 # [pitch amplitude rad, yaw amplitude rad, phase per joint rad, yaw-wave offset rad, frequency Hz]

@@ -104,3 +104,16 @@ def test_atomic_write_uses_the_usual_file_mode(tmp_path: Path):
     mask = os.umask(0)
     os.umask(mask)
     assert (p.stat().st_mode & 0o777) == (0o666 & ~mask)
+
+
+def test_load_settings_file_of_other_sections_keeps_defaults(tmp_path: Path, monkeypatch):
+    import cobra_cli.config as config
+
+    (tmp_path / "mine.yaml").write_text("steps: 7\n")
+    monkeypatch.setattr(config, "CONFIG_DIR", tmp_path)
+    f = tmp_path / "over.yaml"
+    f.write_text("other:\n  x: 1\n")
+    assert load_settings(_Settings, "mine", f).steps == 7
+    f.write_text("other:\n  x: 1\nstepz: 3\n")  # a stray key is still refused
+    with pytest.raises(InvalidInput, match="unknown key 'other'"):
+        load_settings(_Settings, "mine", f)

@@ -36,6 +36,7 @@ from scipy.linalg import expm
 
 from cobra_cli.config import load_settings
 from cobra_cli.control.body_model import BodyModelSettings, body_expr
+from cobra_cli.io import silence_c_stdout
 from cobra_cli.robot.cpg import CPGParams, CPGSettings, continuous_system
 from cobra_cli.robot.description import RobotDescription
 
@@ -297,8 +298,11 @@ class NMPC:
             self.gn_fun0 = ca.Function("gn0", [g, pv], [r, cin])
             H = ca.DM.ones(N_GAIT + 1, N_GAIT + 1)
             Asp = ca.DM.ones(cin.numel(), N_GAIT + 1)
-            self.qp = ca.conic("gnqp", "qpoases", {"h": H.sparsity(), "a": Asp.sparsity()},
-                               {"printLevel": "none", "error_on_fail": False})
+            with silence_c_stdout():  # qpOASES prints its licence banner on construction
+                self.qp = ca.conic(
+                    "gnqp", "qpoases", {"h": H.sparsity(), "a": Asp.sparsity()},
+                    {"printLevel": "none", "error_on_fail": False},
+                )
             self.solver = None
         else:
             self.solver = ca.nlpsol("nmpc", s.solver, nlp, opts)
