@@ -72,7 +72,7 @@ def _root(
     )
 
 
-# ---- world commands (check-map, generate-map) -----------------------------------------------------
+# ---- world commands (check-map) -------------------------------------------------------------------
 @app.command("check-map")
 def check_map(
     maps: Annotated[list[Path], typer.Argument(help="Map files (YAML) to validate.", show_default=False)],
