@@ -232,7 +232,8 @@ class RobotMotionPlant:
 class GaitPlanResult:
     """Closed-loop gait plan.
 
-    t (T,), com (T, 3), heading (T,), box_half_extents (T, 3), corridor_index (T,) at the plant rate
+    t (T,), com (T, 3), heading (T,), box_half_extents (T, 3), box_center (T, 2) (the box's centre in
+    CoM-frame coordinates: the box is not centred on the CoM), corridor_index (T,) at the plant rate
     decimated by ``traj_decimation``; schedule: the CPG inputs actually sent; joints_t (J,), joints_q (J, n)
     at the CPG rate; solve_ms (S,) per NMPC solve; gait_numbers (S, 5) chosen; metrics dict."""
 
@@ -242,6 +243,7 @@ class GaitPlanResult:
     com: np.ndarray
     heading: np.ndarray
     box_half_extents: np.ndarray
+    box_center: np.ndarray
     corridor_index: np.ndarray
     schedule: CPGSchedule
     joints_t: np.ndarray
@@ -422,6 +424,7 @@ def run_closed_loop(
         com=com[sl],
         heading=hd[sl],
         box_half_extents=De[sl],
+        box_center=bc[sl, :2],
         corridor_index=idx_all[sl],
         schedule=sched,
         joints_t=T,

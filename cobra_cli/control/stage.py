@@ -18,6 +18,7 @@ def result_sections(res: GaitPlanResult, n_joints: int, rate_hz: float) -> dict:
             "com": res.com,
             "heading": res.heading,
             "box_half_extents": res.box_half_extents,
+            "box_center": res.box_center,
             "corridor_index": res.corridor_index,
         },
         "cpg": {

@@ -34,6 +34,9 @@ def plan_figure(world: World, record: PlanRecord, body: np.ndarray | None = None
     if record.nominal_path is not None:
         p = np.asarray(record.nominal_path)
         ax.plot(p[:, 0], p[:, 1], "-o", color="tab:orange", ms=2.5, lw=1.5, label="nominal CoM path")
+    traj = record.sections.get("trajectory") if record.sections else None
+    if isinstance(traj, dict) and traj.get("com") is not None and len(traj["com"]) > 1:
+        _draw_trajectory(ax, traj)
     sx, sy, syaw = world.start
     if body is not None:
         ax.plot(body[:, 0], body[:, 1], "-", color="tab:green", lw=4, alpha=0.8, solid_capstyle="round", label="initial body")
@@ -52,3 +55,28 @@ def plan_figure(world: World, record: PlanRecord, body: np.ndarray | None = None
     ax.set_title(f"{world.name}: {record.status}" + (f", {n} corridor polygons" if n else ""))
     ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
     return fig
+
+
+def _draw_trajectory(ax, traj: dict, n_boxes: int = 8) -> None:  # noqa: ANN001
+    """The closed-loop CoM path coloured by time, and the ROM's bounding box (eq. 6, about its centre)
+    at ``n_boxes`` instants."""
+    from matplotlib.collections import LineCollection
+    from matplotlib.patches import Polygon as MplPolygon
+
+    t = np.asarray(traj["t"], float)
+    com = np.asarray(traj["com"], float)[:, :2]
+    hd = np.asarray(traj["heading"], float)
+    De = np.asarray(traj["box_half_extents"], float)[:, :2]
+    bc = traj.get("box_center")
+    bc = np.zeros((len(t), 2)) if bc is None else np.asarray(bc, float)[:, :2]
+    seg = np.stack([com[:-1], com[1:]], axis=1)
+    lc = LineCollection(seg, cmap="viridis", lw=2.0, label="CoM trajectory (colour: time)")
+    lc.set_array(t[:-1])
+    ax.add_collection(lc)
+    signs = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]], float)
+    for k in np.unique(np.linspace(0, len(t) - 1, n_boxes).astype(int)):
+        c, s_ = math.cos(hd[k]), math.sin(hd[k])
+        loc = bc[k] + signs * De[k]
+        world_pts = com[k] + np.stack([c * loc[:, 0] - s_ * loc[:, 1], s_ * loc[:, 0] + c * loc[:, 1]], -1)
+        ax.add_patch(MplPolygon(world_pts, closed=True, fill=False, ec="tab:purple", lw=0.8, alpha=0.8))
+    ax.plot([], [], color="tab:purple", lw=0.8, label="ROM box")
