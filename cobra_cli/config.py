@@ -35,15 +35,10 @@ def config_path(name: str) -> Path:
 
 def read_yaml(path: str | os.PathLike[str], what: str = "file") -> Any:
     """Read a YAML file with ``yaml.safe_load`` semantics; any failure becomes one InvalidInput line."""
+    from cobra_cli.io import read_input_bytes
+
     p = Path(path)
-    try:
-        raw = p.read_bytes()
-    except FileNotFoundError:
-        raise InvalidInput(f"{p}: {what} not found") from None
-    except IsADirectoryError:
-        raise InvalidInput(f"{p}: is a directory, expected a YAML {what}") from None
-    except OSError as exc:
-        raise InvalidInput(f"{p}: cannot read: {exc.strerror}") from None
+    raw = read_input_bytes(p, what, f"a YAML {what}")
     if b"\x00" in raw:
         raise InvalidInput(f"{p}: binary data, expected a YAML {what}")
     try:

@@ -39,6 +39,22 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
         raise
 
 
+def read_input_bytes(path: str | os.PathLike[str], what: str, expected: str) -> bytes:
+    """The bytes of an input file; missing, unreadable files and folders become one InvalidInput line:
+    ``FILE: <what> not found`` / ``FILE: is a directory, expected <expected>`` / ``FILE: cannot read``."""
+    from cobra_cli.errors import InvalidInput
+
+    p = Path(path)
+    try:
+        return p.read_bytes()
+    except FileNotFoundError:
+        raise InvalidInput(f"{p}: {what} not found") from None
+    except IsADirectoryError:
+        raise InvalidInput(f"{p}: is a directory, expected {expected}") from None
+    except OSError as exc:
+        raise InvalidInput(f"{p}: cannot read: {exc.strerror}") from None
+
+
 def write_text(path: str | os.PathLike[str], text: str) -> Path:
     with atomic_path(path) as tmp:
         tmp.write_text(text, encoding="utf-8")

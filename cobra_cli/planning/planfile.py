@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from cobra_cli.errors import InvalidInput
-from cobra_cli.io import to_jsonable, write_json
+from cobra_cli.io import read_input_bytes, to_jsonable, write_json
 from cobra_cli.planning.corridor import Corridor, CorridorPolygon
 from cobra_cli.robot.cpg import CPG, CPGSchedule, JointTrajectory, run_schedule
 from cobra_cli.robot.description import RobotDescription
@@ -284,14 +284,7 @@ def read_plan_gait(
     InvalidInput (exit 2) with one line; so does a gait longer than ``max_duration_s``."""
     p = Path(path)
     f = str(p)
-    try:
-        raw = p.read_bytes()
-    except FileNotFoundError:
-        raise InvalidInput(f"{f}: plan file not found") from None
-    except IsADirectoryError:
-        raise InvalidInput(f"{f}: is a directory, expected a plan.json file") from None
-    except OSError as exc:
-        raise InvalidInput(f"{f}: cannot read: {exc.strerror}") from None
+    raw = read_input_bytes(p, "plan file", "a plan.json file")
     try:
         plan = json.loads(raw.decode("utf-8"))
     except UnicodeDecodeError:

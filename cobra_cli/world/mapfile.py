@@ -44,6 +44,7 @@ from shapely.validation import explain_validity
 
 from cobra_cli.config import config_path, load_settings, read_yaml, suggest
 from cobra_cli.errors import InvalidInput
+from cobra_cli.io import read_input_bytes
 from cobra_cli.world.model import Obstacle, World
 
 TOP_KEYS = ("name", "bounds", "start", "goal", "goal_tolerance", "obstacles", "corridor")
@@ -507,15 +508,7 @@ def parse_map(
 def read_map_text(path: str | os.PathLike[str]) -> str:
     """The map file's text; missing, unreadable, binary or non-UTF-8 files are refused (InvalidInput)."""
     p = Path(path)
-    try:
-        raw = p.read_bytes()
-    except FileNotFoundError:
-        raise InvalidInput(f"{p}: map file not found") from None
-    except IsADirectoryError:
-        raise InvalidInput(f"{p}: is a directory, expected a YAML map file") from None
-    except OSError as exc:
-        raise InvalidInput(f"{p}: cannot read: {exc.strerror}") from None
-    return decode_map_bytes(raw, str(p))
+    return decode_map_bytes(read_input_bytes(p, "map file", "a YAML map file"), str(p))
 
 
 def decode_map_bytes(raw: bytes, file: str = "<map>") -> str:
