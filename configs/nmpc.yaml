@@ -31,6 +31,11 @@ corridor_margin_m: 0.03      # box kept this far inside the polygon (the optimis
 # CoM height bound at every step: the smooth ground rule can otherwise stand a folded body on its end
 # (a closed loop in the 0.3 m corridor reached the goal with the CoM 0.61 m high).
 max_com_height_m: 0.25
+# Servo velocity limit (configs/cobra.yaml): before a command is sent, each wave's amplitude is scaled
+# so that its steady joint speed a * 2 pi f stays below this fraction of the limit; the rest is headroom
+# for the CPG's ramp transients (an unsaturated open_field plan at a * 2 pi f = 3.02 rad/s peaked at
+# 3.52 rad/s against the 3.1 rad/s limit, and `cobra export-gait` refused it).
+servo_velocity_fraction: 0.8
 # Multi-start: warm start from the previous solution, plus these presets (gait numbers) on the first
 # solve, after a failure, and every `multistart_every` solves (0 = never again after the first).
 multistart_every: 4

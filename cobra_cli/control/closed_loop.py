@@ -227,6 +227,21 @@ class RobotMotionPlant:
         return self.heading - th
 
 
+def limit_servo_speed(g: np.ndarray, desc: RobotDescription, fraction: float) -> np.ndarray:
+    """Saturate the command before it is sent: scale the pitch (g[0]) and yaw (g[1]) wave amplitudes so
+    that their steady joint speed a * 2 pi f (g[4] in Hz) stays below ``fraction`` of the servos'
+    velocity limit; the remaining headroom absorbs the CPG's ramp transients. (As an NMPC constraint
+    the same bound made the narrow-corridor run fail, so it acts on the output, like any actuator
+    saturation; the optimiser sees the saturated gait as its warm start and current input.)"""
+    g = np.array(g, float)
+    w = 2 * np.pi * g[4]
+    for i, joints in ((0, desc.pitch_joints), (1, desc.yaw_joints)):
+        if len(joints) and w > 0:
+            a_max = fraction * float(np.min(desc.velocity_limit[joints])) / w
+            g[i] = min(g[i], a_max)
+    return g
+
+
 # ---- result ---------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class GaitPlanResult:
@@ -356,6 +371,7 @@ def run_closed_loop(
                 if consecutive >= s.max_failures:
                     status, reason = "failed", f"{consecutive} consecutive NMPC failures: {sol.status}"
                     break
+            g_last = limit_servo_speed(g_last, desc, s.servo_velocity_fraction)
             gait_log.append(np.asarray(g_last, float))
             u_new = gait_vectors(g_last, desc)
             if sched is None:  # start: straight body at rest, phases locked to the first row (cpg.start_state)

@@ -66,6 +66,7 @@ class NMPCSettings:
     lookahead_m: float = 1.0
     corridor_margin_m: float = 0.03
     max_com_height_m: float = 0.25
+    servo_velocity_fraction: float = 0.8
     max_polygon_sides: int = 12
     multistart_every: int = 4
     presets: dict[str, list[float]] = field(default_factory=dict)

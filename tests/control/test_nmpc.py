@@ -142,6 +142,8 @@ def test_impossible_corridor_is_reported_not_hidden(fast_settings):
 
 @pytest.mark.slow
 def test_closed_loop_open_field_lateral(fast_settings):
+    """Reached, inside the corridor, exactly regenerable, and within the servo limits (the command is
+    saturated to servo_velocity_fraction of the velocity limit before it is sent)."""
     from cobra_cli.world.mapfile import load_map
 
     w = load_map("maps/open_field.yaml")
@@ -153,6 +155,8 @@ def test_closed_loop_open_field_lateral(fast_settings):
     # commanded joint speeds stay within the servo limit
     jt, _ = run_schedule(CPG(DESC.n_joints, CS), res.schedule, float(res.joints_t[-1]))
     assert np.allclose(jt.q, res.joints_q, atol=1e-9)
+    assert np.all(np.abs(jt.qd) <= DESC.velocity_limit)
+    assert np.all(jt.q <= DESC.q_max) and np.all(jt.q >= DESC.q_min)
     assert len(res.schedule.t) > len(res.solve_ms)  # updates were sent as ramps of several rows
 
 
@@ -194,3 +198,13 @@ def test_cobra_plan_gait_stage(tmp_path):
     assert np.asarray(d["cpg"]["amplitude"]).shape[1] == 11 and np.asarray(d["cpg"]["phase"]).shape[1] == 10
     assert d["joints"]["rate_hz"] == 200 and d["joints"]["names"][0] == "J1"
     assert np.asarray(d["joints"]["q"]).shape == (len(d["joints"]["t"]), 11)
+
+
+def test_limit_servo_speed_scales_only_too_fast_waves():
+    from cobra_cli.control.closed_loop import limit_servo_speed
+
+    v = float(DESC.velocity_limit.min())
+    g = np.array([0.3, 0.8, 0.5, 1.57, 0.6])  # yaw wave 0.8 * 2 pi 0.6 = 3.02 rad/s
+    out = limit_servo_speed(g, DESC, 0.8)
+    assert out[0] == g[0] and np.all(out[2:] == g[2:])
+    assert out[1] < g[1] and np.isclose(out[1] * 2 * np.pi * g[4], 0.8 * v)
