@@ -122,3 +122,12 @@ def silence_c_stdout() -> Iterator[None]:
         os.dup2(saved, 1)
         os.close(saved)
         os.close(devnull)
+
+
+def stderr_progress(*columns, transient: bool = True):  # noqa: ANN201
+    """A rich progress bar on stderr (stdout stays for results), with the given columns or rich's
+    defaults."""
+    from rich.console import Console
+    from rich.progress import Progress
+
+    return Progress(*columns, console=Console(stderr=True), transient=transient)

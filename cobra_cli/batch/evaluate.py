@@ -149,16 +149,16 @@ class _progress:
     def __enter__(self):
         if not self.enabled:
             return lambda row: None
-        from rich.console import Console
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+        from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn
 
-        self.bar = Progress(
+        from cobra_cli.io import stderr_progress
+
+        self.bar = stderr_progress(
             TextColumn("batch"),
             BarColumn(),
             MofNCompleteColumn(),
             TimeElapsedColumn(),
             TextColumn("{task.fields[last]}"),
-            console=Console(stderr=True),
             transient=False,
         )
         self.bar.start()

@@ -329,10 +329,13 @@ def run_closed_loop(
     status, reason = "failed", "time limit"
     prog = task = None
     if progress:
-        from rich.progress import BarColumn, Progress, TextColumn
+        from rich.progress import BarColumn, TextColumn
 
-        prog = Progress(TextColumn("gait"), BarColumn(), TextColumn("t={task.fields[t]:.1f}s  d={task.fields[d]:.2f}m"),
-                        transient=True)
+        from cobra_cli.io import stderr_progress
+
+        prog = stderr_progress(
+            TextColumn("gait"), BarColumn(), TextColumn("t={task.fields[t]:.1f}s  d={task.fields[d]:.2f}m")
+        )
         prog.start()
         task = prog.add_task("nmpc", total=T_lim, t=0.0, d=float(np.linalg.norm(goal - pl.com)))
     try:

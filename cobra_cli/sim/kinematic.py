@@ -71,9 +71,9 @@ def simulate_kinematic(
     wall0 = time.perf_counter()
     show = (s.progress_min_steps < T) if progress is None else progress
     if show:
-        from rich.progress import Progress
+        from cobra_cli.io import stderr_progress
 
-        with Progress(transient=True) as bar:
+        with stderr_progress() as bar:
             task = bar.add_task("kinematic simulation", total=T - 1)
             run = model.run_joints(q, dt, pose0, t0=float(joints.t[0]), heading0=float(start_pose[2]),
                                    chunk=s.chunk_steps, progress=lambda k, n: bar.update(task, completed=k))

@@ -230,9 +230,9 @@ def simulate_run(
 
     bar = None
     if progress:
-        from rich.progress import Progress
+        from cobra_cli.io import stderr_progress
 
-        bar = Progress(transient=True)
+        bar = stderr_progress()
         bar.start()
         task = bar.add_task("mujoco", total=n_ticks)
     try:
