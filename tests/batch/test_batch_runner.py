@@ -165,7 +165,7 @@ def test_workers_1_2_and_dask_give_identical_results(small_maps, tmp_path):
     one = _run_cli(small_maps, tmp_path / "w1", "--workers", "1")
     two = _run_cli(small_maps, tmp_path / "w2", "--workers", "2")
     with (
-        LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=None) as cluster,
+        LocalCluster(n_workers=1, threads_per_worker=2, processes=False, dashboard_address=":0") as cluster,
         Client(cluster) as client,
     ):
         res = run_batch(
@@ -203,7 +203,7 @@ def test_dask_scheduler_address_from_the_command_line(small_maps, tmp_path):
     from dask.distributed import LocalCluster
 
     with LocalCluster(
-        n_workers=1, threads_per_worker=1, processes=False, protocol="tcp", dashboard_address=None
+        n_workers=1, threads_per_worker=1, processes=False, protocol="tcp", dashboard_address=":0"
     ) as cluster:
         from typer.testing import CliRunner
 
