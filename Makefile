@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 MAP ?= maps/narrow_corridor.yaml
 
-.PHONY: install demo test test-fast bench lint clean
+.PHONY: install demo test test-fast bench bench-batch lint clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -25,8 +25,13 @@ test: $(STAMP)
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -n 2 -q -m "not slow"
 
+# The batch benchmark runs the full pipeline on COBRA_BENCH_BATCH_MAPS generated maps (4 here, minutes);
+# `make bench-batch` runs the issue's 50 maps with 1 and 2 workers and Dask (hours at today's plan times).
 bench: $(STAMP)
-	$(BIN)/python -m benchmarks.run
+	COBRA_BENCH_BATCH_MAPS=$${COBRA_BENCH_BATCH_MAPS:-4} $(BIN)/python -m benchmarks.run
+
+bench-batch: $(STAMP)
+	COBRA_BENCH_BATCH_MAPS=50 $(BIN)/python -m benchmarks.run --only batch
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
