@@ -225,33 +225,22 @@ class PlanGait:
     map_file: str | None = None  # map.file
 
 
-def _matrix(f: str, data: dict, key: str, cols: int, where: str) -> np.ndarray:
+def _numbers(f: str, data: dict, key: str, where: str, cols: int | None = None) -> np.ndarray:
+    """``data[key]`` as a finite, non-empty float array: a vector (cols None) or rows of ``cols`` numbers."""
     if key not in data:
         raise InvalidInput(f"{f}: {where}.{key}: missing")
     v = data[key]
+    shape = "list of numbers" if cols is None else f"list of rows of {cols} numbers"
     try:
         arr = np.asarray(v, dtype=float)
     except (TypeError, ValueError):
-        raise InvalidInput(f"{f}: {where}.{key}: expected a list of {cols}-number rows") from None
-    if isinstance(v, bool) or arr.ndim != 2 or arr.shape[1] != cols or arr.shape[0] == 0:
-        raise InvalidInput(f"{f}: {where}.{key}: expected a non-empty list of rows of {cols} numbers")
+        what = "a list of numbers" if cols is None else f"a list of {cols}-number rows"
+        raise InvalidInput(f"{f}: {where}.{key}: expected {what}") from None
+    ok = arr.ndim == 1 if cols is None else arr.ndim == 2 and arr.shape[1] == cols
+    if isinstance(v, bool) or not ok or arr.shape[0] == 0:
+        raise InvalidInput(f"{f}: {where}.{key}: expected a non-empty {shape}")
     if _has_bool(v):
         raise InvalidInput(f"{f}: {where}.{key}: expected numbers, got true/false")
-    if not np.all(np.isfinite(arr)):
-        raise InvalidInput(f"{f}: {where}.{key}: values must be finite numbers")
-    return arr
-
-
-def _vector(f: str, data: dict, key: str, where: str) -> np.ndarray:
-    if key not in data:
-        raise InvalidInput(f"{f}: {where}.{key}: missing")
-    v = data[key]
-    try:
-        arr = np.asarray(v, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidInput(f"{f}: {where}.{key}: expected a list of numbers") from None
-    if arr.ndim != 1 or arr.size == 0 or _has_bool(v):
-        raise InvalidInput(f"{f}: {where}.{key}: expected a non-empty list of numbers")
     if not np.all(np.isfinite(arr)):
         raise InvalidInput(f"{f}: {where}.{key}: values must be finite numbers")
     return arr
@@ -304,10 +293,10 @@ def read_plan_gait(
         joints = None  # a schedule without the recorded joints: exported unverified (with a warning)
     else:
         joints = _section(f, plan, "joints")
-    t = _vector(f, cpg, "t", "cpg")
-    a = _matrix(f, cpg, "amplitude", n, "cpg")
-    w = _matrix(f, cpg, "frequency", n, "cpg")
-    ph = _matrix(f, cpg, "phase", n - 1, "cpg")
+    t = _numbers(f, cpg, "t", "cpg")
+    a = _numbers(f, cpg, "amplitude", "cpg", n)
+    w = _numbers(f, cpg, "frequency", "cpg", n)
+    ph = _numbers(f, cpg, "phase", "cpg", n - 1)
     if not (len(t) == len(a) == len(w) == len(ph)):
         raise InvalidInput(
             f"{f}: cpg: t, amplitude, frequency and phase must have the same number of rows, "
@@ -338,8 +327,8 @@ def read_plan_gait(
     rate = joints.get("rate_hz")
     if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not math.isfinite(rate) or rate <= 0:
         raise InvalidInput(f"{f}: joints.rate_hz: expected a positive number, got {rate!r}")
-    jt = _vector(f, joints, "t", "joints")
-    jq = _matrix(f, joints, "q", n, "joints")
+    jt = _numbers(f, joints, "t", "joints")
+    jq = _numbers(f, joints, "q", "joints", n)
     if len(jt) != len(jq):
         raise InvalidInput(f"{f}: joints: t has {len(jt)} samples but q has {len(jq)}")
     if jt[0] < 0 or np.any(np.diff(jt) <= 0):
