@@ -25,4 +25,44 @@ support_passes: 2                # at most this many such repeated searches
 # "roll" = a capsule turning about its own long axis rolls on its circular cross-section (arc rolling;
 # NOTES: a link-centre model predicts almost nothing for rolling); "capsule" = the material point at
 # the capsule's lowest point (the link pivots about its lower end cap and rolls on it).
+# "box" = a flat-bottomed box link (the MuJoCo default links) pivots about an edge or corner and does
+# not roll: its no-slip points are the box corners of each contact link within box_corner_tolerance_m
+# of its lowest corner (a face lying flat: its four bottom corners).
+# Measured (`cobra validate-rom`, sidewind-left 10 s; median relative CoM error over 0.1 s / whole-run
+# open-loop relative error; commanded joints, as validate-rom reports):
+#                         box links      capsule links
+#   origin               0.312 / 0.251   0.272 / 0.157
+#   roll                 0.340 / 0.255   0.286 / 0.165
+#   capsule              0.379 / 0.385   0.273 / 0.286
+#   box                  0.360 / 0.358   0.299 / 0.258
+# No option meets 0.15 / 0.20 (targets of issue 4). roll stays the default: on the roll gait (box
+# links) it is the only one that predicts the motion (open loop 0.48; origin 0.98, box 1.03 predict
+# almost nothing), and on sidewinding it is within 0.03 of the best.
 contact_point: roll
+box_corner_tolerance_m: 0.005    # "box": corners this close to a link's lowest corner are no-slip points
+# Ground-plane rule points (motion.py): "origin" = the body rests on its link origins (the lowest at
+# the link radius, as if the links were round); "box" = on each box link's lowest corner (the lower
+# convex hull of each link's lowest corner, lowest corner on the ground; the lowest corners change
+# with the tilt, so the support search is repeated up to 4 times; on 1 % of random shapes, rolled
+# 40-100 deg onto a side, the support ends a few mm off). "box" reproduces the simulated box-link body
+# better (link heights against MuJoCo's, mean removed: median RMS 1.3 vs 7.5 mm; head tilt error
+# median 1.0 vs 4.2 deg) and the short horizons with the simulated joints (0.240-0.264 vs
+# 0.250-0.278), but not the headline numbers (box links, commanded joints: roll 0.415 / 0.475,
+# origin 0.454 / 0.606, box 0.364 / 0.876), so it is an option, not the default.
+ground_points: origin
+# Contact estimate used by the ROM validation (`cobra validate-rom`, cobra_cli/sim/validation.py):
+# "origin" = eq. (7) as the paper writes it, on the link origins with epsilon_m; "low_point" = the same
+# threshold rule on each link's lowest surface point (box corner or capsule end, from the link
+# orientations and the simulated link geometry), with low_point_epsilon_m. Not the paper's form: a
+# tilted link touches the ground with an edge while its origin can be 20 mm above the lowest origin.
+# Measured against MuJoCo's contacts (sidewind-left 10 s, box / capsule links): origin, epsilon
+# 15 mm: 0.762 / 0.817 (best epsilon on origins, 1 mm: 0.884); low_point, 0.1 mm: 0.939 / 0.946
+# (0.05 mm 0.943, 0.2 mm 0.921, 0.3 mm 0.900, 0.5 mm 0.869, 1 mm 0.815, 15 mm 0.655 on box links).
+# epsilon: in the simulation the geometry is exact, so it only has to absorb the stiff contact's
+# penetration: the links MuJoCo counts in contact have their lowest points between -0.076 and
+# +0.073 mm (5-95 %), while 10 % of the links out of contact hover below 0.19 mm (touch-down and
+# lift-off). The motion model, the kinematic engine and the NMPC keep eq. (7) on origins (epsilon_m):
+# tried in the motion model's own levelled shapes (ground_points box, this rule at 0.1 mm on the
+# lowest corners), only 1.75 contact links remained and the median relative error was 0.83.
+contact_estimate: low_point
+low_point_epsilon_m: 1.0e-4

@@ -38,10 +38,19 @@ G(q) then gives the contacts (eq. 7) and the planar no-slip solve.
 
 Contact point (``contact_point``, default "roll"): a capsule turning about its own long axis rolls
 on its circular cross-section, so its no-slip point is its lowest point, not its centre (NOTES: a
-link-centre model predicts almost nothing for arc rolling). Measured against the MuJoCo engine
-(`cobra validate-rom`, 10 s from a straight start, whole-run open loop from the first simulated
-state): roll relative error 0.08 (0.99 with "origin"), sidewind-left 0.11 (0.10 with "origin",
-0.24 with "capsule", the lower-end-cap pivot).
+link-centre model predicts almost nothing for arc rolling). "capsule": the lower-end-cap pivot.
+"box" (an addition for the flat-bottomed MuJoCo box links, not in the paper, whose eq. 9 holds the
+link positions still): a box link pivots about an edge or corner instead of rolling, so the no-slip
+points are the box corners of each contact link within ``box_corner_tolerance_m`` of its lowest
+corner (material points, one least-squares row each). Measured against MuJoCo (`cobra validate-rom`,
+sidewind-left 10 s, box links; median relative CoM error over 0.1 s / whole-run open loop):
+origin 0.31 / 0.25, roll 0.34 / 0.26, capsule 0.38 / 0.39, box 0.36 / 0.36; roll gait, open loop:
+roll 0.48, origin 0.98, box 1.03 (configs/rom.yaml has the table for capsule links too).
+
+Ground points (``ground_points``, default "origin"): the ground rule below rests the body on its
+link origins (round links, the lowest origin at the link radius) or, with "box", on each box link's
+lowest corner (closer to MuJoCo's box-link body: link heights 1.3 vs 7.5 mm RMS, tilt 1 vs 4 deg,
+but not a better prediction; configs/rom.yaml).
 
 Because contacts and tilt depend on q (and the ground rule's up history) alone on flat ground, the
 body-frame increment of each step is a function of (q_k, q_k+1): an open-loop run is evaluated
@@ -146,6 +155,7 @@ class GroundRule:
         self.desc = desc
         self.s = settings
         self.passes = settings.support_passes
+        self.box_passes = 4  # ground_points box: at most this many re-searches as the lowest corners change
         self.m = np.asarray(desc.mass, float) / desc.total_mass
         self.sets = [self._candidates(min(settings.support_candidates, desc.n_links)), self._candidates(desc.n_links)]
         self._cos_recheck = float(np.cos(np.radians(settings.support_recheck_tilt_deg)))
@@ -177,15 +187,17 @@ class GroundRule:
         return {"M": M, "Sa": Sa, "Du": Du, "Dv": Dv, "Eu": Eu, "Ev": Ev,
                 "single": (kind == 0).astype(float), "pair": (kind == 1).astype(float), "triple": kind == 2}
 
-    def support_normal(self, Q: np.ndarray, full: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    def support_normal(self, Q: np.ndarray, full: bool = False, cxy: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """(normals (T, 3), found (T,) bool) of the supporting plane of the roughly level shapes Q
         (T, 3, N), searched among the lowest M links, or among all links with ``full``. Where no
-        candidate holds the CoM, the normal tips toward it (nearest feasible pair or single)."""
+        candidate holds the CoM, the normal tips toward it (nearest feasible pair or single).
+        ``cxy`` (T, 2): the CoM's ground projection if Q are not the link origins (default Q's)."""
         T = Q.shape[0]
         s = self.s
         cs = self.sets[1 if full else 0]
         order = np.argsort(Q[:, 2, :], axis=-1)[:, : cs["M"]]  # (T, M) lowest links
-        cxy = Q[:, :2, :] @ self.m  # (T, 2) CoM ground projection
+        if cxy is None:
+            cxy = Q[:, :2, :] @ self.m  # (T, 2) CoM ground projection
         rows = np.arange(T)
         L = Q[rows[:, None], :, order].transpose(0, 2, 1)  # (T, 3, M)
         A = L @ cs["Sa"]  # (T, 3, K) first vertex
@@ -296,10 +308,27 @@ class GroundRule:
             out[k] = (px, py, pz)
         return out
 
-    def _rest(self, Sk: np.ndarray, R0: np.ndarray) -> np.ndarray:
+    @staticmethod
+    def _low_corners(R: np.ndarray, Kk: np.ndarray) -> np.ndarray:
+        """(T, 3, N): each link's lowest corner in the frames R (T, 3, 3), from its corners Kk (T, 3, N, 8)."""
+        Z = np.einsum("tij,tjnk->tink", R, Kk)
+        i = np.argmin(Z[:, 2], axis=-1)  # (T, N)
+        return np.take_along_axis(Z, i[:, None, :, None], axis=-1)[..., 0]
+
+    def _support_points(self, R: np.ndarray, Sk: np.ndarray, Kk: np.ndarray | None):
+        """(points (T, 3, N), CoM ground projection (T, 2) or None) the support is searched among, in
+        the frames R: the link origins, or with box corners Kk each link's lowest corner."""
+        if Kk is None:
+            return R @ Sk, None
+        return self._low_corners(R, Kk), (R @ Sk)[:, :2, :] @ self.m
+
+    def _rest(self, Sk: np.ndarray, R0: np.ndarray, Kk: np.ndarray | None = None) -> np.ndarray:
         """Rotations (T, 3, 3) resting the shapes Sk (T, 3, N) on their support, searched from the
-        pre-levelling rotations R0 (T, 3, 3) (the least tilted accepted facet from there)."""
-        n, found = self.support_normal(R0 @ Sk)
+        pre-levelling rotations R0 (T, 3, 3) (the least tilted accepted facet from there). ``Kk``
+        (T, 3, N, 8): the links' box corners; then the body rests on each link's lowest corner (in
+        the current frame) instead of the link origins."""
+        Q0, c0 = self._support_points(R0, Sk, Kk)
+        n, found = self.support_normal(Q0, cxy=c0)
         R1 = _rot_to_up(n) @ R0
         # look again, among all links and in the new frame, where the support was not among the lowest
         # M (then the normal was tipped toward the CoM) or the tilt was large (then the CoM's ground
@@ -308,28 +337,49 @@ class GroundRule:
         for _ in range(self.passes):
             if miss.size == 0:
                 break
-            Qm = R1[miss] @ Sk[miss]
-            n, found = self.support_normal(Qm)  # in the new frame the support is among the lowest
+            Qm, cm = self._support_points(R1[miss], Sk[miss], None if Kk is None else Kk[miss])
+            n, found = self.support_normal(Qm, cxy=cm)  # in the new frame the support is among the lowest
             if not found.all():
                 nf = np.flatnonzero(~found)
-                n[nf], found[nf] = self.support_normal(Qm[nf], full=True)
+                n[nf], found[nf] = self.support_normal(Qm[nf], full=True, cxy=None if cm is None else cm[nf])
             R1[miss] = _rot_to_up(n) @ R1[miss]
             miss = miss[~found | (n[:, 2] / np.sqrt((n * n).sum(-1)) < self._cos_recheck)]
+        if Kk is not None:
+            # box corners: each tilt can change which corner of a link is lowest, so search again in
+            # the new frame until the support found there is level (a fixed point; a few passes)
+            todo = np.arange(Sk.shape[0])
+            for _ in range(self.box_passes):
+                Qm, cm = self._support_points(R1[todo], Sk[todo], Kk[todo])
+                n, found = self.support_normal(Qm, cxy=cm)
+                if not found.all():
+                    nf = np.flatnonzero(~found)
+                    n[nf], found[nf] = self.support_normal(Qm[nf], full=True, cxy=cm[nf])
+                tilted = n[:, 2] / np.sqrt((n * n).sum(-1)) < 1.0 - 1e-12
+                todo, n = todo[tilted], n[tilted]
+                if todo.size == 0:
+                    break
+                R1[todo] = _rot_to_up(n) @ R1[todo]
         return R1
 
-    def level(self, S: np.ndarray, up0=None, block: int = 512) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def level(self, S: np.ndarray, up0=None, block: int = 512, K: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Head-frame shapes S (T, 3, N) -> (R (T, 3, 3), G (T, 3, N), up (T, 3)): the rotation that rests
         each shape on its support, the levelled shape G = R S + (0, 0, h) with the lowest link centre at
         the link radius above the ground z = 0 (the head stays at the horizontal origin), and the
         pre-levelling up directions in head coordinates, the rule's history (:meth:`prelevel_normals`;
-        pass ``up[-1]`` as ``up0`` to continue a run)."""
+        pass ``up[-1]`` as ``up0`` to continue a run). ``K`` (T, 3, N, 8): the links' box corners in
+        head coordinates (``ground_points: box``): the shape then rests on the lower convex hull of
+        each link's lowest corner and the lowest corner is put on the ground."""
         T = S.shape[0]
         R = np.empty((T, 3, 3))
         up = self.prelevel_normals(S, up0)
         for k0 in range(0, T, block):
-            R[k0 : k0 + block] = self._rest(S[k0 : k0 + block], _rot_to_up(up[k0 : k0 + block]))
+            sl = slice(k0, k0 + block)
+            R[sl] = self._rest(S[sl], _rot_to_up(up[sl]), None if K is None else K[sl])
         G = R @ S
-        G[:, 2, :] += self.desc.radius - G[:, 2, :].min(axis=-1, keepdims=True)
+        if K is None:
+            G[:, 2, :] += self.desc.radius - G[:, 2, :].min(axis=-1, keepdims=True)
+        else:  # the lowest box corner on the ground
+            G[:, 2, :] -= np.einsum("tj,tjnk->tnk", R[:, 2, :], K).min(axis=(-1, -2))[:, None]
         return R, G, up
 
 
@@ -427,14 +477,17 @@ class MotionModel:
         X[:T, 6:] = q
         if X_extra is not None:
             X[T] = X_extra
-        if self.settings.contact_point != "origin":
+        if self.settings.contact_point != "origin" or self.settings.ground_points == "box":
             S, RL = self.kin.fk_frames_batch(X)
             RL = RL[:T]
         else:
             S, RL = self.kin.fk_batch(X), None
         P_extra = S[T] if X_extra is not None else None
         S = S[:T]
-        R, G, up = self.ground.level(S, up0)
+        K = None
+        if self.settings.ground_points == "box":  # (T, 3, N, 8) box corners in head coordinates
+            K = S[:, :, :, None] + np.einsum("tnij,nkj->tink", RL, self._box_corner_offsets)
+        R, G, up = self.ground.level(S, up0, K=K)
         if RL is not None:
             RL = R[:, None] @ RL
         z = G[:, 2, :]
@@ -447,9 +500,17 @@ class MotionModel:
         (eq. 9 as exact differences over the step)."""
         G0, G1 = L.G[:-1], L.G[1:]
         w = L.C[:-1].astype(float)
+        if self.settings.contact_point == "box":
+            # flat-bottomed links: the no-slip points are the box corners of each contact link that lie
+            # within box_corner_tolerance_m of its lowest corner (a face, an edge or a corner)
+            Kc = self._box_corners(L)  # (T, 3, 8N) corner positions, link-major
+            z = Kc[:-1, 2].reshape(Kc.shape[0] - 1, -1, 8)
+            low = z <= z.min(-1, keepdims=True) + self.settings.box_corner_tolerance_m
+            w = (low & L.C[:-1, :, None]).reshape(z.shape[0], -1).astype(float)
+            G0, G1 = Kc[:-1], Kc[1:]
         Pm = 0.5 * (G0 + G1)
         D = G1 - G0
-        if L.RL is not None:
+        if L.RL is not None and self.settings.contact_point != "box":
             D = D + self._contact_point_motion(L)
         v, wz, o = planar_twist_about(Pm, D, w, self.settings.damping_translation, self.settings.damping_rotation_m2)
         # exact rotation by wz about o (in the k+1 coordinates, o approx. the midpoint centroid)
@@ -486,6 +547,23 @@ class MotionModel:
         d[..., 2] -= r
         out = np.cross(th, d)  # (T-1, N, 3)
         return np.swapaxes(out, -1, -2)
+
+    @cached_property
+    def _box_corner_offsets(self) -> np.ndarray:
+        """(N, 8, 3) the eight corners of each flat-bottomed box link in its own frame: half sizes from
+        :func:`cobra_cli.robot.rom.link_half_sizes` (the MuJoCo box links, without clearance)."""
+        from cobra_cli.robot.rom import link_geom_offsets, link_half_sizes
+
+        signs = np.array([[sx, sy, sz] for sx in (1, -1) for sy in (1, -1) for sz in (1, -1)], float)
+        K = signs[None] * link_half_sizes(self.desc, "box")[:, None, :]
+        K[:, :, 0] += link_geom_offsets(self.desc)[:, None]  # box centre midway between the joints
+        return K
+
+    def _box_corners(self, L: LevelledShapes) -> np.ndarray:
+        """(T, 3, 8N) positions of the box links' corners in the level frame (link-major: link i's
+        corners are columns 8i..8i+7)."""
+        K = L.G.transpose(0, 2, 1)[:, :, None, :] + np.einsum("tnij,nkj->tnki", L.RL, self._box_corner_offsets)
+        return K.reshape(K.shape[0], -1, 3).transpose(0, 2, 1)
 
     @cached_property
     def _capsule_half(self) -> np.ndarray:
@@ -600,12 +678,20 @@ class MotionModel:
         t = t0 + dt * np.arange(T)
         return KinematicRun(t=t, pose=pose, X_b=X, P=P, rom=rom, contacts=L.C, up=np.concatenate(Us))
 
-    def predict_from_joints(self, X_b0: np.ndarray, q: np.ndarray, dt: float, heading0: float | None = None) -> KinematicRun:
+    def predict_from_joints(self, X_b0: np.ndarray, q: np.ndarray, dt: float, heading0: float | None = None,
+                            contacts: np.ndarray | None = None) -> KinematicRun:
         """Open-loop prediction from an externally given base state X_b0 (e.g. simulated) along joint
         samples q (T, n) (q[0] the joints at X_b0; T - 1 steps of dt). The increments use consecutive
-        samples of q, so no q' is needed. Returns the KinematicRun (CoM: ``.com`` (T, 3))."""
+        samples of q, so no q' is needed. ``contacts`` (T, N) bool: use these contact links in the
+        no-slip solve instead of the model's eq. 7 estimate (a diagnostic: e.g. a simulator's contacts).
+        Returns the KinematicRun (CoM: ``.com`` (T, 3))."""
         q = np.atleast_2d(np.asarray(q, float))
         L, P0 = self._level(q, self.head_up(X_b0), np.asarray(X_b0, float))
+        if contacts is not None:
+            C = np.asarray(contacts, bool)
+            if C.shape != L.C.shape:
+                raise ValueError(f"contacts: expected shape {L.C.shape}, got {C.shape}")
+            L = LevelledShapes(q=L.q, R=L.R, G=L.G, C=C, RL=L.RL, up=L.up)
         pose0 = self.pose_from_base_state(X_b0, L.G[0], P0)
         dpsi, tau = self.increments(L)
         pose = self.compose(pose0, dpsi, tau)

@@ -38,6 +38,13 @@ not centred on the CoM when the masses differ (COBRA's head is heavier); its cen
 is returned as ``box_center``. Contact (eq. 7): the box base is the lowest link, min(P_bar_z); link i
 is in contact if P_bar_z,i <= min_j P_bar_z,j + epsilon (the paper writes the base as -Delta_z,
 which equals the minimum only for a box centred on the CoM).
+
+Contact on the links' lowest points (an addition, not the paper's eq. 7): eq. 7 tests link origins,
+but a link touches the ground with its surface. :func:`contact_signal_low_points` applies the same
+threshold rule to each link's lowest surface point (:func:`link_low_points`, from the link
+orientations and the link geometry :func:`link_half_sizes`). configs/rom.yaml ``contact_estimate``
+selects which form the ROM validation (`cobra validate-rom`) uses; :func:`rom_batch`,
+:func:`rom_from_points` (ROMState.C) and the motion model keep the paper's origin form.
 """
 
 from __future__ import annotations
@@ -69,8 +76,12 @@ class ROMSettings:
     support_candidates: int = 7
     support_recheck_tilt_deg: float = 8.0
     support_passes: int = 2
-    contact_point: Literal["origin", "roll", "capsule"] = "roll"
+    contact_point: Literal["origin", "roll", "capsule", "box"] = "roll"
+    box_corner_tolerance_m: float = 0.005
+    ground_points: Literal["origin", "box"] = "origin"
     heading_hold_ratio: float = 0.5
+    contact_estimate: Literal["origin", "low_point"] = "low_point"
+    low_point_epsilon_m: float = 1.0e-4
 
 
 def load_rom_settings(path=None) -> ROMSettings:
@@ -235,6 +246,57 @@ def box_extents(Pbar, tau: float | None = None):
 def contact_signal(Pbar, epsilon: float):
     """Eq. (7), exact: C_i = P_bar_z,i <= min_j P_bar_z,j + epsilon. numpy (..., 3, N) -> (..., N) bool."""
     z = Pbar[..., 2, :]
+    return z <= np.min(z, axis=-1, keepdims=True) + epsilon
+
+
+def link_half_sizes(desc: RobotDescription, shape: str = "box", clearance_m: float = 0.0) -> np.ndarray:
+    """(N, 3) half sizes of each link's collision geometry in its own frame, as the MuJoCo model
+    builds it (cobra_cli/sim/mjcf.py, copied here so that the ROM does not import the simulator): the
+    link spans joint to joint (span = mean of the neighbouring spacings, the end links one spacing).
+    box: (span/2 - clearance/2, r, r), a flat-bottomed 2r x 2r box centred on the origin; capsule:
+    (span/2, r, r), a capsule of radius r whose straight part spans the link."""
+    sp = np.asarray(desc.spacing, dtype=float)
+    span = np.concatenate([[sp[0]], 0.5 * (sp[1:] + sp[:-1]), [sp[-1]]])
+    r = float(desc.radius)
+    hx = 0.5 * (span - clearance_m) if shape == "box" else 0.5 * span
+    return np.column_stack([hx, np.full_like(span, r), np.full_like(span, r)])
+
+
+def link_geom_offsets(desc: RobotDescription) -> np.ndarray:
+    """(N,) position of each link geom's centre along the link's x axis, m: midway between its two
+    joints (0 for equal spacings; cobra_cli/sim/mjcf.py places the geoms the same way)."""
+    sp = np.asarray(desc.spacing, dtype=float)
+    front = np.concatenate([[sp[0]], sp]) / 2.0
+    back = np.concatenate([sp, [sp[-1]]]) / 2.0
+    return 0.5 * (front - back)
+
+
+def link_low_points(P_links: np.ndarray, R_links: np.ndarray, half_sizes: np.ndarray, shape: str = "box",
+                    offsets: np.ndarray | None = None) -> np.ndarray:
+    """Height of the lowest surface point of each link (numpy). P_links (..., 3, N) origins, R_links
+    (..., N, 3, 3) orientations (columns: the link axes in the world), half_sizes (N, 3)
+    (:func:`link_half_sizes`), offsets (N,) geom centres along the link axis
+    (:func:`link_geom_offsets`, default 0) -> (..., N). box: z_c - sum_k h_k |R_zk| (its lowest
+    corner); capsule: z_c - h_x |R_zx| - r (its lower end cap); z_c = z + offset R_zx."""
+    z = np.asarray(P_links, dtype=float)[..., 2, :]
+    Rz = np.asarray(R_links, dtype=float)[..., 2, :]  # (..., N, 3): world-z components of the link axes
+    h = np.asarray(half_sizes, dtype=float)
+    if offsets is not None:
+        z = z + np.asarray(offsets, dtype=float) * Rz[..., 0]
+    if shape == "box":
+        return z - np.sum(h * np.abs(Rz), axis=-1)
+    return z - h[:, 0] * np.abs(Rz[..., 0]) - h[:, 1]
+
+
+def contact_signal_low_points(z_low: np.ndarray, epsilon: float) -> np.ndarray:
+    """Eq. (7) applied to the links' lowest surface points instead of their origins (not the paper's
+    form, which tests link positions): C_i = z_low,i <= min_j z_low,j + epsilon. (..., N) -> bool.
+
+    A flat-bottomed link touches the ground with a corner or an edge while its origin (between its
+    joints) can be higher than another link's origin; its lowest point is not. Measured against MuJoCo
+    (`cobra validate-rom`), where the geometry is exact, epsilon need only absorb the stiff contact's
+    penetration (~0.1 mm): see configs/rom.yaml ``contact_estimate``."""
+    z = np.asarray(z_low, dtype=float)
     return z <= np.min(z, axis=-1, keepdims=True) + epsilon
 
 

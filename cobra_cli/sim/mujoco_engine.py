@@ -159,6 +159,68 @@ def hysteresis(force: np.ndarray, on: float, off: float, min_off: int = 1) -> np
     return (last >= 0) & np.take_along_axis(on_evt, np.maximum(last, 0), axis=0)
 
 
+class MujocoStepper:
+    """The generated model of the robot (with the map's walls) and its state, advanced one control tick
+    (a whole number of physics steps, servo references held) at a time. :func:`simulate_run` replays a
+    whole trajectory with it; the NMPC's MuJoCo plant (cobra_cli.control.mujoco_plant) steps it in
+    closed loop. geom_link (ngeom,): link index of each geom (-1: not a link); is_obstacle (ngeom,)."""
+
+    def __init__(self, desc: RobotDescription, settings: MujocoSettings | None = None, world=None):
+        import mujoco
+
+        self.desc = desc
+        self.s = settings or load_mujoco_settings()
+        self.n_ctrl, self.n_log = control_steps(self.s)
+        self.dt = self.n_ctrl * self.s.physics.timestep_s  # control period, s
+        self.model = build_model(desc, self.s, world)
+        self.data = mujoco.MjData(self.model)
+        self.idx = model_index(self.model, desc)
+        self.geom_link = -np.ones(self.model.ngeom, dtype=int)
+        self.geom_link[self.idx.geom] = np.arange(desc.n_links)
+        self.is_obstacle = np.zeros(self.model.ngeom, dtype=bool)
+        self.is_obstacle[self.idx.obstacles] = True
+
+    def place(self, start_pose, q0: np.ndarray) -> None:
+        """Rest the body in shape q0 (n_joints,) with its CoM at start_pose[:2] and heading start_pose[2]
+        on the ground, servo references q0, and let it settle for ``control.settle_s``; time 0 then."""
+        import mujoco
+
+        model, data = self.model, self.data
+        set_base_state(model, data, self.desc, initial_base_state(self.desc, start_pose, q0), self.idx)
+        rest_on_ground(model, data, self.idx)  # the ground rule places link origins; the geoms' shape decides
+        data.ctrl[:] = q0
+        mujoco.mj_forward(model, data)
+        n_settle = int(round(self.s.control.settle_s / self.s.physics.timestep_s))
+        if n_settle:
+            mujoco.mj_step(model, data, nstep=n_settle)
+        data.time = 0.0
+
+    def step(self, q_ref: np.ndarray) -> None:
+        """One control period with the servo references q_ref (n_joints,), clipped to the joint limits."""
+        import mujoco
+
+        self.data.ctrl[:] = np.clip(q_ref, self.desc.q_min, self.desc.q_max)
+        mujoco.mj_step(self.model, self.data, nstep=self.n_ctrl)
+        if not np.isfinite(self.data.qpos).all():
+            raise PlanningFailed(f"MuJoCo: simulation diverged at t = {self.data.time:.3f} s")
+
+    def links(self) -> np.ndarray:
+        """(3, N) link origins now (world frame, m)."""
+        return self.data.xpos[self.idx.body].T.copy()
+
+    def obstacle_contacts(self) -> int:
+        """Number of robot-obstacle contacts (penetrating or touching) in the current state."""
+        n = self.data.ncon
+        if n == 0:
+            return 0
+        con = self.data.contact
+        g = np.asarray(con.geom)[:n]
+        dist = np.asarray(con.dist)[:n]
+        link0, link1 = self.geom_link[g[:, 0]] >= 0, self.geom_link[g[:, 1]] >= 0
+        hit = (link0 & self.is_obstacle[g[:, 1]]) | (link1 & self.is_obstacle[g[:, 0]])
+        return int(np.count_nonzero(hit & (dist <= 0.0)))
+
+
 def simulate_run(
     desc: RobotDescription,
     joints: JointTrajectory,
@@ -179,13 +241,9 @@ def simulate_run(
         )
     if len(joints.t) < 2:
         raise InvalidInput("joint trajectory: need at least two samples")
-    model = build_model(desc, s, world)
-    data = mujoco.MjData(model)
-    idx = model_index(model, desc)
-    geom_link = -np.ones(model.ngeom, dtype=int)
-    geom_link[idx.geom] = np.arange(desc.n_links)
-    is_obstacle = np.zeros(model.ngeom, dtype=bool)
-    is_obstacle[idx.obstacles] = True
+    sim = MujocoStepper(desc, s, world)
+    model, data, idx = sim.model, sim.data, sim.idx
+    geom_link, is_obstacle = sim.geom_link, sim.is_obstacle
     elliptic = s.physics.cone == "elliptic"
 
     # Servo references on the control ticks (zero-order hold between ticks).
@@ -196,15 +254,7 @@ def simulate_run(
     q_ref = np.column_stack([np.interp(t_ctrl, t_traj, joints.q[:, j]) for j in range(desc.n_joints)])
     q_ref = np.clip(q_ref, desc.q_min, desc.q_max)
 
-    X0 = initial_base_state(desc, start_pose, q_ref[0])
-    set_base_state(model, data, desc, X0, idx)
-    rest_on_ground(model, data, idx)  # the ground rule places link origins; the geoms' shape decides
-    data.ctrl[:] = q_ref[0]
-    mujoco.mj_forward(model, data)
-    n_settle = int(round(s.control.settle_s / s.physics.timestep_s))
-    if n_settle:
-        mujoco.mj_step(model, data, nstep=n_settle)
-    data.time = 0.0
+    sim.place(start_pose, q_ref[0])
 
     if n_ticks % n_log:
         n_ticks -= n_ticks % n_log

@@ -1,17 +1,24 @@
 """Validation of the reduced-order model against the MuJoCo simulation (the paper's evaluation).
 
-(1) Contact: the ROM's contact estimate (eq. 7, epsilon from configs/rom.yaml) computed from the
-    simulated link positions against MuJoCo's link-ground contacts (normal force with hysteresis),
-    per link and overall (paper Fig. "contact-signal").
+(1) Contact: the ROM's contact estimate computed from the simulated state against MuJoCo's
+    link-ground contacts (normal force with hysteresis), per link and overall (paper Fig.
+    "contact-signal"). configs/rom.yaml ``contact_estimate``: "origin" is eq. 7 as the paper writes
+    it (link origins, epsilon_m); "low_point" (default here) applies eq. 7's threshold rule to each
+    link's lowest surface point (box corner or capsule end) from the link orientations (FK of the
+    simulated X_b) and the simulated link geometry (configs/mujoco.yaml ``links``), which is not the
+    paper's form; the origin form's agreement is always reported too (diagnostics).
 (2) Prediction: every ``reset_period_s`` the motion model (eq. 9, cobra_cli.robot.motion) starts from
     the simulated base state X_b and predicts ``horizon_s`` at the joint rate (200 Hz) along the
     simulated (or commanded) joints; the horizon-end CoM error, absolute and relative to the distance
     the simulated CoM travelled in that horizon (paper Fig. "com-pred").
 (3) Open loop: one prediction over the whole run from the first simulated state.
 
-Diagnostics for where the model falls short: the contact agreement against epsilon, the slip of the
-contact points in the simulation (material velocity of the link geom at each contact point against the
-velocity of the link origin, which the no-slip model holds still), and the heading error.
+Diagnostics for where the model falls short: the contact agreement against epsilon (both forms), the
+slip of the contact points in the simulation (material velocity of the link geom at each contact point
+against the velocity of the link origin, which the no-slip model holds still), the servo tracking
+(commanded against simulated joints), the motion model given MuJoCo's contacts, eq. 9 applied to the
+simulated motion itself (:func:`no_slip_on_simulated_motion`, the ceiling of a no-slip model), and
+the heading error.
 """
 
 from __future__ import annotations
@@ -135,12 +142,8 @@ class ValidationReport:
         }
 
 
-def contact_validation(run: MujocoRun, epsilon: float, heading0: float | None = None) -> ContactValidation:
-    """(1): eq. (7) on the simulated links against the physics contacts."""
-    from cobra_cli.robot.rom import rom_batch
-
-    C = rom_batch(run.P_links, run.mass, epsilon, heading0).C
-    Cp = run.contacts
+def contact_agreement(C: np.ndarray, Cp: np.ndarray) -> ContactValidation:
+    """Agreement statistics of a contact estimate C (T, N) bool against the physics contacts Cp."""
     agree = np.equal(C, Cp)
     return ContactValidation(
         C_rom=C,
@@ -154,6 +157,37 @@ def contact_validation(run: MujocoRun, epsilon: float, heading0: float | None = 
     )
 
 
+def contact_validation(run: MujocoRun, epsilon: float, heading0: float | None = None) -> ContactValidation:
+    """(1), the paper's form: eq. (7) on the simulated link origins against the physics contacts."""
+    from cobra_cli.robot.rom import rom_batch
+
+    return contact_agreement(rom_batch(run.P_links, run.mass, epsilon, heading0).C, run.contacts)
+
+
+def rom_low_points(run: MujocoRun, desc: RobotDescription, settings: MujocoSettings) -> np.ndarray:
+    """(T, N) height of each link's lowest surface point computed by the ROM side
+    (:func:`cobra_cli.robot.rom.link_low_points`): forward kinematics (eq. 1) of the simulated base
+    states for the link orientations, and the link geometry of the simulated model (``links.shape``,
+    box clearance). Equals :func:`geom_low_points` (MuJoCo's own geoms) to round-off (tests)."""
+    from cobra_cli.robot.kinematics import Kinematics
+    from cobra_cli.robot.rom import link_geom_offsets, link_half_sizes, link_low_points
+
+    P, R = Kinematics(desc).fk_frames_batch(run.X_b)
+    shape = settings.links.shape
+    return link_low_points(P, R, link_half_sizes(desc, shape, settings.links.box_clearance_m), shape,
+                           link_geom_offsets(desc))
+
+
+def contact_validation_low_points(run: MujocoRun, desc: RobotDescription, settings: MujocoSettings,
+                                  epsilon: float, low: np.ndarray | None = None) -> ContactValidation:
+    """(1), on the links' lowest surface points: eq. (7)'s threshold rule applied to
+    :func:`rom_low_points` (``low``, if already computed) against the physics contacts."""
+    from cobra_cli.robot.rom import contact_signal_low_points
+
+    z = rom_low_points(run, desc, settings) if low is None else low
+    return contact_agreement(contact_signal_low_points(z, epsilon), run.contacts)
+
+
 def _horizon_joints(run: MujocoRun, k: int, n: int, source: str) -> np.ndarray:
     """Joint samples (n + 1, n_joints) from sample k: the simulated joints, or the commanded joint
     increments added to the simulated joints at k (so the shape at k is the simulated one)."""
@@ -163,8 +197,11 @@ def _horizon_joints(run: MujocoRun, k: int, n: int, source: str) -> np.ndarray:
     return q_sim[k] + (run.q_cmd[k : k + n + 1] - run.q_cmd[k])
 
 
-def com_prediction(run: MujocoRun, model, horizon_s: float, period_s: float, source: str) -> ComPrediction:
-    """(2): predictions of ``horizon_s`` every ``period_s`` from the simulated states."""
+def com_prediction(run: MujocoRun, model, horizon_s: float, period_s: float, source: str,
+                   physics_contacts: bool = False) -> ComPrediction:
+    """(2): predictions of ``horizon_s`` every ``period_s`` from the simulated states. With
+    ``physics_contacts`` the motion model is given MuJoCo's contact links instead of its own eq. 7
+    estimate (a diagnostic)."""
     dt = float(run.t[1] - run.t[0])
     n = int(round(horizon_s / dt))
     every = max(1, int(round(period_s / dt)))
@@ -174,7 +211,8 @@ def com_prediction(run: MujocoRun, model, horizon_s: float, period_s: float, sou
     com_sim = run.com
     preds, err, trav = [], [], []
     for k in starts:
-        kr = model.predict_from_joints(run.X_b[k], _horizon_joints(run, k, n, source), dt)
+        Ck = run.contacts[k : k + n + 1] if physics_contacts else None
+        kr = model.predict_from_joints(run.X_b[k], _horizon_joints(run, k, n, source), dt, contacts=Ck)
         c = kr.com
         preds.append(c)
         err.append(np.linalg.norm(c[-1, :2] - com_sim[k + n, :2]))
@@ -190,11 +228,12 @@ def com_prediction(run: MujocoRun, model, horizon_s: float, period_s: float, sou
     )
 
 
-def open_loop(run: MujocoRun, model, source: str, sim_heading: np.ndarray) -> OpenLoop:
-    """(3): one prediction over the whole run from the first simulated state."""
+def open_loop(run: MujocoRun, model, source: str, sim_heading: np.ndarray, physics_contacts: bool = False) -> OpenLoop:
+    """(3): one prediction over the whole run from the first simulated state (``physics_contacts``:
+    as for :func:`com_prediction`)."""
     dt = float(run.t[1] - run.t[0])
     q = _horizon_joints(run, 0, len(run.t) - 1, source)
-    kr = model.predict_from_joints(run.X_b[0], q, dt)
+    kr = model.predict_from_joints(run.X_b[0], q, dt, contacts=run.contacts if physics_contacts else None)
     from cobra_cli.robot.rom import rom_batch
 
     h = rom_batch(kr.P, run.mass, 0.015, float(sim_heading[0])).heading
@@ -208,6 +247,79 @@ def open_loop(run: MujocoRun, model, source: str, sim_heading: np.ndarray) -> Op
         travelled_m=float(np.linalg.norm(com_sim[-1, :2] - com_sim[0, :2])),
         heading_error_rad=float(h[-1] - sim_heading[-1]),
     )
+
+
+def no_slip_on_simulated_motion(run: MujocoRun, desc: RobotDescription, settings: MujocoSettings,
+                                contacts: np.ndarray, points: str = "origin", horizon_s: float = 0.1,
+                                corner_tolerance_m: float = 0.005) -> dict:
+    """The ceiling of the no-slip assumption itself: eq. (9) (planar least squares,
+    :func:`cobra_cli.robot.motion.planar_twist_about`) applied to the *simulated* link motion, so that
+    the shapes, tilts and joint motion are exact and only the no-slip rows are modelled.
+
+    Each step's planar increment of the head's yaw frame is solved from the motion of the no-slip
+    points of the links in ``contacts`` (T, N) bool, in that frame; the increments are composed from
+    the simulated pose every ``horizon_s`` (as :func:`com_prediction`) and once over the whole run.
+    ``points``: "origin" (the link origins, eq. 9 as written) or "corners" (box links only: the box
+    corners within ``corner_tolerance_m`` of each contact link's lowest corner, material points).
+    Returns {median_relative_error, open_loop_relative_error}."""
+    from cobra_cli.robot.kinematics import Kinematics
+    from cobra_cli.robot.motion import MotionModel, planar_twist_about
+    from cobra_cli.robot.rom import link_geom_offsets, link_half_sizes
+
+    X = run.X_b
+    T = X.shape[0]
+    P, RL = Kinematics(desc).fk_frames_batch(X)
+    c, s = np.cos(X[:, 5]), np.sin(X[:, 5])
+    RzT = np.zeros((T, 3, 3))
+    RzT[:, 0, 0], RzT[:, 0, 1], RzT[:, 1, 0], RzT[:, 1, 1], RzT[:, 2, 2] = c, s, -s, c, 1.0
+    Q = RzT @ (P - P[:, :, :1])  # (T, 3, N) shapes in the head's yaw frame
+    C = np.asarray(contacts, bool)
+    if points == "corners":
+        signs = np.array([[a, b, d] for a in (1, -1) for b in (1, -1) for d in (1, -1)], float)
+        off = signs[None] * link_half_sizes(desc, "box", settings.links.box_clearance_m)[:, None, :]  # (N, 8, 3)
+        off[:, :, 0] += link_geom_offsets(desc)[:, None]
+        K = Q.transpose(0, 2, 1)[:, :, None, :] + np.einsum("tij,tnjk,nmk->tnmi", RzT, RL, off)  # (T, N, 8, 3)
+        z = K[..., 2]
+        w = (z <= z.min(-1, keepdims=True) + corner_tolerance_m) & C[:, :, None]
+        A, w = K.reshape(T, -1, 3).transpose(0, 2, 1), w.reshape(T, -1).astype(float)
+    else:
+        A, w = Q, C.astype(float)
+    v, wz, o = planar_twist_about(0.5 * (A[:-1] + A[1:]), A[1:] - A[:-1], w[:-1])
+    cz, sz = np.cos(wz), np.sin(wz)
+    tau = np.stack([o[:, 0] - (cz * o[:, 0] - sz * o[:, 1]) + v[:, 0], o[:, 1] - (sz * o[:, 0] + cz * o[:, 1]) + v[:, 1]], -1)
+    m = run.mass / run.mass.sum()
+    com = run.com
+
+    def com_end(k0: int, k1: int) -> np.ndarray:
+        pose = MotionModel.compose(np.array([X[k0, 0], X[k0, 1], X[k0, 5]]), wz[k0:k1], tau[k0:k1])[-1]
+        cq = Q[k1] @ m
+        cp, sp = np.cos(pose[2]), np.sin(pose[2])
+        return pose[:2] + np.array([cp * cq[0] - sp * cq[1], sp * cq[0] + cp * cq[1]])
+
+    dt = float(run.t[1] - run.t[0])
+    n = max(1, int(round(horizon_s / dt)))
+    ks = np.arange(0, T - n, n)
+    err = np.array([np.linalg.norm(com_end(k, k + n) - com[k + n, :2]) for k in ks])
+    trav = np.linalg.norm(com[ks + n, :2] - com[ks, :2], axis=1)
+    ol = np.linalg.norm(com_end(0, T - 1) - com[-1, :2]) / max(np.linalg.norm(com[-1, :2] - com[0, :2]), 1e-9)
+    return {"median_relative_error": float(np.median(err / np.maximum(trav, 1e-9))), "open_loop_relative_error": float(ol)}
+
+
+def joint_tracking(run: MujocoRun, horizon_s: float = 0.1) -> dict:
+    """How far the servos' joints (simulated) are from the commanded ones: RMS error (rad), per-joint
+    ratio of the simulated to the commanded standard deviation (amplitude), and the RMS error of the
+    joint increments over ``horizon_s`` relative to the commanded increments' RMS (what a prediction
+    along the commanded joints gets wrong about the shape change)."""
+    q, qc = run.X_b[:, 6:], run.q_cmd
+    dt = float(run.t[1] - run.t[0])
+    n = max(1, int(round(horizon_s / dt)))
+    dq, dqc = q[n:] - q[:-n], qc[n:] - qc[:-n]
+    return {
+        "rms_error_rad": float(np.sqrt(np.mean((q - qc) ** 2))),
+        "amplitude_ratio": q.std(axis=0) / np.maximum(qc.std(axis=0), 1e-12),
+        "horizon_increment_error_relative": float(np.sqrt(np.mean((dq - dqc) ** 2)) /
+                                                  max(float(np.sqrt(np.mean(dqc**2))), 1e-12)),
+    }
 
 
 def geom_low_points(run: MujocoRun, desc: RobotDescription, settings: MujocoSettings) -> np.ndarray:
@@ -228,9 +340,15 @@ def geom_low_points(run: MujocoRun, desc: RobotDescription, settings: MujocoSett
     return low
 
 
-def slip_statistics(run: MujocoRun, desc: RobotDescription, settings: MujocoSettings, world=None) -> dict:
+def slip_statistics(run: MujocoRun, desc: RobotDescription, settings: MujocoSettings, world=None,
+                    horizon_s: float = 0.1) -> dict:
     """Horizontal speed of the link geom material at each ground contact point (true slip) and of the
-    origin of the touching link (what eq. 9 holds still), force weighted, against the CoM speed."""
+    origin of the touching link (what eq. 9 holds still), force weighted, against the CoM speed.
+
+    ``slip_over_horizon_relative_median``: the force-weighted mean slip velocity of the contact points
+    at each sample, integrated over windows of ``horizon_s``, divided by the CoM displacement in the
+    window (median over windows). A no-slip model that knew the contacts and shapes exactly would
+    still be off by about this fraction of the distance travelled."""
     import mujoco
 
     from cobra_cli.sim.mjcf import build_model, model_index
@@ -244,6 +362,7 @@ def slip_statistics(run: MujocoRun, desc: RobotDescription, settings: MujocoSett
     v6 = np.zeros(6)
     v_pt = np.zeros(len(gc.k))
     v_org = np.zeros(len(gc.k))
+    vp_xy = np.zeros((len(gc.k), 2))
     order = np.argsort(gc.k, kind="stable")
     last = -1
     vel = np.zeros((desc.n_links, 6))
@@ -262,11 +381,23 @@ def slip_statistics(run: MujocoRun, desc: RobotDescription, settings: MujocoSett
         w, v = vel[i, :3], vel[i, 3:]
         vp = v + np.cross(w, gc.pos[j] - xpos[i])
         v_pt[j] = np.hypot(vp[0], vp[1])
+        vp_xy[j] = vp[:2]
         v_org[j] = np.hypot(v[0], v[1])
     f = np.maximum(gc.force, 0.0)
     dt = float(run.t[1] - run.t[0])
     v_com = np.linalg.norm(np.diff(run.com[:, :2], axis=0), axis=1) / dt
+    T = len(run.t)
+    fw = np.bincount(gc.k, weights=f, minlength=T)
+    slip = np.column_stack([np.bincount(gc.k, weights=f * vp_xy[:, a], minlength=T) for a in (0, 1)])
+    slip = slip / np.maximum(fw, 1e-12)[:, None]  # (T, 2) force-weighted mean slip velocity, m/s
+    n = max(1, int(round(horizon_s / dt)))
+    cs = np.vstack([[0.0, 0.0], np.cumsum(slip[:-1] * dt, axis=0)])  # integral up to each sample
+    ks = np.arange(0, T - n, n)
+    slip_d = np.linalg.norm(cs[ks + n] - cs[ks], axis=1)
+    trav = np.linalg.norm(run.com[ks + n, :2] - run.com[ks, :2], axis=1)
     return {
+        "slip_over_horizon_s": n * dt,
+        "slip_over_horizon_relative_median": float(np.median(slip_d / np.maximum(trav, 1e-9))),
         "contact_point_speed_median_m_s": float(np.median(v_pt)),
         "contact_point_speed_force_weighted_m_s": float(np.sum(f * v_pt) / max(f.sum(), 1e-12)),
         "contact_link_origin_speed_median_m_s": float(np.median(v_org)),
@@ -291,13 +422,27 @@ def validate_run(
     rs = rom_settings or load_rom_settings()
     model = MotionModel(desc, rs)
     sim_rom = rom_batch(run.P_links, run.mass, rs.epsilon_m, float(run.X_b[0, 5]), rs.heading_hold_ratio)
-    contact = contact_validation(run, rs.epsilon_m, float(run.X_b[0, 5]))
+    contact_origin = contact_validation(run, rs.epsilon_m, float(run.X_b[0, 5]))
+    low = rom_low_points(run, desc, settings)
+    if rs.contact_estimate == "low_point":
+        contact = contact_validation_low_points(run, desc, settings, rs.low_point_epsilon_m, low)
+        contact_eps = rs.low_point_epsilon_m
+    else:
+        contact, contact_eps = contact_origin, rs.epsilon_m
     pred = com_prediction(run, model, v.horizon_s, v.reset_period_s, v.joints_source)
     ol = open_loop(run, model, v.open_loop_joints, sim_rom.heading)
-    diag: dict = {}
+    diag: dict = {
+        "contact_estimate": {"form": rs.contact_estimate, "epsilon_m": contact_eps,
+                             "link_shape": settings.links.shape},
+        "contact_agreement_eq7_origins_paper": contact_origin.agreement,  # eq. 7 as written, epsilon_m
+    }
     if diagnostics:
         diag["contact_agreement_vs_epsilon"] = {
-            f"{eps:g}": contact_validation(run, eps).agreement for eps in (0.002, 0.005, 0.01, 0.015, 0.02)
+            f"{eps:g}": contact_validation(run, eps).agreement for eps in (0.001, 0.002, 0.005, 0.01, 0.015, 0.02)
+        }
+        diag["contact_agreement_low_points_vs_epsilon"] = {
+            f"{eps:g}": contact_validation_low_points(run, desc, settings, eps, low).agreement
+            for eps in (5e-5, 1e-4, 2e-4, 3e-4, 5e-4, 1e-3, 2e-3, 5e-3, 0.015)
         }
         z = run.P_links[:, 2, :]
         Cp = run.contacts
@@ -314,35 +459,57 @@ def validate_run(
         ).summary()
         other_ol = "commanded" if v.open_loop_joints == "simulated" else "simulated"
         diag[f"open_loop_{other_ol}_joints"] = open_loop(run, model, other_ol, sim_rom.heading).summary()
-        diag["slip"] = slip_statistics(run, desc, settings)
+        diag["slip"] = slip_statistics(run, desc, settings, horizon_s=v.horizon_s)
+        diag["joint_tracking"] = joint_tracking(run, v.horizon_s)
+        # Where the prediction falls short: the motion model given MuJoCo's contact links (its own
+        # levelled shapes and joints otherwise), and eq. 9 on the simulated motion itself (exact
+        # shapes and tilts: only the no-slip rows are modelled), the ceiling of a no-slip model.
+        diag["com_prediction_physics_contacts"] = {
+            src: {"median_relative_error": com_prediction(run, model, v.horizon_s, v.reset_period_s, src,
+                                                          physics_contacts=True).summary()["median_relative_error"],
+                  "open_loop_relative_error": open_loop(run, model, src, sim_rom.heading,
+                                                        physics_contacts=True).summary()["relative_error"]}
+            for src in ("commanded", "simulated")
+        }
+        C_eq7 = contact_origin.C_rom
+        ceiling = {}
+        for cname, Cx in (("physics", run.contacts), (f"eq7_origins_{rs.epsilon_m:g}", C_eq7)):
+            for pts in ("origin", "corners") if settings.links.shape == "box" else ("origin",):
+                ceiling[f"{cname}_contacts_{pts}"] = no_slip_on_simulated_motion(
+                    run, desc, settings, Cx, pts, v.horizon_s, rs.box_corner_tolerance_m)
+        diag["no_slip_on_simulated_motion"] = ceiling
         diag["com_prediction_longer_horizons"] = {
             f"{h:g}": com_prediction(run, model, h, v.reset_period_s, v.joints_source).summary()[
                 "median_relative_error"]
             for h in (0.5, 2.0) if len(run.t) > int(round(h / float(run.t[1] - run.t[0]))) + 1
         }
-        low = geom_low_points(run, desc, settings)
         Cp = run.contacts
-        # Where eq. 7 on link origins falls short: the same test on each link geom's lowest point, and
-        # a purely geometric contact (geom within 0.5 mm of the ground), the ceiling of any
-        # kinematic estimate against the force-based physics contact.
-        diag["contact_agreement_eq7_on_geom_low_points"] = {
-            f"{eps:g}": float(np.mean(np.equal(low <= low.min(axis=1, keepdims=True) + eps, Cp)))
-            for eps in (0.001, 0.002, 0.005, 0.015)
+        # The ROM's low points against MuJoCo's own geoms (a check of the geometry), the physics
+        # contacts' low-point heights (the contact's penetration scale, what epsilon must absorb), and
+        # a purely geometric contact (geom lowest point below a height above z = 0): the ceiling of
+        # any kinematic estimate against the force-based physics contact with hysteresis.
+        diag["rom_low_point_vs_mujoco_geom_max_m"] = float(np.max(np.abs(low - geom_low_points(run, desc, settings))))
+        if Cp.any():
+            diag["physics_contact_low_point_height_m"] = {
+                q: float(np.percentile(low[Cp], p)) for q, p in (("p5", 5), ("median", 50), ("p95", 95))}
+            diag["no_contact_low_point_height_m"] = {
+                q: float(np.percentile(low[~Cp], p)) for q, p in (("p5", 5), ("p10", 10), ("median", 50))}
+        diag["contact_agreement_geometric"] = {
+            f"{h:g}": float(np.mean(np.equal(low < h, Cp))) for h in (0.0, 5e-5, 1e-4, 5e-4, 1e-3)
         }
-        diag["contact_agreement_geometric_0.5mm"] = float(np.mean(np.equal(low < 0.0005, Cp)))
-        C = contact.C_rom
+        C = contact_origin.C_rom
         zrel = run.P_links[:, 2, :] - run.P_links[:, 2, :].min(axis=1, keepdims=True)
         if (~C & Cp).any() and (C & ~Cp).any():
-            diag["missed_contacts"] = {
+            diag["eq7_origins_missed_contacts"] = {
                 "origin_above_lowest_origin_median_m": float(np.median(zrel[~C & Cp])),
                 "geom_low_point_median_m": float(np.median(low[~C & Cp])),
             }
-            diag["false_contacts"] = {
+            diag["eq7_origins_false_contacts"] = {
                 "origin_above_lowest_origin_median_m": float(np.median(zrel[C & ~Cp])),
                 "geom_low_point_median_m": float(np.median(low[C & ~Cp])),
             }
         raw = hysteresis(run.grf, settings.ground_contact.force_on_n, settings.ground_contact.force_off_n, 1)
-        diag["contact_agreement_without_debounce"] = float(np.mean(np.equal(C, raw)))
+        diag["contact_agreement_without_debounce"] = float(np.mean(np.equal(contact.C_rom, raw)))
     return ValidationReport(run=run, sim_heading=sim_rom.heading, contact=contact, prediction=pred,
                             open_loop=ol, diagnostics=diag)
 
@@ -395,8 +562,12 @@ def write_validation(report: ValidationReport, out_dir, settings: MujocoSettings
     r = report.run
     links = [k for k in settings.validation.contact_links if 1 <= k <= desc.n_links] or [1, desc.n_links]
     paths = [write_json(out / "validation.json", report.to_json())]
-    paths.append(save_figure(vf.contact_signal_figure(r.t, report.contact.C_rom, report.contact.C_phys, links),
-                             out / "contact_signal.png"))
+    est = report.diagnostics.get("contact_estimate", {})
+    label = "ROM estimate (eq. 7)"
+    if est.get("form") == "low_point":
+        label = f"ROM estimate (eq. 7 on link low points, {1000 * est['epsilon_m']:g} mm)"
+    paths.append(save_figure(vf.contact_signal_figure(r.t, report.contact.C_rom, report.contact.C_phys, links,
+                                                      label), out / "contact_signal.png"))
     p = report.prediction
     paths.append(save_figure(vf.com_prediction_figure(r.t, r.com, p.start, p.com, report.open_loop.com,
                                                       p.summary()), out / "com_pred.png"))

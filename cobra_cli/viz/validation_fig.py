@@ -16,9 +16,11 @@ def _plt():
     return plt
 
 
-def contact_signal_figure(t: np.ndarray, C_rom: np.ndarray, C_phys: np.ndarray, links: list[int]):
-    """Paper Fig. "contact-signal": the ROM estimate (eq. 7) against the simulation's contact for the
-    given links (1-based); binary signals drawn with a small offset. t (T,), C_* (T, N) bool."""
+def contact_signal_figure(t: np.ndarray, C_rom: np.ndarray, C_phys: np.ndarray, links: list[int],
+                          label: str = "ROM estimate (eq. 7)"):
+    """Paper Fig. "contact-signal": the ROM estimate (eq. 7, or its form named by ``label``) against the
+    simulation's contact for the given links (1-based); binary signals drawn with a small offset.
+    t (T,), C_* (T, N) bool."""
     plt = _plt()
     fig, axes = plt.subplots(len(links), 1, figsize=(8, 1.8 * len(links) + 0.6), sharex=True, squeeze=False)
     for ax, link in zip(axes[:, 0], links, strict=True):
@@ -26,7 +28,7 @@ def contact_signal_figure(t: np.ndarray, C_rom: np.ndarray, C_phys: np.ndarray, 
         agree = float(np.mean(C_rom[:, i] == C_phys[:, i]))
         ax.step(t, C_phys[:, i].astype(float), where="post", color="k", lw=1.4, label="MuJoCo contact")
         ax.step(t, C_rom[:, i].astype(float) * 0.94 + 0.03, where="post", color="tab:orange", lw=1.1,
-                label="ROM estimate (eq. 7)")
+                label=label)
         ax.set_yticks([0, 1], ["off", "on"])
         ax.set_ylim(-0.15, 1.2)
         ax.set_ylabel(f"link {link}")

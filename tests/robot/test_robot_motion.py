@@ -177,3 +177,73 @@ def test_run_in_pieces_equals_one_run(model, desc):
     # chunked evaluation inside one run gives the same result too
     chunked = model.run_joints(j.q, 0.005, pose0, heading0=0.0, chunk=97)
     assert np.allclose(chunked.com, whole.com, atol=1e-9)
+
+
+@pytest.fixture(scope="module")
+def box_model(desc):
+    import dataclasses
+
+    return MotionModel(desc, dataclasses.replace(load_rom_settings(), ground_points="box", contact_point="box"))
+
+
+def test_box_ground_points_rest_lowest_corner_on_ground(box_model, model, desc):
+    """ground_points box: the body rests on its links' lowest box corners (lowest corner at z = 0,
+    none below the tolerance) with the CoM over the support (corners within twice the tolerance: the
+    accepted facet may have corners up to the tolerance below it). The lowest corners change with the
+    tilt, so the support is a fixed point of a few searches: measured on 400 random shapes, 1 %
+    (bodies rolled 40-100 deg onto a side) end with the support a few mm off; here at most 3 %. A flat
+    straight body is placed as with round links (origins at the radius)."""
+    from shapely.geometry import MultiPoint, Point
+
+    rng = np.random.default_rng(4)
+    q = rng.uniform(-0.5, 0.5, (200, desc.n_joints))
+    L = box_model.level(q)
+    K = box_model._box_corners(L).reshape(len(q), 3, desc.n_links, 8)
+    zc = K[:, 2].min(-1)  # (T, N) lowest corner of each link
+    tol = load_rom_settings().support_tolerance_m
+    assert np.allclose(zc.min(1), 0.0, atol=1e-12)
+    assert np.all(zc >= -tol - 1e-9)
+    assert np.allclose(np.linalg.det(L.R), 1.0)
+    m = desc.mass / desc.total_mass
+    off = 0
+    for k in range(len(q)):
+        on = zc[k] <= 2 * tol + 1e-9
+        low_xy = [tuple(K[k, :2, i, np.argmin(K[k, 2, i])]) for i in np.flatnonzero(on)]
+        hull = MultiPoint(low_xy).convex_hull
+        off += hull.distance(Point(L.G[k, :2] @ m)) > load_rom_settings().support_margin_m + 1e-6
+    assert off <= 0.03 * len(q)
+    straight = np.zeros((1, desc.n_joints))
+    assert np.allclose(box_model.level(straight).G, model.level(straight).G, atol=1e-12)
+
+
+def test_box_contact_point_model(box_model, desc, gaits):
+    """contact_point box: a shape held still does not move; sidewinding moves in the same direction as
+    with the default contact point (MuJoCo box links: 2.2 m in 10 s)."""
+    q = np.repeat(np.random.default_rng(6).uniform(-0.4, 0.4, (1, desc.n_joints)), 20, axis=0)
+    X_b = straight_base_state(desc, (0.5, -0.2), 0.4)
+    X_b[6:] = q[0]
+    still = box_model.predict_from_joints(X_b, q, 0.005)
+    assert np.allclose(still.com, still.com[0], atol=1e-12)
+    a = box_model.run_params(gaits["sidewind-left"].params, 10.0).com
+    b = MotionModel(desc, load_rom_settings()).run_params(gaits["sidewind-left"].params, 10.0).com
+    da, db = a[-1, :2] - a[0, :2], b[-1, :2] - b[0, :2]
+    assert 1.0 <= np.hypot(*da) <= 4.0
+    assert da @ db > np.cos(np.radians(45)) * np.hypot(*da) * np.hypot(*db)
+
+
+def test_predict_with_given_contacts(model, desc):
+    """predict_from_joints(contacts=...) uses the given contact links: none -> the body holds still;
+    the model's own contacts reproduce the default prediction; a wrong shape is refused."""
+    from cobra_cli.sim.engines import joints_for_gait
+
+    q = joints_for_gait(desc, "sidewind-left", 1.0).q[50:80]
+    X_b = straight_base_state(desc, (0.0, 0.0), 0.0)
+    X_b[6:] = q[0]
+    ref = model.predict_from_joints(X_b, q, 0.005)
+    assert np.hypot(*(ref.com[-1, :2] - ref.com[0, :2])) > 1e-3
+    same = model.predict_from_joints(X_b, q, 0.005, contacts=ref.contacts)
+    assert np.allclose(same.com, ref.com, atol=1e-12)
+    none = model.predict_from_joints(X_b, q, 0.005, contacts=np.zeros_like(ref.contacts))
+    assert np.allclose(none.pose[:, :2], none.pose[0, :2], atol=1e-9)
+    with pytest.raises(ValueError):
+        model.predict_from_joints(X_b, q, 0.005, contacts=ref.contacts[:-1])

@@ -123,3 +123,56 @@ def test_generic_functions_agree_numpy_casadi(desc):
     z = Pbar[2]
     far = np.abs(z - z.min() - 0.015) > 0.02
     assert np.array_equal(w_n[far] > 0.5, C[far])
+
+
+@pytest.mark.parametrize("shape,clearance,uneven", [("box", 0.0, False), ("box", 0.01, False),
+                                                     ("capsule", 0.0, False), ("box", 0.0, True),
+                                                     ("capsule", 0.0, True)])
+def test_link_low_points_match_mujoco_geoms(desc, shape, clearance, uneven):
+    """The ROM's lowest surface point of each link (link geometry + FK orientations) is the lowest
+    point of MuJoCo's generated link geom, for random tilted and bent states (also with unequal link
+    spacings, where the geoms are off the link origins)."""
+    import dataclasses
+
+    import mujoco
+
+    from cobra_cli.robot.rom import link_geom_offsets, link_half_sizes, link_low_points
+    from cobra_cli.sim import mjcf
+
+    if uneven:
+        desc = dataclasses.replace(desc, spacing=np.linspace(0.12, 0.19, desc.n_joints))
+
+    s = mjcf.load_mujoco_settings()
+    s = dataclasses.replace(s, links=dataclasses.replace(s.links, shape=shape, box_clearance_m=clearance))
+    model = mjcf.build_model(desc, s)
+    data = mujoco.MjData(model)
+    idx = mjcf.model_index(model, desc)
+    kin = Kinematics(desc)
+    rng = np.random.default_rng(5)
+    for _ in range(10):
+        X = straight_base_state(desc, rng.uniform(-1, 1, 2), rng.uniform(-np.pi, np.pi), z=0.1)
+        X[3:5] = rng.uniform(-0.4, 0.4, 2)
+        X[6:] = rng.uniform(-1.0, 1.0, desc.n_joints)
+        mjcf.set_base_state(model, data, desc, X, idx)
+        mujoco.mj_kinematics(model, data)
+        P, R = kin.fk_frames_batch(X[None])
+        low = link_low_points(P, R, link_half_sizes(desc, shape, clearance), shape, link_geom_offsets(desc))[0]
+        np.testing.assert_allclose(low, mjcf.link_low_points(model, data, idx), atol=1e-9)
+
+
+def test_low_point_contact_sees_the_tilted_link(desc):
+    """Two box links with their origins at the same height, one tilted in pitch: eq. 7 on origins
+    calls both in contact, the low-point form only the tilted one, whose corner is lower."""
+    from cobra_cli.robot.rom import contact_signal_low_points, link_half_sizes, link_low_points
+
+    r = desc.radius
+    h = link_half_sizes(desc, "box")[:2]
+    P = np.array([[0.0, 0.2], [0.0, 0.0], [r, r]])  # (3, 2) origins
+    a = 0.2
+    Ry = np.array([[np.cos(a), 0.0, np.sin(a)], [0.0, 1.0, 0.0], [-np.sin(a), 0.0, np.cos(a)]])
+    R = np.stack([np.eye(3), Ry])  # (2, 3, 3)
+    low = link_low_points(P, R, h, "box")
+    assert low[0] == pytest.approx(0.0, abs=1e-12)
+    assert low[1] == pytest.approx(r - h[1, 0] * np.sin(a) - r * np.cos(a), abs=1e-12) and low[1] < -0.01
+    assert list(contact_signal(P[None], 0.015)[0]) == [True, True]
+    assert list(contact_signal_low_points(low, 1e-4)) == [False, True]

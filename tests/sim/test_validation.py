@@ -58,30 +58,46 @@ def test_simulation_moves(report):
     assert report[1]["simulation"]["displacement_m"] >= 1.0
 
 
-# Measured with configs/mujoco.yaml (flat-bottomed box links; `cobra validate-rom --out DIR`). With
-# links.shape: capsule the same run gives contact agreement 0.817, median relative error 0.29 and
-# open-loop relative error 0.165, but no pitch-wave gait stays upright (tests/sim/test_gaits_mujoco.py).
-@pytest.mark.xfail(strict=True, reason="measured 0.762 (target 0.90; capsule links 0.817): eq. 7 tests link "
-                   "origins (epsilon 15 mm); missed: a tilted link touches with a box edge while its origin is "
-                   "~22 mm above the lowest origin; false: links ~8 mm above the lowest origin whose box is "
-                   "within ~0.4 mm of the ground but carries < 0.2 N. Epsilon 2 mm gives 0.88, a geometric "
-                   "contact (box within 0.5 mm) 0.86 (validation.json diagnostics)")
+# Measured with configs/mujoco.yaml (flat-bottomed box links; `cobra validate-rom --out DIR`); capsule
+# links (a --config file with `mujoco: {links: {shape: capsule}}`) in brackets.
+# Contact: configs/rom.yaml contact_estimate low_point (eq. 7's rule on each link's lowest surface
+# point, 0.1 mm) gives 0.939 (0.946); eq. 7 as the paper writes it, on link origins with 15 mm,
+# gives 0.762 (0.817) and at best 0.884 (1 mm) (validation.json diagnostics).
 def test_contact_agreement_target(report):
     assert report[1]["contact_agreement"] >= 0.90
 
 
-@pytest.mark.xfail(strict=True, reason="measured median relative error 0.34 (target 0.15; capsule links 0.29): "
-                   "eq. 9 holds the touching links still, but their origins move ~5x faster (median 5.0 cm/s) "
-                   "than the actual contact points (1.0 cm/s) (validation.json diagnostics: slip)")
+def test_contact_estimate_diagnostics(report):
+    """The low-point estimate is the one reported, the paper's origin form is reported beside it, and
+    the ceiling diagnostics are there: eq. 9 on the simulated motion with MuJoCo's contacts tracks the
+    whole run (NOTES: within 6 % with the true contacts and joint motion)."""
+    d = report[1]["diagnostics"]
+    assert d["contact_estimate"]["form"] == "low_point"
+    assert d["contact_agreement_eq7_origins_paper"] < report[1]["contact_agreement"]
+    assert d["rom_low_point_vs_mujoco_geom_max_m"] < 1e-9
+    ceiling = d["no_slip_on_simulated_motion"]
+    assert ceiling["physics_contacts_origin"]["open_loop_relative_error"] < 0.10
+    assert set(d["com_prediction_physics_contacts"]) == {"commanded", "simulated"}
+
+
+@pytest.mark.xfail(strict=True, reason="measured median relative error 0.340 (target 0.15; capsule links 0.286). "
+                   "Measured causes (validation.json diagnostics): the servos reach 71-75 % of the commanded "
+                   "amplitude on the loaded pitch joints, the 0.1 s joint increments are 33 % off the commanded "
+                   "(joint_tracking; with the simulated joints 0.278); eq. 9 holds link origins still but box links "
+                   "pivot about corners: on the exact simulated motion with MuJoCo's contacts, origin no-slip points "
+                   "give 0.257, box-corner points 0.137 (no_slip_on_simulated_motion), while in the model's own "
+                   "levelled shapes contact_point box gives 0.360 (0.262 simulated joints); the contacts slip "
+                   "10 % of the horizon's distance (slip). No contact_point / ground_points option reaches 0.31")
 def test_com_prediction_target(report):
     assert report[1]["com_prediction"]["median_relative_error"] <= 0.15
 
 
-@pytest.mark.xfail(strict=True, reason="measured 0.255 (target 0.20; capsule links 0.165): the box-link "
-                   "simulation turns 1.22 rad in 10 s, the motion model (robot/motion.py, contact_point roll: "
-                   "capsule arc rolling) ~0.73 rad, final heading error 28 deg (capsules 18 deg). Robust: "
-                   "0.254-0.262 for friction 0.55-0.65; contact_point origin 0.251; box widths r-2r, "
-                   "0-10 mm joint clearance, a capsule with a flat skid: 0.22-0.28")
+@pytest.mark.xfail(strict=True, reason="measured 0.255 (target 0.20; capsule links 0.165): final heading error "
+                   "28 deg. Given MuJoCo's contacts and the simulated joints the motion model tracks the run within "
+                   "0.054; with MuJoCo's contacts but the commanded joints 0.278 (servo tracking), with its own "
+                   "eq. 7 contacts (5.0 links against 2.7 loaded) and the simulated joints 0.231 "
+                   "(com_prediction_physics_contacts, open_loop_simulated_joints). Heading drift makes it sensitive: "
+                   "0.25-0.89 over the contact_point / ground_points options, 0.07-0.48 with servo kp 100-300")
 def test_open_loop_target(report):
     assert report[1]["open_loop"]["relative_error"] <= 0.20
 
