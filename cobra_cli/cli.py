@@ -122,13 +122,14 @@ def plan(
         typer.Option("--time-limit", min=0.001, help="OMPL planning time budget, s (default: configs/planning.yaml)."),
     ] = None,
     config: ConfigOpt = None,
-    plant: Annotated[str, typer.Option(help="Gait-stage plant: kinematic (optimiser's model, exact contacts) or motion (robot/motion.py).")] = "kinematic",  # nmpc
+    plant: Annotated[str, typer.Option(help="Gait-stage plant: kinematic (optimiser's model, exact contacts), motion (robot/motion.py) or mujoco (the physics simulation).")] = "kinematic",  # nmpc
+    gif: Annotated[Path | None, typer.Option("--gif", help="Also write an animation of the gait plan (body, box, corridor): .gif, or .mp4 with ffmpeg.")] = None,  # nmpc
 ) -> None:
     """Plan the nominal CoM path and the safety corridor for MAP; write OUT/plan.json and OUT/plan.png.
 
     Exit 2 for an invalid map or config, 1 (after writing plan.json with status "no_path") when no collision-free path exists.
     """
-    from cobra_cli.errors import PlanningFailed
+    from cobra_cli.errors import InvalidInput, PlanningFailed
     from cobra_cli.io import save_figure
     from cobra_cli.planning.corridor import start_body_segment
     from cobra_cli.planning.geometry import path_length
@@ -138,6 +139,8 @@ def plan(
     from cobra_cli.viz.plan_fig import plan_figure
     from cobra_cli.world.mapfile import body_extent, load_map
 
+    if gif is not None and until is not Until.gait:
+        raise InvalidInput("--gif: the animation shows the gait plan; it needs --until gait (the default)")
     settings = load_planning_settings(config)
     world = load_map(map_file, clearance=settings.clearance_m)
     record = plan_path(world, settings, planner.value, seed, time_limit)
@@ -150,6 +153,15 @@ def plan(
     ext = body_extent()
     write_plan(out / "plan.json", record)
     save_figure(plan_figure(world, record, start_body_segment(world.start, ext.front, ext.back)), out / "plan.png")
+    if gif is not None and "trajectory" in (record.sections or {}):
+        from cobra_cli.io import atomic_path
+        from cobra_cli.viz.plan_fig import plan_animation
+
+        with atomic_path(gif) as tmp:
+            try:
+                plan_animation(world, record, tmp)
+            except (ValueError, FileNotFoundError, RuntimeError) as exc:
+                raise InvalidInput(f"--gif: cannot write {gif}: {exc}") from None
     if record.status == "no_path":
         raise PlanningFailed(f"{map_file}: {NO_PATH_MESSAGE} (plan.json written with status no_path)")
     if record.status == "failed":  # nmpc: gait stage did not reach the goal
@@ -162,6 +174,7 @@ def plan(
         f"{world.name}: {record.status}; path {path_length(p):.3f} m, {len(p)} waypoints ({record.planner})"
         + (f"; {n_poly} corridor polygons" if n_poly else "")
         + f"; wrote {out / 'plan.json'} and {out / 'plan.png'}"
+        + (f" and {gif}" if gif is not None and "trajectory" in (record.sections or {}) else "")
     )
 
 

@@ -80,3 +80,38 @@ def _draw_trajectory(ax, traj: dict, n_boxes: int = 8) -> None:  # noqa: ANN001
         world_pts = com[k] + np.stack([c * loc[:, 0] - s_ * loc[:, 1], s_ * loc[:, 0] + c * loc[:, 1]], -1)
         ax.add_patch(MplPolygon(world_pts, closed=True, fill=False, ec="tab:purple", lw=0.8, alpha=0.8))
     ax.plot([], [], color="tab:purple", lw=0.8, label="ROM box")
+
+
+def plan_animation(world: World, record: PlanRecord, path, fps: int = 10) -> None:
+    """Animation of a gait plan (``cobra plan --gif FILE``): the body, its box (eq. 6) and the corridor
+    (active polygon highlighted) over the closed-loop run. The body is the plan's joint angles placed by
+    the motion model's ground rule with the trajectory's CoM and heading (a drawing of the plan, not a
+    simulation). Raises ValueError if the plan has no gait trajectory."""
+    from cobra_cli.robot.description import load_description
+    from cobra_cli.robot.motion import MotionModel
+    from cobra_cli.viz.sim_fig import body_animation
+
+    sec = record.sections or {}
+    traj, joints = sec.get("trajectory"), sec.get("joints")
+    if not isinstance(traj, dict) or not isinstance(joints, dict) or len(traj.get("t", ())) < 2:
+        raise ValueError("the plan has no gait trajectory to animate (run with --until gait)")
+    t = np.asarray(traj["t"], float)
+    com = np.asarray(traj["com"], float)
+    hd = np.asarray(traj["heading"], float)
+    half = np.asarray(traj["box_half_extents"], float)
+    bc = np.asarray(traj.get("box_center", np.zeros((len(t), 2))), float)
+    jt, jq = np.asarray(joints["t"], float), np.asarray(joints["q"], float)
+    desc = load_description()
+    mm = MotionModel(desc)
+    dt = float(t[1] - t[0])
+    keep = np.arange(0, len(t), max(1, int(round(1.0 / (fps * dt)))))
+    links = np.empty((len(keep), 3, desc.n_links))
+    for i, k in enumerate(keep):
+        q = jq[min(int(np.searchsorted(jt, t[k] - 1e-9)), len(jq) - 1)]
+        P, _ = mm.place(mm.pose_from_com(q, com[k, :2], hd[k])[None, :], mm.level(q[None, :]))
+        links[i] = P[0]
+    polys = [np.asarray(p.vertices) for p in record.corridor or ()]
+    active = np.asarray(traj.get("corridor_index", np.zeros(len(t))), int)[keep]
+    body_animation(path, t[keep], links, com[keep], hd[keep], half[keep] + [desc.radius, desc.radius, 0.0],
+                   bc[keep], world=world, polygons=polys, active=active, label=f"{world.name}: {record.status}",
+                   fps=fps)

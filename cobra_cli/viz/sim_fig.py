@@ -93,40 +93,70 @@ def sim_figure(result: SimResult, snapshots: int = 6, world=None, title: str | N
 def sim_animation(result: SimResult, path, fps: int = 20, world=None) -> None:
     """Top-view animation of the run (body, box, CoM trail) written to ``path`` (.gif with Pillow;
     .mp4 needs ffmpeg). The caller writes through cobra_cli.io.atomic_path."""
-    plt = _plt()
-    from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
-
     if result.links is None:
         raise ValueError("the result has no link positions to animate")
-    T = len(result.t)
-    dt = float(result.t[1] - result.t[0]) if T > 1 else 1.0
-    step = max(1, int(round(1.0 / (fps * dt))))
+    center = result.box_center if result.box_center is not None else np.zeros((len(result.t), 3))
+    body_animation(path, result.t, result.links, result.com, result.heading, result.box_half_extents, center,
+                   contacts=result.contacts, world=world, label=result.engine, fps=fps)
+
+
+def body_animation(path, t, links, com, heading, half, center, contacts=None, world=None, polygons=None,
+                   active=None, label: str = "", fps: int = 20, max_frames: int = 400) -> None:
+    """Top-view animation: body (links (T, 3, N)), its box (eq. 6: com (T, 2+), heading (T,), half
+    extents (T, 2+), box centre in CoM-frame coordinates (T, 2+)), CoM trail, contacts (T, N) bool, the
+    map's obstacles and corridor polygons (list of (V, 2) vertices; the active one, index active (T,),
+    highlighted). At most ``max_frames`` frames at ``fps``; .gif with Pillow, .mp4 with ffmpeg."""
+    plt = _plt()
+    from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter
+    from matplotlib.patches import Polygon as MplPolygon
+
+    t = np.asarray(t, float)
+    T = len(t)
+    dt = float(t[1] - t[0]) if T > 1 else 1.0
+    step = max(1, int(round(1.0 / (fps * dt))), int(np.ceil(T / max_frames)))
     frames = np.arange(0, T, step)
     fig, ax = plt.subplots(figsize=(6, 6))
     if world is not None:
         for ob in world.obstacles:
             xs, ys = ob.geometry.exterior.xy
             ax.fill(xs, ys, color="0.6", alpha=0.7, lw=0)
-    P = result.links
-    pad = 0.9
-    ax.set_xlim(P[:, 0].min() - pad * 0.3, P[:, 0].max() + pad * 0.3)
-    ax.set_ylim(P[:, 1].min() - pad * 0.3, P[:, 1].max() + pad * 0.3)
+        if getattr(world, "goal", None) is not None:
+            ax.plot(*world.goal, "*", color="tab:red", ms=12)
+    patches = []
+    for V in polygons or ():
+        pp = MplPolygon(np.asarray(V), closed=True, fc=(0.2, 0.5, 1.0, 0.08), ec=(0.1, 0.3, 0.9, 0.5), lw=0.8)
+        ax.add_patch(pp)
+        patches.append(pp)
+    P = np.asarray(links, float)
+    pad = 0.3
+    if world is not None:
+        xmin, ymin, xmax, ymax = world.bounds
+        ax.set_xlim(max(xmin, P[:, 0].min() - 1.0), min(xmax, P[:, 0].max() + 1.0))
+        ax.set_ylim(max(ymin, P[:, 1].min() - 1.0), min(ymax, P[:, 1].max() + 1.0))
+    else:
+        ax.set_xlim(P[:, 0].min() - pad, P[:, 0].max() + pad)
+        ax.set_ylim(P[:, 1].min() - pad, P[:, 1].max() + pad)
     ax.set_aspect("equal")
     (body,) = ax.plot([], [], "-o", color="tab:blue", ms=3, lw=2)
     (cont,) = ax.plot([], [], "o", color="k", ms=4)
     (box,) = ax.plot([], [], "--", color="tab:orange", lw=1)
     (trail,) = ax.plot([], [], "-", color="tab:green", lw=1)
     txt = ax.text(0.02, 0.96, "", transform=ax.transAxes, fontsize=9, va="top")
+    com, heading = np.asarray(com, float), np.asarray(heading, float)
+    half, center = np.asarray(half, float), np.asarray(center, float)
 
     def draw(k):
         body.set_data(P[k, 0], P[k, 1])
-        on = result.contacts[k]
-        cont.set_data(P[k, 0, on], P[k, 1, on])
-        center = result.box_center[k] if result.box_center is not None else np.zeros(3)
-        B = _box_corners(result.com[k], result.heading[k], result.box_half_extents[k], center)
+        if contacts is not None:
+            on = np.asarray(contacts[k], bool)
+            cont.set_data(P[k, 0, on], P[k, 1, on])
+        B = _box_corners(com[k], heading[k], half[k], center[k])
         box.set_data(B[:, 0], B[:, 1])
-        trail.set_data(result.com[: k + 1, 0], result.com[: k + 1, 1])
-        txt.set_text(f"{result.engine}  t = {result.t[k]:.2f} s")
+        trail.set_data(com[: k + 1, 0], com[: k + 1, 1])
+        if active is not None and patches:
+            for i, pp in enumerate(patches):
+                pp.set_facecolor((0.2, 0.5, 1.0, 0.3 if i == int(active[k]) else 0.08))
+        txt.set_text(f"{label}  t = {t[k]:.2f} s")
         return body, cont, box, trail, txt
 
     anim = FuncAnimation(fig, draw, frames=frames, blit=False)
