@@ -1,7 +1,12 @@
 # NMPC over CPG parameters (paper section "Nonlinear Model Predictive Control") and its closed loop.
 # shared/NOTES.md: the paper's 0.1 s horizon fails closed loop (CPG lag); about one gait cycle works.
-horizon_steps: 20            # N prediction steps
-step_s: 0.1                  # NMPC step; the CPG is discretised exactly over it (piecewise-constant inputs)
+# Horizon 3 s (25 x 0.12 s). With the model calibrated (model.ground_weight_m below) the 2 s horizon
+# (20 x 0.1 s) failed narrow_corridor: a switch between pitch-wave directions is a ~2-3 s ramp
+# (configs/cpg.yaml phase_rate 0.5 rad/s), so a 2 s horizon preferred to keep a backward wave and the
+# tail left the corridor (5 consecutive failures, 0.70 m short); 25 x 0.12 s reached every bundled map
+# but corridor_room_turn (issue-5 note; solve time +25 %).
+horizon_steps: 25            # N prediction steps
+step_s: 0.12                 # NMPC step; the CPG is discretised exactly over it (piecewise-constant inputs)
 update_s: 0.5                # re-solve period in closed loop (receding horizon)
 # Formulation: "lifted" = the paper's decision vector (gait numbers + P_com,1..N and heading with the
 # motion model as equality constraints); "condensed" = the CoM eliminated by forward substitution.
@@ -16,16 +21,42 @@ solver: gauss-newton
 ipopt_hessian: limited-memory   # exact | limited-memory
 max_iter: 10
 tolerance: 1.0e-4
+# gauss-newton: weight rho of the elastic slack (merit ||r||^2 + rho max(violation, 0)); it must exceed the
+# constraints' multipliers, or a large cost term (w_next) is traded against corridor violation.
+gn_penalty: 1000.0
 # Gait numbers chosen by the optimiser, mapped to the full CPG vectors (a 11, omega 11, phi 10):
-# [pitch amplitude rad, yaw amplitude rad, phase per joint rad, yaw-wave offset rad, frequency Hz]
-gait_lower: [0.0, 0.0, -1.0, -3.1416, 0.3]
-gait_upper: [0.6, 0.8, 1.0, 3.1416, 0.6]
+# [pitch amplitude rad, yaw amplitude rad, phase per joint rad, yaw-wave offset rad, frequency Hz,
+#  offset gradient rad (the yaw offset changes by this much from head to tail: the two halves sidewind
+#  in opposite directions and the body turns in place, configs/gaits.yaml turn-left/turn-right)]
+# Pitch amplitude: a = 0 is a stationary point of the prediction (the motion is even in a: a sign flip
+# is a half-period phase shift), and from rest the amplitude ramp (configs/cpg.yaml, 0.5 rad/s) and the
+# CPG lag leave a 2 s horizon too short to see any gait move the body, so a loop whose amplitude has
+# decayed to 0 may never restart (measured on corridor_room_turn: stuck 0.48 m from the goal for 75 s);
+# a lower bound of 0.2 avoided that there, and is the default (narrow_corridor sat at a = 0 for 10 s
+# with the calibrated model before it failed).
+# Offset gradient fixed at 0 by default (equal bounds fix a number). Free (-3.1416 .. 3.1416, with the
+# turn-left / turn-right presets below added to the multi-start) it lets the optimiser turn the body in
+# place, and with corridor_box_margin_m 2.0 that reached corridor_room_turn once (violation 0, 112 s;
+# with it fixed the same set-up ended 1.46 m short), but with max_iter 10 the 6-number Gauss-Newton no
+# longer found the sidewinding answer of tests/control/test_nmpc.py::test_lateral_goal_chooses_sideways_
+# motion (max_iter 15-20 does, at ~2x the solve time): see the issue-5 report.
+gait_lower: [0.2, 0.0, -1.0, -3.1416, 0.3, 0.0]
+gait_upper: [0.6, 0.8, 1.0, 3.1416, 0.6, 0.0]
 # Cost: sum_i w_track ||P_com,i - P_des||^2 + w_reg ||g - g_prev||^2_S (S scales each gait number)
 #       + w_yaw_amp * A_yaw^2 (a narrow footprint is preferred when it costs nothing).
 w_track: 1.0
 w_terminal: 4.0              # extra weight on the last step
 w_reg: 0.02
 w_yaw_amp: 0.01
+# Next-polygon fit: + w_next sum_corners sum_rows hinge(A_next c_N - b_next + corridor_margin_m)^2, the
+# terminal box's corners c_N outside the NEXT corridor polygon (smooth hinge of width next_smoothing_m).
+# Tracking a look-ahead point alone gives a 2 s horizon no reason to turn the body 90 degrees before a
+# corridor that leaves a room at a right angle (turning first makes tracking worse for a while): this
+# term rewards moving the box into the polygon it must enter next. 50 (with gn_penalty 10000, so that
+# the elastic Gauss-Newton does not trade corridor violation for this cost) turned the body into the
+# second corridor of maps/corridor_room_turn.yaml; 0 by default: see the issue-5 report.
+w_next: 0.0
+next_smoothing_m: 0.01
 lookahead_m: 1.0             # P_des: point this far along the nominal path ahead of the CoM's projection
 corridor_margin_m: 0.03      # box kept this far inside the polygon (the optimiser checks 0.1 s samples)
 # CoM height bound at every step: the smooth ground rule can otherwise stand a folded body on its end
@@ -36,25 +67,43 @@ max_com_height_m: 0.25
 # for the CPG's ramp transients (an unsaturated open_field plan at a * 2 pi f = 3.02 rad/s peaked at
 # 3.52 rad/s against the 3.1 rad/s limit, and `cobra export-gait` refused it).
 servo_velocity_fraction: 0.8
+# Below this yaw amplitude (rad) the yaw wave is idle and its phase numbers (yaw offset, offset gradient)
+# move no joint: the loop keeps the values in force instead of sending the optimiser's arbitrary ones
+# (changing them still drives a CPG phase transient that disturbs the pitch wave; closed_loop.py).
+yaw_idle_rad: 0.0             # 0 = off (0.02 was tried: see the issue-5 report)
 # Multi-start: warm start from the previous solution, plus these presets (gait numbers) on the first
 # solve, after a failure, and every `multistart_every` solves (0 = never again after the first).
 multistart_every: 4
 presets:
-  sidewind-left: [0.35, 0.7, -0.7, 1.5708, 0.5]
-  sidewind-right: [0.35, 0.7, -0.7, -1.5708, 0.5]
-  forward: [0.6, 0.0, 0.5, 0.0, 0.5]
-  backward: [0.6, 0.0, -0.5, 0.0, 0.5]
-  roll: [0.3, 0.3, 0.0, 1.5708, 0.5]
-hold: [0.0, 0.0, 0.0, 0.0, 0.5]     # safe hold gait (no motion) used if no good parameters exist yet
+  sidewind-left: [0.35, 0.7, -0.7, 1.5708, 0.5, 0.0]
+  sidewind-right: [0.35, 0.7, -0.7, -1.5708, 0.5, 0.0]
+  forward: [0.6, 0.0, 0.5, 0.0, 0.5, 0.0]
+  backward: [0.6, 0.0, -0.5, 0.0, 0.5, 0.0]
+  roll: [0.3, 0.3, 0.0, 1.5708, 0.5, 0.0]
+  # with the offset gradient free, add configs/gaits.yaml turn-left / turn-right (kinematic plant: 5.7
+  # rad in 10 s, CoM moves 3 cm): [0.35, 0.7, 0.6, 1.5708, 0.5, -3.1416], [0.35, 0.7, 0.6, -1.5708, 0.5, -3.1416]
+hold: [0.0, 0.0, 0.0, 0.0, 0.5, 0.0]     # safe hold gait (no motion) used if no good parameters exist yet
 # Closed loop
-time_limit_s: 60.0
+# Active polygon: the furthest one holding the box; with polygon_fallback, if no start is feasible in it,
+# the previous one holding the box too (closed_loop.py). Used by the room-turn set-up of the issue-5
+# report; off by default because it changed scattered.yaml's run (box violation 0.048 m).
+polygon_fallback: false
+# The kinematic model's pitch waves move the body along its axis at ~0.02-0.03 m/s: corridor_room_turn
+# needs ~0.9 m forward out of the first corridor, a 90 degree turn and ~0.9 m forward into the second
+# (measured traverse 112 s), so 60 s was too short.
+time_limit_s: 150.0
 max_failures: 5              # consecutive solver failures before the run stops with status failed
 plant_rate_hz: 200.0
 model:
   contact_epsilon_m: 0.015
   contact_smoothing_m: 0.003
   softmin_m: 0.003
-  ground_weight_m: 0.01
+  # Lowness scale of the second ground-plane fit (body_model.py). Calibrated against the robot's exact
+  # motion model (robot/motion.py) and MuJoCo on random pitch-only gaits (24 gaits, 6 s from a straight
+  # start): with 0.01 the plane hugs the lowest links and the travelling pitch wave goes the WRONG way in
+  # 20 of 24 gaits (motion model) / 20 of 23 (MuJoCo); 0.03-0.05 agree in direction in 20 of 23 and
+  # 0.08 in 14 (tests/control/test_body_model_agreement.py). Sidewinding is insensitive to it.
+  ground_weight_m: 0.05
   plane_regularisation: 1.0e-3
   wls_damping: 1.0e-4
   box_smoothing_m: 0.01

@@ -36,7 +36,16 @@ shortcut_passes: 3
 corridor_max_segment_m: 1.0
 # Local box: the polygon of a segment stays within this distance of the segment (beyond both ends and to
 # both sides), m. At least the robot's CoM-to-tail distance (0.93 m, configs/cobra.yaml) so that the
-# 1.7 m body fits (and can turn about its CoM) wherever the obstacles leave room.
+# 1.7 m body fits (and can turn about its CoM) wherever the obstacles leave room. The box is in the
+# segment's frame: on maps/corridor_room_turn.yaml, whose path cuts the room diagonally, 1.0 cuts the
+# room's polygons with diagonal edges ~1 m off the path and no polygon (nor overlap of two consecutive
+# ones) can hold the body's box along the second corridor, so the closed loop can never hand the box
+# over to it. 2.0 lets the walls bound the polygons there (the room's polygon covers the room, the last
+# one is the second corridor's strip down to the room's floor: tests/planning/test_planning_corridor.py),
+# and with it the gait stage reached that map (violation 0, 112 s traverse), but it broke
+# narrow_corridor: with the polygon reaching 1.5 m beyond the goal the NMPC settled into a backward
+# pitch wave (its 2 s horizon cannot see past the ~2 s ramp to the forward wave; see the issue-5 report),
+# so the default stays 1.0 until the gait stage handles that.
 corridor_box_margin_m: 1.0
 # Every polygon keeps a capsule of this radius around its segment free (must be < clearance_m): it makes
 # consecutive polygons overlap with a non-empty interior around their shared waypoint, m.

@@ -44,7 +44,7 @@ class BodyModelSettings:
     contact_epsilon_m: float = 0.015  # eq. (7) threshold (paper)
     contact_smoothing_m: float = 0.003  # sigmoid width of the smoothed contact inside the optimiser
     softmin_m: float = 0.003  # softmin temperature for the lowest link inside the optimiser
-    ground_weight_m: float = 0.01  # lowness scale of the second ground-plane fit
+    ground_weight_m: float = 0.05  # lowness scale of the second ground-plane fit (configs/nmpc.yaml: calibration)
     plane_regularisation: float = 1e-3  # m^2 per unit slope^2 in the plane fit (keeps it defined)
     wls_damping: float = 1e-4  # rotational damping of the least squares (m^2): one contact -> no spin
     wls_damping_translation: float = 1e-6  # translational damping (weight units): zero contacts -> hold

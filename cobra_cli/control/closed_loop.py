@@ -6,6 +6,11 @@ threshold of eq. (7) (:class:`KinematicPlant`); the optimiser uses the same mode
 contacts. A solver failure keeps the last good parameters (or the hold gait before any), is logged and
 counted; after ``max_failures`` consecutive failures the run stops with status "failed".
 
+Active polygon: the furthest corridor polygon holding the whole box; with ``polygon_fallback``, unless
+no start of the solve is feasible in it (the box only just fits, or the gait in force is too wide for
+it): then the previous polygon holding the box too; the NMPC's next-polygon term (nmpc.py) steers the box toward the polygon
+after the active one. With the yaw wave idle its phase numbers are held (:func:`hold_idle_yaw_phases`).
+
 Each new parameter set is sent as the rate-limited ramp of :meth:`CPGSchedule.then` (configs/cpg.yaml
 ``ramp``), so the servo velocity limit holds; the NMPC predicts as if the new inputs applied at once
 and the NMPC predicts that ramp (linear, from the input in force, see nmpc.py).
@@ -20,7 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cobra_cli.control.body_model import BodyModel
-from cobra_cli.control.nmpc import NMPC, NMPCSettings, gait_vectors
+from cobra_cli.control.nmpc import N_GAIT, NMPC, NMPCSettings, gait_vectors
 from cobra_cli.robot.cpg import CPG, CPGSchedule, CPGSettings, start_state
 from cobra_cli.robot.description import RobotDescription
 
@@ -92,15 +97,21 @@ def box_corners(com: np.ndarray, heading: float, half: np.ndarray) -> np.ndarray
     return com[None, :] + (signs * half[None, :2]) @ R.T
 
 
+def holding_polygons(polys: list[Polygon], corners: np.ndarray, com: np.ndarray, tol: float = 1e-3) -> list[int]:
+    """Candidate active polygons, best first: the polygons (path order, furthest first) that hold the whole
+    box; if none, the furthest holding the CoM; else the polygon the CoM is least outside of."""
+    inside_box = [i for i, P in enumerate(polys) if np.all(corners @ P.A.T - P.b <= tol)]
+    if inside_box:
+        return inside_box[::-1]
+    out = [float(np.max(P.A @ com - P.b)) for P in polys]
+    inside = [i for i, o in enumerate(out) if o <= 0]
+    return [inside[-1] if inside else int(np.argmin(out))]
+
+
 def active_polygon(polys: list[Polygon], corners: np.ndarray, com: np.ndarray, tol: float = 1e-3) -> int:
     """Furthest polygon (path order) that holds the whole box; else the furthest holding the CoM; else
     the polygon the CoM is least outside of."""
-    inside_box = [i for i, P in enumerate(polys) if np.all(corners @ P.A.T - P.b <= tol)]
-    if inside_box:
-        return inside_box[-1]
-    out = [float(np.max(P.A @ com - P.b)) for P in polys]
-    inside = [i for i, o in enumerate(out) if o <= 0]
-    return inside[-1] if inside else int(np.argmin(out))
+    return holding_polygons(polys, corners, com, tol)[0]
 
 
 def lookahead_point(path: np.ndarray, p: np.ndarray, dist: float) -> np.ndarray:
@@ -227,6 +238,18 @@ class RobotMotionPlant:
         return self.heading - th
 
 
+def hold_idle_yaw_phases(g: np.ndarray, g_prev: np.ndarray, yaw_idle_rad: float) -> np.ndarray:
+    """With the yaw wave idle (amplitude g[1] below ``yaw_idle_rad``), its phase numbers (yaw offset g[3],
+    offset gradient g[5]) do not move any joint, so keep the values in force (g_prev) instead of sending
+    the optimiser's arbitrary ones: a change of them still changes the CPG's phase inputs phi, and the
+    phase-locking transient (slowest mode ~2.5 s) then disturbs the pitch wave's relative phases, and the
+    shared ramp (CPGSchedule.then) lengthens every other change of the command."""
+    g = np.array(g, float)
+    if g[1] < yaw_idle_rad and g_prev is not None:
+        g[3], g[5] = g_prev[3], g_prev[5]
+    return g
+
+
 def limit_servo_speed(g: np.ndarray, desc: RobotDescription, fraction: float) -> np.ndarray:
     """Saturate the command before it is sent: scale the pitch (g[0]) and yaw (g[1]) wave amplitudes so
     that their steady joint speed a * 2 pi f (g[4] in Hz) stays below ``fraction`` of the servos'
@@ -242,6 +265,33 @@ def limit_servo_speed(g: np.ndarray, desc: RobotDescription, fraction: float) ->
     return g
 
 
+def send_within_limits(g, pl, sched, u_cur, cpg_settings: CPGSettings, desc: RobotDescription, check_s: float,
+                       shrink: float = 0.9, tries: int = 12):
+    """Schedule the gait numbers g after ``sched`` (None: from rest, phase-locked, :func:`start_state`) so
+    that the CPG's joint speeds over the next ``check_s`` (the ramp transients included) stay within the
+    servos' velocity limit: both wave amplitudes are scaled by ``shrink`` until they do (a steady-speed
+    bound alone, :func:`limit_servo_speed`, let a ramp overshoot to 3.106 rad/s against 3.1).
+
+    Returns (g as sent, the new schedule, the CPG state to continue from, number of reductions)."""
+    dt = pl.cpg.dt
+    k0 = int(round(pl.t / dt))
+    n = max(1, int(round(check_s / dt)))
+    g = np.array(g, float)
+    for i in range(tries + 1):
+        u_new = gait_vectors(g, desc)
+        if sched is None:
+            trial = CPGSchedule(np.array([0.0]), np.asarray(u_cur, float)[None, :]).then(0.0, u_new, cpg_settings)
+            x0 = start_state(pl.cpg, trial)
+        else:
+            trial, x0 = sched.then(pl.t, u_new, cpg_settings), pl.x
+        _, _, qd = pl.cpg.rollout(x0, trial.step_inputs(k0 + n, dt)[k0:])
+        if i == tries or np.all(np.abs(qd) <= 0.995 * desc.velocity_limit):
+            return g, trial, x0, i
+        g[0] *= shrink
+        g[1] *= shrink
+    raise AssertionError("unreachable")
+
+
 # ---- result ---------------------------------------------------------------------------------------------
 @dataclass(frozen=True)
 class GaitPlanResult:
@@ -250,7 +300,7 @@ class GaitPlanResult:
     t (T,), com (T, 3), heading (T,), box_half_extents (T, 3), box_center (T, 2) (the box's centre in
     CoM-frame coordinates: the box is not centred on the CoM), corridor_index (T,) at the plant rate
     decimated by ``traj_decimation``; schedule: the CPG inputs actually sent; joints_t (J,), joints_q (J, n)
-    at the CPG rate; solve_ms (S,) per NMPC solve; gait_numbers (S, 5) chosen; metrics dict."""
+    at the CPG rate; solve_ms (S,) per NMPC solve; gait_numbers (S, 6) chosen (nmpc.GAIT_NAMES); metrics dict."""
 
     status: str
     reason: str
@@ -281,7 +331,13 @@ def _violation(corners: np.ndarray, polys: list[Polygon]) -> float:
     return float(np.max(d, initial=0.0))
 
 
-PLANTS = {"kinematic": KinematicPlant, "motion": RobotMotionPlant}
+def _mujoco_plant(desc, cpg_settings, model, start, world=None):
+    from cobra_cli.control.mujoco_plant import MujocoPlant  # MuJoCo is imported only when used
+
+    return MujocoPlant(desc, cpg_settings, model, start, world=world)
+
+
+PLANTS = {"kinematic": KinematicPlant, "motion": RobotMotionPlant, "mujoco": _mujoco_plant}
 
 
 def run_closed_loop(
@@ -315,7 +371,7 @@ def run_closed_loop(
     T_lim = s.time_limit_s if time_limit_s is None else time_limit_s
     model = BodyModel(desc, s.model)
     mpc = nmpc or NMPC(desc, cpg_settings, s)
-    pl = PLANTS[plant](desc, cpg_settings, model, tuple(world.start))
+    pl = PLANTS[plant](desc, cpg_settings, model, tuple(world.start), **({"world": world} if plant == "mujoco" else {}))
     steps_per_update = max(1, int(round(s.update_s / pl.dt)))
     presets = [np.asarray(v, float) for v in s.presets.values()]
     g_hold = np.asarray(s.hold, float)
@@ -325,7 +381,7 @@ def run_closed_loop(
     solve_ms, gait_log = [], []
     logs = {"t": [pl.t], "com": [[*pl.com, pl.height]], "heading": [pl.heading], "Delta": [pl.Delta],
             "bc": [np.zeros(3)], "q": [pl.q.copy()], "idx": []}
-    consecutive, total_fail, recoveries = 0, 0, 0
+    consecutive, total_fail, recoveries, shrinks = 0, 0, 0, 0
     status, reason = "failed", "time limit"
     prog = task = None
     if progress:
@@ -352,8 +408,7 @@ def run_closed_loop(
             c_, s_ = np.cos(pl.heading), np.sin(pl.heading)
             bc0 = np.asarray(pl.bc[:2]) if hasattr(pl, "bc") else np.zeros(2)
             centre = pl.com + np.array([c_ * bc0[0] - s_ * bc0[1], s_ * bc0[0] + c_ * bc0[1]])
-            idx = active_polygon(polys, box_corners(centre, pl.heading, half), pl.com)
-            P = polys[idx]
+            cands = holding_polygons(polys, box_corners(centre, pl.heading, half), pl.com)
             p_des = goal if dist <= s.lookahead_m or len(path) < 2 else lookahead_point(path, pl.com, s.lookahead_m)
             nsol = len(solve_ms)
             starts = [g_last] if good else []
@@ -362,10 +417,24 @@ def run_closed_loop(
             if not starts:
                 starts = [g_hold]
             psi = pl.level_psi(u)
-            sol = mpc.solve(pl.x, pl.com, psi, p_des, P.A, P.b, g_last, starts, u_cur=u)
-            solve_ms.append(sol.solve_ms)
+            # The active polygon: the furthest one holding the box, unless the box cannot stay in it over the
+            # horizon (no feasible solve: it only just fits, or the gait in force is too wide for it); then
+            # the previous one holding the box as well (at most 2 tries; solve time = their sum), while the
+            # next-polygon term (nmpc.py) steers the box into the other.
+            first, ms = None, 0.0
+            for idx in cands[: 2 if s.polygon_fallback else 1]:
+                Pn = polys[min(idx + 1, len(polys) - 1)]
+                sol = mpc.solve(pl.x, pl.com, psi, p_des, polys[idx].A, polys[idx].b, g_last, starts, u_cur=u,
+                                A_next=Pn.A, b_next=Pn.b)
+                ms += sol.solve_ms
+                if sol.ok and not sol.status.startswith("recovery"):
+                    break
+                first = first or (idx, sol)
+            else:
+                idx, sol = first
+            solve_ms.append(ms)
             if sol.ok:
-                g_last, good, consecutive = sol.g, True, 0
+                g_last, good, consecutive = hold_idle_yaw_phases(sol.g, g_last, s.yaw_idle_rad), True, 0
                 recoveries += sol.status.startswith("recovery")
             else:
                 consecutive += 1
@@ -375,13 +444,10 @@ def run_closed_loop(
                     status, reason = "failed", f"{consecutive} consecutive NMPC failures: {sol.status}"
                     break
             g_last = limit_servo_speed(g_last, desc, s.servo_velocity_fraction)
+            g_last, sched, pl.x, n_shr = send_within_limits(g_last, pl, sched, u, cpg_settings, desc,
+                                                            s.horizon_steps * s.step_s)
+            shrinks += n_shr
             gait_log.append(np.asarray(g_last, float))
-            u_new = gait_vectors(g_last, desc)
-            if sched is None:  # start: straight body at rest, phases locked to the first row (cpg.start_state)
-                sched = CPGSchedule(np.array([0.0]), u[None, :]).then(0.0, u_new, cpg_settings)
-                pl.x = start_state(pl.cpg, sched)
-            else:
-                sched = sched.then(pl.t, u_new, cpg_settings)
             # ---- advance the plant (stop at the goal or the time limit inside the chunk)
             n_adv = min(steps_per_update, max(1, int(round((T_lim - pl.t) / pl.dt))))
             k0 = int(round(pl.t / pl.dt))
@@ -431,9 +497,11 @@ def run_closed_loop(
         },
         "nmpc_solves": int(sm.size),
         "solver_failures": int(total_fail),
-        "nmpc_recoveries": int(recoveries),  # infeasible solves accepted because they reduce the violation
+        "nmpc_recoveries": int(recoveries),
+        "servo_amplitude_reductions": int(shrinks),  # commands scaled down by send_within_limits  # infeasible solves accepted because they reduce the violation
         "plan_wall_s": wall,
         "traverse_time_s": float(T[-1]),
+        **(pl.metrics() if hasattr(pl, "metrics") else {}),  # plant-specific (MuJoCo: wall contacts)
     }
     sl = slice(None, None, traj_decimation)
     return GaitPlanResult(
@@ -450,6 +518,6 @@ def run_closed_loop(
         joints_q=np.asarray(logs["q"]),
         joint_names=desc.joint_names,
         solve_ms=sm,
-        gait_numbers=np.asarray(gait_log).reshape(-1, 5),
+        gait_numbers=np.asarray(gait_log).reshape(-1, N_GAIT),
         metrics=metrics,
     )

@@ -1,7 +1,10 @@
 """NMPC over CPG parameters (paper section "Nonlinear Model Predictive Control"), CasADi.
 
-Decision vector (``formulation: lifted``, the paper's): the gait numbers g (5,) held over the horizon
-and mapped to the full CPG vectors (a (n), omega (n), phi (n-1)) by :func:`gait_vectors`, plus the CoM
+Decision vector (``formulation: lifted``, the paper's): the gait numbers g (6,) held over the horizon
+(pitch and yaw amplitude, phase per joint, yaw-wave offset, frequency, and the offset gradient that
+turns the body in place; names in ``GAIT_NAMES``; a number with equal bounds in configs/nmpc.yaml is
+fixed, as the offset gradient is by default) and mapped to the full CPG vectors (a (n), omega (n),
+phi (n-1)) by :func:`gait_vectors`, plus the CoM
 P_com,1..N (2 each) and the heading psi_1..N of the level frame. Equalities: P_com,i+1, psi_i+1 equal
 the motion model's prediction (eq. 9, via :mod:`cobra_cli.control.body_model`, smoothed contacts) from
 the current robot state and CPG internal state; the CPG is linear, so its state at every sample is an
@@ -15,7 +18,7 @@ below ``max_com_height_m`` (the smooth ground rule can otherwise stand a folded 
 
 Solvers (``solver`` in configs/nmpc.yaml): ipopt (default; L-BFGS Hessian by default, exact selectable)
 and sqpmethod + qrqp on either formulation; gauss-newton (condensed only): a Gauss-Newton SQP with AD
-forward Jacobians (5 directions) and one 6-variable elastic QP (qpOASES) per iteration, the fast option.
+forward Jacobians (6 directions) and one 7-variable elastic QP (qpOASES) per iteration, the fast option.
 Every solve tries the given starts (previous solution, presets) and keeps the best feasible one; if
 none is feasible, the least-violating one is used only if it violates less than the previous
 parameters would ("recovery", counted), otherwise the solve has failed.
@@ -23,6 +26,14 @@ parameters would ("recovery", counted), otherwise the solve has failed.
 Cost: sum_i w_track ||P_com,i - P_des||^2 + w_terminal ||P_com,N - P_des||^2
       + w_reg ||(g - g_prev) / (g_max - g_min)||^2   (smooth changes between solves)
       + w_yaw_amp A_yaw^2                               (narrow footprint when it costs nothing)
+      + w_next sum_{c, j} hinge(A_next,j c - b_next,j + margin)^2   (next-polygon fit)
+The last term: c runs over the four corners of the box at the last step's midpoint pose, (A_next,
+b_next) is the corridor polygon after the active one (the active one itself when it is the last, so the
+term vanishes), hinge(e) = (e + sqrt(e^2 + eps^2)) / 2 is a smooth max(e, 0). Tracking a look-ahead
+point alone gives the horizon no reason to turn the body before a corridor that leaves a room at a
+right angle (turning first makes the tracking worse for a while); the closed loop switches to the next
+polygon only once the whole box fits in it, so the box has to be steered there. It is one more block of
+least-squares residuals for Gauss-Newton and a cost term for IPOPT / sqpmethod.
 """
 
 from __future__ import annotations
@@ -40,37 +51,42 @@ from cobra_cli.io import silence_c_stdout
 from cobra_cli.robot.cpg import CPGParams, CPGSettings, continuous_system
 from cobra_cli.robot.description import RobotDescription
 
-N_GAIT = 5
+N_GAIT = 6
 #: ipopt: interior point on the lifted NLP (default); sqpmethod: CasADi SQP with the qrqp QP solver;
 #: gauss-newton: condensed Gauss-Newton SQP (qrqp on a 6-variable elastic QP per iteration).
 SOLVERS = ("ipopt", "sqpmethod", "gauss-newton")
-GAIT_NAMES = ("pitch_amplitude", "yaw_amplitude", "phase_per_joint", "yaw_offset", "frequency_hz")
+GAIT_NAMES = ("pitch_amplitude", "yaw_amplitude", "phase_per_joint", "yaw_offset", "frequency_hz", "offset_gradient")
 
 
 @dataclass(frozen=True)
 class NMPCSettings:
-    horizon_steps: int = 20
-    step_s: float = 0.1
+    horizon_steps: int = 25
+    step_s: float = 0.12
     update_s: float = 0.5
     formulation: str = "lifted"
     solver: str = "ipopt"
     ipopt_hessian: str = "limited-memory"
     max_iter: int = 60
     tolerance: float = 1e-4
-    gait_lower: list[float] = field(default_factory=lambda: [0.0, 0.0, -1.5, -3.1416, 0.3])
-    gait_upper: list[float] = field(default_factory=lambda: [0.8, 0.9, 1.5, 3.1416, 0.6])
+    gn_penalty: float = 1e3
+    gait_lower: list[float] = field(default_factory=lambda: [0.2, 0.0, -1.0, -3.1416, 0.3, 0.0])
+    gait_upper: list[float] = field(default_factory=lambda: [0.6, 0.8, 1.0, 3.1416, 0.6, 0.0])
     w_track: float = 1.0
     w_terminal: float = 4.0
     w_reg: float = 0.02
     w_yaw_amp: float = 0.01
+    w_next: float = 0.0
+    next_smoothing_m: float = 0.01
     lookahead_m: float = 1.0
     corridor_margin_m: float = 0.03
     max_com_height_m: float = 0.25
     servo_velocity_fraction: float = 0.8
+    yaw_idle_rad: float = 0.0
+    polygon_fallback: bool = False
     max_polygon_sides: int = 12
     multistart_every: int = 4
     presets: dict[str, list[float]] = field(default_factory=dict)
-    hold: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0, 0.0, 0.5])
+    hold: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0, 0.0, 0.5, 0.0])
     time_limit_s: float = 60.0
     max_failures: int = 5
     plant_rate_hz: float = 200.0
@@ -104,17 +120,22 @@ def load_nmpc_settings(path=None) -> NMPCSettings:
     if s.solver not in SOLVERS:
         raise InvalidInput(f"nmpc: solver: must be one of {', '.join(SOLVERS)}, got {s.solver!r}")
     if len(s.gait_lower) != N_GAIT or len(s.gait_upper) != N_GAIT:
-        raise InvalidInput(f"nmpc: gait_lower/gait_upper: need {N_GAIT} values")
+        raise InvalidInput(f"nmpc: gait_lower/gait_upper: need {N_GAIT} values ({', '.join(GAIT_NAMES)})")
+    for name, v in [("hold", s.hold), *((f"presets.{k}", v) for k, v in s.presets.items())]:
+        if len(v) != N_GAIT:
+            raise InvalidInput(f"nmpc: {name}: need {N_GAIT} gait numbers ({', '.join(GAIT_NAMES)}), got {len(v)}")
     return s
 
 
 def gait_vectors(g, desc: RobotDescription):
-    """Gait numbers g = (A_pitch, A_yaw, Omega, delta, f) -> CPG inputs u = [a (n); omega (n); phi (n-1)]
-    through the gait library's one map (:func:`cobra_cli.robot.gaits.gait_vectors`, taper and offset
-    gradient zero). numpy arrays in, numpy out; CasADi SX in, SX column out."""
+    """Gait numbers g = (A_pitch, A_yaw, Omega, delta, f, delta_grad) (6,) -> CPG inputs
+    u = [a (n); omega (n); phi (n-1)] through the gait library's one map
+    (:func:`cobra_cli.robot.gaits.gait_vectors`, amplitude taper zero; delta_grad is its offset_gradient,
+    which turns the body in place when the two halves sidewind in opposite directions).
+    numpy arrays in, numpy out; CasADi SX in, SX column out."""
     from cobra_cli.robot import gaits
 
-    a, om, ph = gaits.gait_vectors(desc, g[0], g[1], g[2], g[3], g[4])
+    a, om, ph = gaits.gait_vectors(desc, g[0], g[1], g[2], g[3], g[4], 0.0, g[5])
     if isinstance(g, (ca.SX, ca.MX)):
         return ca.vertcat(a, om, ph)
     return np.concatenate([np.ravel(a), np.ravel(om), np.ravel(ph)]).astype(float)
@@ -126,7 +147,7 @@ def gait_params(g, desc: RobotDescription) -> CPGParams:
 
 @dataclass(frozen=True)
 class NMPCSolution:
-    """One solve: gait numbers g (5,), the CPG inputs u (3n-1,), predicted CoM (N+1, 2) and heading
+    """One solve: gait numbers g (6,), the CPG inputs u (3n-1,), predicted CoM (N+1, 2) and heading
     (N+1,), objective, ok (usable), status string, solve time ms, number of starts tried."""
 
     g: np.ndarray
@@ -155,6 +176,11 @@ class NMPC:
         amax = float(min(np.min(np.abs(desc.q_min)), np.min(np.abs(desc.q_max))))
         self.ub[0] = min(self.ub[0], amax)
         self.ub[1] = min(self.ub[1], amax)
+        if np.any(self.ub < self.lb):
+            raise ValueError("nmpc: gait_upper must be >= gait_lower")
+        # per-number scale of the regulariser and the Levenberg-Marquardt term; a number with equal bounds
+        # is fixed (the QP keeps its step at 0)
+        self.gait_scale = np.where(self.ub - self.lb > 0, self.ub - self.lb, 1.0)
         self._build()
         self._n_solves = 0
 
@@ -181,6 +207,8 @@ class NMPC:
         pdes = ca.SX.sym("p_des", 2)
         A = ca.SX.sym("A", K, 2)
         b = ca.SX.sym("b", K)
+        An = ca.SX.sym("A_next", K, 2)  # the next corridor polygon (the active one when there is none)
+        bn = ca.SX.sym("b_next", K)
         gprev = ca.SX.sym("g_prev", N_GAIT)
         ucur = ca.SX.sym("u_cur", 3 * n - 1)
         u = gait_vectors(g, self.desc)
@@ -246,7 +274,16 @@ class NMPC:
             J += wk * ca.sumsqr(Pn - pdes)
             res.append(np.sqrt(wk) * (Pn - pdes))
             Pk, psik = Pn, psin
-        scale = ca.DM(self.ub - self.lb)
+        # Next-polygon fit: the terminal box's corners outside the NEXT corridor polygon, each row's excess
+        # e = A_next c - b_next + margin through the smooth hinge (e + sqrt(e^2 + eps^2)) / 2 (-> max(e, 0)
+        # as eps -> 0); zero when the box already fits (the next polygon is the active one at the end).
+        eps = s.next_smoothing_m
+        for cpt in corners(Pmid, pm + thp[N - 1], half[N - 1], bcs[N - 1]):
+            e = An @ cpt - bn + s.corridor_margin_m
+            hinge = 0.5 * (e + ca.sqrt(e * e + eps * eps))
+            res.append(np.sqrt(s.w_next) * hinge)
+            J += s.w_next * ca.sumsqr(hinge)
+        scale = ca.DM(self.gait_scale)
         res.append(np.sqrt(s.w_reg) * (g - gprev) / scale)
         res.append(np.sqrt(s.w_yaw_amp) * g[1])
         J += s.w_reg * ca.sumsqr((g - gprev) / scale) + s.w_yaw_amp * g[1] ** 2
@@ -254,7 +291,7 @@ class NMPC:
         gcon = ca.vertcat(*(cons_eq + cons_in))
         self.n_eq = int(sum(c.numel() for c in cons_eq))
         self.n_in = int(sum(c.numel() for c in cons_in))
-        pv = ca.vertcat(x0, c0, psi0, pdes, ca.vec(A), b, gprev, ucur)
+        pv = ca.vertcat(x0, c0, psi0, pdes, ca.vec(A), b, gprev, ucur, ca.vec(An), bn)
         nlp = {"x": wv, "f": J, "g": gcon, "p": pv}
         opts: dict = {}
         if s.solver == "ipopt":
@@ -324,7 +361,7 @@ class NMPC:
         self.constraint_fun = ca.Function("cons", [wv, pv], [gcon])
 
     # ---- solve --------------------------------------------------------------------------------------
-    def _pack_params(self, x_cpg0, com0, psi0, p_des, A, b, g_prev, u_cur):
+    def _padded(self, A, b):
         K = self.K
         A = np.asarray(A, float).reshape(-1, 2)
         b = np.asarray(b, float).ravel()
@@ -333,7 +370,12 @@ class NMPC:
         Ap = np.zeros((K, 2))
         bp = np.ones(K) * 1e3
         Ap[: A.shape[0]], bp[: A.shape[0]] = A, b
-        return np.concatenate([x_cpg0, com0, [psi0], p_des, Ap.ravel(order="F"), bp, g_prev, u_cur])
+        return Ap.ravel(order="F"), bp
+
+    def _pack_params(self, x_cpg0, com0, psi0, p_des, A, b, g_prev, u_cur, A_next=None, b_next=None):
+        Ap, bp = self._padded(A, b)
+        Anp, bnp = (Ap, bp) if A_next is None else self._padded(A_next, b_next)
+        return np.concatenate([x_cpg0, com0, [psi0], p_des, Ap, bp, g_prev, u_cur, Anp, bnp])
 
     def _initial_w(self, g0, x_cpg0, com0, psi0, u_cur):
         if self.s.formulation == "condensed":
@@ -352,8 +394,8 @@ class NMPC:
         c + Jc d <= s, s >= 0, lb <= g + d <= ub; the step is accepted if the merit ||r||^2 + rho max(c, 0)
         decreases, else mu grows. Returns (objective, g, max violation, status)."""
         s = self.s
-        rho = 1e3
-        scale = self.ub - self.lb
+        rho = s.gn_penalty
+        scale = self.gait_scale
         mu = 1e-3
         g = np.asarray(g, float).copy()
 
@@ -395,13 +437,16 @@ class NMPC:
                     break
         return f0, g, float(np.max(c0, initial=0.0)), status
 
-    def solve(self, x_cpg0, com0, psi0, p_des, A, b, g_prev, starts: list[np.ndarray], u_cur=None) -> NMPCSolution:
-        """Solve from each start (gait numbers (5,)); return the best feasible one. u_cur (3n-1,): the CPG
-        input in force now (default: that of g_prev), from which the new one is ramped in."""
+    def solve(self, x_cpg0, com0, psi0, p_des, A, b, g_prev, starts: list[np.ndarray], u_cur=None,
+              A_next=None, b_next=None) -> NMPCSolution:
+        """Solve from each start (gait numbers (6,)); return the best feasible one. u_cur (3n-1,): the CPG
+        input in force now (default: that of g_prev), from which the new one is ramped in. A_next (K', 2),
+        b_next (K',): the next corridor polygon for the next-polygon fit term (default: the active one,
+        which makes the term vanish)."""
         u_cur = gait_vectors(np.asarray(g_prev, float), self.desc) if u_cur is None else np.asarray(u_cur, float)
         t0 = time.perf_counter()
         p = self._pack_params(x_cpg0, np.asarray(com0, float), float(psi0), np.asarray(p_des, float), A, b, g_prev,
-                              u_cur)
+                              u_cur, A_next, b_next)
         lbw = np.full(self.nw, -np.inf)
         ubw = np.full(self.nw, np.inf)
         lbw[:N_GAIT], ubw[:N_GAIT] = self.lb, self.ub

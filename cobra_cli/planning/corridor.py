@@ -620,17 +620,19 @@ def _hull_clear(pts: np.ndarray, obs: ObstacleSet, bounds: tuple[float, float, f
     return all(hull.distance(Point(cx, cy)) > r + gap for cx, cy, r in obs.discs)
 
 
-def _fit_first_segment(wp: np.ndarray, obs: ObstacleSet, bounds, body: np.ndarray) -> np.ndarray:
-    """If the hull of the first segment and the initial body touches an obstacle, split the first
-    segment so that a shorter first piece fits together with the body (when any does)."""
-    if _hull_clear(np.vstack([wp[:2], body]), obs, bounds, _BODY_GAP):
-        return wp
-    if not _hull_clear(np.vstack([wp[:1], body]), obs, bounds, _BODY_GAP):
-        return wp  # the body itself is not clear: nothing to gain
-    for frac in (0.5, 0.25, 0.125, 0.0625):
-        mid = wp[0] + frac * (wp[1] - wp[0])
-        if _hull_clear(np.vstack([wp[:1], mid[None], body]), obs, bounds, _BODY_GAP):
-            return np.vstack([wp[:1], mid[None], wp[1:]])
+def _fit_first_segment(wp: np.ndarray, obs: ObstacleSet, bounds, body: np.ndarray, gap: float = _BODY_GAP) -> np.ndarray:
+    """If the hull of the first segment and the initial body comes closer than ``gap`` to an obstacle,
+    split the first segment so that a shorter first piece keeps that gap together with the body (when
+    any does); if none does with ``gap``, the same with the 1 mm body gap."""
+    for g in dict.fromkeys((max(gap, _BODY_GAP), _BODY_GAP)):
+        if _hull_clear(np.vstack([wp[:2], body]), obs, bounds, g):
+            return wp
+        if not _hull_clear(np.vstack([wp[:1], body]), obs, bounds, g):
+            continue  # the body itself is not this clear: nothing to gain
+        for frac in (0.5, 0.25, 0.125, 0.0625):
+            mid = wp[0] + frac * (wp[1] - wp[0])
+            if _hull_clear(np.vstack([wp[:1], mid[None], body]), obs, bounds, g):
+                return np.vstack([wp[:1], mid[None], wp[1:]])
     return wp
 
 
@@ -651,7 +653,9 @@ def decompose(
     body = None
     if start_body is not None and settings.corridor_contain_start_body:
         body = np.asarray(start_body, dtype=float)
-        wp = _fit_first_segment(wp, obstacles, bounds, body)
+        # the body's polygon keeps the path's clearance from the obstacles where it can: the NMPC keeps
+        # its (smooth, over-approximated) box a margin inside the polygon, which a 1 mm gap would not allow
+        wp = _fit_first_segment(wp, obstacles, bounds, body, settings.clearance_m)
     return Corridor(tuple(_decompose_segments(wp, obstacles, bounds, settings, body)), wp)
 
 

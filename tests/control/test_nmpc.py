@@ -11,7 +11,7 @@ import pytest
 
 from cobra_cli.control.body_model import BodyModel
 from cobra_cli.control.closed_loop import KinematicPlant, as_polygons, box_corners, run_closed_loop
-from cobra_cli.control.nmpc import NMPC, gait_params, gait_vectors, load_nmpc_settings
+from cobra_cli.control.nmpc import N_GAIT, NMPC, gait_params, gait_vectors, load_nmpc_settings
 from cobra_cli.robot.cpg import CPG, CPGSchedule, load_cpg_settings, run_schedule
 from cobra_cli.robot.description import load_description
 
@@ -33,10 +33,16 @@ def gn(fast_settings):
 
 
 def test_gait_vectors_symbolic_matches_numeric():
-    g = np.array([0.3, 0.6, -0.7, 1.2, 0.45])
-    gs = ca.SX.sym("g", 5)
+    from cobra_cli.robot import gaits
+
+    g = np.array([0.3, 0.6, -0.7, 1.2, 0.45, -2.0])
+    gs = ca.SX.sym("g", N_GAIT)
     f = ca.Function("f", [gs], [gait_vectors(gs, DESC)])
     assert np.allclose(np.asarray(f(g)).ravel(), gait_vectors(g, DESC))
+    # the 6th number is the gait library's offset_gradient (the turn-in-place presets use it)
+    ref = gaits.gait_params(DESC, gaits.GaitNumbers(0.3, 0.6, -0.7, 1.2, 0.45, 0.0, -2.0))
+    assert np.allclose(gait_params(g, DESC).phase, ref.phase)
+    assert not np.allclose(gait_params(g, DESC).phase, gait_params(np.r_[g[:5], 0.0], DESC).phase)
     p = gait_params(g, DESC)
     assert p.amplitude.shape == (11,) and p.phase.shape == (10,)
     assert np.allclose(p.amplitude[DESC.yaw_joints], 0.6) and np.allclose(p.amplitude[DESC.pitch_joints], 0.3)
@@ -96,13 +102,6 @@ def test_lateral_goal_chooses_sideways_motion(gn):
     assert sol.g[1] > 0.2  # a yaw wave is used (sidewinding / rolling), not a pure pitch wave
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured: from a settled forward pitch wave one solve keeps yaw amplitude 0 but picks a gait "
-    "that moves the CoM -0.019 m (backward) in the plant over the 2 s horizon (ramped in): pitch waves "
-    "propel only ~0.02 m/s in the optimiser's model, too little for one solve to resolve reliably. The "
-    "closed loop still reaches the goal (test_closed_loop_narrow_corridor).",
-)
 def test_corridor_goal_narrow_footprint(gn):
     """0.3 m corridor, goal ahead along the axis: yaw amplitude near zero, motion along the axis toward
     the goal, and the box stays inside in the plant."""
@@ -133,7 +132,8 @@ def test_impossible_corridor_is_reported_not_hidden(fast_settings):
     assert res.status == "failed"
     assert res.metrics["solver_failures"] + res.metrics["nmpc_recoveries"] >= 1
     assert res.metrics["corridor_violation_max_m"] > 0.5
-    s = replace(fast_settings, max_failures=2, presets={})
+    # no presets, and bounds that admit the hold gait (pitch amplitude 0; the default lower bound is 0.2)
+    s = replace(fast_settings, max_failures=2, presets={}, gait_lower=[0.0, *fast_settings.gait_lower[1:]])
     res = run_closed_loop(world, path, tiny, s, DESC, CS, progress=False, time_limit_s=5.0)
     assert res.status == "failed" and "2 consecutive NMPC failures" in res.reason
     assert res.metrics["solver_failures"] == 2
@@ -204,7 +204,42 @@ def test_limit_servo_speed_scales_only_too_fast_waves():
     from cobra_cli.control.closed_loop import limit_servo_speed
 
     v = float(DESC.velocity_limit.min())
-    g = np.array([0.3, 0.8, 0.5, 1.57, 0.6])  # yaw wave 0.8 * 2 pi 0.6 = 3.02 rad/s
+    g = np.array([0.3, 0.8, 0.5, 1.57, 0.6, 0.0])  # yaw wave 0.8 * 2 pi 0.6 = 3.02 rad/s
     out = limit_servo_speed(g, DESC, 0.8)
     assert out[0] == g[0] and np.all(out[2:] == g[2:])
     assert out[1] < g[1] and np.isclose(out[1] * 2 * np.pi * g[4], 0.8 * v)
+
+
+
+def _room_turn(config=None, margin=None):
+    from dataclasses import replace as _replace
+
+    from cobra_cli.control.stage import gait_stage
+    from cobra_cli.planning.pipeline import plan_corridor, plan_path
+    from cobra_cli.planning.settings import load_planning_settings
+    from cobra_cli.world.mapfile import load_map
+
+    w = load_map("maps/corridor_room_turn.yaml")
+    st = load_planning_settings()
+    if margin is not None:
+        st = _replace(st, corridor_box_margin_m=margin)
+    rec = plan_corridor(w, plan_path(w, st, "astar"), st)
+    return gait_stage(w, rec, config=config, progress=False)[1]
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True,
+    reason="measured with the defaults (configs/planning.yaml, configs/nmpc.yaml): reached after 130.9 s but "
+    "the box left the corridor by 0.409 m (7 solver failures, 170 recoveries); target violation <= 0.01. With "
+    "the 1 m local box no corridor polygon (nor overlap of consecutive ones) can hold the body along the "
+    "second corridor (tests/planning/test_planning_corridor.py), so the box must leave the corridor to turn "
+    "into it. A 2 m box with a next-polygon term and a free offset gradient reached with violation 0 once "
+    "(before the model calibration of model.ground_weight_m) and broke narrow_corridor (issue-5 note).",
+)
+def test_closed_loop_corridor_room_turn():
+    """maps/corridor_room_turn.yaml through `cobra plan`'s stages with the default settings: out of the
+    first corridor, a 90 degree turn in the room and into the second corridor, box inside the corridor."""
+    res = _room_turn()
+    assert res.status == "reached", res.reason
+    assert res.metrics["corridor_violation_max_m"] <= 0.01

@@ -264,3 +264,27 @@ def test_piece_arrays_are_the_pieces() -> None:
         assert np.all(pa.N[k] @ inside <= pa.c[k] - 1e-9)  # the centroid is strictly inside every side
         assert np.allclose(np.einsum("ij,ij->i", pa.N[k, :n], piece), pa.c[k, :n])  # vertex k on side k
         assert np.allclose(np.hypot(*pa.N[k, :n].T), 1.0)
+
+
+def test_room_turn_polygons_hold_the_body_along_the_second_corridor() -> None:
+    """maps/corridor_room_turn.yaml with a 2 m local box (configs/planning.yaml explains why the default
+    stays 1 m): the last polygon (the second corridor) and the one before it (the room) share a region
+    that holds the body's box turned along the second corridor (1.75 m x 0.1 m at x = 1.8, below the
+    corridor's mouth), so the closed loop can hand the box over from the room to the corridor; with a 1 m
+    box no such region exists."""
+    from dataclasses import replace
+
+    st = replace(load_planning_settings(), corridor_box_margin_m=2.0)
+    w = load_map(MAPS[[p.stem for p in MAPS].index("corridor_room_turn")])
+    cor = plan_corridor(w, plan_path(w, st), st).corridor_object()
+    box = Polygon([(1.75, -0.5), (1.85, -0.5), (1.85, 1.27), (1.75, 1.27)])
+    last, before = (Polygon(p.vertices) for p in (cor.polygons[-1], cor.polygons[-2]))
+    assert last.buffer(1e-9).contains(box) and before.buffer(1e-9).contains(box)
+    st1 = replace(st, corridor_box_margin_m=1.0)
+    cor1 = plan_corridor(w, plan_path(w, st1), st1).corridor_object()
+    shapes = [Polygon(p.vertices).buffer(1e-9) for p in cor1.polygons]
+    assert not any(a.intersection(b).contains(box) for a, b in zip(shapes[:-1], shapes[1:], strict=True))
+    # and the room's polygon covers the room (x 0 .. 2.6, y -1.3 .. 1.3) but for a corner
+    room = Polygon([(0, -1.3), (2.6, -1.3), (2.6, 1.3), (0, 1.3)])
+    assert before.intersection(room).area > 0.9 * room.area
+
