@@ -10,9 +10,9 @@ import numpy as np
 
 TITLE = "NMPC over CPG parameters (issue 5)"
 NOTES = (
-    "solve/<solver>: one NMPC solve (horizon 20 x 0.1 s, 4-sided polygon: 320 corridor rows + 20 height rows), single start from the "
+    "solve/<solver>: one NMPC solve (horizon and step of configs/nmpc.yaml, 4-sided polygon: 16 corridor rows and 1 height row per step), single start from the "
     "state's own gait (warm), over 6 problems (3 settled gaits x {open field lateral goal, 0.3 m corridor "
-    "axial goal}); the multistart row is 1 + the 7 presets of configs/nmpc.yaml as the closed loop does on its "
+    "axial goal}); the multistart row is 1 + the presets of configs/nmpc.yaml as the closed loop does on its "
     "first solve (6 gait numbers, nmpc.GAIT_NAMES). "
     "sqpmethod: 2 problems, max_iter 10, no multistart (seconds per solve). Excludes the one-off build "
     "(SX + expand). closed/<map>: run_closed_loop with the kinematic plant, gauss-newton, corridor = map "
