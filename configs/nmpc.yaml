@@ -74,6 +74,10 @@ yaw_idle_rad: 0.0             # 0 = off (0.02 was tried: see the issue-5 report)
 # Multi-start: warm start from the previous solution, plus these presets (gait numbers) on the first
 # solve, after a failure, and every `multistart_every` solves (0 = never again after the first).
 multistart_every: 4
+# Gauss-Newton only: of the multi-start candidates run the warm start and the multistart_keep - 1 presets
+# of lowest merit at their starting point (0 = all). 3 cut the p95 solve time from ~930 to ~530 ms on the
+# bundled maps, all still reached (scattered's violation went 0.012 -> 0.003).
+multistart_keep: 3
 presets:
   sidewind-left: [0.35, 0.7, -0.7, 1.5708, 0.5, 0.0]
   sidewind-right: [0.35, 0.7, -0.7, -1.5708, 0.5, 0.0]

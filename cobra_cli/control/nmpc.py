@@ -85,6 +85,7 @@ class NMPCSettings:
     polygon_fallback: bool = False
     max_polygon_sides: int = 12
     multistart_every: int = 4
+    multistart_keep: int = 0
     presets: dict[str, list[float]] = field(default_factory=dict)
     hold: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0, 0.0, 0.5, 0.0])
     time_limit_s: float = 60.0
@@ -454,6 +455,17 @@ class NMPC:
         ubg = np.zeros(self.n_eq + self.n_in)
         best = least = None
         statuses = []
+        keep = int(self.s.multistart_keep)
+        if self.solver is None and 0 < keep < len(starts):
+            # screen: the first start (the warm start) plus the keep - 1 others of lowest merit at their start
+            rho = self.s.gn_penalty
+
+            def merit0(g0):
+                r, c = (np.asarray(v).ravel() for v in self.gn_fun0(np.clip(np.asarray(g0, float), self.lb, self.ub), p))
+                return float(r @ r) + rho * max(float(np.max(c, initial=0.0)), 0.0)
+
+            rest = sorted(starts[1:], key=merit0)
+            starts = [starts[0], *rest[: keep - 1]]
         for g0 in starts:
             g0 = np.clip(np.asarray(g0, float), self.lb, self.ub)
             w0 = self._initial_w(g0, x_cpg0, com0, psi0, u_cur)

@@ -230,8 +230,8 @@ def _room_turn(config=None, margin=None):
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="measured with the defaults (configs/planning.yaml, configs/nmpc.yaml): reached after 130.9 s but "
-    "the box left the corridor by 0.409 m (7 solver failures, 170 recoveries); target violation <= 0.01. With "
+    reason="measured with the defaults (configs/planning.yaml, configs/nmpc.yaml): failed at the 150 s limit, "
+    "1.75 m from the goal, the box 0.108 m out of the corridor (1 solver failure, 33 recoveries). With "
     "the 1 m local box no corridor polygon (nor overlap of consecutive ones) can hold the body along the "
     "second corridor (tests/planning/test_planning_corridor.py), so the box must leave the corridor to turn "
     "into it. A 2 m box with a next-polygon term and a free offset gradient reached with violation 0 once "
