@@ -207,11 +207,7 @@ class RobotMotionPlant:
         self.q = q0
         self.t = 0.0
         run = self.mm.run_joints(q0[None, :].repeat(2, 0), self.dt, self.pose, heading0=start[2])
-        self.com = run.rom.P_com[0, :2].copy()
-        self.heading = float(run.rom.heading[0])
-        self.Delta = run.rom.Delta[0].copy()
-        self.bc = run.rom.box_center[0].copy()
-        self.height = float(run.rom.P_com[0, 2])
+        self._observe_rom(run.rom, 0)
 
     def advance(self, U: np.ndarray):
         """Apply the inputs U (n, 3n-1), one row per CPG step. Returns (t (n,), com (n, 3), heading (n,),
@@ -222,14 +218,18 @@ class RobotMotionPlant:
         q[0] = self.q
         run = self.mm.run_joints(q, self.dt, self.pose, heading0=self.heading)
         self.x, self.q, self.pose = X[-1], q[-1], run.pose[-1]
-        self.com = run.rom.P_com[-1, :2].copy()
-        self.heading = float(run.rom.heading[-1])
-        self.Delta = run.rom.Delta[-1].copy()
-        self.bc = run.rom.box_center[-1].copy()
-        self.height = float(run.rom.P_com[-1, 2])
+        self._observe_rom(run.rom, -1)
         t = self.t + self.dt * np.arange(1, n_steps + 1)
         self.t = float(t[-1])
         return t, run.rom.P_com[1:], run.rom.heading[1:], run.rom.Delta[1:], run.rom.box_center[1:], q[1:]
+
+    def _observe_rom(self, rom, k: int) -> None:
+        """The observed state (com, heading, Delta, box centre, height) from sample k of a ROM trajectory."""
+        self.com = rom.P_com[k, :2].copy()
+        self.heading = float(rom.heading[k])
+        self.Delta = rom.Delta[k].copy()
+        self.bc = rom.box_center[k].copy()
+        self.height = float(rom.P_com[k, 2])
 
     def level_psi(self, u: np.ndarray) -> float:
         """Heading of the optimiser's level frame consistent with the observed ROM heading."""

@@ -54,11 +54,7 @@ class MujocoPlant(RobotMotionPlant):
 
         rs = self.rom_settings
         rom = rom_batch(P, np.asarray(self.desc.mass, float), rs.epsilon_m, self.heading, rs.heading_hold_ratio)
-        self.com = rom.P_com[-1, :2].copy()
-        self.heading = float(rom.heading[-1])
-        self.Delta = rom.Delta[-1].copy()
-        self.bc = rom.box_center[-1].copy()
-        self.height = float(rom.P_com[-1, 2])
+        self._observe_rom(rom, -1)
         return rom
 
     def advance(self, U: np.ndarray):

@@ -153,39 +153,13 @@ def split_path(path: np.ndarray, max_len: float) -> np.ndarray:
 def clip_convex(verts: np.ndarray, labels: list[int], n: np.ndarray, off: float, label: int):
     """Clip a CCW convex polygon (V, 2) by {x : n.x <= off}; edge i (v_i -> v_i+1) carries labels[i].
 
-    Returns (vertices, labels) of the clipped polygon (possibly empty).
-    """
-    m = len(verts)
-    if m == 0:
+    Returns (vertices (V', 2), labels) of the clipped polygon (possibly empty); the numpy face of
+    :func:`_clip_list`, which the decomposition calls on plain lists."""
+    verts = np.asarray(verts, dtype=float)
+    if len(verts) == 0:
         return verts, labels
-    s = verts @ n - off
-    if np.all(s <= 0):
-        return verts, labels
-    if np.all(s > 0):
-        return np.zeros((0, 2)), []
-    out: list[np.ndarray] = []
-    lab: list[int] = []
-    for i in range(m):
-        j = (i + 1) % m
-        si, sj = s[i], s[j]
-        if si <= 0:
-            out.append(verts[i])
-            lab.append(labels[i])
-            if sj > 0:  # leaving: the crossing point starts the new edge
-                t = si / (si - sj)
-                out.append(verts[i] + t * (verts[j] - verts[i]))
-                lab.append(label)
-        elif sj <= 0:  # entering
-            t = si / (si - sj)
-            out.append(verts[i] + t * (verts[j] - verts[i]))
-            lab.append(labels[i])
-    v = np.asarray(out)
-    # drop repeated vertices (a clip through a vertex)
-    keep = np.hypot(*(v - np.roll(v, -1, axis=0)).T) > 1e-12
-    if keep.sum() < len(v):
-        v = v[keep]
-        lab = [x for x, k in zip(lab, keep, strict=True) if k]
-    return v, lab
+    V, lab = _clip_list([tuple(v) for v in verts], list(labels), float(n[0]), float(n[1]), float(off), label)
+    return np.asarray(V, dtype=float).reshape(-1, 2), lab
 
 
 # ------------------------------------------------------------------------------------------------------

@@ -120,26 +120,32 @@ def _array(v: Any, shape_tail: tuple[int, ...], where: str) -> np.ndarray:
     return a
 
 
+def _load_plan_object(p: Path) -> dict:
+    """The JSON object of the plan file ``p`` with format FORMAT; InvalidInput (one line) otherwise."""
+    f = str(p)
+    raw = read_input_bytes(p, "plan file", "a plan.json file")
+    try:
+        plan = json.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise InvalidInput(f"{f}: not UTF-8 text, expected a plan.json file") from None
+    except json.JSONDecodeError as exc:
+        raise InvalidInput(f"{f}:{exc.lineno}: not valid JSON: {exc.msg}") from None
+    except RecursionError:
+        raise InvalidInput(f"{f}: not valid JSON: nested too deeply") from None
+    if not isinstance(plan, dict):
+        raise InvalidInput(f"{f}: expected a JSON object of format '{FORMAT}' (not a plan file)")
+    fmt = plan.get("format")
+    if fmt != FORMAT:
+        raise InvalidInput(f"{f}: format: expected '{FORMAT}', got {json.dumps(fmt)}")
+    return plan
+
+
 def read_plan(path: str | os.PathLike[str]) -> PlanRecord:
     """Read and validate a plan.json; InvalidInput (exit 2) for missing, corrupt or other-format files."""
     p = Path(path)
     if p.is_dir():
         p = p / "plan.json"
-    try:
-        text = p.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InvalidInput(f"{p}: plan file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InvalidInput(f"{p}: cannot read plan file: {exc}") from None
-    try:
-        d = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InvalidInput(f"{p}:{exc.lineno}: not valid JSON: {exc.msg}") from None
-    if not isinstance(d, dict):
-        raise InvalidInput(f"{p}: not a plan file (expected a JSON object)")
-    fmt = d.get("format")
-    if fmt != FORMAT:
-        raise InvalidInput(f"{p}: format: expected {FORMAT!r}, got {fmt!r}")
+    d = _load_plan_object(p)
     status = d.get("status")
     if status not in STATUSES:
         raise InvalidInput(f"{p}: status: expected one of {', '.join(STATUSES)}, got {status!r}")
@@ -271,22 +277,8 @@ def read_plan_gait(
 ) -> PlanGait:
     """Read and validate the gait part of ``plan.json``. Missing, corrupt or other-format files raise
     InvalidInput (exit 2) with one line; so does a gait longer than ``max_duration_s``."""
-    p = Path(path)
-    f = str(p)
-    raw = read_input_bytes(p, "plan file", "a plan.json file")
-    try:
-        plan = json.loads(raw.decode("utf-8"))
-    except UnicodeDecodeError:
-        raise InvalidInput(f"{f}: not UTF-8 text, expected a plan.json file") from None
-    except json.JSONDecodeError as exc:
-        raise InvalidInput(f"{f}:{exc.lineno}: not valid JSON: {exc.msg}") from None
-    except RecursionError:
-        raise InvalidInput(f"{f}: not valid JSON: nested too deeply") from None
-    if not isinstance(plan, dict):
-        raise InvalidInput(f"{f}: expected a JSON object of format '{PLAN_FORMAT}'")
-    fmt = plan.get("format")
-    if fmt != PLAN_FORMAT:
-        raise InvalidInput(f"{f}: format: expected '{PLAN_FORMAT}', got {json.dumps(fmt)}")
+    f = str(path)
+    plan = _load_plan_object(Path(path))
     n = desc.n_joints
     cpg = _section(f, plan, "cpg")
     if plan.get("joints") is None and "duration_s" in cpg:
