@@ -34,14 +34,16 @@ gn_penalty: 1000.0
 # decayed to 0 may never restart (measured on corridor_room_turn: stuck 0.48 m from the goal for 75 s);
 # a lower bound of 0.2 avoided that there, and is the default (narrow_corridor sat at a = 0 for 10 s
 # with the calibrated model before it failed).
-# Offset gradient fixed at 0 by default (equal bounds fix a number). Free (-3.1416 .. 3.1416, with the
-# turn-left / turn-right presets below added to the multi-start) it lets the optimiser turn the body in
-# place, and with corridor_box_margin_m 2.0 that reached corridor_room_turn once (violation 0, 112 s;
-# with it fixed the same set-up ended 1.46 m short), but with max_iter 10 the 6-number Gauss-Newton no
-# longer found the sidewinding answer of tests/control/test_nmpc.py::test_lateral_goal_chooses_sideways_
-# motion (max_iter 15-20 does, at ~2x the solve time): see the issue-5 report.
-gait_lower: [0.2, 0.0, -1.0, -3.1416, 0.3, 0.0]
-gait_upper: [0.6, 0.8, 1.0, 3.1416, 0.6, 0.0]
+# Offset gradient (the sixth number; equal bounds would fix it): free, with the turn-left / turn-right
+# presets in the multi-start, so that the optimiser can turn the body in place. Fixed at 0 it cannot
+# turn the body 90 degrees into the second corridor of maps/corridor_room_turn.yaml (measured with
+# corridor_box_margin_m 2.0: the goal disc reached with the box 0.20 m into the wall, or with w_next 1,
+# 0.48 m). Free, with w_heading and w_next below, all six bundled maps are reached with the box inside
+# the corridor (`cobra plan maps/X.yaml`, issue-5 report). Fixing it again only while no heading
+# reference is active was tried too: narrow_corridor then failed (5 consecutive infeasible solves) and
+# corridor_room_turn left the corridor by 0.23 m.
+gait_lower: [0.2, 0.0, -1.0, -3.1416, 0.3, -3.1416]
+gait_upper: [0.6, 0.8, 1.0, 3.1416, 0.6, 3.1416]
 # Cost: sum_i w_track ||P_com,i - P_des||^2 + w_reg ||g - g_prev||^2_S (S scales each gait number)
 #       + w_yaw_amp * A_yaw^2 (a narrow footprint is preferred when it costs nothing).
 w_track: 1.0
@@ -52,11 +54,15 @@ w_yaw_amp: 0.01
 # terminal box's corners c_N outside the NEXT corridor polygon (smooth hinge of width next_smoothing_m).
 # Tracking a look-ahead point alone gives a 2 s horizon no reason to turn the body 90 degrees before a
 # corridor that leaves a room at a right angle (turning first makes tracking worse for a while): this
-# term rewards moving the box into the polygon it must enter next. 50 (with gn_penalty 10000, so that
-# the elastic Gauss-Newton does not trade corridor violation for this cost) turned the body into the
-# second corridor of maps/corridor_room_turn.yaml; 0 by default: see the issue-5 report.
-w_next: 0.0
+# term rewards moving the box into the polygon it must enter next. 1.0 with the heading reference below
+# (without it: corridor_room_turn's box 0.43 m out of the corridor; with both: 0.006 m).
+w_next: 1.0
 next_smoothing_m: 0.01
+# Heading reference: + w_heading sum_i sin^2(psi_box,i - psi_des), on only when the box at its present
+# heading would not fit any corridor polygon with the CoM at the goal (closed_loop.reference_heading;
+# psi_des = the heading at which it fits best there, or the map's goal heading when it gives one). On
+# corridor_room_turn the goal lies 0.15 m inside the second corridor: only a body turned into it fits.
+w_heading: 1.0
 lookahead_m: 1.0             # P_des: point this far along the nominal path ahead of the CoM's projection
 corridor_margin_m: 0.03      # box kept this far inside the polygon (the optimiser checks 0.1 s samples)
 # CoM height bound at every step: the smooth ground rule can otherwise stand a folded body on its end
@@ -77,15 +83,17 @@ multistart_every: 4
 # Gauss-Newton only: of the multi-start candidates run the warm start and the multistart_keep - 1 presets
 # of lowest merit at their starting point (0 = all). 3 cut the p95 solve time from ~930 to ~530 ms on the
 # bundled maps, all still reached (scattered's violation went 0.012 -> 0.003).
-multistart_keep: 3
+# 4 with the two turning presets (measured with 4).
+multistart_keep: 4
 presets:
   sidewind-left: [0.35, 0.7, -0.7, 1.5708, 0.5, 0.0]
   sidewind-right: [0.35, 0.7, -0.7, -1.5708, 0.5, 0.0]
   forward: [0.6, 0.0, 0.5, 0.0, 0.5, 0.0]
   backward: [0.6, 0.0, -0.5, 0.0, 0.5, 0.0]
   roll: [0.3, 0.3, 0.0, 1.5708, 0.5, 0.0]
-  # with the offset gradient free, add configs/gaits.yaml turn-left / turn-right (kinematic plant: 5.7
-  # rad in 10 s, CoM moves 3 cm): [0.35, 0.7, 0.6, 1.5708, 0.5, -3.1416], [0.35, 0.7, 0.6, -1.5708, 0.5, -3.1416]
+  # configs/gaits.yaml turn-left / turn-right (kinematic plant: 5.7 rad in 10 s, CoM moves 3 cm)
+  turn-left: [0.35, 0.7, 0.6, 1.5708, 0.5, -3.1416]
+  turn-right: [0.35, 0.7, 0.6, -1.5708, 0.5, -3.1416]
 hold: [0.0, 0.0, 0.0, 0.0, 0.5, 0.0]     # safe hold gait (no motion) used if no good parameters exist yet
 # Closed loop
 # Active polygon: the furthest one holding the box; with polygon_fallback, if no start is feasible in it,

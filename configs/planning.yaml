@@ -42,11 +42,13 @@ corridor_max_segment_m: 1.0
 # ones) can hold the body's box along the second corridor, so the closed loop can never hand the box
 # over to it. 2.0 lets the walls bound the polygons there (the room's polygon covers the room, the last
 # one is the second corridor's strip down to the room's floor: tests/planning/test_planning_corridor.py),
-# and with it the gait stage reached that map (violation 0, 112 s traverse), but it broke
-# narrow_corridor: with the polygon reaching 1.5 m beyond the goal the NMPC settled into a backward
-# pitch wave (its 2 s horizon cannot see past the ~2 s ramp to the forward wave; see the issue-5 report),
-# so the default stays 1.0 until the gait stage handles that.
-corridor_box_margin_m: 1.0
+# 2.0 had broken narrow_corridor while the NMPC horizon was 2 s (the polygon reaching 1.5 m beyond
+# the goal let it settle into a backward pitch wave). With the 3 s horizon (configs/nmpc.yaml), measured
+# `cobra plan maps/X.yaml` 1.0 -> 2.0: open_field 12.2 -> 10.7 s, open_field_forward 10.5 -> 9.0 s,
+# narrow_corridor 8.3 -> 7.1 s, scattered 24.2 -> 15.9 s (violation 0.003 -> 0), gap 40.0 -> 27.1 s, all
+# reached with violation 0; corridor_room_turn failed (150 s, 1.75 m short) -> reaches the goal disc but
+# with the box 0.20 m into the wall (it slides along the room's top wall instead of turning).
+corridor_box_margin_m: 2.0
 # Every polygon keeps a capsule of this radius around its segment free (must be < clearance_m): it makes
 # consecutive polygons overlap with a non-empty interior around their shared waypoint, m.
 corridor_keep_radius_m: 0.02

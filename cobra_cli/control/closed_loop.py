@@ -114,6 +114,35 @@ def active_polygon(polys: list[Polygon], corners: np.ndarray, com: np.ndarray, t
     return holding_polygons(polys, corners, com, tol)[0]
 
 
+def box_slack(polys: list[Polygon], centre: np.ndarray, headings: np.ndarray, half: np.ndarray) -> np.ndarray:
+    """(H,) for each heading: how far (m) the box (half extents ``half`` (2,), centred at ``centre``) stays
+    inside the best polygon holding it (the largest over polygons of the smallest corner slack b - A c;
+    negative: it fits in none)."""
+    headings = np.atleast_1d(np.asarray(headings, float))
+    c, sn = np.cos(headings), np.sin(headings)
+    signs = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]], float) * np.asarray(half, float)[None, :2]
+    corners = centre[None, None, :] + np.stack([c[:, None] * signs[None, :, 0] - sn[:, None] * signs[None, :, 1],
+                                                sn[:, None] * signs[None, :, 0] + c[:, None] * signs[None, :, 1]], -1)
+    best = np.full(len(headings), -np.inf)
+    for P in polys:
+        best = np.maximum(best, np.min(P.b[None, None, :] - corners @ P.A.T, axis=(1, 2)))
+    return best
+
+
+def reference_heading(polys: list[Polygon], goal: np.ndarray, half: np.ndarray, heading: float, margin: float,
+                      goal_heading: float | None = None, samples: int = 180) -> float | None:
+    """The box heading the NMPC is pulled toward (its w_heading term), or None for no pull: the map's goal
+    heading if it has one; else, if the box at its present ``heading`` would not fit any corridor polygon
+    with ``margin`` to spare were the CoM at the goal, the heading in [0, pi) at which it fits best there."""
+    if goal_heading is not None:
+        return float(goal_heading)
+    goal = np.asarray(goal, float)
+    if box_slack(polys, goal, np.array([heading]), half)[0] >= margin:
+        return None
+    hs = np.linspace(0.0, np.pi, samples, endpoint=False)
+    return float(hs[int(np.argmax(box_slack(polys, goal, hs, half)))])
+
+
 def lookahead_point(path: np.ndarray, p: np.ndarray, dist: float) -> np.ndarray:
     """Point ``dist`` metres along the polyline ``path`` (M, 2) beyond the projection of ``p``."""
     path = np.asarray(path, float)
@@ -381,7 +410,7 @@ def run_closed_loop(
     solve_ms, gait_log = [], []
     logs = {"t": [pl.t], "com": [[*pl.com, pl.height]], "heading": [pl.heading], "Delta": [pl.Delta],
             "bc": [np.zeros(3)], "q": [pl.q.copy()], "idx": []}
-    consecutive, total_fail, recoveries, shrinks = 0, 0, 0, 0
+    consecutive, total_fail, recoveries, shrinks, n_href = 0, 0, 0, 0, 0
     status, reason = "failed", "time limit"
     prog = task = None
     if progress:
@@ -417,6 +446,9 @@ def run_closed_loop(
             if not starts:
                 starts = [g_hold]
             psi = pl.level_psi(u)
+            psi_ref = None if s.w_heading <= 0 else reference_heading(
+                polys, goal, half, pl.heading, s.corridor_margin_m, getattr(world, "goal_heading", None))
+            n_href += psi_ref is not None
             # The active polygon: the furthest one holding the box, unless the box cannot stay in it over the
             # horizon (no feasible solve: it only just fits, or the gait in force is too wide for it); then
             # the previous one holding the box as well (at most 2 tries; solve time = their sum), while the
@@ -425,7 +457,7 @@ def run_closed_loop(
             for idx in cands[: 2 if s.polygon_fallback else 1]:
                 Pn = polys[min(idx + 1, len(polys) - 1)]
                 sol = mpc.solve(pl.x, pl.com, psi, p_des, polys[idx].A, polys[idx].b, g_last, starts, u_cur=u,
-                                A_next=Pn.A, b_next=Pn.b)
+                                A_next=Pn.A, b_next=Pn.b, psi_des=psi_ref)
                 ms += sol.solve_ms
                 if sol.ok and not sol.status.startswith("recovery"):
                     break
@@ -498,6 +530,7 @@ def run_closed_loop(
         "nmpc_solves": int(sm.size),
         "solver_failures": int(total_fail),
         "nmpc_recoveries": int(recoveries),
+        "heading_reference_solves": int(n_href),
         "servo_amplitude_reductions": int(shrinks),  # commands scaled down by send_within_limits  # infeasible solves accepted because they reduce the violation
         "plan_wall_s": wall,
         "traverse_time_s": float(T[-1]),

@@ -27,7 +27,11 @@ Cost: sum_i w_track ||P_com,i - P_des||^2 + w_terminal ||P_com,N - P_des||^2
       + w_reg ||(g - g_prev) / (g_max - g_min)||^2   (smooth changes between solves)
       + w_yaw_amp A_yaw^2                               (narrow footprint when it costs nothing)
       + w_next sum_{c, j} hinge(A_next,j c - b_next,j + margin)^2   (next-polygon fit)
-The last term: c runs over the four corners of the box at the last step's midpoint pose, (A_next,
+      + w_heading sum_i sin^2(psi_box,i - psi_des)                   (heading reference, when given)
+The heading term is on only when the closed loop passes psi_des (closed_loop.reference_heading: the
+map's goal heading, or else the heading at which the box fits best at the goal, when the box at its
+present heading would not fit there); sin^2 has period pi, as the box is symmetric.
+The next-polygon term: c runs over the four corners of the box at the last step's midpoint pose, (A_next,
 b_next) is the corridor polygon after the active one (the active one itself when it is the last, so the
 term vanishes), hinge(e) = (e + sqrt(e^2 + eps^2)) / 2 is a smooth max(e, 0). Tracking a look-ahead
 point alone gives the horizon no reason to turn the body before a corridor that leaves a room at a
@@ -77,6 +81,7 @@ class NMPCSettings:
     w_yaw_amp: float = 0.01
     w_next: float = 0.0
     next_smoothing_m: float = 0.01
+    w_heading: float = 0.0
     lookahead_m: float = 1.0
     corridor_margin_m: float = 0.03
     max_com_height_m: float = 0.25
@@ -210,6 +215,8 @@ class NMPC:
         b = ca.SX.sym("b", K)
         An = ca.SX.sym("A_next", K, 2)  # the next corridor polygon (the active one when there is none)
         bn = ca.SX.sym("b_next", K)
+        psides = ca.SX.sym("psi_des")  # reference heading of the box (period pi: the box is symmetric)
+        wpsi = ca.SX.sym("w_psi")  # its weight (0: no heading reference)
         gprev = ca.SX.sym("g_prev", N_GAIT)
         ucur = ca.SX.sym("u_cur", 3 * n - 1)
         u = gait_vectors(g, self.desc)
@@ -274,6 +281,9 @@ class NMPC:
             wk = s.w_track + (s.w_terminal if k == N - 1 else 0.0)
             J += wk * ca.sumsqr(Pn - pdes)
             res.append(np.sqrt(wk) * (Pn - pdes))
+            hres = ca.sqrt(wpsi) * ca.sin(pm + thp[k] - psides)  # box heading to its reference, period pi
+            J += hres**2
+            res.append(hres)
             Pk, psik = Pn, psin
         # Next-polygon fit: the terminal box's corners outside the NEXT corridor polygon, each row's excess
         # e = A_next c - b_next + margin through the smooth hinge (e + sqrt(e^2 + eps^2)) / 2 (-> max(e, 0)
@@ -292,7 +302,7 @@ class NMPC:
         gcon = ca.vertcat(*(cons_eq + cons_in))
         self.n_eq = int(sum(c.numel() for c in cons_eq))
         self.n_in = int(sum(c.numel() for c in cons_in))
-        pv = ca.vertcat(x0, c0, psi0, pdes, ca.vec(A), b, gprev, ucur, ca.vec(An), bn)
+        pv = ca.vertcat(x0, c0, psi0, pdes, ca.vec(A), b, gprev, ucur, ca.vec(An), bn, psides, wpsi)
         nlp = {"x": wv, "f": J, "g": gcon, "p": pv}
         opts: dict = {}
         if s.solver == "ipopt":
@@ -373,10 +383,12 @@ class NMPC:
         Ap[: A.shape[0]], bp[: A.shape[0]] = A, b
         return Ap.ravel(order="F"), bp
 
-    def _pack_params(self, x_cpg0, com0, psi0, p_des, A, b, g_prev, u_cur, A_next=None, b_next=None):
+    def _pack_params(self, x_cpg0, com0, psi0, p_des, A, b, g_prev, u_cur, A_next=None, b_next=None,
+                     psi_des=None):
         Ap, bp = self._padded(A, b)
         Anp, bnp = (Ap, bp) if A_next is None else self._padded(A_next, b_next)
-        return np.concatenate([x_cpg0, com0, [psi0], p_des, Ap, bp, g_prev, u_cur, Anp, bnp])
+        hd = [0.0, 0.0] if psi_des is None else [float(psi_des), self.s.w_heading]
+        return np.concatenate([x_cpg0, com0, [psi0], p_des, Ap, bp, g_prev, u_cur, Anp, bnp, hd])
 
     def _initial_w(self, g0, x_cpg0, com0, psi0, u_cur):
         if self.s.formulation == "condensed":
@@ -388,7 +400,7 @@ class NMPC:
             w += [P[:, k + 1], [S[k + 1]]]
         return np.concatenate(w)
 
-    def _gauss_newton(self, g, p):
+    def _gauss_newton(self, g, p, lb, ub):
         """Condensed Gauss-Newton SQP with a Levenberg-Marquardt term and an elastic slack.
 
         Each iteration solves min ||r + Jr d||^2 + mu ||d / scale||^2 + rho s over (d, s), subject to
@@ -415,14 +427,14 @@ class NMPC:
             H[N_GAIT, N_GAIT] = 1e-8
             q = np.concatenate([2 * Jr.T @ r, [rho]])
             Aq = np.hstack([Jc, -np.ones((Jc.shape[0], 1))])
-            lbx = np.concatenate([self.lb - g, [0.0]])
-            ubx = np.concatenate([self.ub - g, [np.inf]])
+            lbx = np.concatenate([lb - g, [0.0]])
+            ubx = np.concatenate([ub - g, [np.inf]])
             sol = self.qp(h=H, g=q, a=Aq, lba=-np.inf, uba=-c, lbx=lbx, ubx=ubx)
             d = np.asarray(sol["x"]).ravel()[:N_GAIT]
             if not np.all(np.isfinite(d)):
                 status = "qp_failed"
                 break
-            gn = np.clip(g + d, self.lb, self.ub)
+            gn = np.clip(g + d, lb, ub)
             m1, f1, c1 = merit(gn)
             if m1 < m0:
                 small = np.max(np.abs(d) / scale) < 1e-4 or (m0 - m1) < s.tolerance * max(1.0, m0)
@@ -439,18 +451,20 @@ class NMPC:
         return f0, g, float(np.max(c0, initial=0.0)), status
 
     def solve(self, x_cpg0, com0, psi0, p_des, A, b, g_prev, starts: list[np.ndarray], u_cur=None,
-              A_next=None, b_next=None) -> NMPCSolution:
+              A_next=None, b_next=None, psi_des=None) -> NMPCSolution:
         """Solve from each start (gait numbers (6,)); return the best feasible one. u_cur (3n-1,): the CPG
         input in force now (default: that of g_prev), from which the new one is ramped in. A_next (K', 2),
         b_next (K',): the next corridor polygon for the next-polygon fit term (default: the active one,
-        which makes the term vanish)."""
+        which makes the term vanish). psi_des: a reference heading for the box (weight w_heading; None:
+        no heading term)."""
         u_cur = gait_vectors(np.asarray(g_prev, float), self.desc) if u_cur is None else np.asarray(u_cur, float)
         t0 = time.perf_counter()
+        lb, ub = self.lb, self.ub
         p = self._pack_params(x_cpg0, np.asarray(com0, float), float(psi0), np.asarray(p_des, float), A, b, g_prev,
-                              u_cur, A_next, b_next)
+                              u_cur, A_next, b_next, psi_des)
         lbw = np.full(self.nw, -np.inf)
         ubw = np.full(self.nw, np.inf)
-        lbw[:N_GAIT], ubw[:N_GAIT] = self.lb, self.ub
+        lbw[:N_GAIT], ubw[:N_GAIT] = lb, ub
         lbg = np.concatenate([np.zeros(self.n_eq), np.full(self.n_in, -np.inf)])
         ubg = np.zeros(self.n_eq + self.n_in)
         best = least = None
@@ -461,16 +475,16 @@ class NMPC:
             rho = self.s.gn_penalty
 
             def merit0(g0):
-                r, c = (np.asarray(v).ravel() for v in self.gn_fun0(np.clip(np.asarray(g0, float), self.lb, self.ub), p))
+                r, c = (np.asarray(v).ravel() for v in self.gn_fun0(np.clip(np.asarray(g0, float), lb, ub), p))
                 return float(r @ r) + rho * max(float(np.max(c, initial=0.0)), 0.0)
 
             rest = sorted(starts[1:], key=merit0)
             starts = [starts[0], *rest[: keep - 1]]
         for g0 in starts:
-            g0 = np.clip(np.asarray(g0, float), self.lb, self.ub)
+            g0 = np.clip(np.asarray(g0, float), lb, ub)
             w0 = self._initial_w(g0, x_cpg0, com0, psi0, u_cur)
             if self.solver is None:
-                f, w, viol, st = self._gauss_newton(w0, p)
+                f, w, viol, st = self._gauss_newton(w0, p, lb, ub)
                 statuses.append(st)
                 if np.all(np.isfinite(w)) and viol <= 1e-4 and (best is None or f < best[0]):
                     best = (f, w)
@@ -501,7 +515,7 @@ class NMPC:
             # Recovery: no start satisfies the constraints (typically the plant state is already outside
             # the model's feasible set). Accept the least-violating solution only if it violates them
             # less than the previous parameters would from this state; reported in the status.
-            v_prev = float(self.violation_fun(np.clip(np.asarray(g_prev, float), self.lb, self.ub), p))
+            v_prev = float(self.violation_fun(np.clip(np.asarray(g_prev, float), lb, ub), p))
             v_new = float(self.violation_fun(least[1][:N_GAIT], p))
             if v_new < v_prev:
                 g = least[1][:N_GAIT]
@@ -510,7 +524,7 @@ class NMPC:
                                     float("nan"), True, f"recovery (violation {v_new:.3f} < {v_prev:.3f} m)",
                                     ms, len(starts))
         if best is None:
-            g = np.clip(np.asarray(starts[0], float), self.lb, self.ub)
+            g = np.clip(np.asarray(starts[0], float), lb, ub)
             P, S = self.rollout(g, x_cpg0, com0, psi0, u_cur)
             return NMPCSolution(g, gait_vectors(g, self.desc), np.asarray(P).T, np.asarray(S).ravel(),
                                 float("inf"), False, "; ".join(statuses), ms, len(starts))

@@ -24,7 +24,7 @@ class PlanningSettings:
     ompl_max_iterations: int = 20000
     shortcut_passes: int = 3
     corridor_max_segment_m: float = 1.0
-    corridor_box_margin_m: float = 1.0
+    corridor_box_margin_m: float = 2.0
     corridor_keep_radius_m: float = 0.02
     corridor_circle_sides: int = 64
     corridor_contain_start_body: bool = True

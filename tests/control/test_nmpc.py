@@ -119,6 +119,44 @@ def test_corridor_goal_narrow_footprint(gn):
     assert np.max(np.abs(corners[..., 1])) <= 0.15 + 0.01
 
 
+def test_reference_heading_is_the_fit_at_the_goal():
+    """The heading reference: none while the box at its present heading fits at the goal; else the heading
+    at which it fits best there (a vertical strip wants a vertical box); the map's goal heading wins."""
+    from cobra_cli.control.closed_loop import box_slack, reference_heading
+
+    room = as_polygons([np.array([[0.0, -1.3], [2.6, -1.3], [2.6, 1.3], [0.0, 1.3]])])[0]
+    strip = as_polygons([np.array([[1.55, -1.3], [2.05, -1.3], [2.05, 3.0], [1.55, 3.0]])])[0]
+    half = np.array([0.85, 0.1])
+    goal = np.array([1.8, 1.45])  # in the strip only, 0.15 m above the room (maps/corridor_room_turn.yaml)
+    assert box_slack([room, strip], goal, np.array([0.0]), half)[0] < 0  # a horizontal body does not fit
+    psi = reference_heading([room, strip], goal, half, 0.0, 0.03)
+    assert psi is not None and abs(np.cos(psi)) < 0.05  # vertical
+    assert box_slack([room, strip], goal, np.array([psi]), half)[0] == pytest.approx(0.15, abs=0.01)
+    assert reference_heading([room, strip], np.array([1.3, 0.0]), half, 0.0, 0.03) is None  # fits: no pull
+    assert reference_heading([room], np.array([1.3, 0.0]), half, 0.0, 0.03, goal_heading=0.7) == 0.7
+
+
+def test_heading_term_turns_the_body(fast_settings):
+    """Open field, goal where the body already is, reference heading 90 degrees off: with the heading term
+    the chosen parameters turn the body in the plant; without it they do not."""
+    s = replace(fast_settings, w_heading=1.0, multistart_keep=0,
+                gait_lower=[*fast_settings.gait_lower[:5], -np.pi], gait_upper=[*fast_settings.gait_upper[:5], np.pi])
+    mpc = NMPC(DESC, CS, s)
+    turns = []
+    for psi_des in (np.pi / 2, None):
+        pl, u = _settled_plant(s.hold)
+        P = as_polygons(OPEN)[0]
+        starts = [np.asarray(v) for v in s.presets.values()] + [np.array([0.35, 0.7, 0.6, 1.5708, 0.5, -np.pi])]
+        sol = mpc.solve(pl.x, pl.com, pl.psi, pl.com.copy(), P.A, P.b, np.asarray(s.hold), starts, psi_des=psi_des)
+        assert sol.ok, sol.status
+        _, _, hd, _, _, _ = pl.advance(_ramped(u, sol.u, 4.0))
+        turns.append(abs(np.sin(hd[-1] - hd[0])))
+    # |sin| of the heading change in 4 s (1.5 s of it ramping in): measured 0.40 (23 degrees) with the term,
+    # 0.0 without
+    assert turns[0] > 0.25, turns
+    assert turns[1] < turns[0] / 2, turns
+
+
 def test_impossible_corridor_is_reported_not_hidden(fast_settings):
     """A corridor smaller than the body: never reached, the violation is reported, and with no preset to
     fall back on the solver failures are counted and the loop stops with status failed after
@@ -184,7 +222,7 @@ def test_cobra_plan_gait_stage(tmp_path):
 
     cfg = tmp_path / "gn.yaml"
     # a multi-section --config file: the planning section (its defaults) and the fast NMPC solver
-    cfg.write_text("planning:\n  corridor_box_margin_m: 1.0\n"
+    cfg.write_text("planning:\n  corridor_box_margin_m: 2.0\n"
                    "nmpc:\n  formulation: condensed\n  solver: gauss-newton\n  max_iter: 10\n")
     r = CliRunner().invoke(app, ["plan", "maps/narrow_corridor.yaml", "--out", str(tmp_path / "o"), "--config", str(cfg)])
     assert r.exit_code == 0, r.output
@@ -211,9 +249,7 @@ def test_limit_servo_speed_scales_only_too_fast_waves():
 
 
 
-def _room_turn(config=None, margin=None):
-    from dataclasses import replace as _replace
-
+def _room_turn(config=None):
     from cobra_cli.control.stage import gait_stage
     from cobra_cli.planning.pipeline import plan_corridor, plan_path
     from cobra_cli.planning.settings import load_planning_settings
@@ -221,25 +257,16 @@ def _room_turn(config=None, margin=None):
 
     w = load_map("maps/corridor_room_turn.yaml")
     st = load_planning_settings()
-    if margin is not None:
-        st = _replace(st, corridor_box_margin_m=margin)
     rec = plan_corridor(w, plan_path(w, st, "astar"), st)
     return gait_stage(w, rec, config=config, progress=False)[1]
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured with the defaults (configs/planning.yaml, configs/nmpc.yaml): failed at the 150 s limit, "
-    "1.75 m from the goal, the box 0.108 m out of the corridor (1 solver failure, 33 recoveries). With "
-    "the 1 m local box no corridor polygon (nor overlap of consecutive ones) can hold the body along the "
-    "second corridor (tests/planning/test_planning_corridor.py), so the box must leave the corridor to turn "
-    "into it. A 2 m box with a next-polygon term and a free offset gradient reached with violation 0 once "
-    "(before the model calibration of model.ground_weight_m) and broke narrow_corridor (issue-5 note).",
-)
 def test_closed_loop_corridor_room_turn():
     """maps/corridor_room_turn.yaml through `cobra plan`'s stages with the default settings: out of the
-    first corridor, a 90 degree turn in the room and into the second corridor, box inside the corridor."""
+    first corridor, a 90 degree turn in the room and into the second corridor, box inside the corridor
+    (measured: reached in 38.6 s, violation 0.006 m)."""
     res = _room_turn()
     assert res.status == "reached", res.reason
     assert res.metrics["corridor_violation_max_m"] <= 0.01
+    assert abs(np.cos(res.heading[-1])) < 0.3  # the body ends turned into the second (vertical) corridor

@@ -68,11 +68,13 @@ def test_narrow_corridor_polygon_is_the_corridor_and_holds_the_body() -> None:
     cor = rec.corridor_object()
     assert len(cor) == 1
     poly = cor.polygons[0]
-    # walls at y = +-0.15; the local box reaches 1 m beyond the segment (x = -1 .. 1.6)
+    # walls at y = +-0.15; along x the local box reaches corridor_box_margin_m beyond the segment
+    # (x = 0 .. 0.6), clipped by the map bounds (x = -2 .. 2.5)
+    m = ST.corridor_box_margin_m
     assert poly.vertices[:, 1].min() == pytest.approx(-0.15, abs=1e-6)
     assert poly.vertices[:, 1].max() == pytest.approx(0.15, abs=1e-6)
-    assert poly.vertices[:, 0].min() == pytest.approx(-1.0, abs=1e-6)
-    assert poly.vertices[:, 0].max() == pytest.approx(1.6, abs=1e-6)
+    assert poly.vertices[:, 0].min() == pytest.approx(max(-m, w.bounds[0]), abs=1e-6)
+    assert poly.vertices[:, 0].max() == pytest.approx(min(0.6 + m, w.bounds[2]), abs=1e-6)
     ext = body_extent()
     for pt in start_body_segment(w.start, ext.front, ext.back):
         assert poly.contains(pt)
