@@ -129,18 +129,28 @@ def box_slack(polys: list[Polygon], centre: np.ndarray, headings: np.ndarray, ha
     return best
 
 
+def goal_poses(goal: np.ndarray, tol: float) -> np.ndarray:
+    """(17, 2) CoM positions that count as at the goal: the goal and 8 points on each of the circles of
+    radius 0.5 and 0.9 goal_tolerance around it."""
+    a = np.linspace(0.0, 2 * np.pi, 8, endpoint=False)
+    ring = np.stack([np.cos(a), np.sin(a)], -1)
+    return np.concatenate([goal[None, :], goal + 0.5 * tol * ring, goal + 0.9 * tol * ring])
+
+
 def reference_heading(polys: list[Polygon], goal: np.ndarray, half: np.ndarray, heading: float, margin: float,
-                      goal_heading: float | None = None, samples: int = 180) -> float | None:
+                      goal_heading: float | None = None, tol: float = 0.0, samples: int = 180) -> float | None:
     """The box heading the NMPC is pulled toward (its w_heading term), or None for no pull: the map's goal
     heading if it has one; else, if the box at its present ``heading`` would not fit any corridor polygon
-    with ``margin`` to spare were the CoM at the goal, the heading in [0, pi) at which it fits best there."""
+    with ``margin`` to spare at any CoM position within the goal tolerance (:func:`goal_poses`), the
+    heading in [0, pi) at which it fits best at one of them."""
     if goal_heading is not None:
         return float(goal_heading)
-    goal = np.asarray(goal, float)
-    if box_slack(polys, goal, np.array([heading]), half)[0] >= margin:
+    pts = goal_poses(np.asarray(goal, float), float(tol)) if tol > 0 else np.asarray(goal, float)[None, :]
+    if max(box_slack(polys, p, np.array([heading]), half)[0] for p in pts) >= margin:
         return None
     hs = np.linspace(0.0, np.pi, samples, endpoint=False)
-    return float(hs[int(np.argmax(box_slack(polys, goal, hs, half)))])
+    fits = np.stack([box_slack(polys, p, hs, half) for p in pts])  # (points, headings)
+    return float(hs[int(np.argmax(fits.max(axis=0)))])
 
 
 def lookahead_point(path: np.ndarray, p: np.ndarray, dist: float) -> np.ndarray:
@@ -447,7 +457,7 @@ def run_closed_loop(
                 starts = [g_hold]
             psi = pl.level_psi(u)
             psi_ref = None if s.w_heading <= 0 else reference_heading(
-                polys, goal, half, pl.heading, s.corridor_margin_m, getattr(world, "goal_heading", None))
+                polys, goal, half, pl.heading, s.corridor_margin_m, getattr(world, "goal_heading", None), tol)
             n_href += psi_ref is not None
             # The active polygon: the furthest one holding the box, unless the box cannot stay in it over the
             # horizon (no feasible solve: it only just fits, or the gait in force is too wide for it); then

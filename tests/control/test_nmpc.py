@@ -120,8 +120,9 @@ def test_corridor_goal_narrow_footprint(gn):
 
 
 def test_reference_heading_is_the_fit_at_the_goal():
-    """The heading reference: none while the box at its present heading fits at the goal; else the heading
-    at which it fits best there (a vertical strip wants a vertical box); the map's goal heading wins."""
+    """The heading reference: none while the box at its present heading fits at the goal (anywhere within
+    its tolerance); else the heading at which it fits best there (a vertical strip wants a vertical box);
+    the map's goal heading wins."""
     from cobra_cli.control.closed_loop import box_slack, reference_heading
 
     room = as_polygons([np.array([[0.0, -1.3], [2.6, -1.3], [2.6, 1.3], [0.0, 1.3]])])[0]
@@ -134,6 +135,13 @@ def test_reference_heading_is_the_fit_at_the_goal():
     assert box_slack([room, strip], goal, np.array([psi]), half)[0] == pytest.approx(0.15, abs=0.01)
     assert reference_heading([room, strip], np.array([1.3, 0.0]), half, 0.0, 0.03) is None  # fits: no pull
     assert reference_heading([room], np.array([1.3, 0.0]), half, 0.0, 0.03, goal_heading=0.7) == 0.7
+    # within the goal tolerance: a horizontal box fits 0.1 m left of the goal (slack 0.03), not at it
+    sq = as_polygons([np.array([[0.0, 0.0], [1.9, 0.0], [1.9, 1.9], [0.0, 1.9]])])[0]
+    g = np.array([1.05, 0.95])
+    h2 = np.array([0.885, 0.1])
+    assert box_slack([sq], g, np.array([0.0]), h2)[0] < 0.03
+    assert reference_heading([sq], g, h2, 0.0, 0.03, tol=0.15) is None
+    assert reference_heading([sq], g, h2, 0.0, 0.03) is not None
 
 
 def test_heading_term_turns_the_body(fast_settings):
