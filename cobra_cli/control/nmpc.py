@@ -216,7 +216,7 @@ class NMPC:
         An = ca.SX.sym("A_next", K, 2)  # the next corridor polygon (the active one when there is none)
         bn = ca.SX.sym("b_next", K)
         psides = ca.SX.sym("psi_des")  # reference heading of the box (period pi: the box is symmetric)
-        wpsi = ca.SX.sym("w_psi")  # its weight (0: no heading reference)
+        rwpsi = ca.SX.sym("rw_psi")  # sqrt of its weight (0: no heading reference)
         gprev = ca.SX.sym("g_prev", N_GAIT)
         ucur = ca.SX.sym("u_cur", 3 * n - 1)
         u = gait_vectors(g, self.desc)
@@ -281,7 +281,7 @@ class NMPC:
             wk = s.w_track + (s.w_terminal if k == N - 1 else 0.0)
             J += wk * ca.sumsqr(Pn - pdes)
             res.append(np.sqrt(wk) * (Pn - pdes))
-            hres = ca.sqrt(wpsi) * ca.sin(pm + thp[k] - psides)  # box heading to its reference, period pi
+            hres = rwpsi * ca.sin(pm + thp[k] - psides)  # box heading to its reference, period pi
             J += hres**2
             res.append(hres)
             Pk, psik = Pn, psin
@@ -302,7 +302,7 @@ class NMPC:
         gcon = ca.vertcat(*(cons_eq + cons_in))
         self.n_eq = int(sum(c.numel() for c in cons_eq))
         self.n_in = int(sum(c.numel() for c in cons_in))
-        pv = ca.vertcat(x0, c0, psi0, pdes, ca.vec(A), b, gprev, ucur, ca.vec(An), bn, psides, wpsi)
+        pv = ca.vertcat(x0, c0, psi0, pdes, ca.vec(A), b, gprev, ucur, ca.vec(An), bn, psides, rwpsi)
         nlp = {"x": wv, "f": J, "g": gcon, "p": pv}
         opts: dict = {}
         if s.solver == "ipopt":
@@ -387,7 +387,7 @@ class NMPC:
                      psi_des=None):
         Ap, bp = self._padded(A, b)
         Anp, bnp = (Ap, bp) if A_next is None else self._padded(A_next, b_next)
-        hd = [0.0, 0.0] if psi_des is None else [float(psi_des), self.s.w_heading]
+        hd = [0.0, 0.0] if psi_des is None else [float(psi_des), float(np.sqrt(self.s.w_heading))]
         return np.concatenate([x_cpg0, com0, [psi0], p_des, Ap, bp, g_prev, u_cur, Anp, bnp, hd])
 
     def _initial_w(self, g0, x_cpg0, com0, psi0, u_cur):

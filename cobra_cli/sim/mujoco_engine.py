@@ -320,8 +320,10 @@ def simulate_run(
             ks = np.repeat(np.array([r[0] for r in raw]), [len(r[1]) for r in raw])
             geoms = np.concatenate([r[1] for r in raw])
             dist = np.concatenate([r[4] for r in raw])
+            # efc addresses into the concatenated efc_force arrays: add each sample's offset
             offsets = np.cumsum([0] + [len(r[5]) for r in raw[:-1]])
-            adr = np.concatenate([np.where(r[2] >= 0, r[2] + o, -1) for r, o in zip(raw, offsets, strict=True)])
+            adr0 = np.concatenate([r[2] for r in raw])
+            adr = np.where(adr0 >= 0, adr0 + np.repeat(offsets, [len(r[2]) for r in raw]), -1)
             fn = _contact_normal_forces(adr, np.concatenate([r[3] for r in raw]),
                                         np.concatenate([r[5] for r in raw]), elliptic)
             l0, l1 = geom_link[geoms[:, 0]], geom_link[geoms[:, 1]]
