@@ -15,7 +15,7 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from typing import Any
 
-from cobra_cli.batch.runner import STATUS_ERROR, Job, Row, kill_running, run_job
+from cobra_cli.batch.runner import STATUS_ERROR, Job, Row, allow_jobs, kill_running, run_job
 from cobra_cli.errors import InvalidInput
 
 OnDone = Callable[[Row], None]
@@ -30,6 +30,7 @@ def run_local(jobs: Sequence[Job], workers: int, on_done: OnDone | None = None) 
     if workers < 1:
         raise InvalidInput(f"--workers: expected at least 1, got {workers}")
     rows: list[Row] = []
+    allow_jobs()
     pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="cobra-batch")
     try:
         futures = {pool.submit(run_job, job): job for job in jobs}

@@ -333,10 +333,20 @@ def _env(job: Job) -> dict[str, str]:
 
 _LIVE: set[int] = set()  # process groups of the running jobs in this process (see kill_running)
 _LIVE_LOCK = threading.Lock()
+# Set by kill_running: a job whose process starts while (or after) the others are killed kills its own
+# (a plan just forked when Ctrl-C arrives is not in _LIVE yet, and the interpreter would wait for it).
+_STOPPING = threading.Event()
+
+
+def allow_jobs() -> None:
+    """Let jobs start again after a kill_running (a new batch in the same process)."""
+    _STOPPING.clear()
 
 
 def kill_running() -> int:
-    """Kill the process groups of all jobs this process is running (on Ctrl-C); returns how many."""
+    """Kill the process groups of all jobs this process is running (on Ctrl-C), and of any job that
+    starts from now until :func:`allow_jobs`; returns how many were running."""
+    _STOPPING.set()
     with _LIVE_LOCK:
         pgids = list(_LIVE)
     for pgid in pgids:
@@ -359,6 +369,10 @@ def _call(cmd: list[str], job: Job, timeout: float) -> tuple[int | None, str]:
     )
     with _LIVE_LOCK:
         _LIVE.add(proc.pid)
+        stopping = _STOPPING.is_set()
+    if stopping:  # the batch is being interrupted: kill_running may not have seen this one
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
     try:
         _out, err = proc.communicate(timeout=max(timeout, 0.001))
     except subprocess.TimeoutExpired:

@@ -290,3 +290,24 @@ def test_ctrl_c_stops_the_batch_and_its_running_plans(tmp_path):
     time.sleep(0.5)
     assert running_fakes() == 0
     assert not (tmp_path / "out" / "results.csv").exists()
+
+
+def test_a_plan_started_during_ctrl_c_is_killed_too(tmp_path):
+    """A plan process forked while Ctrl-C is being handled (not yet registered when kill_running ran)
+    kills itself instead of keeping the interpreter waiting on it; allow_jobs() lifts that."""
+    import time
+
+    from cobra_cli.batch.runner import Job, _call, allow_jobs, kill_running
+
+    job = Job(name="x", map_path=str(tmp_path / "x.yaml"), run_dir=str(tmp_path / "run"))
+    sleeper = [sys.executable, "-c", "import time; time.sleep(30)"]
+    kill_running()
+    try:
+        t0 = time.monotonic()
+        rc, _err = _call(sleeper, job, timeout=60.0)
+        assert rc is not None and rc < 0  # killed by a signal, long before its 30 s
+        assert time.monotonic() - t0 < 10
+    finally:
+        allow_jobs()
+    rc, _err = _call([sys.executable, "-c", "pass"], job, timeout=60.0)
+    assert rc == 0  # jobs run again
