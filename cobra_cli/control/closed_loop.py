@@ -10,6 +10,9 @@ Active polygon: the furthest corridor polygon holding the whole box; with ``poly
 no start of the solve is feasible in it (the box only just fits, or the gait in force is too wide for
 it): then the previous polygon holding the box too; the NMPC's next-polygon term (nmpc.py) steers the box toward the polygon
 after the active one. With the yaw wave idle its phase numbers are held (:func:`hold_idle_yaw_phases`).
+Heading reference (:func:`reference_heading`): when the box at its present heading would fit no
+polygon with the CoM anywhere within the goal tolerance, the NMPC is given the heading at which it fits
+best there (or the map's goal heading), and its w_heading term turns the body toward it.
 
 Each new parameter set is sent as the rate-limited ramp of :meth:`CPGSchedule.then` (configs/cpg.yaml
 ``ramp``), so the servo velocity limit holds; the NMPC predicts as if the new inputs applied at once
