@@ -542,9 +542,9 @@ def run_closed_loop(
         },
         "nmpc_solves": int(sm.size),
         "solver_failures": int(total_fail),
-        "nmpc_recoveries": int(recoveries),
-        "heading_reference_solves": int(n_href),
-        "servo_amplitude_reductions": int(shrinks),  # commands scaled down by send_within_limits  # infeasible solves accepted because they reduce the violation
+        "nmpc_recoveries": int(recoveries),  # infeasible solves accepted because they reduce the violation
+        "heading_reference_solves": int(n_href),  # solves with the heading reference on
+        "servo_amplitude_reductions": int(shrinks),  # commands scaled down by send_within_limits
         "plan_wall_s": wall,
         "traverse_time_s": float(T[-1]),
         **(pl.metrics() if hasattr(pl, "metrics") else {}),  # plant-specific (MuJoCo: wall contacts)
