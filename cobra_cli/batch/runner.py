@@ -430,12 +430,9 @@ def sim_outcome(plan: dict[str, Any], sim: dict[str, Any]) -> dict[str, Any]:
         heading = np.asarray(sim["heading"], float)
         half = np.asarray(sim["box_half_extents"], float)[:, :2]
         centre = np.asarray(sim["box_center"], float)[:, :2] if "box_center" in sim else np.zeros_like(half)
-        signs = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]], float)
-        local = centre[:, None, :] + signs[None] * half[:, None, :]  # (T, 4, 2) in the CoM frame
-        c, s = np.cos(heading)[:, None], np.sin(heading)[:, None]
-        corners = com[:, None, :] + np.stack(
-            [c * local[..., 0] - s * local[..., 1], s * local[..., 0] + c * local[..., 1]], axis=-1
-        )
+        from cobra_cli.robot.rom import box_corners
+
+        corners = box_corners(com, heading, half, centre)  # (T, 4, 2)
         union = unary_union([Polygon(p["vertices"]) for p in corridor])
         dist = shapely.distance(union, shapely.points(corners.reshape(-1, 2)))
         out["corridor_violation_max_m"] = float(np.max(dist, initial=0.0))

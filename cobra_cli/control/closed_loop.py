@@ -31,6 +31,7 @@ from cobra_cli.control.body_model import BodyModel
 from cobra_cli.control.nmpc import N_GAIT, NMPC, NMPCSettings, gait_vectors
 from cobra_cli.robot.cpg import CPG, CPGSchedule, CPGSettings, start_state
 from cobra_cli.robot.description import RobotDescription
+from cobra_cli.robot.rom import box_corners
 
 log = logging.getLogger("cobra.control")
 
@@ -92,14 +93,6 @@ def _vertices(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.asarray(poly.exterior.coords)[:-1]
 
 
-def box_corners(com: np.ndarray, heading: float, half: np.ndarray) -> np.ndarray:
-    """(4, 2) corners of the rotated bounding box (eq. 6) at ``com`` with ``heading``."""
-    c, s = np.cos(heading), np.sin(heading)
-    R = np.array([[c, -s], [s, c]])
-    signs = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]], float)
-    return com[None, :] + (signs * half[None, :2]) @ R.T
-
-
 def holding_polygons(polys: list[Polygon], corners: np.ndarray, com: np.ndarray, tol: float = 1e-3) -> list[int]:
     """Candidate active polygons, best first: the polygons (path order, furthest first) that hold the whole
     box; if none, the furthest holding the CoM; else the polygon the CoM is least outside of."""
@@ -111,24 +104,15 @@ def holding_polygons(polys: list[Polygon], corners: np.ndarray, com: np.ndarray,
     return [inside[-1] if inside else int(np.argmin(out))]
 
 
-def active_polygon(polys: list[Polygon], corners: np.ndarray, com: np.ndarray, tol: float = 1e-3) -> int:
-    """Furthest polygon (path order) that holds the whole box; else the furthest holding the CoM; else
-    the polygon the CoM is least outside of."""
-    return holding_polygons(polys, corners, com, tol)[0]
-
-
 def box_slack(polys: list[Polygon], centre: np.ndarray, headings: np.ndarray, half: np.ndarray) -> np.ndarray:
-    """(H,) for each heading: how far (m) the box (half extents ``half`` (2,), centred at ``centre``) stays
-    inside the best polygon holding it (the largest over polygons of the smallest corner slack b - A c;
-    negative: it fits in none)."""
+    """(..., H): for each box centre (..., 2) and heading (H,), how far (m) the box (half extents ``half``
+    (2,)) stays inside the best polygon holding it (the largest over polygons of the smallest corner
+    slack b - A c; negative: it fits in none)."""
     headings = np.atleast_1d(np.asarray(headings, float))
-    c, sn = np.cos(headings), np.sin(headings)
-    signs = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]], float) * np.asarray(half, float)[None, :2]
-    corners = centre[None, None, :] + np.stack([c[:, None] * signs[None, :, 0] - sn[:, None] * signs[None, :, 1],
-                                                sn[:, None] * signs[None, :, 0] + c[:, None] * signs[None, :, 1]], -1)
-    best = np.full(len(headings), -np.inf)
+    corners = box_corners(np.asarray(centre, float)[..., None, :], headings, half)  # (..., H, 4, 2)
+    best = np.full(corners.shape[:-2], -np.inf)
     for P in polys:
-        best = np.maximum(best, np.min(P.b[None, None, :] - corners @ P.A.T, axis=(1, 2)))
+        best = np.maximum(best, np.min(P.b - corners @ P.A.T, axis=(-2, -1)))
     return best
 
 
@@ -149,10 +133,10 @@ def reference_heading(polys: list[Polygon], goal: np.ndarray, half: np.ndarray, 
     if goal_heading is not None:
         return float(goal_heading)
     pts = goal_poses(np.asarray(goal, float), float(tol)) if tol > 0 else np.asarray(goal, float)[None, :]
-    if max(box_slack(polys, p, np.array([heading]), half)[0] for p in pts) >= margin:
+    if np.max(box_slack(polys, pts, np.array([heading]), half)) >= margin:
         return None
     hs = np.linspace(0.0, np.pi, samples, endpoint=False)
-    fits = np.stack([box_slack(polys, p, hs, half) for p in pts])  # (points, headings)
+    fits = box_slack(polys, pts, hs, half)  # (points, headings)
     return float(hs[int(np.argmax(fits.max(axis=0)))])
 
 
@@ -447,10 +431,8 @@ def run_closed_loop(
                 break
             # ---- NMPC solve from the observed state
             half = np.asarray(pl.Delta[:2]) + desc.radius
-            c_, s_ = np.cos(pl.heading), np.sin(pl.heading)
             bc0 = np.asarray(pl.bc[:2]) if hasattr(pl, "bc") else np.zeros(2)
-            centre = pl.com + np.array([c_ * bc0[0] - s_ * bc0[1], s_ * bc0[0] + c_ * bc0[1]])
-            cands = holding_polygons(polys, box_corners(centre, pl.heading, half), pl.com)
+            cands = holding_polygons(polys, box_corners(pl.com, pl.heading, half, bc0), pl.com)
             p_des = goal if dist <= s.lookahead_m or len(path) < 2 else lookahead_point(path, pl.com, s.lookahead_m)
             nsol = len(solve_ms)
             starts = [g_last] if good else []
@@ -521,12 +503,7 @@ def run_closed_loop(
     idx_all = np.asarray([logs["idx"][0] if logs["idx"] else 0] + logs["idx"], int)
     # the robot's box (eq. 6 about its centre, plus the link radius: the links are capsules) at every
     # plant sample, against the union of the corridor polygons
-    c, sn = np.cos(hd), np.sin(hd)
-    signs = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]], float)
-    loc = bc[:, None, :2] + signs[None] * (De[:, None, :2] + desc.radius)
-    corners = com[:, None, :2] + np.stack([c[:, None] * loc[..., 0] - sn[:, None] * loc[..., 1],
-                                           sn[:, None] * loc[..., 0] + c[:, None] * loc[..., 1]], -1)
-    viol = _violation(corners, polys)
+    viol = _violation(box_corners(com, hd, De[:, :2] + desc.radius, bc), polys)
     sm = np.asarray(solve_ms, float)
     wall = time.perf_counter() - wall0
     if sched is None:

@@ -400,7 +400,7 @@ class NMPC:
             w += [P[:, k + 1], [S[k + 1]]]
         return np.concatenate(w)
 
-    def _gauss_newton(self, g, p, lb, ub):
+    def _gauss_newton(self, g, p):
         """Condensed Gauss-Newton SQP with a Levenberg-Marquardt term and an elastic slack.
 
         Each iteration solves min ||r + Jr d||^2 + mu ||d / scale||^2 + rho s over (d, s), subject to
@@ -427,14 +427,14 @@ class NMPC:
             H[N_GAIT, N_GAIT] = 1e-8
             q = np.concatenate([2 * Jr.T @ r, [rho]])
             Aq = np.hstack([Jc, -np.ones((Jc.shape[0], 1))])
-            lbx = np.concatenate([lb - g, [0.0]])
-            ubx = np.concatenate([ub - g, [np.inf]])
+            lbx = np.concatenate([self.lb - g, [0.0]])
+            ubx = np.concatenate([self.ub - g, [np.inf]])
             sol = self.qp(h=H, g=q, a=Aq, lba=-np.inf, uba=-c, lbx=lbx, ubx=ubx)
             d = np.asarray(sol["x"]).ravel()[:N_GAIT]
             if not np.all(np.isfinite(d)):
                 status = "qp_failed"
                 break
-            gn = np.clip(g + d, lb, ub)
+            gn = np.clip(g + d, self.lb, self.ub)
             m1, f1, c1 = merit(gn)
             if m1 < m0:
                 small = np.max(np.abs(d) / scale) < 1e-4 or (m0 - m1) < s.tolerance * max(1.0, m0)
@@ -459,12 +459,11 @@ class NMPC:
         no heading term)."""
         u_cur = gait_vectors(np.asarray(g_prev, float), self.desc) if u_cur is None else np.asarray(u_cur, float)
         t0 = time.perf_counter()
-        lb, ub = self.lb, self.ub
         p = self._pack_params(x_cpg0, np.asarray(com0, float), float(psi0), np.asarray(p_des, float), A, b, g_prev,
                               u_cur, A_next, b_next, psi_des)
         lbw = np.full(self.nw, -np.inf)
         ubw = np.full(self.nw, np.inf)
-        lbw[:N_GAIT], ubw[:N_GAIT] = lb, ub
+        lbw[:N_GAIT], ubw[:N_GAIT] = self.lb, self.ub
         lbg = np.concatenate([np.zeros(self.n_eq), np.full(self.n_in, -np.inf)])
         ubg = np.zeros(self.n_eq + self.n_in)
         best = least = None
@@ -475,16 +474,16 @@ class NMPC:
             rho = self.s.gn_penalty
 
             def merit0(g0):
-                r, c = (np.asarray(v).ravel() for v in self.gn_fun0(np.clip(np.asarray(g0, float), lb, ub), p))
+                r, c = (np.asarray(v).ravel() for v in self.gn_fun0(np.clip(np.asarray(g0, float), self.lb, self.ub), p))
                 return float(r @ r) + rho * max(float(np.max(c, initial=0.0)), 0.0)
 
             rest = sorted(starts[1:], key=merit0)
             starts = [starts[0], *rest[: keep - 1]]
         for g0 in starts:
-            g0 = np.clip(np.asarray(g0, float), lb, ub)
+            g0 = np.clip(np.asarray(g0, float), self.lb, self.ub)
             w0 = self._initial_w(g0, x_cpg0, com0, psi0, u_cur)
             if self.solver is None:
-                f, w, viol, st = self._gauss_newton(w0, p, lb, ub)
+                f, w, viol, st = self._gauss_newton(w0, p)
                 statuses.append(st)
                 if np.all(np.isfinite(w)) and viol <= 1e-4 and (best is None or f < best[0]):
                     best = (f, w)
@@ -515,7 +514,7 @@ class NMPC:
             # Recovery: no start satisfies the constraints (typically the plant state is already outside
             # the model's feasible set). Accept the least-violating solution only if it violates them
             # less than the previous parameters would from this state; reported in the status.
-            v_prev = float(self.violation_fun(np.clip(np.asarray(g_prev, float), lb, ub), p))
+            v_prev = float(self.violation_fun(np.clip(np.asarray(g_prev, float), self.lb, self.ub), p))
             v_new = float(self.violation_fun(least[1][:N_GAIT], p))
             if v_new < v_prev:
                 g = least[1][:N_GAIT]
@@ -524,7 +523,7 @@ class NMPC:
                                     float("nan"), True, f"recovery (violation {v_new:.3f} < {v_prev:.3f} m)",
                                     ms, len(starts))
         if best is None:
-            g = np.clip(np.asarray(starts[0], float), lb, ub)
+            g = np.clip(np.asarray(starts[0], float), self.lb, self.ub)
             P, S = self.rollout(g, x_cpg0, com0, psi0, u_cur)
             return NMPCSolution(g, gait_vectors(g, self.desc), np.asarray(P).T, np.asarray(S).ravel(),
                                 float("inf"), False, "; ".join(statuses), ms, len(starts))

@@ -243,6 +243,24 @@ def box_extents(Pbar, tau: float | None = None):
     return 0.5 * (Hi - Lo), 0.5 * (Hi + Lo)
 
 
+#: Corner order of :func:`box_corners` (a cycle around the box, in its frame).
+BOX_CORNER_SIGNS = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]], float)
+
+
+def box_corners(com, heading, half, center=None) -> np.ndarray:
+    """The ground box of eq. (6) in the world: (..., 4, 2) corners (cycle order, BOX_CORNER_SIGNS) of the
+    rectangle with half extents ``half`` (..., >= 2) about ``center`` (..., >= 2; box centre in the CoM
+    frame, default 0), rotated by ``heading`` (...) and placed at ``com`` (..., >= 2). numpy; the
+    leading dimensions broadcast."""
+    com = np.asarray(com, float)[..., :2]
+    half = np.asarray(half, float)[..., :2]
+    loc = BOX_CORNER_SIGNS * half[..., None, :]
+    if center is not None:
+        loc = loc + np.asarray(center, float)[..., None, :2]
+    c, s = np.cos(heading)[..., None], np.sin(heading)[..., None]
+    return com[..., None, :] + np.stack([c * loc[..., 0] - s * loc[..., 1], s * loc[..., 0] + c * loc[..., 1]], -1)
+
+
 def contact_signal(Pbar, epsilon: float):
     """Eq. (7), exact: C_i = P_bar_z,i <= min_j P_bar_z,j + epsilon. numpy (..., 3, N) -> (..., N) bool."""
     z = Pbar[..., 2, :]

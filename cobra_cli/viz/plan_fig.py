@@ -63,6 +63,8 @@ def _draw_trajectory(ax, traj: dict, n_boxes: int = 8) -> None:  # noqa: ANN001
     from matplotlib.collections import LineCollection
     from matplotlib.patches import Polygon as MplPolygon
 
+    from cobra_cli.robot.rom import box_corners
+
     t = np.asarray(traj["t"], float)
     com = np.asarray(traj["com"], float)[:, :2]
     hd = np.asarray(traj["heading"], float)
@@ -73,11 +75,8 @@ def _draw_trajectory(ax, traj: dict, n_boxes: int = 8) -> None:  # noqa: ANN001
     lc = LineCollection(seg, cmap="viridis", lw=2.0, label="CoM trajectory (colour: time)")
     lc.set_array(t[:-1])
     ax.add_collection(lc)
-    signs = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]], float)
     for k in np.unique(np.linspace(0, len(t) - 1, n_boxes).astype(int)):
-        c, s_ = math.cos(hd[k]), math.sin(hd[k])
-        loc = bc[k] + signs * De[k]
-        world_pts = com[k] + np.stack([c * loc[:, 0] - s_ * loc[:, 1], s_ * loc[:, 0] + c * loc[:, 1]], -1)
+        world_pts = box_corners(com[k], hd[k], De[k], bc[k])
         ax.add_patch(MplPolygon(world_pts, closed=True, fill=False, ec="tab:purple", lw=0.8, alpha=0.8))
     ax.plot([], [], color="tab:purple", lw=0.8, label="ROM box")
 

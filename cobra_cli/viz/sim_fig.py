@@ -19,11 +19,11 @@ def _plt():
 
 
 def _box_corners(com, heading, half, center) -> np.ndarray:
-    """(5, 2) closed outline of the ground box: centre com + R (center_xy), half extents half_xy."""
-    c, s = np.cos(heading), np.sin(heading)
-    R = np.array([[c, -s], [s, c]])
-    loc = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1], [-1, -1]]) * half[:2] + center[:2]
-    return com[:2] + loc @ R.T
+    """(5, 2) closed outline of the ground box (:func:`cobra_cli.robot.rom.box_corners`)."""
+    from cobra_cli.robot.rom import box_corners
+
+    B = box_corners(com, heading, half, center)
+    return np.vstack([B, B[:1]])
 
 
 def sim_figure(result: SimResult, snapshots: int = 6, world=None, title: str | None = None):
