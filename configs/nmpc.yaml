@@ -79,7 +79,12 @@ servo_velocity_fraction: 0.8
 yaw_idle_rad: 0.0             # 0 = off (0.02 was tried: see the issue-5 report)
 # Multi-start: warm start from the previous solution, plus these presets (gait numbers) on the first
 # solve, after a failure, and every `multistart_every` solves (0 = never again after the first).
-multistart_every: 4
+# 2 since the solver functions are compiled (codegen below): with 4, corridor_room_turn failed 0.91 m
+# short of the goal after 150 s (box 0.023 m out); with 2 all six bundled maps were reached with the box
+# inside the corridor (issue-5 report). The room turn stays sensitive to the settings: with 2 and one
+# other number changed (w_reg 0.03, lookahead_m 1.1, multistart_keep 3, max_iter 12) it was reached 4 of
+# 4 times, but with the box 0.008, 0.11, 0.22 and 0.30 m out of the corridor.
+multistart_every: 2
 # Gauss-Newton only: of the multi-start candidates run the warm start and the multistart_keep - 1 presets
 # of lowest merit at their starting point (0 = all). 3 cut the p95 solve time from ~930 to ~530 ms on the
 # bundled maps, all still reached (scattered's violation went 0.012 -> 0.003).
@@ -106,6 +111,13 @@ polygon_fallback: false
 time_limit_s: 150.0
 max_failures: 5              # consecutive solver failures before the run stops with status failed
 plant_rate_hz: 200.0
+# Compile the solver's functions to C (CasADi CodeGenerator + the machine's C compiler, $CC or cc) once
+# per configuration and cache the library in $COBRA_CACHE_DIR (default ~/.cache/cobra): one Gauss-Newton
+# residual + Jacobian evaluation then takes 0.67 ms instead of 7.0 ms in CasADi's virtual machine; the
+# first build compiles for about 10 s (-O1; -O2 took 15 s and ran 3 % faster). Without a compiler the
+# virtual machine is used (control/codegen.py).
+codegen: true
+codegen_flags: ["-O1"]
 model:
   contact_epsilon_m: 0.015
   contact_smoothing_m: 0.003

@@ -19,6 +19,10 @@ below ``max_com_height_m`` (the smooth ground rule can otherwise stand a folded 
 Solvers (``solver`` in configs/nmpc.yaml): ipopt (default; L-BFGS Hessian by default, exact selectable)
 and sqpmethod + qrqp on either formulation; gauss-newton (condensed only): a Gauss-Newton SQP with AD
 forward Jacobians (6 directions) and one 7-variable elastic QP (qpOASES) per iteration, the fast option.
+The model is one SX function per step (``_stage_function``: CPG step, eq. 8, the body model, eq. 9,
+the box rows), called N times from an MX graph; the functions the solve evaluates (Gauss-Newton
+residuals and forward Jacobian, rollout, violation) are compiled to C once and cached
+(control/codegen.py, ``codegen`` in configs/nmpc.yaml), or expanded into CasADi's virtual machine.
 Every solve tries the given starts (previous solution, presets) and keeps the best feasible one; if
 none is feasible, the least-violating one is used only if it violates less than the previous
 parameters would ("recovery", counted), otherwise the solve has failed.
@@ -51,11 +55,14 @@ from scipy.linalg import expm
 
 from cobra_cli.config import load_settings
 from cobra_cli.control.body_model import BodyModelSettings, body_expr
+from cobra_cli.control.codegen import compile_functions
 from cobra_cli.io import silence_c_stdout
 from cobra_cli.robot.cpg import CPGParams, CPGSettings, continuous_system
 from cobra_cli.robot.description import RobotDescription
 
 N_GAIT = 6
+#: b of the padding rows (A = 0) that fill a polygon up to max_polygon_sides: never active
+PAD_B = 1e3
 #: ipopt: interior point on the lifted NLP (default); sqpmethod: CasADi SQP with the qrqp QP solver;
 #: gauss-newton: condensed Gauss-Newton SQP (qrqp on a 6-variable elastic QP per iteration).
 SOLVERS = ("ipopt", "sqpmethod", "gauss-newton")
@@ -96,6 +103,8 @@ class NMPCSettings:
     time_limit_s: float = 60.0
     max_failures: int = 5
     plant_rate_hz: float = 200.0
+    codegen: bool = True
+    codegen_flags: list[str] = field(default_factory=lambda: ["-O1"])
     model: BodyModelSettings = field(default_factory=BodyModelSettings)
 
 
@@ -151,6 +160,16 @@ def gait_params(g, desc: RobotDescription) -> CPGParams:
     return CPGParams.from_vector(gait_vectors(np.asarray(g, float), desc), desc.n_joints)
 
 
+def _corners(Pm, hd, hf, bc):
+    """The four corners (2,) each of the box with centre Pm + R(hd) bc, half extents hf, heading hd."""
+    c, sn = ca.cos(hd), ca.sin(hd)
+    out = []
+    for sx, sy in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
+        lx, ly = bc[0] + sx * hf[0], bc[1] + sy * hf[1]
+        out.append(Pm + ca.vertcat(c * lx - sn * ly, sn * lx + c * ly))
+    return out
+
+
 @dataclass(frozen=True)
 class NMPCSolution:
     """One solve: gait numbers g (6,), the CPG inputs u (3n-1,), predicted CoM (N+1, 2) and heading
@@ -168,7 +187,7 @@ class NMPCSolution:
 
 
 class NMPC:
-    """The optimiser, built once (SX, expanded) and called with the current state as parameters."""
+    """The optimiser, built once (compiled or expanded) and called with the current state as parameters."""
 
     def __init__(self, desc: RobotDescription, cpg_settings: CPGSettings, settings: NMPCSettings):
         self.desc, self.cs, self.s = desc, cpg_settings, settings
@@ -203,93 +222,107 @@ class NMPC:
             out += [E[:nx, :nx], E[:nx, nx:]]
         return out
 
+    def _stage_function(self, Ac, Ad, Ah) -> ca.Function:
+        """One NMPC step as an SX function (called N times from the MX graph: the C code and the VM
+        instructions hold it once). (x_k, P_k, psi_k, alpha_k, B_h u_cur, B_h du, B_d u_cur, B_d du,
+        B_c u_cur, B_c du, A, b) -> (x_k+1, P_k+1, psi_k+1, corridor and height rows (4K+1,),
+        box (7,) = [midpoint CoM (2), box heading, half extents (2), box centre in the CoM frame (2)])."""
+        s, n, h, K = self.s, self.n, self.h, self.K
+        S = ca.SX.sym
+        xs, P, psi, alpha = S("x", 3 * n), S("P", 2), S("psi"), S("alpha")
+        Bh0, Bhd, Bd0, Bdd = S("Bh0", 3 * n), S("Bhd", 3 * n), S("Bd0", 3 * n), S("Bdd", 3 * n)
+        Bc0, Bcd, A, b = S("Bc0", n), S("Bcd", n), S("A", K, 2), S("b", K)
+        xk = ca.DM(Ah) @ xs + Bh0 + alpha * Bhd  # CPG state at the step's midpoint (exact ZOH)
+        xn = ca.DM(Ad) @ xs + Bd0 + alpha * Bdd
+        th, r, rd = xk[:n], xk[n : 2 * n], xk[2 * n :]
+        thd = ca.DM(Ac[:n]) @ xk + Bc0 + alpha * Bcd
+        q = r * ca.sin(th)  # eq. (8)
+        qd = rd * ca.sin(th) + r * thd * ca.cos(th)
+        tw, thp, half, _C, height, bc = body_expr(q, qd, self.desc, s.model, smooth=True)
+        # the twist at the midpoint, integrated with the midpoint heading
+        v, wz = tw[0:2], tw[2]
+        pm = psi + 0.5 * h * wz
+        Rm = ca.vertcat(ca.horzcat(ca.cos(pm), -ca.sin(pm)), ca.horzcat(ca.sin(pm), ca.cos(pm)))
+        Pn = P + h * (Rm @ v)
+        Pmid = 0.5 * (P + Pn)
+        cin = [A @ c - b + s.corridor_margin_m for c in _corners(Pmid, pm + thp, half, bc)]
+        cin.append(height - s.max_com_height_m)  # the body stays low (no standing on end)
+        box = ca.vertcat(Pmid, pm + thp, half[0:2], bc)
+        return ca.Function("nmpc_stage", [xs, P, psi, alpha, Bh0, Bhd, Bd0, Bdd, Bc0, Bcd, A, b],
+                           [xn, Pn, psi + h * wz, ca.vertcat(*cin), box])
+
     def _build(self):
         s, n, N, h, K = self.s, self.n, self.N, self.h, self.K
         Ac, Bc = continuous_system(self.n, self.cs)
-        g = ca.SX.sym("g", N_GAIT)
-        x0 = ca.SX.sym("x_cpg0", 3 * n)
-        c0 = ca.SX.sym("com0", 2)
-        psi0 = ca.SX.sym("psi0")
-        pdes = ca.SX.sym("p_des", 2)
-        A = ca.SX.sym("A", K, 2)
-        b = ca.SX.sym("b", K)
-        An = ca.SX.sym("A_next", K, 2)  # the next corridor polygon (the active one when there is none)
-        bn = ca.SX.sym("b_next", K)
-        psides = ca.SX.sym("psi_des")  # reference heading of the box (period pi: the box is symmetric)
-        rwpsi = ca.SX.sym("rw_psi")  # sqrt of its weight (0: no heading reference)
-        gprev = ca.SX.sym("g_prev", N_GAIT)
-        ucur = ca.SX.sym("u_cur", 3 * n - 1)
-        u = gait_vectors(g, self.desc)
+        X = ca.MX  # an MX graph of N calls to one SX stage function (compact VM and C code)
+        g = X.sym("g", N_GAIT)
+        x0 = X.sym("x_cpg0", 3 * n)
+        c0 = X.sym("com0", 2)
+        psi0 = X.sym("psi0")
+        pdes = X.sym("p_des", 2)
+        A = X.sym("A", K, 2)
+        b = X.sym("b", K)
+        An = X.sym("A_next", K, 2)  # the next corridor polygon (the active one when there is none)
+        bn = X.sym("b_next", K)
+        psides = X.sym("psi_des")  # reference heading of the box (period pi: the box is symmetric)
+        rwpsi = X.sym("rw_psi")  # sqrt of its weight (0: no heading reference)
+        gprev = X.sym("g_prev", N_GAIT)
+        ucur = X.sym("u_cur", 3 * n - 1)
         # The new inputs reach the CPG as the rate-limited ramp of CPGSchedule.then (configs/cpg.yaml):
         # predicted as u_k = u_cur + min(1, t_k / T_ramp) (u - u_cur), T_ramp = max_i |du_i| / rate_i,
         # held over each 0.1 s step (exact ZOH steps of the CPG; the real ramp moves every 0.02 s).
+        # An SX function: its derivative through the max (ties between joints) is SX's, as before.
         rp = self.cs.ramp
         rate = ca.DM(np.concatenate([np.full(n, rp.amplitude_rate), np.full(n, rp.frequency_rate),
                                      np.full(n - 1, rp.phase_rate)]))
-        du = u - ucur
-        T_ramp = ca.mmax(ca.sqrt(du * du + 1e-10) / rate)
         Ad, Bd, Ah, Bh = (ca.DM(M) for M in self._step_maps())
-        # per-step body quantities (depend on g, x0 and u_cur only)
-        tw, thp, half, bcs, heights = [], [], [], [], []
-        xs = x0
-        for k in range(N):
-            uk = ucur + ca.fmin(1, (k + 0.5) * h / (T_ramp + 1e-6)) * du
-            xk = Ah @ xs + Bh @ uk  # CPG state at the step's midpoint
-            xs = Ad @ xs + Bd @ uk
-            th, r, rd = xk[:n], xk[n : 2 * n], xk[2 * n :]
-            thd = (ca.DM(Ac) @ xk + ca.DM(Bc) @ uk)[:n]
-            q = r * ca.sin(th)  # eq. (8)
-            qd = rd * ca.sin(th) + r * thd * ca.cos(th)
-            t_, p_, hf_, _C, _z, bc_ = body_expr(q, qd, self.desc, s.model, smooth=True)
-            heights.append(_z)
-            tw.append(t_)
-            thp.append(p_)
-            half.append(hf_)
-            bcs.append(bc_)
+        gs, us = ca.SX.sym("g", N_GAIT), ca.SX.sym("u_cur", 3 * n - 1)
+        dus = gait_vectors(gs, self.desc) - us
+        # B u_k = B u_cur + alpha_k B du: the input products once, not per step (fewer instructions)
+        inputs = ca.Function("nmpc_inputs", [gs, us], [
+            ca.mmax(ca.sqrt(dus * dus + 1e-10) / rate),
+            Bh @ us, Bh @ dus, Bd @ us, Bd @ dus, (ca.DM(Bc) @ us)[:n], (ca.DM(Bc) @ dus)[:n]])
+        T_ramp, Bh0, Bhd, Bd0, Bdd, Bc0, Bcd = inputs(g, ucur)
+        stage = self._stage_function(Ac, Ad, Ah)
 
-        def step(Pk, psik, k):
-            v, wz = tw[k][0:2], tw[k][2]
-            pm = psik + 0.5 * h * wz
-            Rm = ca.vertcat(ca.horzcat(ca.cos(pm), -ca.sin(pm)), ca.horzcat(ca.sin(pm), ca.cos(pm)))
-            return Pk + h * (Rm @ v), psik + h * wz, pm
-
-        def corners(Pm, hd, hf, bc):
-            c, sn = ca.cos(hd), ca.sin(hd)
-            out = []
-            for sx, sy in ((1, 1), (1, -1), (-1, 1), (-1, -1)):
-                lx, ly = bc[0] + sx * hf[0], bc[1] + sy * hf[1]
-                out.append(Pm + ca.vertcat(c * lx - sn * ly, sn * lx + c * ly))
-            return out
+        def chain(Pv=None, Sv=None):
+            """Run the N stages; with Pv (2, N), Sv (1, N) (lifted), each stage starts from the decision
+            variables and the gaps to the predictions are returned. -> (P list, psi list, cin, boxes, gaps)."""
+            xs, Pk, psik = x0, c0, psi0
+            Ps, Ss, cin, boxes, gaps = [], [], [], [], []
+            for k in range(N):
+                alpha = ca.fmin(1, (k + 0.5) * h / (T_ramp + 1e-6))  # u_k = u_cur + alpha_k du
+                xs, Pn, psin, ck, bx = stage(xs, Pk, psik, alpha, Bh0, Bhd, Bd0, Bdd, Bc0, Bcd, A, b)
+                if Pv is not None:
+                    gaps.append(ca.vertcat(Pv[:, k] - Pn, Sv[0, k] - psin))  # eq. (9) prediction, gap form
+                    Pn, psin = Pv[:, k], Sv[0, k]
+                Ps.append(Pn)
+                Ss.append(psin)
+                cin.append(ck)
+                boxes.append(bx)
+                Pk, psik = Pn, psin
+            return Ps, Ss, cin, boxes, gaps
 
         lifted = s.formulation == "lifted"
-        Pv = ca.SX.sym("P", 2, N)
-        Sv = ca.SX.sym("psi", 1, N)
-        w_list, cons_eq, cons_in = [g], [], []
+        Pv = X.sym("P", 2, N)
+        Sv = X.sym("psi", 1, N)
+        Ps, Ss, cons_in, boxes, cons_eq = chain(Pv, Sv) if lifted else chain()
+        w_list = [g] + ([ca.vertcat(Pv[:, k], Sv[0, k]) for k in range(N)] if lifted else [])
         J = 0
         res = []  # least-squares residuals: J = ||res||^2 (Gauss-Newton)
-        Pk, psik = c0, psi0
         for k in range(N):
-            Pn, psin, pm = step(Pk, psik, k)
-            Pmid = 0.5 * (Pk + Pn)
-            if lifted:
-                cons_eq.append(ca.vertcat(Pv[:, k] - Pn, Sv[0, k] - psin))  # eq. (9) prediction, gap form
-                Pn, psin = Pv[:, k], Sv[0, k]
-                w_list += [Pv[:, k], Sv[0, k]]
-            for cpt in corners(Pmid, pm + thp[k], half[k], bcs[k]):
-                cons_in.append(A @ cpt - b + s.corridor_margin_m)
-            cons_in.append(heights[k] - s.max_com_height_m)  # the body stays low (no standing on end)
             wk = s.w_track + (s.w_terminal if k == N - 1 else 0.0)
-            J += wk * ca.sumsqr(Pn - pdes)
-            res.append(np.sqrt(wk) * (Pn - pdes))
-            hres = rwpsi * ca.sin(pm + thp[k] - psides)  # box heading to its reference, period pi
+            J += wk * ca.sumsqr(Ps[k] - pdes)
+            res.append(np.sqrt(wk) * (Ps[k] - pdes))
+            hres = rwpsi * ca.sin(boxes[k][2] - psides)  # box heading to its reference, period pi
             J += hres**2
             res.append(hres)
-            Pk, psik = Pn, psin
         # Next-polygon fit: the terminal box's corners outside the NEXT corridor polygon, each row's excess
         # e = A_next c - b_next + margin through the smooth hinge (e + sqrt(e^2 + eps^2)) / 2 (-> max(e, 0)
         # as eps -> 0); zero when the box already fits (the next polygon is the active one at the end).
         eps = s.next_smoothing_m
-        for cpt in corners(Pmid, pm + thp[N - 1], half[N - 1], bcs[N - 1]):
+        bx = boxes[N - 1]
+        for cpt in _corners(bx[0:2], bx[2], bx[3:5], bx[5:7]):
             e = An @ cpt - bn + s.corridor_margin_m
             hinge = 0.5 * (e + ca.sqrt(e * e + eps * eps))
             res.append(np.sqrt(s.w_next) * hinge)
@@ -337,39 +370,34 @@ class NMPC:
             }
         self.nw = wv.numel()
         self.pv_sym = pv
+        mx: dict[str, ca.Function] = {}  # the functions the solve evaluates: compiled or expanded below
         if s.solver == "gauss-newton":
             if lifted:
                 raise ValueError("solver gauss-newton needs formulation: condensed")
             r = ca.vertcat(*res)
             cin = ca.vertcat(*cons_in)
             seeds = ca.DM.eye(N_GAIT)  # forward mode, one direction per gait number
-            self.gn_fun = ca.Function("gn", [g, pv], [r, ca.jtimes(r, g, seeds), cin, ca.jtimes(cin, g, seeds)])
-            self.gn_fun0 = ca.Function("gn0", [g, pv], [r, cin])
-            H = ca.DM.ones(N_GAIT + 1, N_GAIT + 1)
-            Asp = ca.DM.ones(cin.numel(), N_GAIT + 1)
-            with silence_c_stdout():  # qpOASES prints its licence banner on construction
-                self.qp = ca.conic(
-                    "gnqp", "qpoases", {"h": H.sparsity(), "a": Asp.sparsity()},
-                    {"printLevel": "none", "error_on_fail": False},
-                )
+            rc = ca.vertcat(r, cin)
+            Jrc = ca.jtimes(rc, g, seeds)  # one forward sweep for both blocks (two would repeat the shared part)
+            nr = r.numel()
+            mx["gn"] = ca.Function("gn", [g, pv], [r, Jrc[:nr, :], cin, Jrc[nr:, :]])
+            mx["gn0"] = ca.Function("gn0", [g, pv], [r, cin])
+            self._qps: dict[int, ca.Function] = {}  # the elastic QP by number of constraint rows
             self.solver = None
         else:
             self.solver = ca.nlpsol("nmpc", s.solver, nlp, opts)
         # a condensed rollout for initial guesses and reporting
-        Pk, psik = c0, psi0
-        Ps, Ss, cc = [c0], [psi0], []
-        for k in range(N):
-            Pn, psin, pm = step(Pk, psik, k)
-            for cpt in corners(0.5 * (Pk + Pn), pm + thp[k], half[k], bcs[k]):
-                cc.append(A @ cpt - b + s.corridor_margin_m)
-            cc.append(heights[k] - s.max_com_height_m)
-            Pk, psik = Pn, psin
-            Ps.append(Pk)
-            Ss.append(psik)
-        self.rollout = ca.Function("rollout", [g, x0, c0, psi0, ucur], [ca.horzcat(*Ps), ca.horzcat(*Ss)])
+        Ps, Ss, cc, _, _ = (chain() if lifted else (Ps, Ss, cons_in, None, None))
+        Ps, Ss = [c0, *Ps], [psi0, *Ss]
+        mx["rollout"] = ca.Function("rollout", [g, pv], [ca.horzcat(*Ps), ca.horzcat(*Ss)])
         # condensed inequality constraints of any g (max violation: feasibility of fallbacks)
-        self.violation_fun = ca.Function("violation", [g, pv], [ca.mmax(ca.vertcat(*cc))])
-        self.constraint_fun = ca.Function("cons", [wv, pv], [gcon])
+        mx["violation"] = ca.Function("violation", [g, pv], [ca.mmax(ca.vertcat(*cc))])
+        self.constraint_fun = ca.Function("cons", [wv, pv], [gcon]).expand()
+        compiled = compile_functions(list(mx.values()), list(s.codegen_flags), "cobra_nmpc") if s.codegen else None
+        self.compiled = compiled is not None
+        fns = dict(zip(mx, compiled, strict=True)) if compiled else {k: f.expand() for k, f in mx.items()}
+        self.rollout, self.violation_fun = fns["rollout"], fns["violation"]
+        self.gn_fun, self.gn_fun0 = fns.get("gn"), fns.get("gn0")
 
     # ---- solve --------------------------------------------------------------------------------------
     def _padded(self, A, b):
@@ -379,7 +407,7 @@ class NMPC:
         if A.shape[0] > K:
             raise ValueError(f"corridor polygon has {A.shape[0]} sides, max_polygon_sides is {K}")
         Ap = np.zeros((K, 2))
-        bp = np.ones(K) * 1e3
+        bp = np.full(K, PAD_B)
         Ap[: A.shape[0]], bp[: A.shape[0]] = A, b
         return Ap.ravel(order="F"), bp
 
@@ -390,15 +418,26 @@ class NMPC:
         hd = [0.0, 0.0] if psi_des is None else [float(psi_des), float(np.sqrt(self.s.w_heading))]
         return np.concatenate([x_cpg0, com0, [psi0], p_des, Ap, bp, g_prev, u_cur, Anp, bnp, hd])
 
-    def _initial_w(self, g0, x_cpg0, com0, psi0, u_cur):
+    def _initial_w(self, g0, p):
         if self.s.formulation == "condensed":
             return np.asarray(g0, float)
-        P, S = self.rollout(g0, x_cpg0, com0, psi0, u_cur)
+        P, S = self.rollout(g0, p)
         P, S = np.asarray(P), np.asarray(S).ravel()
         w = [np.asarray(g0, float)]
         for k in range(self.N):
             w += [P[:, k + 1], [S[k + 1]]]
         return np.concatenate(w)
+
+    def _qp(self, m: int) -> ca.Function:
+        """The elastic QP of the Gauss-Newton step over (d, s) (7 variables) with m constraint rows."""
+        if m not in self._qps:
+            H = ca.DM.ones(N_GAIT + 1, N_GAIT + 1)
+            with silence_c_stdout():  # qpOASES prints its licence banner on construction
+                self._qps[m] = ca.conic(
+                    "gnqp", "qpoases", {"h": H.sparsity(), "a": ca.DM.ones(m, N_GAIT + 1).sparsity()},
+                    {"printLevel": "none", "error_on_fail": False},
+                )
+        return self._qps[m]
 
     def _gauss_newton(self, g, p):
         """Condensed Gauss-Newton SQP with a Levenberg-Marquardt term and an elastic slack.
@@ -426,10 +465,11 @@ class NMPC:
             H[:N_GAIT, :N_GAIT] = 2 * (Jr.T @ Jr) + 2 * mu * np.diag(1 / scale**2)
             H[N_GAIT, N_GAIT] = 1e-8
             q = np.concatenate([2 * Jr.T @ r, [rho]])
-            Aq = np.hstack([Jc, -np.ones((Jc.shape[0], 1))])
+            rows = c > -0.5 * PAD_B  # the padding rows (0 d <= 1e3) cannot bind: left out of the QP
+            Aq = np.hstack([Jc[rows], -np.ones((int(rows.sum()), 1))])
             lbx = np.concatenate([self.lb - g, [0.0]])
             ubx = np.concatenate([self.ub - g, [np.inf]])
-            sol = self.qp(h=H, g=q, a=Aq, lba=-np.inf, uba=-c, lbx=lbx, ubx=ubx)
+            sol = self._qp(Aq.shape[0])(h=H, g=q, a=Aq, lba=-np.inf, uba=-c[rows], lbx=lbx, ubx=ubx)
             d = np.asarray(sol["x"]).ravel()[:N_GAIT]
             if not np.all(np.isfinite(d)):
                 status = "qp_failed"
@@ -481,7 +521,7 @@ class NMPC:
             starts = [starts[0], *rest[: keep - 1]]
         for g0 in starts:
             g0 = np.clip(np.asarray(g0, float), self.lb, self.ub)
-            w0 = self._initial_w(g0, x_cpg0, com0, psi0, u_cur)
+            w0 = self._initial_w(g0, p)
             if self.solver is None:
                 f, w, viol, st = self._gauss_newton(w0, p)
                 statuses.append(st)
@@ -518,16 +558,16 @@ class NMPC:
             v_new = float(self.violation_fun(least[1][:N_GAIT], p))
             if v_new < v_prev:
                 g = least[1][:N_GAIT]
-                P, S = self.rollout(g, x_cpg0, com0, psi0, u_cur)
+                P, S = self.rollout(g, p)
                 return NMPCSolution(g, gait_vectors(g, self.desc), np.asarray(P).T, np.asarray(S).ravel(),
                                     float("nan"), True, f"recovery (violation {v_new:.3f} < {v_prev:.3f} m)",
                                     ms, len(starts))
         if best is None:
             g = np.clip(np.asarray(starts[0], float), self.lb, self.ub)
-            P, S = self.rollout(g, x_cpg0, com0, psi0, u_cur)
+            P, S = self.rollout(g, p)
             return NMPCSolution(g, gait_vectors(g, self.desc), np.asarray(P).T, np.asarray(S).ravel(),
                                 float("inf"), False, "; ".join(statuses), ms, len(starts))
         g = best[1][:N_GAIT]
-        P, S = self.rollout(g, x_cpg0, com0, psi0, u_cur)
+        P, S = self.rollout(g, p)
         return NMPCSolution(g, gait_vectors(g, self.desc), np.asarray(P).T, np.asarray(S).ravel(),
                             best[0], True, "; ".join(statuses), ms, len(starts))

@@ -1,0 +1,73 @@
+"""Compiled CasADi functions (control/codegen.py): same values as CasADi's virtual machine, cached by
+source, and a clean fall-back without a compiler."""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from cobra_cli.control import codegen
+
+
+def _fun():
+    x = ca.SX.sym("x", 3)
+    return ca.Function("cg_test_f", [x], [ca.vertcat(ca.sin(x[0]) * x[1], ca.exp(x[2]) - x[0] ** 2)])
+
+
+def test_compiled_function_matches_the_virtual_machine_and_is_cached(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("COBRA_CACHE_DIR", str(tmp_path))
+    f = _fun()
+    (fc,) = codegen.compile_functions([f], ["-O1"], "cgtest")
+    x = np.array([0.3, -1.2, 0.7])
+    assert np.allclose(np.asarray(fc(x)).ravel(), np.asarray(f(x)).ravel(), rtol=0, atol=1e-14)
+    libs = list(tmp_path.glob("cgtest-*.so"))
+    assert len(libs) == 1 and not list(tmp_path.glob(".*part"))
+    assert "compiling" in capsys.readouterr().err
+    mtime = libs[0].stat().st_mtime_ns
+    (fc2,) = codegen.compile_functions([f], ["-O1"], "cgtest")  # same source: the cached library
+    assert libs[0].stat().st_mtime_ns == mtime and "compiling" not in capsys.readouterr().err
+    assert float(fc2(x)[0]) == float(fc(x)[0])
+    codegen.compile_functions([f], ["-O0"], "cgtest")  # other flags: another library
+    assert len(list(tmp_path.glob("cgtest-*.so"))) == 2
+
+
+def test_without_a_compiler_the_caller_is_told_to_use_the_virtual_machine(tmp_path, monkeypatch, caplog):
+    monkeypatch.setenv("COBRA_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    assert codegen.compile_functions([_fun()], ["-O1"], "cgtest") is None
+    assert "no C compiler" in caplog.text
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_failing_compile_leaves_no_library(tmp_path, monkeypatch, caplog):
+    monkeypatch.setenv("COBRA_CACHE_DIR", str(tmp_path))
+    assert codegen.compile_functions([_fun()], ["-fno-such-flag-for-cobra"], "cgtest") is None
+    assert "compiling failed" in caplog.text
+    assert not list(tmp_path.glob("cgtest*")) and not list(tmp_path.glob(".*part"))
+
+
+@pytest.mark.slow
+def test_nmpc_compiled_and_virtual_machine_agree():
+    """The NMPC's Gauss-Newton functions compiled (default) and expanded into the VM (codegen: false)
+    give the same residuals, Jacobians and constraints, and the same solve."""
+    from dataclasses import replace
+
+    from cobra_cli.control.nmpc import NMPC, gait_params, gait_vectors, load_nmpc_settings
+    from cobra_cli.robot.cpg import CPG, load_cpg_settings
+    from cobra_cli.robot.description import load_description
+
+    desc, cs, s = load_description(), load_cpg_settings(), load_nmpc_settings()
+    a, b = NMPC(desc, cs, s), NMPC(desc, cs, replace(s, codegen=False))
+    assert a.compiled and not b.compiled
+    g = np.asarray(s.presets["sidewind-left"], float)
+    x = CPG(desc.n_joints, cs).initial_state(gait_params(g, desc), settled=True)
+    A = np.array([[1.0, 0], [-1, 0], [0, 1], [0, -1]])
+    bb = np.array([3.0, 3.0, 3.0, 3.0])
+    p = a._pack_params(x, np.zeros(2), 0.0, np.array([0.0, 1.5]), A, bb, g, gait_vectors(g, desc))
+    for u, v in zip(a.gn_fun(g + 0.05, p), b.gn_fun(g + 0.05, p), strict=True):
+        assert np.allclose(np.asarray(u), np.asarray(v), rtol=1e-9, atol=1e-9)
+    sa = a.solve(x, np.zeros(2), 0.0, np.array([0.0, 1.5]), A, bb, g, [g])
+    sb = b.solve(x, np.zeros(2), 0.0, np.array([0.0, 1.5]), A, bb, g, [g])
+    assert sa.ok and sb.ok
+    assert np.allclose(sa.g, sb.g, atol=1e-6)
