@@ -304,10 +304,9 @@ class NMPC:
             return Ps, Ss, cin, boxes, gaps
 
         lifted = s.formulation == "lifted"
-        Pv = X.sym("P", 2, N)
-        Sv = X.sym("psi", 1, N)
-        Ps, Ss, cons_in, boxes, cons_eq = chain(Pv, Sv) if lifted else chain()
-        w_list = [g] + ([ca.vertcat(Pv[:, k], Sv[0, k]) for k in range(N)] if lifted else [])
+        PS = X.sym("P_psi", 3, N)  # lifted: column k = (P_com,k+1, psi_k+1); w = [g; vec(PS)]
+        Ps, Ss, cons_in, boxes, cons_eq = chain(PS[0:2, :], PS[2:3, :]) if lifted else chain()
+        w_list = [g, ca.vec(PS)] if lifted else [g]
         J = 0
         res = []  # least-squares residuals: J = ||res||^2 (Gauss-Newton)
         for k in range(N):

@@ -278,3 +278,24 @@ def test_closed_loop_corridor_room_turn():
     assert res.status == "reached", res.reason
     assert res.metrics["corridor_violation_max_m"] <= 0.01
     assert abs(np.cos(res.heading[-1])) < 0.3  # the body ends turned into the second (vertical) corridor
+
+
+def test_lifted_formulation_with_ipopt():
+    """The paper's lifted form (gait numbers + P_com,1..N and heading as decision variables, the motion
+    model as equality constraints) builds for IPOPT, the condensed rollout lifted into it has zero gaps,
+    and IPOPT returns finite gait numbers within the bounds. (Whether IPOPT converges is the benchmark's
+    business: with max_iter 60 it stopped at the limit on 5 of its 6 problems; sqpmethod + qrqp is not
+    tested, 3 iterations took 190 s.)"""
+    s = replace(load_nmpc_settings(), formulation="lifted", solver="ipopt", max_iter=20, max_polygon_sides=4)
+    mpc = NMPC(DESC, CS, s)
+    g = np.asarray(s.presets["sidewind-left"], float)
+    pl, _ = _settled_plant(g)
+    P = as_polygons(OPEN)[0]
+    p = mpc._pack_params(pl.x, pl.com, pl.psi, np.array([0.0, 1.5]), P.A, P.b, g, gait_vectors(g, DESC))
+    w = mpc._initial_w(g, p)
+    assert w.shape == (N_GAIT + 3 * s.horizon_steps,)
+    gv = np.asarray(mpc.constraint_fun(w, p)).ravel()
+    assert mpc.n_eq == 3 * s.horizon_steps and np.max(np.abs(gv[: mpc.n_eq])) < 1e-9
+    assert np.max(gv[mpc.n_eq :]) < 0  # the settled sidewinding body fits the open field
+    sol = mpc.solve(pl.x, pl.com, pl.psi, np.array([0.0, 1.5]), P.A, P.b, g, [g])
+    assert np.all(np.isfinite(sol.g)) and np.all(sol.g >= mpc.lb - 1e-9) and np.all(sol.g <= mpc.ub + 1e-9)
