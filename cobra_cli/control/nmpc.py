@@ -71,24 +71,27 @@ GAIT_NAMES = ("pitch_amplitude", "yaw_amplitude", "phase_per_joint", "yaw_offset
 
 @dataclass(frozen=True)
 class NMPCSettings:
+    """configs/nmpc.yaml (documented there); the defaults are its values, but for the presets, which
+    only the file lists."""
+
     horizon_steps: int = 25
     step_s: float = 0.12
     update_s: float = 0.5
-    formulation: str = "lifted"
-    solver: str = "ipopt"
+    formulation: str = "condensed"
+    solver: str = "gauss-newton"
     ipopt_hessian: str = "limited-memory"
-    max_iter: int = 60
+    max_iter: int = 10
     tolerance: float = 1e-4
     gn_penalty: float = 1e3
-    gait_lower: list[float] = field(default_factory=lambda: [0.2, 0.0, -1.0, -3.1416, 0.3, 0.0])
-    gait_upper: list[float] = field(default_factory=lambda: [0.6, 0.8, 1.0, 3.1416, 0.6, 0.0])
+    gait_lower: list[float] = field(default_factory=lambda: [0.2, 0.0, -1.0, -3.1416, 0.3, -3.1416])
+    gait_upper: list[float] = field(default_factory=lambda: [0.6, 0.8, 1.0, 3.1416, 0.6, 3.1416])
     w_track: float = 1.0
     w_terminal: float = 4.0
     w_reg: float = 0.02
     w_yaw_amp: float = 0.01
-    w_next: float = 0.0
+    w_next: float = 1.0
     next_smoothing_m: float = 0.01
-    w_heading: float = 0.0
+    w_heading: float = 1.0
     lookahead_m: float = 1.0
     corridor_margin_m: float = 0.03
     max_com_height_m: float = 0.25
@@ -96,11 +99,11 @@ class NMPCSettings:
     yaw_idle_rad: float = 0.0
     polygon_fallback: bool = False
     max_polygon_sides: int = 12
-    multistart_every: int = 4
-    multistart_keep: int = 0
+    multistart_every: int = 2
+    multistart_keep: int = 4
     presets: dict[str, list[float]] = field(default_factory=dict)
     hold: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0, 0.0, 0.5, 0.0])
-    time_limit_s: float = 60.0
+    time_limit_s: float = 150.0
     max_failures: int = 5
     plant_rate_hz: float = 200.0
     codegen: bool = True

@@ -273,7 +273,8 @@ def _room_turn(config=None):
 def test_closed_loop_corridor_room_turn():
     """maps/corridor_room_turn.yaml through `cobra plan`'s stages with the default settings: out of the
     first corridor, a 90 degree turn in the room and into the second corridor, box inside the corridor
-    (measured: reached in 38.6 s, violation 0.006 m)."""
+    (measured: reached in 51.4 s, violation 0.000 m; sensitive to the settings, see configs/nmpc.yaml
+    multistart_every)."""
     res = _room_turn()
     assert res.status == "reached", res.reason
     assert res.metrics["corridor_violation_max_m"] <= 0.01
@@ -299,3 +300,15 @@ def test_lifted_formulation_with_ipopt():
     assert np.max(gv[mpc.n_eq :]) < 0  # the settled sidewinding body fits the open field
     sol = mpc.solve(pl.x, pl.com, pl.psi, np.array([0.0, 1.5]), P.A, P.b, g, [g])
     assert np.all(np.isfinite(sol.g)) and np.all(sol.g >= mpc.lb - 1e-9) and np.all(sol.g <= mpc.ub + 1e-9)
+
+
+def test_settings_defaults_are_the_config_file():
+    """NMPCSettings' defaults mirror configs/nmpc.yaml (the presets are only in the file)."""
+    from dataclasses import fields
+
+    from cobra_cli.control.nmpc import NMPCSettings
+
+    d, c = NMPCSettings(), load_nmpc_settings()
+    differ = [f.name for f in fields(NMPCSettings) if f.name != "presets" and getattr(d, f.name) != getattr(c, f.name)]
+    assert differ == []
+    assert c.presets and set(c.presets) >= {"sidewind-left", "forward", "turn-left"}
