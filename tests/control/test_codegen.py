@@ -3,11 +3,16 @@ source, and a clean fall-back without a compiler."""
 
 from __future__ import annotations
 
+import os
+import shutil
+
 import casadi as ca
 import numpy as np
 import pytest
 
 from cobra_cli.control import codegen
+
+needs_cc = pytest.mark.skipif(shutil.which(os.environ.get("CC", "cc")) is None, reason="no C compiler on this machine")
 
 
 def _fun():
@@ -15,6 +20,7 @@ def _fun():
     return ca.Function("cg_test_f", [x], [ca.vertcat(ca.sin(x[0]) * x[1], ca.exp(x[2]) - x[0] ** 2)])
 
 
+@needs_cc
 def test_compiled_function_matches_the_virtual_machine_and_is_cached(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("COBRA_CACHE_DIR", str(tmp_path))
     f = _fun()
@@ -47,6 +53,7 @@ def test_a_failing_compile_leaves_no_library(tmp_path, monkeypatch, caplog):
     assert not list(tmp_path.glob("cgtest*")) and not list(tmp_path.glob(".*part"))
 
 
+@needs_cc
 @pytest.mark.slow
 def test_nmpc_compiled_and_virtual_machine_agree():
     """The NMPC's Gauss-Newton functions compiled (default) and expanded into the VM (codegen: false)
