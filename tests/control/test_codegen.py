@@ -46,6 +46,7 @@ def test_without_a_compiler_the_caller_is_told_to_use_the_virtual_machine(tmp_pa
     assert not list(tmp_path.iterdir())
 
 
+@needs_cc
 def test_a_failing_compile_leaves_no_library(tmp_path, monkeypatch, caplog):
     monkeypatch.setenv("COBRA_CACHE_DIR", str(tmp_path))
     assert codegen.compile_functions([_fun()], ["-fno-such-flag-for-cobra"], "cgtest") is None
