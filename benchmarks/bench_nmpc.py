@@ -15,7 +15,7 @@ NOTES = (
     "axial goal}); the multistart row is 1 + the presets of configs/nmpc.yaml as the closed loop does on its "
     "first solve (6 gait numbers, nmpc.GAIT_NAMES). "
     "sqpmethod: 2 problems, max_iter 10, no multistart (seconds per solve). Excludes the one-off build "
-    "(SX + expand). closed/<map>: run_closed_loop with the kinematic plant, gauss-newton, corridor = map "
+    "(graph, and the C compile unless cached: build_s). closed/<map>: run_closed_loop with the kinematic plant, gauss-newton, corridor = map "
     "bounds; wall includes the solver build (the per-map plan numbers come from `cobra plan`). Targets: median <= 50 ms, p95 <= 200 ms, wall <= 0.5 x traverse."
 )
 
