@@ -63,8 +63,17 @@ next_smoothing_m: 0.01
 # psi_des = the heading at which it fits best there, or the map's goal heading when it gives one). On
 # corridor_room_turn the goal lies 0.15 m inside the second corridor: only a body turned into it fits.
 w_heading: 1.0
+# Transition heading (closed_loop.transition_heading): also pull the box toward the heading at which it
+# fits the corridor polygon after the active one (with the CoM on the nominal path inside it), when at
+# its present heading it fits there nowhere: the loop switches polygon only once the whole box is in
+# the next one, so a body wider than a passage between obstacles has to turn first.
+transition_heading: false
 lookahead_m: 1.0             # P_des: point this far along the nominal path ahead of the CoM's projection
 corridor_margin_m: 0.03      # box kept this far inside the polygon (the optimiser checks 0.1 s samples)
+# Constraint tightening (nmpc.margin_schedule): the margin grows from 0 at the first step to
+# corridor_margin_m at margin_ramp_s; a box already outside the active polygon by v0 is allowed v0 at
+# first, shrinking to 0 at margin_ramp_s. 0 = the constant margin at every step.
+margin_ramp_s: 1.0
 # CoM height bound at every step: the smooth ground rule can otherwise stand a folded body on its end
 # (a closed loop in the 0.3 m corridor reached the goal with the CoM 0.61 m high).
 max_com_height_m: 0.25
@@ -105,6 +114,9 @@ hold: [0.0, 0.0, 0.0, 0.0, 0.5, 0.0]     # safe hold gait (no motion) used if no
 # the previous one holding the box too (closed_loop.py). Used by the room-turn set-up of the issue-5
 # report; off by default because it changed scattered.yaml's run (box violation 0.048 m).
 polygon_fallback: false
+# Per-step polygons (nmpc.NMPC.switch_step): the horizon's steps from the first one at which the warm
+# start's predicted box fits the next polygon are constrained by that polygon instead of the active one.
+polygon_switch: false
 # The kinematic model's pitch waves move the body along its axis at ~0.02-0.03 m/s: corridor_room_turn
 # needs ~0.9 m forward out of the first corridor, a 90 degree turn and ~0.9 m forward into the second
 # (measured traverse 112 s), so 60 s was too short.

@@ -95,7 +95,11 @@ def _vertices(A: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def holding_polygons(polys: list[Polygon], corners: np.ndarray, com: np.ndarray, tol: float = 1e-3) -> list[int]:
     """Candidate active polygons, best first: the polygons (path order, furthest first) that hold the whole
-    box; if none, the furthest holding the CoM; else the polygon the CoM is least outside of."""
+    box (corners (4, 2)); if none, the furthest holding the CoM (2,); else the polygon the CoM is least
+    outside of. (Choosing instead the polygon the box is least outside of, alone or among those the box
+    is at most 0.1 m out of, left the loop behind against the wall of the previous polygon more often:
+    on generated clutter maps seeds 0-11 5 and 4 reached with the box inside against 6 with this rule,
+    issue-7 report.)"""
     inside_box = [i for i, P in enumerate(polys) if np.all(corners @ P.A.T - P.b <= tol)]
     if inside_box:
         return inside_box[::-1]
@@ -137,6 +141,34 @@ def reference_heading(polys: list[Polygon], goal: np.ndarray, half: np.ndarray, 
         return None
     hs = np.linspace(0.0, np.pi, samples, endpoint=False)
     fits = box_slack(polys, pts, hs, half)  # (points, headings)
+    return float(hs[int(np.argmax(fits.max(axis=0)))])
+
+
+def transition_heading(polys: list[Polygon], idx: int, path: np.ndarray, half: np.ndarray, heading: float,
+                       margin: float, step_m: float = 0.05,
+                       samples: int = 90) -> float | None:
+    """The box heading that lets the box enter the corridor polygon after the active one ``idx``, or None
+    (no pull): None if ``idx`` is the last polygon or if the box at its present ``heading`` fits the next
+    polygon with ``margin`` to spare with the CoM at some point of the nominal ``path`` (M, 2) inside it;
+    else the heading in [0, pi) at which it fits best at one of those points. (The loop switches polygon
+    only once the whole box is inside the next one, so a body wider than the passage must turn first.)"""
+    if idx >= len(polys) - 1:
+        return None
+    Pn = polys[idx + 1]
+    path = np.asarray(path, float)
+    seg = np.diff(path, axis=0)
+    pts = [path[:1]]
+    for p0, d in zip(path[:-1], seg, strict=True):
+        k = max(1, int(np.ceil(np.linalg.norm(d) / step_m)))
+        pts.append(p0 + d * (np.arange(1, k + 1) / k)[:, None])
+    pts = np.concatenate(pts)
+    pts = pts[np.all(pts @ Pn.A.T - Pn.b <= 0.0, axis=1)]
+    if not len(pts):
+        return None
+    if np.max(box_slack([Pn], pts, np.array([heading]), half)) >= margin:
+        return None
+    hs = np.linspace(0.0, np.pi, samples, endpoint=False)
+    fits = box_slack([Pn], pts, hs, half)  # (points, headings)
     return float(hs[int(np.argmax(fits.max(axis=0)))])
 
 
@@ -432,7 +464,8 @@ def run_closed_loop(
             # ---- NMPC solve from the observed state
             half = np.asarray(pl.Delta[:2]) + desc.radius
             bc0 = np.asarray(pl.bc[:2]) if hasattr(pl, "bc") else np.zeros(2)
-            cands = holding_polygons(polys, box_corners(pl.com, pl.heading, half, bc0), pl.com)
+            corners = box_corners(pl.com, pl.heading, half, bc0)
+            cands = holding_polygons(polys, corners, pl.com)
             p_des = goal if dist <= s.lookahead_m or len(path) < 2 else lookahead_point(path, pl.com, s.lookahead_m)
             nsol = len(solve_ms)
             starts = [g_last] if good else []
@@ -443,6 +476,8 @@ def run_closed_loop(
             psi = pl.level_psi(u)
             psi_ref = None if s.w_heading <= 0 else reference_heading(
                 polys, goal, half, pl.heading, s.corridor_margin_m, getattr(world, "goal_heading", None), tol)
+            if psi_ref is None and s.transition_heading:
+                psi_ref = transition_heading(polys, cands[0], path, half, pl.heading, s.corridor_margin_m)
             n_href += psi_ref is not None
             # The active polygon: the furthest one holding the box, unless the box cannot stay in it over the
             # horizon (no feasible solve: it only just fits, or the gait in force is too wide for it); then
@@ -451,8 +486,9 @@ def run_closed_loop(
             first, ms = None, 0.0
             for idx in cands[: 2 if s.polygon_fallback else 1]:
                 Pn = polys[min(idx + 1, len(polys) - 1)]
+                v0 = float(np.max(corners @ polys[idx].A.T - polys[idx].b))  # the box outside it now (m)
                 sol = mpc.solve(pl.x, pl.com, psi, p_des, polys[idx].A, polys[idx].b, g_last, starts, u_cur=u,
-                                A_next=Pn.A, b_next=Pn.b, psi_des=psi_ref)
+                                A_next=Pn.A, b_next=Pn.b, psi_des=psi_ref, v0=v0)
                 ms += sol.solve_ms
                 if sol.ok and not sol.status.startswith("recovery"):
                     break

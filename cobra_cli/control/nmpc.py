@@ -94,6 +94,9 @@ class NMPCSettings:
     w_heading: float = 1.0
     lookahead_m: float = 1.0
     corridor_margin_m: float = 0.03
+    margin_ramp_s: float = 1.0
+    transition_heading: bool = False
+    polygon_switch: bool = False
     max_com_height_m: float = 0.25
     servo_velocity_fraction: float = 0.8
     yaw_idle_rad: float = 0.0
@@ -161,6 +164,21 @@ def gait_vectors(g, desc: RobotDescription):
 
 def gait_params(g, desc: RobotDescription) -> CPGParams:
     return CPGParams.from_vector(gait_vectors(np.asarray(g, float), desc), desc.n_joints)
+
+
+def margin_schedule(N: int, h: float, margin: float, ramp_s: float, v0: float = 0.0) -> np.ndarray:
+    """(N,) corridor margin of each step (A c <= b - m_k; step k's box is sampled at t_k = (k + 1/2) h).
+
+    Constraint tightening: m_k = margin * min(1, t_k / ramp_s) - max(v0, 0) * max(0, 1 - t_k / ramp_s):
+    the margin grows from 0 to ``margin`` over the first ``ramp_s`` seconds, so that a box already closer
+    to a wall than ``margin`` (the plant is not the optimiser's smoothed model) is still a feasible start,
+    and a box already ``v0`` > 0 outside is allowed that much at first and must be back inside by
+    ``ramp_s``. ramp_s = 0: the constant margin everywhere."""
+    t = (np.arange(N) + 0.5) * h
+    if ramp_s <= 0:
+        return np.full(N, float(margin))
+    r = np.minimum(1.0, t / ramp_s)
+    return margin * r - max(float(v0), 0.0) * (1.0 - r)
 
 
 def _corners(Pm, hd, hf, bc):
@@ -234,7 +252,7 @@ class NMPC:
         S = ca.SX.sym
         xs, P, psi, alpha = S("x", 3 * n), S("P", 2), S("psi"), S("alpha")
         Bh0, Bhd, Bd0, Bdd = S("Bh0", 3 * n), S("Bhd", 3 * n), S("Bd0", 3 * n), S("Bdd", 3 * n)
-        Bc0, Bcd, A, b = S("Bc0", n), S("Bcd", n), S("A", K, 2), S("b", K)
+        Bc0, Bcd, A, b, mk = S("Bc0", n), S("Bcd", n), S("A", K, 2), S("b", K), S("margin")
         xk = ca.DM(Ah) @ xs + Bh0 + alpha * Bhd  # CPG state at the step's midpoint (exact ZOH)
         xn = ca.DM(Ad) @ xs + Bd0 + alpha * Bdd
         th, r, rd = xk[:n], xk[n : 2 * n], xk[2 * n :]
@@ -248,10 +266,10 @@ class NMPC:
         Rm = ca.vertcat(ca.horzcat(ca.cos(pm), -ca.sin(pm)), ca.horzcat(ca.sin(pm), ca.cos(pm)))
         Pn = P + h * (Rm @ v)
         Pmid = 0.5 * (P + Pn)
-        cin = [A @ c - b + s.corridor_margin_m for c in _corners(Pmid, pm + thp, half, bc)]
+        cin = [A @ c - b + mk for c in _corners(Pmid, pm + thp, half, bc)]  # this step's margin
         cin.append(height - s.max_com_height_m)  # the body stays low (no standing on end)
         box = ca.vertcat(Pmid, pm + thp, half[0:2], bc)
-        return ca.Function("nmpc_stage", [xs, P, psi, alpha, Bh0, Bhd, Bd0, Bdd, Bc0, Bcd, A, b],
+        return ca.Function("nmpc_stage", [xs, P, psi, alpha, Bh0, Bhd, Bd0, Bdd, Bc0, Bcd, A, b, mk],
                            [xn, Pn, psi + h * wz, ca.vertcat(*cin), box])
 
     def _build(self):
@@ -263,14 +281,15 @@ class NMPC:
         c0 = X.sym("com0", 2)
         psi0 = X.sym("psi0")
         pdes = X.sym("p_des", 2)
-        A = X.sym("A", K, 2)
-        b = X.sym("b", K)
+        A = X.sym("A", K, 2 * N)  # step k's corridor polygon: A[:, 2k:2k+2], b[:, k] (polygon_switch)
+        b = X.sym("b", K, N)
         An = X.sym("A_next", K, 2)  # the next corridor polygon (the active one when there is none)
         bn = X.sym("b_next", K)
         psides = X.sym("psi_des")  # reference heading of the box (period pi: the box is symmetric)
         rwpsi = X.sym("rw_psi")  # sqrt of its weight (0: no heading reference)
         gprev = X.sym("g_prev", N_GAIT)
         ucur = X.sym("u_cur", 3 * n - 1)
+        margins = X.sym("margins", N)  # corridor margin per step (margin_schedule: tightening, recovery)
         # The new inputs reach the CPG as the rate-limited ramp of CPGSchedule.then (configs/cpg.yaml):
         # predicted as u_k = u_cur + min(1, t_k / T_ramp) (u - u_cur), T_ramp = max_i |du_i| / rate_i,
         # held over each 0.1 s step (exact ZOH steps of the CPG; the real ramp moves every 0.02 s).
@@ -295,7 +314,8 @@ class NMPC:
             Ps, Ss, cin, boxes, gaps = [], [], [], [], []
             for k in range(N):
                 alpha = ca.fmin(1, (k + 0.5) * h / (T_ramp + 1e-6))  # u_k = u_cur + alpha_k du
-                xs, Pn, psin, ck, bx = stage(xs, Pk, psik, alpha, Bh0, Bhd, Bd0, Bdd, Bc0, Bcd, A, b)
+                xs, Pn, psin, ck, bx = stage(xs, Pk, psik, alpha, Bh0, Bhd, Bd0, Bdd, Bc0, Bcd, A[:, 2 * k : 2 * k + 2],
+                                          b[:, k], margins[k])
                 if Pv is not None:
                     gaps.append(ca.vertcat(Pv[:, k] - Pn, Sv[0, k] - psin))  # eq. (9) prediction, gap form
                     Pn, psin = Pv[:, k], Sv[0, k]
@@ -337,7 +357,7 @@ class NMPC:
         gcon = ca.vertcat(*(cons_eq + cons_in))
         self.n_eq = int(sum(c.numel() for c in cons_eq))
         self.n_in = int(sum(c.numel() for c in cons_in))
-        pv = ca.vertcat(x0, c0, psi0, pdes, ca.vec(A), b, gprev, ucur, ca.vec(An), bn, psides, rwpsi)
+        pv = ca.vertcat(x0, c0, psi0, pdes, ca.vec(A), ca.vec(b), gprev, ucur, ca.vec(An), bn, psides, rwpsi, margins)
         nlp = {"x": wv, "f": J, "g": gcon, "p": pv}
         opts: dict = {}
         if s.solver == "ipopt":
@@ -389,9 +409,9 @@ class NMPC:
         else:
             self.solver = ca.nlpsol("nmpc", s.solver, nlp, opts)
         # a condensed rollout for initial guesses and reporting
-        Ps, Ss, cc, _, _ = (chain() if lifted else (Ps, Ss, cons_in, None, None))
+        Ps, Ss, cc, bxs, _ = (chain() if lifted else (Ps, Ss, cons_in, boxes, None))
         Ps, Ss = [c0, *Ps], [psi0, *Ss]
-        mx["rollout"] = ca.Function("rollout", [g, pv], [ca.horzcat(*Ps), ca.horzcat(*Ss)])
+        mx["rollout"] = ca.Function("rollout", [g, pv], [ca.horzcat(*Ps), ca.horzcat(*Ss), ca.horzcat(*bxs)])
         # condensed inequality constraints of any g (max violation: feasibility of fallbacks)
         mx["violation"] = ca.Function("violation", [g, pv], [ca.mmax(ca.vertcat(*cc))])
         self.constraint_fun = ca.Function("cons", [wv, pv], [gcon]).expand()
@@ -414,16 +434,38 @@ class NMPC:
         return Ap.ravel(order="F"), bp
 
     def _pack_params(self, x_cpg0, com0, psi0, p_des, A, b, g_prev, u_cur, A_next=None, b_next=None,
-                     psi_des=None):
+                     psi_des=None, v0=0.0, switch_step=None):
+        """The parameter vector; steps k >= switch_step (None: none) are constrained by the next polygon
+        (A_next, b_next) instead of (A, b)."""
         Ap, bp = self._padded(A, b)
         Anp, bnp = (Ap, bp) if A_next is None else self._padded(A_next, b_next)
+        N = self.N
+        ks = N if switch_step is None else int(switch_step)
+        Ak = [Anp if k >= ks else Ap for k in range(N)]  # each (2K,) column-major (K, 2)
+        A_steps = np.concatenate(Ak)  # vec of (K, 2N): step k's two columns in turn
+        b_steps = np.concatenate([bnp if k >= ks else bp for k in range(N)])
         hd = [0.0, 0.0] if psi_des is None else [float(psi_des), float(np.sqrt(self.s.w_heading))]
-        return np.concatenate([x_cpg0, com0, [psi0], p_des, Ap, bp, g_prev, u_cur, Anp, bnp, hd])
+        margins = margin_schedule(self.N, self.h, self.s.corridor_margin_m, self.s.margin_ramp_s, v0)
+        return np.concatenate([x_cpg0, com0, [psi0], p_des, A_steps, b_steps, g_prev, u_cur, Anp, bnp, hd, margins])
+
+    def switch_step(self, g, p, A_next, b_next) -> int | None:
+        """The first step k at which the box predicted for gait numbers g lies inside (A_next, b_next) with
+        that step's margin, or None."""
+        from cobra_cli.robot.rom import box_corners
+
+        _, _, bx = self.rollout(np.clip(g, self.lb, self.ub), p)
+        bx = np.asarray(bx)  # (7, N): midpoint CoM, heading, half extents, box centre
+        corners = box_corners(bx[0:2].T, bx[2], bx[3:5].T, bx[5:7].T)  # (N, 4, 2)
+        A_next, b_next = np.asarray(A_next, float), np.asarray(b_next, float)
+        slack = np.min(b_next - corners @ A_next.T, axis=(1, 2))
+        m = p[-self.N :]  # margin_schedule (the last block of the parameters)
+        fits = np.nonzero(slack >= m)[0]
+        return int(fits[0]) if fits.size else None
 
     def _initial_w(self, g0, p):
         if self.s.formulation == "condensed":
             return np.asarray(g0, float)
-        P, S = self.rollout(g0, p)
+        P, S, _ = self.rollout(g0, p)
         P, S = np.asarray(P), np.asarray(S).ravel()
         w = [np.asarray(g0, float)]
         for k in range(self.N):
@@ -493,16 +535,25 @@ class NMPC:
         return f0, g, float(np.max(c0, initial=0.0)), status
 
     def solve(self, x_cpg0, com0, psi0, p_des, A, b, g_prev, starts: list[np.ndarray], u_cur=None,
-              A_next=None, b_next=None, psi_des=None) -> NMPCSolution:
+              A_next=None, b_next=None, psi_des=None, v0: float = 0.0) -> NMPCSolution:
         """Solve from each start (gait numbers (6,)); return the best feasible one. u_cur (3n-1,): the CPG
         input in force now (default: that of g_prev), from which the new one is ramped in. A_next (K', 2),
         b_next (K',): the next corridor polygon for the next-polygon fit term (default: the active one,
         which makes the term vanish). psi_des: a reference heading for the box (weight w_heading; None:
-        no heading term)."""
+        no heading term). v0: how far (m) the present box already lies outside the active polygon (<= 0:
+        inside), which :func:`margin_schedule` allows at the first steps."""
         u_cur = gait_vectors(np.asarray(g_prev, float), self.desc) if u_cur is None else np.asarray(u_cur, float)
         t0 = time.perf_counter()
         p = self._pack_params(x_cpg0, np.asarray(com0, float), float(psi0), np.asarray(p_des, float), A, b, g_prev,
-                              u_cur, A_next, b_next, psi_des)
+                              u_cur, A_next, b_next, psi_des, v0)
+        if self.s.polygon_switch and A_next is not None and len(starts):
+            # per-step polygons: from the first step at which the warm start's predicted box fits the next
+            # polygon, the steps are constrained by that polygon instead (the box may leave the active
+            # one once it is inside the next), the rest by the active one
+            ks = self.switch_step(np.asarray(starts[0], float), p, A_next, b_next)
+            if ks is not None:
+                p = self._pack_params(x_cpg0, np.asarray(com0, float), float(psi0), np.asarray(p_des, float), A, b,
+                                      g_prev, u_cur, A_next, b_next, psi_des, v0, switch_step=ks)
         lbw = np.full(self.nw, -np.inf)
         ubw = np.full(self.nw, np.inf)
         lbw[:N_GAIT], ubw[:N_GAIT] = self.lb, self.ub
@@ -560,16 +611,16 @@ class NMPC:
             v_new = float(self.violation_fun(least[1][:N_GAIT], p))
             if v_new < v_prev:
                 g = least[1][:N_GAIT]
-                P, S = self.rollout(g, p)
+                P, S, _ = self.rollout(g, p)
                 return NMPCSolution(g, gait_vectors(g, self.desc), np.asarray(P).T, np.asarray(S).ravel(),
                                     float("nan"), True, f"recovery (violation {v_new:.3f} < {v_prev:.3f} m)",
                                     ms, len(starts))
         if best is None:
             g = np.clip(np.asarray(starts[0], float), self.lb, self.ub)
-            P, S = self.rollout(g, p)
+            P, S, _ = self.rollout(g, p)
             return NMPCSolution(g, gait_vectors(g, self.desc), np.asarray(P).T, np.asarray(S).ravel(),
                                 float("inf"), False, "; ".join(statuses), ms, len(starts))
         g = best[1][:N_GAIT]
-        P, S = self.rollout(g, p)
+        P, S, _ = self.rollout(g, p)
         return NMPCSolution(g, gait_vectors(g, self.desc), np.asarray(P).T, np.asarray(S).ravel(),
                             best[0], True, "; ".join(statuses), ms, len(starts))

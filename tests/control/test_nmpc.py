@@ -119,6 +119,51 @@ def test_corridor_goal_narrow_footprint(gn):
     assert np.max(np.abs(corners[..., 1])) <= 0.15 + 0.01
 
 
+def test_margin_schedule_tightens_and_relaxes():
+    """Constraint tightening: the margin grows from ~0 at the first step to corridor_margin_m at
+    margin_ramp_s; a box already v0 outside is allowed about v0 at first and nothing from ramp_s on."""
+    from cobra_cli.control.nmpc import margin_schedule
+
+    m = margin_schedule(25, 0.12, 0.03, 1.0)
+    assert m[0] == pytest.approx(0.03 * 0.06) and np.all(np.diff(m) >= 0) and np.all(m[9:] == 0.03)
+    r = margin_schedule(25, 0.12, 0.03, 1.0, v0=0.2)
+    assert r[0] == pytest.approx(0.03 * 0.06 - 0.2 * 0.94)  # negative: the corners may be 0.19 m out
+    assert np.all(np.diff(r[:9]) > 0) and np.all(r[9:] == 0.03)
+    assert np.all(margin_schedule(25, 0.12, 0.03, 0.0, v0=0.2) == 0.03)  # ramp 0: the constant margin
+
+
+def test_holding_polygons_prefers_the_box_then_the_com():
+    """Box in two polygons: both, furthest first. Box in none: the furthest polygon holding the CoM; CoM
+    in none either: the one the CoM is least outside of."""
+    from cobra_cli.control.closed_loop import holding_polygons
+
+    A = as_polygons([np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [0.0, 1.0]]),
+                     np.array([[1.0, 0.0], [3.0, 0.0], [3.0, 1.0], [1.0, 1.0]])])
+    inside = box_corners(np.array([1.5, 0.5]), 0.0, np.array([0.4, 0.2]))
+    assert holding_polygons(A, inside, np.array([1.5, 0.5])) == [1, 0]
+    out = box_corners(np.array([1.2, 0.5]), 0.0, np.array([1.0, 0.2]))  # x from 0.2 to 2.2: in neither
+    assert holding_polygons(A, out, np.array([1.2, 0.5])) == [1]
+    assert holding_polygons(A, out, np.array([0.5, 0.5])) == [0]
+    assert holding_polygons(A, out + 2.0, np.array([3.2, 0.5])) == [1]  # CoM in none: least out of
+
+
+def test_transition_heading_turns_a_wide_body_into_a_narrow_passage():
+    """The box must fit the next polygon before the loop switches to it: a 1.7 m body lying across a
+    0.6 m wide passage is pulled to the passage's direction; none while it fits or in the last polygon."""
+    from cobra_cli.control.closed_loop import box_slack, transition_heading
+
+    room = np.array([[-2.0, -1.5], [0.5, -1.5], [0.5, 1.5], [-2.0, 1.5]])
+    passage = np.array([[0.0, -0.3], [3.0, -0.3], [3.0, 0.3], [0.0, 0.3]])  # along x
+    polys = as_polygons([room, passage])
+    path = np.array([[-1.0, 0.0], [2.5, 0.0]])
+    half = np.array([0.85, 0.1])
+    psi = transition_heading(polys, 0, path, half, np.pi / 2, 0.03)  # body across the passage
+    assert psi is not None and abs(np.sin(psi)) < 0.05
+    assert box_slack(polys[1:], np.array([1.5, 0.0]), np.array([psi]), half)[0] > 0.15
+    assert transition_heading(polys, 0, path, half, 0.0, 0.03) is None  # already along it: no pull
+    assert transition_heading(polys, 1, path, half, np.pi / 2, 0.03) is None  # last polygon
+
+
 def test_reference_heading_is_the_fit_at_the_goal():
     """The heading reference: none while the box at its present heading fits at the goal (anywhere within
     its tolerance); else the heading at which it fits best there (a vertical strip wants a vertical box);
@@ -279,6 +324,28 @@ def test_closed_loop_corridor_room_turn():
     assert res.status == "reached", res.reason
     assert res.metrics["corridor_violation_max_m"] <= 0.01
     assert abs(np.cos(res.heading[-1])) < 0.3  # the body ends turned into the second (vertical) corridor
+
+
+def test_polygon_switch_constrains_the_later_steps_by_the_next_polygon(gn):
+    """Per-step polygons: a sidewinding body moving +y out of a polygon whose top edge it reaches within
+    the horizon violates it; switched from the first step at which its predicted box fits the next
+    polygon (above) it does not, and switched from step 0 the constraints are the next polygon's."""
+    g = np.asarray(gn.s.presets["sidewind-left"], float)
+    pl, u = _settled_plant(g)
+    lo = as_polygons([np.array([[-2.0, -1.0], [2.0, -1.0], [2.0, 0.3], [-2.0, 0.3]])])[0]
+    hi = as_polygons([np.array([[-2.0, 0.0], [2.0, 0.0], [2.0, 3.0], [-2.0, 3.0]])])[0]
+    args = (pl.x, pl.com, pl.psi, np.array([0.0, 1.5]))
+    p0 = gn._pack_params(*args, lo.A, lo.b, g, u, hi.A, hi.b)
+    _, _, bx = gn.rollout(g, p0)
+    assert float(np.asarray(bx)[1, -1]) > 0.4  # the box centre ends above the lower polygon's edge
+    assert float(gn.violation_fun(g, p0)) > 0.05
+    ks = gn.switch_step(g, p0, hi.A, hi.b)
+    assert ks is not None and 0 < ks < gn.N
+    p1 = gn._pack_params(*args, lo.A, lo.b, g, u, hi.A, hi.b, switch_step=ks)
+    assert float(gn.violation_fun(g, p1)) < float(gn.violation_fun(g, p0))
+    pa = gn._pack_params(*args, lo.A, lo.b, g, u, hi.A, hi.b, switch_step=0)
+    pb = gn._pack_params(*args, hi.A, hi.b, g, u, hi.A, hi.b)
+    assert float(gn.violation_fun(g, pa)) == pytest.approx(float(gn.violation_fun(g, pb)), abs=1e-12)
 
 
 def test_lifted_formulation_with_ipopt():
