@@ -66,13 +66,19 @@ w_heading: 1.0
 # Transition heading (closed_loop.transition_heading): also pull the box toward the heading at which it
 # fits the corridor polygon after the active one (with the CoM on the nominal path inside it), when at
 # its present heading it fits there nowhere: the loop switches polygon only once the whole box is in
-# the next one, so a body wider than a passage between obstacles has to turn first.
-transition_heading: false
+# the next one, so a body wider than a passage between obstacles has to turn first (the 1.7 m body
+# lying across a 1.2 m gap between two discs waited 80 s against the polygon's edge without it).
+transition_heading: true
 lookahead_m: 1.0             # P_des: point this far along the nominal path ahead of the CoM's projection
 corridor_margin_m: 0.03      # box kept this far inside the polygon (the optimiser checks 0.1 s samples)
 # Constraint tightening (nmpc.margin_schedule): the margin grows from 0 at the first step to
 # corridor_margin_m at margin_ramp_s; a box already outside the active polygon by v0 is allowed v0 at
-# first, shrinking to 0 at margin_ramp_s. 0 = the constant margin at every step.
+# first, shrinking to 0 at margin_ramp_s. 0 = the constant margin at every step. With the constant
+# margin a box the plant had brought closer to a wall than the margin (the plant is not the smoothed
+# model) made every start infeasible, and the "recovery" solves that followed took the box out: on
+# generated clutter maps seeds 0-11 (`cobra generate-map --kind clutter --difficulty moderate`) 8 of 12
+# were reached, 3 with the box inside throughout; with this ramp and transition_heading below 10 and 6
+# (issue-7 report).
 margin_ramp_s: 1.0
 # CoM height bound at every step: the smooth ground rule can otherwise stand a folded body on its end
 # (a closed loop in the 0.3 m corridor reached the goal with the CoM 0.61 m high).
@@ -116,6 +122,8 @@ hold: [0.0, 0.0, 0.0, 0.0, 0.5, 0.0]     # safe hold gait (no motion) used if no
 polygon_fallback: false
 # Per-step polygons (nmpc.NMPC.switch_step): the horizon's steps from the first one at which the warm
 # start's predicted box fits the next polygon are constrained by that polygon instead of the active one.
+# Off: on the clutter seeds 0-11 it reached 11 (5 inside) against 10 (6 inside) without, and on the
+# bundled maps it took corridor_room_turn's box 0.22 m out of the corridor (0 without).
 polygon_switch: false
 # The kinematic model's pitch waves move the body along its axis at ~0.02-0.03 m/s: corridor_room_turn
 # needs ~0.9 m forward out of the first corridor, a 90 degree turn and ~0.9 m forward into the second

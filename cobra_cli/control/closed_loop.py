@@ -12,7 +12,11 @@ it): then the previous polygon holding the box too; the NMPC's next-polygon term
 after the active one. With the yaw wave idle its phase numbers are held (:func:`hold_idle_yaw_phases`).
 Heading reference (:func:`reference_heading`): when the box at its present heading would fit no
 polygon with the CoM anywhere within the goal tolerance, the NMPC is given the heading at which it fits
-best there (or the map's goal heading), and its w_heading term turns the body toward it.
+best there (or the map's goal heading), and its w_heading term turns the body toward it; otherwise,
+with ``transition_heading``, when the box at its present heading fits the next polygon nowhere along
+the nominal path, the heading at which it fits there best (:func:`transition_heading`). The box's
+present excess over the active polygon goes to the NMPC (``v0``), whose first steps allow it
+(nmpc.margin_schedule).
 
 Each new parameter set is sent as the rate-limited ramp of :meth:`CPGSchedule.then` (configs/cpg.yaml
 ``ramp``), so the servo velocity limit holds; the NMPC predicts as if the new inputs applied at once
@@ -98,8 +102,8 @@ def holding_polygons(polys: list[Polygon], corners: np.ndarray, com: np.ndarray,
     box (corners (4, 2)); if none, the furthest holding the CoM (2,); else the polygon the CoM is least
     outside of. (Choosing instead the polygon the box is least outside of, alone or among those the box
     is at most 0.1 m out of, left the loop behind against the wall of the previous polygon more often:
-    on generated clutter maps seeds 0-11 5 and 4 reached with the box inside against 6 with this rule,
-    issue-7 report.)"""
+    on generated clutter maps seeds 0-11 either reached 5 (4 with the box inside throughout) against 10
+    (6) with this rule, issue-7 report.)"""
     inside_box = [i for i, P in enumerate(polys) if np.all(corners @ P.A.T - P.b <= tol)]
     if inside_box:
         return inside_box[::-1]

@@ -13,7 +13,9 @@ exact affine function of its initial state and of u(g) (matrix exponential of th
 
 Sampling: step k covers [t_k, t_k + h]; the twist is sampled at the step's midpoint (exact CPG state
 there) and integrated with the midpoint heading. The box (eq. 6) at that midpoint pose must lie inside
-the active convex corridor polygon, A c <= b - margin for its four corners c; the CoM height stays
+the active convex corridor polygon, A c <= b - m_k for its four corners c (m_k: :func:`margin_schedule`,
+tightening from 0 to the margin, relaxed at first by the box's present excess; with ``polygon_switch``
+the steps from :meth:`NMPC.switch_step` on use the next polygon instead); the CoM height stays
 below ``max_com_height_m`` (the smooth ground rule can otherwise stand a folded body on its end).
 
 Solvers (``solver`` in configs/nmpc.yaml): ipopt (default; L-BFGS Hessian by default, exact selectable)
@@ -95,7 +97,7 @@ class NMPCSettings:
     lookahead_m: float = 1.0
     corridor_margin_m: float = 0.03
     margin_ramp_s: float = 1.0
-    transition_heading: bool = False
+    transition_heading: bool = True
     polygon_switch: bool = False
     max_com_height_m: float = 0.25
     servo_velocity_fraction: float = 0.8
