@@ -125,6 +125,13 @@ polygon_fallback: false
 # Off: on the clutter seeds 0-11 it reached 11 (5 inside) against 10 (6 inside) without, and on the
 # bundled maps it took corridor_room_turn's box 0.22 m out of the corridor (0 without).
 polygon_switch: false
+# Corridor union (nmpc.union_row): each box corner must lie in the active polygon OR the next one (a
+# smooth min over the two of a smooth max over the rows, log-sum-exp of temperature union_smoothing_m,
+# offset to be conservative); the active polygon is then the furthest whose union with the next holds
+# the box (closed_loop.union_polygons). Off: on the clutter seeds 0-11 it reached 10, 6 with the box
+# inside, the same as without (the violations left come from the solves with no feasible start).
+corridor_union: false
+union_smoothing_m: 0.003
 # The kinematic model's pitch waves move the body along its axis at ~0.02-0.03 m/s: corridor_room_turn
 # needs ~0.9 m forward out of the first corridor, a 90 degree turn and ~0.9 m forward into the second
 # (measured traverse 112 s), so 60 s was too short.

@@ -112,6 +112,26 @@ def holding_polygons(polys: list[Polygon], corners: np.ndarray, com: np.ndarray,
     return [inside[-1] if inside else int(np.argmin(out))]
 
 
+def union_excess(polys: list[Polygon], i: int, corners: np.ndarray) -> float:
+    """How far (m) the corners (4, 2) lie outside the union of polygon i and the next one (the last
+    polygon alone for the last); <= 0: inside."""
+    P, Q = polys[i], polys[min(i + 1, len(polys) - 1)]
+    e = np.minimum(np.max(corners @ P.A.T - P.b, axis=1), np.max(corners @ Q.A.T - Q.b, axis=1))
+    return float(np.max(e))
+
+
+def union_polygons(polys: list[Polygon], corners: np.ndarray, com: np.ndarray, tol: float = 1e-3) -> list[int]:
+    """corridor_union: the active polygon i is the furthest whose union with the next one holds every
+    corner (4, 2) of the box; if none, the one whose union the box is least outside of (furthest of
+    equals; the furthest polygon holding the CoM, :func:`holding_polygons`, jumped a box 0.15 m out of
+    a union two polygons ahead). ``com`` is unused (the signature of holding_polygons)."""
+    ex = np.array([union_excess(polys, i, corners) for i in range(len(polys))])
+    inside = np.nonzero(ex <= tol)[0]
+    if inside.size:
+        return [int(inside[-1])]
+    return [int(len(ex) - 1 - np.argmin(ex[::-1]))]
+
+
 def box_slack(polys: list[Polygon], centre: np.ndarray, headings: np.ndarray, half: np.ndarray) -> np.ndarray:
     """(..., H): for each box centre (..., 2) and heading (H,), how far (m) the box (half extents ``half``
     (2,)) stays inside the best polygon holding it (the largest over polygons of the smallest corner
@@ -469,7 +489,7 @@ def run_closed_loop(
             half = np.asarray(pl.Delta[:2]) + desc.radius
             bc0 = np.asarray(pl.bc[:2]) if hasattr(pl, "bc") else np.zeros(2)
             corners = box_corners(pl.com, pl.heading, half, bc0)
-            cands = holding_polygons(polys, corners, pl.com)
+            cands = (union_polygons if s.corridor_union else holding_polygons)(polys, corners, pl.com)
             p_des = goal if dist <= s.lookahead_m or len(path) < 2 else lookahead_point(path, pl.com, s.lookahead_m)
             nsol = len(solve_ms)
             starts = [g_last] if good else []
@@ -490,7 +510,8 @@ def run_closed_loop(
             first, ms = None, 0.0
             for idx in cands[: 2 if s.polygon_fallback else 1]:
                 Pn = polys[min(idx + 1, len(polys) - 1)]
-                v0 = float(np.max(corners @ polys[idx].A.T - polys[idx].b))  # the box outside it now (m)
+                v0 = (union_excess(polys, idx, corners) if s.corridor_union  # the box outside it now (m)
+                      else float(np.max(corners @ polys[idx].A.T - polys[idx].b)))
                 sol = mpc.solve(pl.x, pl.com, psi, p_des, polys[idx].A, polys[idx].b, g_last, starts, u_cur=u,
                                 A_next=Pn.A, b_next=Pn.b, psi_des=psi_ref, v0=v0)
                 ms += sol.solve_ms

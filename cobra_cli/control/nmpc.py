@@ -99,6 +99,8 @@ class NMPCSettings:
     margin_ramp_s: float = 1.0
     transition_heading: bool = True
     polygon_switch: bool = False
+    corridor_union: bool = False
+    union_smoothing_m: float = 0.003
     max_com_height_m: float = 0.25
     servo_velocity_fraction: float = 0.8
     yaw_idle_rad: float = 0.0
@@ -166,6 +168,20 @@ def gait_vectors(g, desc: RobotDescription):
 
 def gait_params(g, desc: RobotDescription) -> CPGParams:
     return CPGParams.from_vector(gait_vectors(np.asarray(g, float), desc), desc.n_joints)
+
+
+def union_row(e1, e2, tau: float):
+    """One constraint row (<= 0) for a corner in the union of two convex polygons, from its row excesses
+    e1 (K,), e2 (K,) (A c - b + margin): a smooth min over the polygons of a smooth max over the rows
+    (log-sum-exp at temperature tau, m), offset by tau log 2 so that row <= 0 implies
+    min(max e1, max e2) <= 0 (the smooth max is >= the max, the smooth min >= the min - tau log 2)."""
+    def smax(e):
+        m = ca.mmax(e)
+        return m + tau * ca.log(ca.sum1(ca.exp((e - m) / tau)))
+
+    s1, s2 = smax(e1), smax(e2)
+    lo = ca.fmin(s1, s2)
+    return lo - tau * ca.log(ca.exp(-(s1 - lo) / tau) + ca.exp(-(s2 - lo) / tau)) + tau * np.log(2.0)
 
 
 def margin_schedule(N: int, h: float, margin: float, ramp_s: float, v0: float = 0.0) -> np.ndarray:
@@ -255,6 +271,7 @@ class NMPC:
         xs, P, psi, alpha = S("x", 3 * n), S("P", 2), S("psi"), S("alpha")
         Bh0, Bhd, Bd0, Bdd = S("Bh0", 3 * n), S("Bhd", 3 * n), S("Bd0", 3 * n), S("Bdd", 3 * n)
         Bc0, Bcd, A, b, mk = S("Bc0", n), S("Bcd", n), S("A", K, 2), S("b", K), S("margin")
+        An, bn = S("A_next", K, 2), S("b_next", K)
         xk = ca.DM(Ah) @ xs + Bh0 + alpha * Bhd  # CPG state at the step's midpoint (exact ZOH)
         xn = ca.DM(Ad) @ xs + Bd0 + alpha * Bdd
         th, r, rd = xk[:n], xk[n : 2 * n], xk[2 * n :]
@@ -268,10 +285,14 @@ class NMPC:
         Rm = ca.vertcat(ca.horzcat(ca.cos(pm), -ca.sin(pm)), ca.horzcat(ca.sin(pm), ca.cos(pm)))
         Pn = P + h * (Rm @ v)
         Pmid = 0.5 * (P + Pn)
-        cin = [A @ c - b + mk for c in _corners(Pmid, pm + thp, half, bc)]  # this step's margin
+        corners = _corners(Pmid, pm + thp, half, bc)
+        if s.corridor_union:
+            cin = [union_row(A @ c - b + mk, An @ c - bn + mk, s.union_smoothing_m) for c in corners]
+        else:
+            cin = [A @ c - b + mk for c in corners]  # this step's margin
         cin.append(height - s.max_com_height_m)  # the body stays low (no standing on end)
         box = ca.vertcat(Pmid, pm + thp, half[0:2], bc)
-        return ca.Function("nmpc_stage", [xs, P, psi, alpha, Bh0, Bhd, Bd0, Bdd, Bc0, Bcd, A, b, mk],
+        return ca.Function("nmpc_stage", [xs, P, psi, alpha, Bh0, Bhd, Bd0, Bdd, Bc0, Bcd, A, b, mk, An, bn],
                            [xn, Pn, psi + h * wz, ca.vertcat(*cin), box])
 
     def _build(self):
@@ -317,7 +338,7 @@ class NMPC:
             for k in range(N):
                 alpha = ca.fmin(1, (k + 0.5) * h / (T_ramp + 1e-6))  # u_k = u_cur + alpha_k du
                 xs, Pn, psin, ck, bx = stage(xs, Pk, psik, alpha, Bh0, Bhd, Bd0, Bdd, Bc0, Bcd, A[:, 2 * k : 2 * k + 2],
-                                          b[:, k], margins[k])
+                                          b[:, k], margins[k], An, bn)
                 if Pv is not None:
                     gaps.append(ca.vertcat(Pv[:, k] - Pn, Sv[0, k] - psin))  # eq. (9) prediction, gap form
                     Pn, psin = Pv[:, k], Sv[0, k]

@@ -147,6 +147,33 @@ def test_holding_polygons_prefers_the_box_then_the_com():
     assert holding_polygons(A, out + 2.0, np.array([3.2, 0.5])) == [1]  # CoM in none: least out of
 
 
+def test_union_row_is_a_conservative_corner_in_either_polygon():
+    """union_row <= 0 only if the corner is inside one of the two polygons (its largest row excess <= 0),
+    and it is within 0.01 m of that excess (temperature 0.003 m, 3 rows)."""
+    from cobra_cli.control.nmpc import union_row
+
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        e1, e2 = rng.uniform(-0.3, 0.3, 3), rng.uniform(-0.3, 0.3, 3)
+        exact = min(e1.max(), e2.max())
+        r = float(union_row(ca.DM(e1), ca.DM(e2), 0.003))
+        assert exact <= r <= exact + 0.01
+
+
+def test_union_polygons_hold_a_box_across_two_polygons():
+    """A box straddling two overlapping polygons (in neither alone) is held by the first one's union with
+    the second; the union excess is negative inside and the distance out otherwise."""
+    from cobra_cli.control.closed_loop import union_excess, union_polygons
+
+    A = as_polygons([np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [0.0, 1.0]]),
+                     np.array([[1.0, 0.0], [3.0, 0.0], [3.0, 1.0], [1.0, 1.0]])])
+    across = box_corners(np.array([1.5, 0.5]), 0.0, np.array([1.2, 0.2]))  # x from 0.3 to 2.7
+    assert union_polygons(A, across, np.array([1.5, 0.5])) == [0]
+    assert union_excess(A, 0, across) == pytest.approx(-0.3)
+    assert union_excess(A, 1, across) == pytest.approx(0.7)  # the last polygon alone
+    assert union_excess(A, 0, across + np.array([0.5, 0.0])) == pytest.approx(0.2)
+
+
 def test_transition_heading_turns_a_wide_body_into_a_narrow_passage():
     """The box must fit the next polygon before the loop switches to it: a 1.7 m body lying across a
     0.6 m wide passage is pulled to the passage's direction; none while it fits or in the last polygon."""
