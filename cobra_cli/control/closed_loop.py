@@ -97,6 +97,12 @@ def _vertices(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.asarray(poly.exterior.coords)[:-1]
 
 
+def corner_excess(P: Polygon, corners: np.ndarray) -> np.ndarray:
+    """(..., 4): how far (m) each corner (..., 4, 2) lies outside polygon P (its largest row A c - b;
+    <= 0: inside)."""
+    return np.max(corners @ P.A.T - P.b, axis=-1)
+
+
 def holding_polygons(polys: list[Polygon], corners: np.ndarray, com: np.ndarray, tol: float = 1e-3) -> list[int]:
     """Candidate active polygons, best first: the polygons (path order, furthest first) that hold the whole
     box (corners (4, 2)); if none, the furthest holding the CoM (2,); else the polygon the CoM is least
@@ -104,7 +110,7 @@ def holding_polygons(polys: list[Polygon], corners: np.ndarray, com: np.ndarray,
     is at most 0.1 m out of, left the loop behind against the wall of the previous polygon more often:
     on generated clutter maps seeds 0-11 either reached 5 (4 with the box inside throughout) against 10
     (6) with this rule, issue-7 report.)"""
-    inside_box = [i for i, P in enumerate(polys) if np.all(corners @ P.A.T - P.b <= tol)]
+    inside_box = [i for i, P in enumerate(polys) if np.all(corner_excess(P, corners) <= tol)]
     if inside_box:
         return inside_box[::-1]
     out = [float(np.max(P.A @ com - P.b)) for P in polys]
@@ -116,8 +122,7 @@ def union_excess(polys: list[Polygon], i: int, corners: np.ndarray) -> float:
     """How far (m) the corners (4, 2) lie outside the union of polygon i and the next one (the last
     polygon alone for the last); <= 0: inside."""
     P, Q = polys[i], polys[min(i + 1, len(polys) - 1)]
-    e = np.minimum(np.max(corners @ P.A.T - P.b, axis=1), np.max(corners @ Q.A.T - Q.b, axis=1))
-    return float(np.max(e))
+    return float(np.max(np.minimum(corner_excess(P, corners), corner_excess(Q, corners))))
 
 
 def union_polygons(polys: list[Polygon], corners: np.ndarray, com: np.ndarray, tol: float = 1e-3) -> list[int]:
@@ -152,6 +157,18 @@ def goal_poses(goal: np.ndarray, tol: float) -> np.ndarray:
     return np.concatenate([goal[None, :], goal + 0.5 * tol * ring, goal + 0.9 * tol * ring])
 
 
+def best_fit_heading(polys: list[Polygon], pts: np.ndarray, half: np.ndarray, heading: float, margin: float,
+                     samples: int) -> float | None:
+    """None if the box (half extents ``half``) at ``heading`` fits one of ``polys`` with ``margin`` to
+    spare with its centre at one of the points ``pts`` (P, 2); else the heading in [0, pi) (``samples``
+    of them) at which it fits best at one of them."""
+    if np.max(box_slack(polys, pts, np.array([heading]), half)) >= margin:
+        return None
+    hs = np.linspace(0.0, np.pi, samples, endpoint=False)
+    fits = box_slack(polys, pts, hs, half)  # (points, headings)
+    return float(hs[int(np.argmax(fits.max(axis=0)))])
+
+
 def reference_heading(polys: list[Polygon], goal: np.ndarray, half: np.ndarray, heading: float, margin: float,
                       goal_heading: float | None = None, tol: float = 0.0, samples: int = 180) -> float | None:
     """The box heading the NMPC is pulled toward (its w_heading term), or None for no pull: the map's goal
@@ -161,11 +178,7 @@ def reference_heading(polys: list[Polygon], goal: np.ndarray, half: np.ndarray, 
     if goal_heading is not None:
         return float(goal_heading)
     pts = goal_poses(np.asarray(goal, float), float(tol)) if tol > 0 else np.asarray(goal, float)[None, :]
-    if np.max(box_slack(polys, pts, np.array([heading]), half)) >= margin:
-        return None
-    hs = np.linspace(0.0, np.pi, samples, endpoint=False)
-    fits = box_slack(polys, pts, hs, half)  # (points, headings)
-    return float(hs[int(np.argmax(fits.max(axis=0)))])
+    return best_fit_heading(polys, pts, half, heading, margin, samples)
 
 
 def transition_heading(polys: list[Polygon], idx: int, path: np.ndarray, half: np.ndarray, heading: float,
@@ -178,22 +191,12 @@ def transition_heading(polys: list[Polygon], idx: int, path: np.ndarray, half: n
     only once the whole box is inside the next one, so a body wider than the passage must turn first.)"""
     if idx >= len(polys) - 1:
         return None
+    from cobra_cli.planning.geometry import subdivide
+
     Pn = polys[idx + 1]
-    path = np.asarray(path, float)
-    seg = np.diff(path, axis=0)
-    pts = [path[:1]]
-    for p0, d in zip(path[:-1], seg, strict=True):
-        k = max(1, int(np.ceil(np.linalg.norm(d) / step_m)))
-        pts.append(p0 + d * (np.arange(1, k + 1) / k)[:, None])
-    pts = np.concatenate(pts)
+    pts = subdivide(np.asarray(path, float), step_m)
     pts = pts[np.all(pts @ Pn.A.T - Pn.b <= 0.0, axis=1)]
-    if not len(pts):
-        return None
-    if np.max(box_slack([Pn], pts, np.array([heading]), half)) >= margin:
-        return None
-    hs = np.linspace(0.0, np.pi, samples, endpoint=False)
-    fits = box_slack([Pn], pts, hs, half)  # (points, headings)
-    return float(hs[int(np.argmax(fits.max(axis=0)))])
+    return best_fit_heading([Pn], pts, half, heading, margin, samples) if len(pts) else None
 
 
 def lookahead_point(path: np.ndarray, p: np.ndarray, dist: float) -> np.ndarray:
@@ -511,7 +514,7 @@ def run_closed_loop(
             for idx in cands[: 2 if s.polygon_fallback else 1]:
                 Pn = polys[min(idx + 1, len(polys) - 1)]
                 v0 = (union_excess(polys, idx, corners) if s.corridor_union  # the box outside it now (m)
-                      else float(np.max(corners @ polys[idx].A.T - polys[idx].b)))
+                      else float(np.max(corner_excess(polys[idx], corners))))
                 sol = mpc.solve(pl.x, pl.com, psi, p_des, polys[idx].A, polys[idx].b, g_last, starts, u_cur=u,
                                 A_next=Pn.A, b_next=Pn.b, psi_des=psi_ref, v0=v0)
                 ms += sol.solve_ms

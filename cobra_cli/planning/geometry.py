@@ -290,7 +290,7 @@ def shortcut(path: np.ndarray, free: FreeSpace, passes: int = 3, step: float = 0
         if len(path) <= 2:
             break
         before = path_length(path)
-        path = _line_of_sight(_subdivide(path, step), free)
+        path = _line_of_sight(subdivide(path, step), free)
         path = _line_of_sight(_pull(path, free, step), free)
         if path_length(path) > before - 1e-6:
             break
@@ -316,7 +316,8 @@ def _line_of_sight(path: np.ndarray, free: FreeSpace) -> np.ndarray:
     return _dedupe(np.asarray(out))
 
 
-def _subdivide(path: np.ndarray, step: float) -> np.ndarray:
+def subdivide(path: np.ndarray, step: float) -> np.ndarray:
+    """The polyline ``path`` (M, 2) with points inserted so that no piece is longer than ``step``."""
     out = [path[:1]]
     for a, b in zip(path[:-1], path[1:], strict=True):
         n = max(1, int(math.ceil(float(np.hypot(*(b - a))) / step)))
