@@ -244,29 +244,56 @@ class KinematicPlant:
 
     def advance(self, U: np.ndarray):
         """Apply the inputs U (n, 3n-1), one row per CPG step; returns (t, com (n, 3), heading, Delta (n, 3),
-        box_center (n, 3), q (n, n_joints)) after each step."""
-        out = {k: [] for k in ("t", "com", "h", "D", "q", "bc")}
-        for u in np.atleast_2d(U):
-            q, qd, _ = self.cpg.joints(self.x, u)
-            tw, _, _, _, _, _ = self.model.evaluate(q, qd)
-            pm = self.psi + 0.5 * self.dt * tw[2]
+        box_center (n, 3), q (n, n_joints)) after each step.
+
+        Step k: the twist at the joint state before the step, (q_k, qd_k) = eq. (8) of (x_k, u_k), moves
+        the CoM by dt R(psi + dt wz / 2) v (eq. 9, midpoint heading); the box after it is that of q_{k+1}.
+        The body model is evaluated for the whole chunk in one mapped call (the shape quantities depend
+        on the joints only); only the CoM and heading integration runs step by step."""
+        U = np.atleast_2d(np.asarray(U, float))
+        T = U.shape[0]
+        nj = self.desc.n_joints
+        X = np.empty((T + 1, len(self.x)))
+        X[0] = self.x
+        Qd = np.empty((T, nj))
+        for k in range(T):  # the CPG exactly as CPG.joints / CPG.step compute it
+            Qd[k] = self.cpg.joints(X[k], U[k])[1]
+            X[k + 1] = self.cpg.step(X[k], U[k])
+        Q = X[:, nj : 2 * nj] * np.sin(X[:, :nj])
+        Q[0] = self.q
+        tw, th, half, _, z, bc = self._chunk_fun(T + 1)(Q.T, np.vstack([Qd, Qd[-1:]]).T)
+        tw, half, bc = np.asarray(tw).T, np.asarray(half).T, np.asarray(bc).T
+        th, z = np.asarray(th).ravel(), np.asarray(z).ravel()
+        dt = self.dt
+        com = np.empty((T, 2))
+        psi = np.empty(T)
+        cx, cy, ps = float(self.com[0]), float(self.com[1]), self.psi
+        for k in range(T):
+            vx, vy, wz = tw[k]
+            pm = ps + 0.5 * dt * wz
             c, s = np.cos(pm), np.sin(pm)
-            self.com = self.com + self.dt * np.array([c * tw[0] - s * tw[1], s * tw[0] + c * tw[1]])
-            self.psi += self.dt * tw[2]
-            self.x = self.cpg.step(self.x, u)
-            self.t += self.dt
-            self.q = self.x[self.desc.n_joints : 2 * self.desc.n_joints] * np.sin(self.x[: self.desc.n_joints])
-            _, th, half, _, z, self.bc = self.model.evaluate(self.q, qd)
-            self.heading, self.height = self.psi + th, z
-            self.Delta = half - self.desc.radius
-            out["t"].append(self.t)
-            out["com"].append([self.com[0], self.com[1], z])
-            out["h"].append(self.heading)
-            out["D"].append(self.Delta.copy())
-            out["q"].append(self.q.copy())
-            out["bc"].append([self.bc[0], self.bc[1], 0.0])
-        return (np.asarray(out["t"]), np.asarray(out["com"]), np.asarray(out["h"]), np.asarray(out["D"]),
-                np.asarray(out["bc"]), np.asarray(out["q"]))
+            cx, cy = cx + dt * (c * vx - s * vy), cy + dt * (s * vx + c * vy)
+            ps += dt * wz
+            com[k], psi[k] = (cx, cy), ps
+        t = np.empty(T)
+        tk = self.t
+        for k in range(T):  # accumulated step by step, as the clock of the other plants
+            tk += dt
+            t[k] = tk
+        self.x, self.q, self.t = X[-1].copy(), Q[-1].copy(), tk
+        self.com, self.psi = com[-1].copy(), float(psi[-1])
+        self.bc, self.height = bc[-1].copy(), float(z[-1])
+        self.heading = self.psi + float(th[-1])
+        self.Delta = half[-1] - self.desc.radius
+        bc3 = np.column_stack([bc[1:], np.zeros(T)])
+        return (t, np.column_stack([com, z[1:]]), psi + th[1:], half[1:] - self.desc.radius, bc3, Q[1:].copy())
+
+    def _chunk_fun(self, n: int):
+        """The exact body model mapped over n columns (cached per length)."""
+        cache = self.__dict__.setdefault("_maps", {})
+        if n not in cache:
+            cache[n] = self.model.hard_fun.map(n)
+        return cache[n]
 
     def level_psi(self, u: np.ndarray) -> float:
         return self.psi

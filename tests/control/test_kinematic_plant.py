@@ -1,0 +1,52 @@
+"""The kinematic plant's chunked advance (one mapped body-model call per chunk) against the definition
+stepped one CPG step at a time (eq. 8 for the joints, eq. 9 for the twist, midpoint heading)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cobra_cli.control.body_model import BodyModel
+from cobra_cli.control.closed_loop import KinematicPlant
+from cobra_cli.control.nmpc import gait_vectors, load_nmpc_settings
+from cobra_cli.robot.cpg import load_cpg_settings
+from cobra_cli.robot.description import load_description
+
+
+def _reference_advance(pl: KinematicPlant, U: np.ndarray):
+    """Step by step: the twist at (q_k, qd_k) before the step, the box at q_{k+1} after it."""
+    out = []
+    for u in U:
+        q, qd, _ = pl.cpg.joints(pl.x, u)
+        tw, _, _, _, _, _ = pl.model.evaluate(q, qd)
+        pm = pl.psi + 0.5 * pl.dt * tw[2]
+        c, s = np.cos(pm), np.sin(pm)
+        pl.com = pl.com + pl.dt * np.array([c * tw[0] - s * tw[1], s * tw[0] + c * tw[1]])
+        pl.psi += pl.dt * tw[2]
+        pl.x = pl.cpg.step(pl.x, u)
+        pl.t += pl.dt
+        n = pl.desc.n_joints
+        pl.q = pl.x[n : 2 * n] * np.sin(pl.x[:n])
+        _, th, half, _, z, bc = pl.model.evaluate(pl.q, qd)
+        out.append((pl.t, pl.com[0], pl.com[1], z, pl.psi + th, *(half - pl.desc.radius), bc[0], bc[1], *pl.q))
+    return np.asarray(out)
+
+
+def test_chunked_advance_equals_the_stepwise_definition():
+    desc, cs, s = load_description(), load_cpg_settings(), load_nmpc_settings()
+    model = BodyModel(desc, s.model)
+    fast = KinematicPlant(desc, cs, model, (0.3, -0.2, 0.7))
+    ref = KinematicPlant(desc, cs, model, (0.3, -0.2, 0.7))
+    rows = []
+    for g, n in zip(s.presets.values(), (37, 100, 1, 64), strict=False):  # gait changes between chunks
+        U = np.tile(gait_vectors(np.asarray(g, float), desc), (n, 1))
+        t, com, hd, De, bc, q = fast.advance(U)
+        got = np.column_stack([t, com, hd, De, bc[:, :2], q])
+        want = _reference_advance(ref, U)
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+        rows.append(len(t))
+    assert len(rows) >= 2  # at least one gait change between chunks
+    # the observed state after the chunks is the reference's
+    np.testing.assert_allclose(fast.com, ref.com, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(fast.x, ref.x, rtol=0, atol=1e-12)
+    assert fast.t == ref.t and abs(fast.psi - ref.psi) < 1e-12
+    np.testing.assert_allclose([fast.heading, *fast.Delta], [want[-1, 4], *want[-1, 5:8]], rtol=0, atol=1e-12)
