@@ -166,8 +166,10 @@ def plan(
         raise PlanningFailed(f"{map_file}: {NO_PATH_MESSAGE} (plan.json written with status no_path)")
     if record.status == "failed":  # nmpc: gait stage did not reach the goal
         m = record.sections.get("metrics", {})
-        raise PlanningFailed(f"{map_file}: gait plan failed: {record.sections.get('gait_plan', {}).get('reason', '')}; "
-                             f"{m.get('final_distance_m', float('nan')):.2f} m from the goal (plan.json written)")
+        reason = record.sections.get("gait_plan", {}).get("reason", "")
+        if "from the goal" not in reason:  # the time-limit reason already says how far
+            reason += f"; {m.get('final_distance_m', float('nan')):.2f} m from the goal"
+        raise PlanningFailed(f"{map_file}: gait plan failed: {reason} (plan.json written)")
     n_poly = len(record.corridor or ())
     p = record.nominal_path
     typer.echo(

@@ -69,6 +69,19 @@ w_heading: 1.0
 # the next one, so a body wider than a passage between obstacles has to turn first (the 1.7 m body
 # lying across a 1.2 m gap between two discs waited 80 s against the polygon's edge without it).
 transition_heading: true
+# Safety check (closed_loop.predicted_excess): before a command is sent, the box's motion over the next
+# safety_check_s seconds is predicted with the exact motion model (the plant's eq. 7 threshold, not the
+# optimiser's smoothed contacts); if it would leave the corridor (the union of its polygons) further
+# than the box is out now, the NMPC is re-solved up to safety_resolves times with the margin raised by
+# the predicted excess (+ corridor_margin_m each time), and if that does not help the schedule in force
+# is kept when it is predicted to do better. 0 = off. On the clutter seeds 0-11 (kinematic plant, where
+# the prediction is exact): off 10 reached / 6 with the box inside throughout (violations on 6 maps);
+# 1.0 s: 9 / 6; 3.0 s: 7 / 6 (violations on 3 maps, max 0.11 m; more runs stop at the time limit): the
+# violations left come from states from which no constant gait keeps the box inside over the horizon
+# (3000 random gait vectors, none feasible, at the solves before an exit on clutter-5), which a check
+# of the next command alone cannot avoid (issue-7 report).
+safety_check_s: 0.0
+safety_resolves: 2
 lookahead_m: 1.0             # P_des: point this far along the nominal path ahead of the CoM's projection
 corridor_margin_m: 0.03      # box kept this far inside the polygon (the optimiser checks 0.1 s samples)
 # Constraint tightening (nmpc.margin_schedule): the margin grows from 0 at the first step to

@@ -137,6 +137,14 @@ def union_polygons(polys: list[Polygon], corners: np.ndarray, com: np.ndarray, t
     return [int(len(ex) - 1 - np.argmin(ex[::-1]))]
 
 
+def corridor_excess(polys: list[Polygon], corners: np.ndarray) -> float:
+    """How far (m, the largest row A c - b) the corners (..., 4, 2) lie outside every corridor polygon at
+    worst; <= 0: each corner inside some polygon (the union of the corridor, which is obstacle-free)."""
+    if corners.size == 0:
+        return -np.inf
+    return float(np.max(np.min([corner_excess(P, corners) for P in polys], axis=0)))
+
+
 def box_slack(polys: list[Polygon], centre: np.ndarray, headings: np.ndarray, half: np.ndarray) -> np.ndarray:
     """(..., H): for each box centre (..., 2) and heading (H,), how far (m) the box (half extents ``half``
     (2,)) stays inside the best polygon holding it (the largest over polygons of the smallest corner
@@ -452,6 +460,24 @@ def _mujoco_plant(desc, cpg_settings, model, start, world=None):
 PLANTS = {"kinematic": KinematicPlant, "motion": RobotMotionPlant, "mujoco": _mujoco_plant}
 
 
+def predicted_excess(pl, model: BodyModel, cpg_settings: CPGSettings, sched: CPGSchedule, x0: np.ndarray, psi: float,
+                     seconds: float, polys: list[Polygon]) -> float:
+    """Safety check of a command: the box over the next ``seconds`` under the schedule ``sched`` from CPG
+    state x0, predicted with the exact motion model (:class:`KinematicPlant`: eq. 9 with the exact eq. 7
+    threshold, not the optimiser's smoothed one) from the plant's observed CoM, level heading psi and
+    joints; returns :func:`corridor_excess` of its corners (<= 0: inside the corridor throughout).
+    For the kinematic plant the prediction is the plant's own motion; for the others it is the model."""
+    pred = KinematicPlant(pl.desc, cpg_settings, model, (float(pl.com[0]), float(pl.com[1]), float(psi)))
+    pred.x, pred.q, pred.t = np.asarray(x0, float), np.asarray(pl.q, float), float(pl.t)
+    if isinstance(pl, KinematicPlant):
+        pred.__dict__["_maps"] = pl.__dict__.setdefault("_maps", {})  # share the compiled maps
+    dt = pred.dt
+    k0 = int(round(pl.t / dt))
+    n = max(1, int(round(seconds / dt)))
+    _, com, hd, De, bc, _ = pred.advance(sched.step_inputs(k0 + n, dt)[k0:])
+    return corridor_excess(polys, box_corners(com[:, :2], hd, De[:, :2] + pl.desc.radius, bc[:, :2]))
+
+
 def run_closed_loop(
     world,
     path,
@@ -494,6 +520,7 @@ def run_closed_loop(
     logs = {"t": [pl.t], "com": [[*pl.com, pl.height]], "heading": [pl.heading], "Delta": [pl.Delta],
             "bc": [np.zeros(3)], "q": [pl.q.copy()], "idx": []}
     consecutive, total_fail, recoveries, shrinks, n_href = 0, 0, 0, 0, 0
+    safety_flagged = safety_resolved = safety_kept = 0
     status, reason = "failed", "time limit"
     prog = task = None
     if progress:
@@ -537,7 +564,7 @@ def run_closed_loop(
             # horizon (no feasible solve: it only just fits, or the gait in force is too wide for it); then
             # the previous one holding the box as well (at most 2 tries; solve time = their sum), while the
             # next-polygon term (nmpc.py) steers the box into the other.
-            first, ms = None, 0.0
+            first, ms, g_prev = None, 0.0, g_last  # g_last: the command in force
             for idx in cands[: 2 if s.polygon_fallback else 1]:
                 Pn = polys[min(idx + 1, len(polys) - 1)]
                 v0 = (union_excess(polys, idx, corners) if s.corridor_union  # the box outside it now (m)
@@ -561,9 +588,39 @@ def run_closed_loop(
                 if consecutive >= s.max_failures:
                     status, reason = "failed", f"{consecutive} consecutive NMPC failures: {sol.status}"
                     break
-            g_last = limit_servo_speed(g_last, desc, s.servo_velocity_fraction)
-            g_last, sched, pl.x, n_shr = send_within_limits(g_last, pl, sched, u, cpg_settings, desc,
-                                                            s.horizon_steps * s.step_s)
+            check_s = s.horizon_steps * s.step_s
+            g_try, trial, x0, n_shr = send_within_limits(limit_servo_speed(g_last, desc, s.servo_velocity_fraction),
+                                                         pl, sched, u, cpg_settings, desc, check_s)
+            if s.safety_check_s > 0:
+                # safety check (exact model): a command predicted to take the box further out of the
+                # corridor than it is now is re-solved with a larger margin, else the schedule in force
+                # is kept if it is predicted to do better
+                e_now = max(corridor_excess(polys, corners), 0.0)
+                ex = predicted_excess(pl, model, cpg_settings, trial, x0, psi, s.safety_check_s, polys)
+                extra, n_try = 0.0, 0
+                while ex > e_now + 1e-4 and n_try < s.safety_resolves:
+                    n_try += 1
+                    extra += ex - e_now + s.corridor_margin_m
+                    Pn = polys[min(idx + 1, len(polys) - 1)]
+                    sol2 = mpc.solve(pl.x, pl.com, psi, p_des, polys[idx].A, polys[idx].b, g_prev, [g_try, *starts],
+                                     u_cur=u, A_next=Pn.A, b_next=Pn.b, psi_des=psi_ref, v0=v0, margin_extra=extra)
+                    solve_ms[-1] += sol2.solve_ms
+                    if not sol2.ok:
+                        continue
+                    g2 = hold_idle_yaw_phases(sol2.g, g_prev, s.yaw_idle_rad)
+                    c2 = send_within_limits(limit_servo_speed(g2, desc, s.servo_velocity_fraction), pl, sched, u,
+                                            cpg_settings, desc, check_s)
+                    ex2 = predicted_excess(pl, model, cpg_settings, c2[1], c2[2], psi, s.safety_check_s, polys)
+                    if ex2 < ex:
+                        (g_try, trial, x0, n_shr), ex = c2, ex2
+                        safety_resolved += 1
+                if ex > e_now + 1e-4 and sched is not None:
+                    ex_keep = predicted_excess(pl, model, cpg_settings, sched, pl.x, psi, s.safety_check_s, polys)
+                    if ex_keep < ex:
+                        g_try, trial, x0, n_shr = g_prev, sched, pl.x, 0
+                        safety_kept += 1
+                safety_flagged += n_try > 0
+            g_last, sched, pl.x = g_try, trial, x0
             shrinks += n_shr
             gait_log.append(np.asarray(g_last, float))
             # ---- advance the plant (stop at the goal or the time limit inside the chunk)
@@ -613,6 +670,7 @@ def run_closed_loop(
         "nmpc_recoveries": int(recoveries),  # infeasible solves accepted because they reduce the violation
         "heading_reference_solves": int(n_href),  # solves with the heading reference on
         "servo_amplitude_reductions": int(shrinks),  # commands scaled down by send_within_limits
+        "safety_check": {"flagged": int(safety_flagged), "resolved": int(safety_resolved), "kept": int(safety_kept)},
         "plan_wall_s": wall,
         "traverse_time_s": float(T[-1]),
         **(pl.metrics() if hasattr(pl, "metrics") else {}),  # plant-specific (MuJoCo: wall contacts)

@@ -98,6 +98,8 @@ class NMPCSettings:
     corridor_margin_m: float = 0.03
     margin_ramp_s: float = 1.0
     transition_heading: bool = True
+    safety_check_s: float = 0.0
+    safety_resolves: int = 2
     polygon_switch: bool = False
     corridor_union: bool = False
     union_smoothing_m: float = 0.003
@@ -457,7 +459,7 @@ class NMPC:
         return Ap.ravel(order="F"), bp
 
     def _pack_params(self, x_cpg0, com0, psi0, p_des, A, b, g_prev, u_cur, A_next=None, b_next=None,
-                     psi_des=None, v0=0.0, switch_step=None):
+                     psi_des=None, v0=0.0, switch_step=None, margin_extra=0.0):
         """The parameter vector; steps k >= switch_step (None: none) are constrained by the next polygon
         (A_next, b_next) instead of (A, b)."""
         Ap, bp = self._padded(A, b)
@@ -468,7 +470,7 @@ class NMPC:
         A_steps = np.concatenate(Ak)  # vec of (K, 2N): step k's two columns in turn
         b_steps = np.concatenate([bnp if k >= ks else bp for k in range(N)])
         hd = [0.0, 0.0] if psi_des is None else [float(psi_des), float(np.sqrt(self.s.w_heading))]
-        margins = margin_schedule(self.N, self.h, self.s.corridor_margin_m, self.s.margin_ramp_s, v0)
+        margins = margin_schedule(self.N, self.h, self.s.corridor_margin_m + margin_extra, self.s.margin_ramp_s, v0)
         return np.concatenate([x_cpg0, com0, [psi0], p_des, A_steps, b_steps, g_prev, u_cur, Anp, bnp, hd, margins])
 
     def switch_step(self, g, p, A_next, b_next) -> int | None:
@@ -558,17 +560,18 @@ class NMPC:
         return f0, g, float(np.max(c0, initial=0.0)), status
 
     def solve(self, x_cpg0, com0, psi0, p_des, A, b, g_prev, starts: list[np.ndarray], u_cur=None,
-              A_next=None, b_next=None, psi_des=None, v0: float = 0.0) -> NMPCSolution:
+              A_next=None, b_next=None, psi_des=None, v0: float = 0.0, margin_extra: float = 0.0) -> NMPCSolution:
         """Solve from each start (gait numbers (6,)); return the best feasible one. u_cur (3n-1,): the CPG
         input in force now (default: that of g_prev), from which the new one is ramped in. A_next (K', 2),
         b_next (K',): the next corridor polygon for the next-polygon fit term (default: the active one,
         which makes the term vanish). psi_des: a reference heading for the box (weight w_heading; None:
         no heading term). v0: how far (m) the present box already lies outside the active polygon (<= 0:
-        inside), which :func:`margin_schedule` allows at the first steps."""
+        inside), which :func:`margin_schedule` allows at the first steps. margin_extra (m): added to
+        corridor_margin_m (the closed loop's safety check re-solves with it)."""
         u_cur = gait_vectors(np.asarray(g_prev, float), self.desc) if u_cur is None else np.asarray(u_cur, float)
         t0 = time.perf_counter()
         p = self._pack_params(x_cpg0, np.asarray(com0, float), float(psi0), np.asarray(p_des, float), A, b, g_prev,
-                              u_cur, A_next, b_next, psi_des, v0)
+                              u_cur, A_next, b_next, psi_des, v0, margin_extra=margin_extra)
         if self.s.polygon_switch and A_next is not None and len(starts):
             # per-step polygons: from the first step at which the warm start's predicted box fits the next
             # polygon, the steps are constrained by that polygon instead (the box may leave the active
@@ -576,7 +579,8 @@ class NMPC:
             ks = self.switch_step(np.asarray(starts[0], float), p, A_next, b_next)
             if ks is not None:
                 p = self._pack_params(x_cpg0, np.asarray(com0, float), float(psi0), np.asarray(p_des, float), A, b,
-                                      g_prev, u_cur, A_next, b_next, psi_des, v0, switch_step=ks)
+                                      g_prev, u_cur, A_next, b_next, psi_des, v0, switch_step=ks,
+                                      margin_extra=margin_extra)
         lbw = np.full(self.nw, -np.inf)
         ubw = np.full(self.nw, np.inf)
         lbw[:N_GAIT], ubw[:N_GAIT] = self.lb, self.ub

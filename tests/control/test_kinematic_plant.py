@@ -50,3 +50,43 @@ def test_chunked_advance_equals_the_stepwise_definition():
     np.testing.assert_allclose(fast.x, ref.x, rtol=0, atol=1e-12)
     assert fast.t == ref.t and abs(fast.psi - ref.psi) < 1e-12
     np.testing.assert_allclose([fast.heading, *fast.Delta], [want[-1, 4], *want[-1, 5:8]], rtol=0, atol=1e-12)
+
+
+def _ramped(desc, cs, s, pl, g):
+    from cobra_cli.robot.cpg import CPGSchedule, start_state
+
+    sched = CPGSchedule(np.array([0.0]), gait_vectors(np.asarray(s.hold, float), desc)[None]).then(
+        0.0, gait_vectors(np.asarray(g, float), desc), cs)
+    return sched, start_state(pl.cpg, sched)
+
+
+def test_corridor_excess_is_the_distance_outside_the_union():
+    from cobra_cli.control.closed_loop import as_polygons, corridor_excess
+
+    polys = as_polygons([np.array([[0, 0], [2, 0], [2, 1], [0, 1]]), np.array([[1.5, 0], [3, 0], [3, 1], [1.5, 1]])])
+    inside = np.array([[[0.5, 0.5], [1.8, 0.2], [2.9, 0.9], [1.0, 0.99]]])  # corners spread over both squares
+    assert corridor_excess(polys, inside) <= 0
+    out = inside.copy()
+    out[0, 2] = (2.9, 1.25)  # 0.25 m above the second square only
+    assert abs(corridor_excess(polys, out) - 0.25) < 1e-12
+
+
+def test_safety_check_predicts_the_kinematic_plant_exactly():
+    """predicted_excess on the kinematic plant is the plant's own motion: a sidewinding body in the 0.3 m
+    corridor leaves it (the prediction says so, and by how much the plant then does), a resting one does not."""
+    from cobra_cli.control.closed_loop import as_polygons, box_corners, corridor_excess, predicted_excess
+
+    desc, cs, s = load_description(), load_cpg_settings(), load_nmpc_settings()
+    model = BodyModel(desc, s.model)
+    polys = as_polygons([np.array([[-1.5, -0.15], [2.0, -0.15], [2.0, 0.15], [-1.5, 0.15]])])
+    res = {}
+    for name, g in (("sidewind", s.presets["sidewind-left"]), ("hold", s.hold)):
+        pl = KinematicPlant(desc, cs, model, (0.0, 0.0, 0.0))
+        sched, x0 = _ramped(desc, cs, s, pl, g)
+        pred = predicted_excess(pl, model, cs, sched, x0, pl.psi, 2.0, polys)
+        pl.x = x0
+        _, com, hd, De, bc, _ = pl.advance(sched.step_inputs(int(round(2.0 / pl.dt)), pl.dt))
+        actual = corridor_excess(polys, box_corners(com[:, :2], hd, De[:, :2] + desc.radius, bc[:, :2]))
+        assert abs(pred - actual) < 1e-12
+        res[name] = pred
+    assert res["sidewind"] > 0.1 and res["hold"] < 0

@@ -292,6 +292,21 @@ def test_closed_loop_narrow_corridor(fast_settings):
 
 
 @pytest.mark.slow
+def test_closed_loop_safety_check_narrow_corridor(fast_settings):
+    """With the exact-model safety check on, the 0.3 m corridor run still reaches inside the corridor, and
+    the counts of flagged commands are reported."""
+    from cobra_cli.world.mapfile import load_map
+
+    w = load_map("maps/narrow_corridor.yaml")
+    s = replace(fast_settings, safety_check_s=1.0)
+    res = run_closed_loop(w, np.array([w.start[:2], w.goal]), CORRIDOR, s, DESC, CS, progress=False)
+    assert res.status == "reached", res.reason
+    assert res.metrics["corridor_violation_max_m"] <= 0.01
+    sc = res.metrics["safety_check"]
+    assert set(sc) == {"flagged", "resolved", "kept"} and sc["flagged"] <= res.metrics["nmpc_solves"]
+
+
+@pytest.mark.slow
 def test_cobra_plan_gait_stage(tmp_path):
     """`cobra plan` runs the gait stage by default and writes the issue's plan.json sections."""
     import json
