@@ -74,16 +74,25 @@ transition_heading: true
 # optimiser's smoothed contacts); if it would leave the corridor (the union of its polygons) further
 # than the box is out now, the NMPC is re-solved up to safety_resolves times with the margin raised by
 # the predicted excess (+ corridor_margin_m each time), and if that does not help the schedule in force
-# is kept when it is predicted to do better. 0 = off. On the clutter seeds 0-11 (kinematic plant, where
-# the prediction is exact): off 10 reached / 6 with the box inside throughout (violations on 6 maps);
-# 1.0 s: 9 / 6; 3.0 s: 7 / 6 (violations on 3 maps, max 0.11 m; more runs stop at the time limit): the
-# violations left come from states from which no constant gait keeps the box inside over the horizon
-# (3000 random gait vectors, none feasible, at the solves before an exit on clutter-5), which a check
-# of the next command alone cannot avoid (issue-7 report).
-safety_check_s: 0.0
+# is kept when it is predicted to do better. 0 = off. For the kinematic plant the prediction is exact;
+# for MuJoCo it is the model's.
+# Measured (kinematic plant), 50 generated clutter maps seeds 0-49 (`cobra batch --workers 2`):
+#   off:   32 reached, 15 of them with the box inside throughout; 31 maps with a violation; 808 s
+#   3.0 s: 24 reached, 19 inside (20 within 0.01 m, against 15); 19 maps with a violation; 2138 s
+#   (another 12-map run shared the machine for 17 of its 36 min)
+# (a run that is not reached stops at time_limit_s, so the batch takes longer). Seeds 0-11 alone: off
+# 10 / 6, 1.0 s 9 / 6, 3.0 s 7 / 6 (12 maps decide little: the loop is chaotic). Bundled maps with
+# 3.0 s: all reached, zero violation, wall / traverse 0.35-0.44 (gap 25.9 s traverse instead of 11.0);
+# --plant mujoco open_field, narrow_corridor, open_field_forward: nothing flagged, unchanged. The
+# violations left come from states from which no constant gait keeps the box inside over the
+# horizon (on clutter-5, 3000 random gait vectors at the solves before an exit: none feasible).
+safety_check_s: 3.0
 safety_resolves: 2
 lookahead_m: 1.0             # P_des: point this far along the nominal path ahead of the CoM's projection
 corridor_margin_m: 0.03      # box kept this far inside the polygon (the optimiser checks 0.1 s samples)
+# (0.06 on the clutter seeds 0-11: 7 reached / 4 with the box inside, against 10 / 6 with 0.03. The box
+# does peak between the optimiser's 0.12 s samples, when the body passes straight and its ROM box is
+# longest, by up to ~0.05 m; a wider margin cost more runs than those peaks did.)
 # Constraint tightening (nmpc.margin_schedule): the margin grows from 0 at the first step to
 # corridor_margin_m at margin_ramp_s; a box already outside the active polygon by v0 is allowed v0 at
 # first, shrinking to 0 at margin_ramp_s. 0 = the constant margin at every step. With the constant

@@ -98,7 +98,7 @@ class NMPCSettings:
     corridor_margin_m: float = 0.03
     margin_ramp_s: float = 1.0
     transition_heading: bool = True
-    safety_check_s: float = 0.0
+    safety_check_s: float = 3.0
     safety_resolves: int = 2
     polygon_switch: bool = False
     corridor_union: bool = False

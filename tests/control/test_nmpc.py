@@ -291,19 +291,50 @@ def test_closed_loop_narrow_corridor(fast_settings):
     assert res.com[-1, 0] - res.com[0, 0] > 0.4
 
 
-@pytest.mark.slow
-def test_closed_loop_safety_check_narrow_corridor(fast_settings):
-    """With the exact-model safety check on, the 0.3 m corridor run still reaches inside the corridor, and
-    the counts of flagged commands are reported."""
-    from cobra_cli.world.mapfile import load_map
+def test_safety_check_resolves_then_keeps_the_schedule(fast_settings, monkeypatch):
+    """A command the exact-model check predicts to take the box out is re-solved with the margin raised by
+    the predicted excess (+ corridor_margin_m); when no re-solve is predicted to do better, the schedule
+    in force is kept (the predictor is stubbed: it says every new command leaves by 0.05 m and the
+    schedule in force by 0.01 m)."""
+    from types import SimpleNamespace
 
-    w = load_map("maps/narrow_corridor.yaml")
-    s = replace(fast_settings, safety_check_s=1.0)
-    res = run_closed_loop(w, np.array([w.start[:2], w.goal]), CORRIDOR, s, DESC, CS, progress=False)
-    assert res.status == "reached", res.reason
-    assert res.metrics["corridor_violation_max_m"] <= 0.01
+    from cobra_cli.control import closed_loop as cl
+
+    world = SimpleNamespace(start=(0.0, 0.0, 0.0), goal=(0.6, 0.0), goal_tolerance=0.15)
+    s = replace(fast_settings, safety_check_s=1.0, safety_resolves=2)
+    mpc = NMPC(DESC, CS, s)
+    extras = []
+    real_solve = mpc.solve
+
+    def solve(*a, **k):
+        extras.append(k.get("margin_extra", 0.0))
+        return real_solve(*a, **k)
+
+    monkeypatch.setattr(mpc, "solve", solve)
+    kept = {"sched": None}
+
+    def fake_excess(pl, model, cs, sched, x0, psi, seconds, polys):
+        return 0.01 if sched is kept["sched"] else 0.05
+
+    real_send = cl.send_within_limits
+
+    def send(*a, **k):
+        out = real_send(*a, **k)
+        kept["sched"] = a[2]  # the schedule in force when this command was built
+        return out
+
+    monkeypatch.setattr(cl, "predicted_excess", fake_excess)
+    monkeypatch.setattr(cl, "send_within_limits", send)
+    res = run_closed_loop(world, np.array([[0, 0], [0.6, 0]]), CORRIDOR, s, DESC, CS, progress=False,
+                          time_limit_s=1.0, nmpc=mpc)
+    m = s.corridor_margin_m
+    # each update: the solve (extra 0), then two re-solves with extra 0.05 + m and 2 (0.05 + m)
+    assert extras[:3] == [0.0, pytest.approx(0.05 + m), pytest.approx(2 * (0.05 + m))]
     sc = res.metrics["safety_check"]
-    assert set(sc) == {"flagged", "resolved", "kept"} and sc["flagged"] <= res.metrics["nmpc_solves"]
+    assert sc["flagged"] == res.metrics["nmpc_solves"] == 2
+    assert sc["resolved"] == 0  # no re-solve predicted better (0.05 each time)
+    assert sc["kept"] == 1  # the first update has no schedule in force yet; the second keeps it
+    assert np.allclose(res.gait_numbers[1], res.gait_numbers[0])
 
 
 @pytest.mark.slow
