@@ -88,6 +88,11 @@ transition_heading: true
 # horizon (on clutter-5, 3000 random gait vectors at the solves before an exit: none feasible).
 safety_check_s: 3.0
 safety_resolves: 2
+# The plants (--plant) the check is used with. Not MuJoCo: the model's 3 s prediction is too far from
+# MuJoCo's motion there, and the check then flagged 171 and 202 commands on scattered and gap, whose
+# runs failed 0.73 m and 4.29 m from the goal with the box 1.37 and 2.87 m out of the corridor (without
+# it: scattered 0.66 m short, 0.515 m out; gap reached, 0.814 m out).
+safety_check_plants: [kinematic]
 lookahead_m: 1.0             # P_des: point this far along the nominal path ahead of the CoM's projection
 corridor_margin_m: 0.03      # box kept this far inside the polygon (the optimiser checks 0.1 s samples)
 # (0.06 on the clutter seeds 0-11: 7 reached / 4 with the box inside, against 10 / 6 with 0.03. The box

@@ -511,6 +511,7 @@ def run_closed_loop(
     mpc = nmpc or NMPC(desc, cpg_settings, s)
     pl = PLANTS[plant](desc, cpg_settings, model, tuple(world.start), **({"world": world} if plant == "mujoco" else {}))
     steps_per_update = max(1, int(round(s.update_s / pl.dt)))
+    check_on = s.safety_check_s > 0 and plant in s.safety_check_plants
     presets = [np.asarray(v, float) for v in s.presets.values()]
     g_hold = np.asarray(s.hold, float)
     g_last, good = g_hold.copy(), False
@@ -591,7 +592,7 @@ def run_closed_loop(
             check_s = s.horizon_steps * s.step_s
             g_try, trial, x0, n_shr = send_within_limits(limit_servo_speed(g_last, desc, s.servo_velocity_fraction),
                                                          pl, sched, u, cpg_settings, desc, check_s)
-            if s.safety_check_s > 0:
+            if check_on:
                 # safety check (exact model): a command predicted to take the box further out of the
                 # corridor than it is now is re-solved with a larger margin, else the schedule in force
                 # is kept if it is predicted to do better

@@ -100,6 +100,7 @@ class NMPCSettings:
     transition_heading: bool = True
     safety_check_s: float = 3.0
     safety_resolves: int = 2
+    safety_check_plants: list[str] = field(default_factory=lambda: ["kinematic"])
     polygon_switch: bool = False
     corridor_union: bool = False
     union_smoothing_m: float = 0.003
