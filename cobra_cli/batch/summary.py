@@ -2,6 +2,8 @@
 
 A map succeeds when its plan ends in a success status: ``reached`` (the gait stage brought the CoM to
 the goal) by default, or the requested stage when the batch ran ``--until path`` / ``--until corridor``.
+With the full pipeline a success *within the corridor* is also counted: reached with
+``corridor_violation_max_m`` exactly 0 (the box never left the corridor), the issue-7 criterion.
 The family of a map is read from its name (``clutter-moderate-s0007`` -> ``clutter-moderate``, see
 :func:`cobra_cli.world.generate.family_of`).
 """
@@ -32,6 +34,11 @@ def success_statuses(until: str | None) -> tuple[str, ...]:
     return ("reached",)
 
 
+def within_corridor(row: Row, ok: tuple[str, ...]) -> bool:
+    """A success whose box never left the corridor (violation reported and 0)."""
+    return row.status in ok and row.corridor_violation_max_m is not None and row.corridor_violation_max_m <= 0.0
+
+
 def _median(values: list[float | None]) -> float | None:
     vals = [v for v in values if v is not None]
     return float(statistics.median(vals)) if vals else None
@@ -46,6 +53,10 @@ def _group(rows: Sequence[Row], ok: tuple[str, ...]) -> dict[str, Any]:
         "counts": dict(sorted(Counter(r.status for r in rows).items())),
         "successes": k,
         "success_rate": (k / n) if n else None,
+        **({} if ok != ("reached",) else {
+            "successes_within_corridor": (kc := sum(within_corridor(r, ok) for r in rows)),
+            "success_rate_within_corridor": (kc / n) if n else None,
+        }),
         "corridor_violations": sum(v > 0 for v in viol),
         "corridor_violation_reported": len(viol),
         "medians": {f: _median([getattr(r, f) for r in rows]) for f in MEDIAN_FIELDS},
@@ -69,4 +80,4 @@ def summarize(rows: Sequence[Row], until: str | None = None, **info: Any) -> dic
     return out
 
 
-__all__ = ["MEDIAN_FIELDS", "family", "success_statuses", "summarize"]
+__all__ = ["MEDIAN_FIELDS", "family", "success_statuses", "summarize", "within_corridor"]

@@ -7,11 +7,12 @@ from collections.abc import Sequence
 from typing import Any
 
 from cobra_cli.batch.runner import Row
-from cobra_cli.batch.summary import family, success_statuses
+from cobra_cli.batch.summary import family, success_statuses, within_corridor
 
 
 def batch_figure(rows: Sequence[Row], until: str | None = None) -> Any:
-    """Two panels: success rate per family (bars, with successes/maps) and plan_wall_s per family
+    """Two panels: success rate per family (bars, with successes/maps; with the full pipeline the
+    successes whose box never left the corridor as a darker bar inside) and plan_wall_s per family
     (one dot per map with a value, median as a bar). Returns a matplotlib Figure."""
     import matplotlib
 
@@ -26,10 +27,18 @@ def batch_figure(rows: Sequence[Row], until: str | None = None) -> Any:
     x = list(range(len(names)))
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(max(7.0, 1.6 * len(names) + 4), 4.0))
     rates = [sum(r.status in ok for r in fams[f]) / len(fams[f]) for f in names]
-    ax1.bar(x, rates, color="tab:green")
+    ax1.bar(x, rates, color="tab:green", label=f"status {' or '.join(ok)}")
     for i, f in enumerate(names):
         k = sum(r.status in ok for r in fams[f])
         ax1.annotate(f"{k}/{len(fams[f])}", (i, rates[i]), ha="center", va="bottom", fontsize=8)
+    if ok == ("reached",):
+        inside = [sum(within_corridor(r, ok) for r in fams[f]) for f in names]
+        ax1.bar(x, [k / len(fams[f]) for k, f in zip(inside, names, strict=True)], width=0.5,
+                color="darkgreen", label="reached, box inside the corridor throughout")
+        for i, f in enumerate(names):
+            ax1.annotate(f"{inside[i]}/{len(fams[f])}", (i, inside[i] / len(fams[f])), ha="center", va="bottom",
+                         fontsize=8, color="white" if inside[i] else "k")
+        ax1.legend(fontsize=7, loc="upper right")
     ax1.set_ylim(0, 1.1)
     ax1.set_ylabel(f"success rate (status {' or '.join(ok)})")
     ax1.set_title("success by map family")

@@ -125,6 +125,20 @@ def test_success_follows_the_requested_stage():
     ]
     assert summarize(rows, "corridor")["success_rate"] == pytest.approx(1 / 3)
     assert summarize(rows, None)["success_rate"] == 0.0  # the full pipeline succeeds only with "reached"
+    assert "successes_within_corridor" not in summarize(rows, "corridor")  # no corridor to leave yet
+
+
+def test_success_within_the_corridor_needs_zero_violation():
+    """Issue 7's criterion: reached with the box never out of the corridor (violation exactly 0)."""
+    def plan(status, viol):
+        return {"status": status, "metrics": {"corridor_violation_max_m": viol}}
+
+    rows = [row_from_plan(f"clutter-moderate-s000{i}", p) for i, p in enumerate(
+        [plan("reached", 0.0), plan("reached", 0.004), plan("reached", None), plan("failed", 0.0)])]
+    s = summarize(rows, None)
+    assert s["successes"] == 3 and s["successes_within_corridor"] == 1
+    assert s["success_rate_within_corridor"] == pytest.approx(0.25)
+    assert s["by_family"]["clutter-moderate"]["successes_within_corridor"] == 1
     assert list(summarize(rows, "path")["by_family"]) == ["clutter-moderate"]
 
 
