@@ -21,13 +21,16 @@ from cobra_cli.world.mapfile import load_map, parse_map
 
 ROOT = Path(__file__).resolve().parents[2]
 ROOM = ROOT / "maps" / "corridor_room_turn.yaml"
-ST = replace(PlanningSettings(), ompl_time_limit_s=2.0)
+# The runs end at the cost threshold or the iteration count; the wall-clock limit is only the safety
+# net, generous so that a loaded machine does not end them first (2 s did, with two other jobs running)
+ST = replace(PlanningSettings(), ompl_time_limit_s=10.0)
 
 
 @pytest.mark.parametrize("planner", PLANNERS)
 def test_each_planner_finds_an_exactly_valid_path(planner: str) -> None:
     w = load_map(ROOM)
-    path = find_path(w, ST, planner, seed=1, time_limit=2.0)
+    # PRM* always grows its roadmap for the whole time limit (OMPL's own timer)
+    path = find_path(w, ST, planner, seed=1, time_limit=3.0 if planner == "prmstar" else 10.0)
     assert path is not None
     assert np.allclose(path[0], w.start[:2]) and np.allclose(path[-1], w.goal)
     assert FreeSpace.from_world(w, ST.clearance_m).path_valid(path)
