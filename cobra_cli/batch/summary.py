@@ -34,6 +34,11 @@ def success_statuses(until: str | None) -> tuple[str, ...]:
     return ("reached",)
 
 
+def has_corridor_criterion(ok: tuple[str, ...]) -> bool:
+    """Whether the success statuses are those of the full pipeline (a gait that can leave the corridor)."""
+    return ok == success_statuses(None)
+
+
 def within_corridor(row: Row, ok: tuple[str, ...]) -> bool:
     """A success whose box never left the corridor (violation reported and 0)."""
     return row.status in ok and row.corridor_violation_max_m is not None and row.corridor_violation_max_m <= 0.0
@@ -53,7 +58,7 @@ def _group(rows: Sequence[Row], ok: tuple[str, ...]) -> dict[str, Any]:
         "counts": dict(sorted(Counter(r.status for r in rows).items())),
         "successes": k,
         "success_rate": (k / n) if n else None,
-        **({} if ok != ("reached",) else {
+        **({} if not has_corridor_criterion(ok) else {
             "successes_within_corridor": (kc := sum(within_corridor(r, ok) for r in rows)),
             "success_rate_within_corridor": (kc / n) if n else None,
         }),
@@ -80,4 +85,5 @@ def summarize(rows: Sequence[Row], until: str | None = None, **info: Any) -> dic
     return out
 
 
-__all__ = ["MEDIAN_FIELDS", "family", "success_statuses", "summarize", "within_corridor"]
+__all__ = ["MEDIAN_FIELDS", "family", "has_corridor_criterion", "success_statuses", "summarize",
+           "within_corridor"]

@@ -147,6 +147,13 @@ class BodyModel:
     def __init__(self, desc: RobotDescription, settings: BodyModelSettings | None = None):
         self.desc = desc
         self.settings = settings or BodyModelSettings()
+        self._hard_maps: dict[int, ca.Function] = {}
+
+    def hard_map(self, n: int) -> ca.Function:
+        """:attr:`hard_fun` mapped over n columns (q (nj, n), qd (nj, n)); built once per n."""
+        if n not in self._hard_maps:
+            self._hard_maps[n] = self.hard_fun.map(n)
+        return self._hard_maps[n]
 
     @cached_property
     def hard_fun(self) -> ca.Function:

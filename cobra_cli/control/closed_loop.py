@@ -230,6 +230,48 @@ def lookahead_point(path: np.ndarray, p: np.ndarray, dist: float) -> np.ndarray:
 
 
 # ---- plant ----------------------------------------------------------------------------------------------
+def kinematic_chunk(model: BodyModel, cpg: CPG, x: np.ndarray, q: np.ndarray, com: np.ndarray, psi: float,
+                    t: float, U: np.ndarray) -> dict:
+    """The optimiser's motion model with the exact eq. (7) threshold over the inputs U (T, 3n-1), one row
+    per CPG step, from CPG state x (3n,), joints q (n,), CoM com (2,), level heading psi and time t.
+
+    Step k: the twist at the joint state before the step, (q_k, qd_k) = eq. (8) of (x_k, u_k), moves the
+    CoM by dt R(psi + dt wz / 2) v (eq. 9, midpoint heading); the box after it is that of q_{k+1}. The
+    body model is evaluated for the whole chunk in one mapped call (the shape quantities depend on the
+    joints only); only the CoM and heading integration runs step by step.
+
+    Returns, after each step: t (T,), com (T, 2), psi (T,), heading (T,) (box heading = psi + theta_p),
+    Delta (T, 3) (half extents without the link radius), bc (T, 2) (box centre, CoM frame), z (T,) (CoM
+    height), q (T, n); and x (3n,), the CPG state after the last step."""
+    U = np.atleast_2d(np.asarray(U, float))
+    T = U.shape[0]
+    nj = cpg.n
+    X = np.empty((T + 1, len(x)))
+    X[0] = x
+    Qd = np.empty((T, nj))
+    for k in range(T):  # the CPG exactly as CPG.joints / CPG.step compute it
+        Qd[k] = cpg.joints(X[k], U[k])[1]
+        X[k + 1] = cpg.step(X[k], U[k])
+    Q = X[:, nj : 2 * nj] * np.sin(X[:, :nj])
+    Q[0] = q
+    tw, th, half, _, z, bc = model.hard_map(T + 1)(Q.T, np.vstack([Qd, Qd[-1:]]).T)
+    tw, half, bc = np.asarray(tw).T, np.asarray(half).T, np.asarray(bc).T
+    th, z = np.asarray(th).ravel(), np.asarray(z).ravel()
+    dt = cpg.dt
+    out_com, out_psi, out_t = np.empty((T, 2)), np.empty(T), np.empty(T)
+    cx, cy, ps, tk = float(com[0]), float(com[1]), float(psi), float(t)
+    for k in range(T):
+        vx, vy, wz = tw[k]
+        pm = ps + 0.5 * dt * wz
+        c, s = np.cos(pm), np.sin(pm)
+        cx, cy = cx + dt * (c * vx - s * vy), cy + dt * (s * vx + c * vy)
+        ps += dt * wz
+        tk += dt  # accumulated step by step, as the clock of the other plants
+        out_com[k], out_psi[k], out_t[k] = (cx, cy), ps, tk
+    return {"t": out_t, "com": out_com, "psi": out_psi, "heading": out_psi + th[1:],
+            "Delta": half[1:] - model.desc.radius, "bc": bc[1:], "z": z[1:], "q": Q[1:].copy(), "x": X[-1].copy()}
+
+
 class KinematicPlant:
     """The optimiser's own motion model (:mod:`cobra_cli.control.body_model`) as the plant: eq. (9)
     with the exact eq. (7) threshold (not the smoothed weights), stepped at the CPG rate.
@@ -251,57 +293,16 @@ class KinematicPlant:
         self.Delta = half - desc.radius
 
     def advance(self, U: np.ndarray):
-        """Apply the inputs U (n, 3n-1), one row per CPG step; returns (t, com (n, 3), heading, Delta (n, 3),
-        box_center (n, 3), q (n, n_joints)) after each step.
-
-        Step k: the twist at the joint state before the step, (q_k, qd_k) = eq. (8) of (x_k, u_k), moves
-        the CoM by dt R(psi + dt wz / 2) v (eq. 9, midpoint heading); the box after it is that of q_{k+1}.
-        The body model is evaluated for the whole chunk in one mapped call (the shape quantities depend
-        on the joints only); only the CoM and heading integration runs step by step."""
-        U = np.atleast_2d(np.asarray(U, float))
-        T = U.shape[0]
-        nj = self.desc.n_joints
-        X = np.empty((T + 1, len(self.x)))
-        X[0] = self.x
-        Qd = np.empty((T, nj))
-        for k in range(T):  # the CPG exactly as CPG.joints / CPG.step compute it
-            Qd[k] = self.cpg.joints(X[k], U[k])[1]
-            X[k + 1] = self.cpg.step(X[k], U[k])
-        Q = X[:, nj : 2 * nj] * np.sin(X[:, :nj])
-        Q[0] = self.q
-        tw, th, half, _, z, bc = self._chunk_fun(T + 1)(Q.T, np.vstack([Qd, Qd[-1:]]).T)
-        tw, half, bc = np.asarray(tw).T, np.asarray(half).T, np.asarray(bc).T
-        th, z = np.asarray(th).ravel(), np.asarray(z).ravel()
-        dt = self.dt
-        com = np.empty((T, 2))
-        psi = np.empty(T)
-        cx, cy, ps = float(self.com[0]), float(self.com[1]), self.psi
-        for k in range(T):
-            vx, vy, wz = tw[k]
-            pm = ps + 0.5 * dt * wz
-            c, s = np.cos(pm), np.sin(pm)
-            cx, cy = cx + dt * (c * vx - s * vy), cy + dt * (s * vx + c * vy)
-            ps += dt * wz
-            com[k], psi[k] = (cx, cy), ps
-        t = np.empty(T)
-        tk = self.t
-        for k in range(T):  # accumulated step by step, as the clock of the other plants
-            tk += dt
-            t[k] = tk
-        self.x, self.q, self.t = X[-1].copy(), Q[-1].copy(), tk
-        self.com, self.psi = com[-1].copy(), float(psi[-1])
-        self.bc, self.height = bc[-1].copy(), float(z[-1])
-        self.heading = self.psi + float(th[-1])
-        self.Delta = half[-1] - self.desc.radius
-        bc3 = np.column_stack([bc[1:], np.zeros(T)])
-        return (t, np.column_stack([com, z[1:]]), psi + th[1:], half[1:] - self.desc.radius, bc3, Q[1:].copy())
-
-    def _chunk_fun(self, n: int):
-        """The exact body model mapped over n columns (cached per length)."""
-        cache = self.__dict__.setdefault("_maps", {})
-        if n not in cache:
-            cache[n] = self.model.hard_fun.map(n)
-        return cache[n]
+        """Apply the inputs U (n, 3n-1), one row per CPG step (:func:`kinematic_chunk`); returns (t, com
+        (n, 3), heading, Delta (n, 3), box_center (n, 3), q (n, n_joints)) after each step."""
+        r = kinematic_chunk(self.model, self.cpg, self.x, self.q, self.com, self.psi, self.t, U)
+        self.x, self.q, self.t = r["x"], r["q"][-1].copy(), float(r["t"][-1])
+        self.com, self.psi = r["com"][-1].copy(), float(r["psi"][-1])
+        self.bc, self.height = r["bc"][-1].copy(), float(r["z"][-1])
+        self.heading, self.Delta = float(r["heading"][-1]), r["Delta"][-1].copy()
+        T = len(r["t"])
+        return (r["t"], np.column_stack([r["com"], r["z"]]), r["heading"], r["Delta"],
+                np.column_stack([r["bc"], np.zeros(T)]), r["q"])
 
     def level_psi(self, u: np.ndarray) -> float:
         return self.psi
@@ -460,22 +461,36 @@ def _mujoco_plant(desc, cpg_settings, model, start, world=None):
 PLANTS = {"kinematic": KinematicPlant, "motion": RobotMotionPlant, "mujoco": _mujoco_plant}
 
 
-def predicted_excess(pl, model: BodyModel, cpg_settings: CPGSettings, sched: CPGSchedule, x0: np.ndarray, psi: float,
-                     seconds: float, polys: list[Polygon]) -> float:
+def predicted_excess(pl, model: BodyModel, sched: CPGSchedule, x0: np.ndarray, psi: float, seconds: float,
+                     polys: list[Polygon]) -> float:
     """Safety check of a command: the box over the next ``seconds`` under the schedule ``sched`` from CPG
-    state x0, predicted with the exact motion model (:class:`KinematicPlant`: eq. 9 with the exact eq. 7
+    state x0, predicted with the exact motion model (:func:`kinematic_chunk`: eq. 9 with the exact eq. 7
     threshold, not the optimiser's smoothed one) from the plant's observed CoM, level heading psi and
     joints; returns :func:`corridor_excess` of its corners (<= 0: inside the corridor throughout).
     For the kinematic plant the prediction is the plant's own motion; for the others it is the model."""
-    pred = KinematicPlant(pl.desc, cpg_settings, model, (float(pl.com[0]), float(pl.com[1]), float(psi)))
-    pred.x, pred.q, pred.t = np.asarray(x0, float), np.asarray(pl.q, float), float(pl.t)
-    if isinstance(pl, KinematicPlant):
-        pred.__dict__["_maps"] = pl.__dict__.setdefault("_maps", {})  # share the compiled maps
-    dt = pred.dt
+    dt = pl.cpg.dt
     k0 = int(round(pl.t / dt))
     n = max(1, int(round(seconds / dt)))
-    _, com, hd, De, bc, _ = pred.advance(sched.step_inputs(k0 + n, dt)[k0:])
-    return corridor_excess(polys, box_corners(com[:, :2], hd, De[:, :2] + pl.desc.radius, bc[:, :2]))
+    r = kinematic_chunk(model, pl.cpg, x0, pl.q, pl.com, psi, pl.t, sched.step_inputs(k0 + n, dt)[k0:])
+    return corridor_excess(polys, box_corners(r["com"], r["heading"], r["Delta"][:, :2] + pl.desc.radius, r["bc"]))
+
+
+def _solve_in(mpc: NMPC, polys: list[Polygon], i: int, corners: np.ndarray, s: NMPCSettings, obs: tuple,
+              g_prev: np.ndarray, starts: list[np.ndarray], margin_extra: float = 0.0, **kw):
+    """The NMPC solve with polygon i active (the next one for its next-polygon term) from the observed
+    ``obs`` = (CPG state, CoM, level heading, P_des); v0 = the present box's excess over polygon i (or,
+    with corridor_union, over its union with the next)."""
+    Pn = polys[min(i + 1, len(polys) - 1)]
+    v0 = union_excess(polys, i, corners) if s.corridor_union else float(np.max(corner_excess(polys[i], corners)))
+    return mpc.solve(*obs, polys[i].A, polys[i].b, g_prev, starts, A_next=Pn.A, b_next=Pn.b, v0=v0,
+                     margin_extra=margin_extra, **kw)
+
+
+def _command(g, pl, sched, u, cpg_settings: CPGSettings, desc: RobotDescription, s: NMPCSettings):
+    """Gait numbers g as they will be sent: saturated (:func:`limit_servo_speed`) and scheduled within the
+    servo limits over the horizon (:func:`send_within_limits`) -> (g, schedule, CPG state, reductions)."""
+    return send_within_limits(limit_servo_speed(g, desc, s.servo_velocity_fraction), pl, sched, u, cpg_settings,
+                              desc, s.horizon_steps * s.step_s)
 
 
 def run_closed_loop(
@@ -566,12 +581,9 @@ def run_closed_loop(
             # the previous one holding the box as well (at most 2 tries; solve time = their sum), while the
             # next-polygon term (nmpc.py) steers the box into the other.
             first, ms, g_prev = None, 0.0, g_last  # g_last: the command in force
+            obs, kw = (pl.x, pl.com, psi, p_des), {"u_cur": u, "psi_des": psi_ref}
             for idx in cands[: 2 if s.polygon_fallback else 1]:
-                Pn = polys[min(idx + 1, len(polys) - 1)]
-                v0 = (union_excess(polys, idx, corners) if s.corridor_union  # the box outside it now (m)
-                      else float(np.max(corner_excess(polys[idx], corners))))
-                sol = mpc.solve(pl.x, pl.com, psi, p_des, polys[idx].A, polys[idx].b, g_last, starts, u_cur=u,
-                                A_next=Pn.A, b_next=Pn.b, psi_des=psi_ref, v0=v0)
+                sol = _solve_in(mpc, polys, idx, corners, s, obs, g_prev, starts, **kw)
                 ms += sol.solve_ms
                 if sol.ok and not sol.status.startswith("recovery"):
                     break
@@ -589,37 +601,31 @@ def run_closed_loop(
                 if consecutive >= s.max_failures:
                     status, reason = "failed", f"{consecutive} consecutive NMPC failures: {sol.status}"
                     break
-            check_s = s.horizon_steps * s.step_s
-            g_try, trial, x0, n_shr = send_within_limits(limit_servo_speed(g_last, desc, s.servo_velocity_fraction),
-                                                         pl, sched, u, cpg_settings, desc, check_s)
+            g_try, trial, x0, n_shr = _command(g_last, pl, sched, u, cpg_settings, desc, s)
             if check_on:
                 # safety check (exact model): a command predicted to take the box further out of the
                 # corridor than it is now is re-solved with a larger margin, else the schedule in force
                 # is kept if it is predicted to do better
                 e_now = max(corridor_excess(polys, corners), 0.0)
-                ex = predicted_excess(pl, model, cpg_settings, trial, x0, psi, s.safety_check_s, polys)
+                ex = predicted_excess(pl, model, trial, x0, psi, s.safety_check_s, polys)
                 extra, n_try = 0.0, 0
                 while ex > e_now + 1e-4 and n_try < s.safety_resolves:
                     n_try += 1
                     extra += ex - e_now + s.corridor_margin_m
-                    Pn = polys[min(idx + 1, len(polys) - 1)]
-                    sol2 = mpc.solve(pl.x, pl.com, psi, p_des, polys[idx].A, polys[idx].b, g_prev, [g_try, *starts],
-                                     u_cur=u, A_next=Pn.A, b_next=Pn.b, psi_des=psi_ref, v0=v0, margin_extra=extra)
+                    sol2 = _solve_in(mpc, polys, idx, corners, s, obs, g_prev, [g_try, *starts], extra, **kw)
                     solve_ms[-1] += sol2.solve_ms
                     if not sol2.ok:
                         continue
-                    g2 = hold_idle_yaw_phases(sol2.g, g_prev, s.yaw_idle_rad)
-                    c2 = send_within_limits(limit_servo_speed(g2, desc, s.servo_velocity_fraction), pl, sched, u,
-                                            cpg_settings, desc, check_s)
-                    ex2 = predicted_excess(pl, model, cpg_settings, c2[1], c2[2], psi, s.safety_check_s, polys)
+                    c2 = _command(hold_idle_yaw_phases(sol2.g, g_prev, s.yaw_idle_rad), pl, sched, u, cpg_settings,
+                                  desc, s)
+                    ex2 = predicted_excess(pl, model, c2[1], c2[2], psi, s.safety_check_s, polys)
                     if ex2 < ex:
                         (g_try, trial, x0, n_shr), ex = c2, ex2
                         safety_resolved += 1
-                if ex > e_now + 1e-4 and sched is not None:
-                    ex_keep = predicted_excess(pl, model, cpg_settings, sched, pl.x, psi, s.safety_check_s, polys)
-                    if ex_keep < ex:
-                        g_try, trial, x0, n_shr = g_prev, sched, pl.x, 0
-                        safety_kept += 1
+                if (ex > e_now + 1e-4 and sched is not None
+                        and predicted_excess(pl, model, sched, pl.x, psi, s.safety_check_s, polys) < ex):
+                    g_try, trial, x0, n_shr = g_prev, sched, pl.x, 0
+                    safety_kept += 1
                 safety_flagged += n_try > 0
             g_last, sched, pl.x = g_try, trial, x0
             shrinks += n_shr

@@ -471,12 +471,16 @@ class NMPC:
         A_steps = np.concatenate(Ak)  # vec of (K, 2N): step k's two columns in turn
         b_steps = np.concatenate([bnp if k >= ks else bp for k in range(N)])
         hd = [0.0, 0.0] if psi_des is None else [float(psi_des), float(np.sqrt(self.s.w_heading))]
-        margins = margin_schedule(self.N, self.h, self.s.corridor_margin_m + margin_extra, self.s.margin_ramp_s, v0)
+        margins = self._margins(v0, margin_extra)
         return np.concatenate([x_cpg0, com0, [psi0], p_des, A_steps, b_steps, g_prev, u_cur, Anp, bnp, hd, margins])
 
-    def switch_step(self, g, p, A_next, b_next) -> int | None:
+    def _margins(self, v0: float = 0.0, margin_extra: float = 0.0) -> np.ndarray:
+        """(N,) corridor margin per step (:func:`margin_schedule`; margin_extra added to corridor_margin_m)."""
+        return margin_schedule(self.N, self.h, self.s.corridor_margin_m + margin_extra, self.s.margin_ramp_s, v0)
+
+    def switch_step(self, g, p, A_next, b_next, margins) -> int | None:
         """The first step k at which the box predicted for gait numbers g lies inside (A_next, b_next) with
-        that step's margin, or None."""
+        that step's margin (margins (N,)), or None."""
         from cobra_cli.robot.rom import box_corners
 
         _, _, bx = self.rollout(np.clip(g, self.lb, self.ub), p)
@@ -484,8 +488,7 @@ class NMPC:
         corners = box_corners(bx[0:2].T, bx[2], bx[3:5].T, bx[5:7].T)  # (N, 4, 2)
         A_next, b_next = np.asarray(A_next, float), np.asarray(b_next, float)
         slack = np.min(b_next - corners @ A_next.T, axis=(1, 2))
-        m = p[-self.N :]  # margin_schedule (the last block of the parameters)
-        fits = np.nonzero(slack >= m)[0]
+        fits = np.nonzero(slack >= margins)[0]
         return int(fits[0]) if fits.size else None
 
     def _initial_w(self, g0, p):
@@ -577,7 +580,7 @@ class NMPC:
             # per-step polygons: from the first step at which the warm start's predicted box fits the next
             # polygon, the steps are constrained by that polygon instead (the box may leave the active
             # one once it is inside the next), the rest by the active one
-            ks = self.switch_step(np.asarray(starts[0], float), p, A_next, b_next)
+            ks = self.switch_step(np.asarray(starts[0], float), p, A_next, b_next, self._margins(v0, margin_extra))
             if ks is not None:
                 p = self._pack_params(x_cpg0, np.asarray(com0, float), float(psi0), np.asarray(p_des, float), A, b,
                                       g_prev, u_cur, A_next, b_next, psi_des, v0, switch_step=ks,

@@ -7,7 +7,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from cobra_cli.batch.runner import Row
-from cobra_cli.batch.summary import family, success_statuses, within_corridor
+from cobra_cli.batch.summary import family, has_corridor_criterion, success_statuses, within_corridor
 
 
 def batch_figure(rows: Sequence[Row], until: str | None = None) -> Any:
@@ -31,7 +31,7 @@ def batch_figure(rows: Sequence[Row], until: str | None = None) -> Any:
     for i, f in enumerate(names):
         k = sum(r.status in ok for r in fams[f])
         ax1.annotate(f"{k}/{len(fams[f])}", (i, rates[i]), ha="center", va="bottom", fontsize=8)
-    if ok == ("reached",):
+    if has_corridor_criterion(ok):
         inside = [sum(within_corridor(r, ok) for r in fams[f]) for f in names]
         ax1.bar(x, [k / len(fams[f]) for k, f in zip(inside, names, strict=True)], width=0.5,
                 color="darkgreen", label="reached, box inside the corridor throughout")

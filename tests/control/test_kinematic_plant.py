@@ -83,7 +83,7 @@ def test_safety_check_predicts_the_kinematic_plant_exactly():
     for name, g in (("sidewind", s.presets["sidewind-left"]), ("hold", s.hold)):
         pl = KinematicPlant(desc, cs, model, (0.0, 0.0, 0.0))
         sched, x0 = _ramped(desc, cs, s, pl, g)
-        pred = predicted_excess(pl, model, cs, sched, x0, pl.psi, 2.0, polys)
+        pred = predicted_excess(pl, model, sched, x0, pl.psi, 2.0, polys)
         pl.x = x0
         _, com, hd, De, bc, _ = pl.advance(sched.step_inputs(int(round(2.0 / pl.dt)), pl.dt))
         actual = corridor_excess(polys, box_corners(com[:, :2], hd, De[:, :2] + desc.radius, bc[:, :2]))

@@ -313,7 +313,7 @@ def test_safety_check_resolves_then_keeps_the_schedule(fast_settings, monkeypatc
     monkeypatch.setattr(mpc, "solve", solve)
     kept = {"sched": None}
 
-    def fake_excess(pl, model, cs, sched, x0, psi, seconds, polys):
+    def fake_excess(pl, model, sched, x0, psi, seconds, polys):
         return 0.01 if sched is kept["sched"] else 0.05
 
     real_send = cl.send_within_limits
@@ -416,7 +416,7 @@ def test_polygon_switch_constrains_the_later_steps_by_the_next_polygon(gn):
     _, _, bx = gn.rollout(g, p0)
     assert float(np.asarray(bx)[1, -1]) > 0.4  # the box centre ends above the lower polygon's edge
     assert float(gn.violation_fun(g, p0)) > 0.05
-    ks = gn.switch_step(g, p0, hi.A, hi.b)
+    ks = gn.switch_step(g, p0, hi.A, hi.b, gn._margins())
     assert ks is not None and 0 < ks < gn.N
     p1 = gn._pack_params(*args, lo.A, lo.b, g, u, hi.A, hi.b, switch_step=ks)
     assert float(gn.violation_fun(g, p1)) < float(gn.violation_fun(g, p0))
