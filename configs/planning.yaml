@@ -58,3 +58,11 @@ corridor_circle_sides: 64
 # Try to keep the initial straight body (head to tail through the start, along start yaw) inside the
 # first polygon when no obstacle is in the way.
 corridor_contain_start_body: true
+# Goal-pose polygon (cobra_cli/planning/goal_pose.py): when no polygon holds the straight body (buffered by
+# clearance_m) with its CoM at the goal at any of this many headings in [0, 180) degrees, one more polygon
+# is grown along the body at the sampled heading with the most room, so that the robot can end at the goal
+# with its box inside the corridor. 0 = off. 50 generated moderate clutter maps (seeds 0-49): 23 goals had
+# no polygon holding the body; 21 got one (the straight body at the other 2 goals is closer than clearance_m
+# to an obstacle at every heading). On those 21, `cobra batch --workers 2`: 7 -> 8 reached, 4 -> 6 reached
+# with the box inside throughout (the other 29 maps are unchanged). No bundled map gets one.
+corridor_goal_headings: 36

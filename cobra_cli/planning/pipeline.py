@@ -15,6 +15,7 @@ import numpy as np
 from cobra_cli.planning.astar import plan_astar
 from cobra_cli.planning.corridor import decompose, prescribed_corridor, start_body_segment
 from cobra_cli.planning.geometry import FreeSpace, ObstacleSet
+from cobra_cli.planning.goal_pose import add_goal_polygon
 from cobra_cli.planning.planfile import PlanRecord, map_section
 from cobra_cli.planning.settings import PlanningSettings
 from cobra_cli.world.model import World
@@ -96,7 +97,9 @@ def plan_corridor(world: World, record: PlanRecord, settings: PlanningSettings) 
     t0 = time.perf_counter()
     ext = body_extent()
     body = start_body_segment(world.start, ext.front, ext.back)
-    cor = decompose(record.nominal_path, ObstacleSet.from_world(world), world.bounds, settings, body)
+    obs = ObstacleSet.from_world(world)
+    cor = decompose(record.nominal_path, obs, world.bounds, settings, body)
+    cor = add_goal_polygon(cor, np.asarray(world.goal[:2]), obs, world.bounds, settings, ext.front, ext.back)
     dt = time.perf_counter() - t0
     return PlanRecord(
         "corridor",

@@ -28,6 +28,7 @@ class PlanningSettings:
     corridor_keep_radius_m: float = 0.02
     corridor_circle_sides: int = 64
     corridor_contain_start_body: bool = True
+    corridor_goal_headings: int = 36
 
     def __post_init__(self) -> None:
         positive = (
@@ -47,6 +48,8 @@ class PlanningSettings:
             raise InvalidInput("planning settings: ompl_cost_threshold_factor: must be >= 1")
         if self.astar_coarse_factor < 0 or self.astar_coarse_factor == 1:
             raise InvalidInput("planning settings: astar_coarse_factor: must be 0 (exact A*) or >= 2")
+        if self.corridor_goal_headings < 0:
+            raise InvalidInput("planning settings: corridor_goal_headings: must be >= 0 (0 = off)")
         if self.corridor_circle_sides < 8:
             raise InvalidInput("planning settings: corridor_circle_sides: must be >= 8")
         if self.ompl_max_iterations < 1 or self.max_grid_cells < 4 or self.shortcut_passes < 0 or self.astar_band_cells < 1:

@@ -1,0 +1,77 @@
+"""Goal-pose polygon: a last corridor polygon that holds the 1.7 m body at the goal.
+
+The Liu decomposition grows each polygon along its path segment, so the last polygon is shaped by the
+last segment's direction; near obstacles it may hold the goal point but not the straight body at any
+heading with the CoM at the goal, and then no motion of the robot can end at the goal with its box
+inside the corridor. When that is so (no polygon holds the body, buffered by the planning clearance, at
+any of ``corridor_goal_headings`` headings), the straight body at the goal is placed at the sampled
+heading where it keeps the largest distance from the obstacles and the map edges, and one more polygon
+is grown along that body (the same decomposition, the body as its segment and kept inside like the
+start body). Its path segment is the goal itself (the corridor's path repeats the goal), so each polygon
+still contains its segment; it overlaps the last path polygon around the goal, which both keep free
+(``corridor_keep_radius_m``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from cobra_cli.planning.corridor import Corridor, CorridorPolygon, decompose, start_body_segment
+from cobra_cli.planning.geometry import ObstacleSet
+from cobra_cli.planning.settings import PlanningSettings
+
+
+def goal_bodies(goal: np.ndarray, front: float, back: float, headings: int) -> np.ndarray:
+    """(H, 2, 2) head/tail points of the straight body with its CoM at ``goal`` (2,), at ``headings``
+    headings evenly spaced in [0, pi) (the box is symmetric, so these are all its orientations)."""
+    hs = np.linspace(0.0, np.pi, headings, endpoint=False)
+    return np.stack([start_body_segment((goal[0], goal[1], h), front, back) for h in hs])
+
+
+def _holds(polygons: tuple[CorridorPolygon, ...], bodies: np.ndarray, clearance: float) -> bool:
+    """Whether some polygon holds some body (H, 2, 2) with ``clearance`` to spare (convex: both ends)."""
+    return any(np.any(np.all(bodies @ P.A.T <= P.b - clearance, axis=(1, 2))) for P in polygons)
+
+
+def _clearance(body: np.ndarray, obs: ObstacleSet, bounds: tuple[float, float, float, float]) -> float:
+    """Distance (m) from the body segment (2, 2) to the nearest obstacle or map edge."""
+    xmin, ymin, xmax, ymax = bounds
+    edge = min(body[:, 0].min() - xmin, xmax - body[:, 0].max(), body[:, 1].min() - ymin, ymax - body[:, 1].max())
+    return min(float(obs.distance_segment(body[0], body[1])), float(edge))
+
+
+def add_goal_polygon(
+    corridor: Corridor,
+    goal: np.ndarray,
+    obstacles: ObstacleSet,
+    bounds: tuple[float, float, float, float],
+    settings: PlanningSettings,
+    front: float,
+    back: float,
+) -> Corridor:
+    """``corridor`` with the goal-pose polygon appended (module docstring), or unchanged when a polygon
+    already holds the body at the goal, when the setting is off, or when the straight body at the goal
+    comes closer than the planning clearance to an obstacle at every sampled heading (then no polygon
+    can hold it either)."""
+    n = settings.corridor_goal_headings
+    if n <= 0 or corridor.prescribed or not corridor.polygons:
+        return corridor
+    goal = np.asarray(goal, dtype=float)
+    bodies = goal_bodies(goal, front, back, n)
+    c = settings.clearance_m
+    if _holds(corridor.polygons, bodies, c):
+        return corridor
+    clear = [_clearance(B, obstacles, bounds) for B in bodies]
+    k = int(np.argmax(clear))
+    if clear[k] < c:
+        return corridor
+    body = bodies[k]
+    one = dataclasses.replace(settings, corridor_max_segment_m=2.0 * (front + back))
+    grown = decompose(body[::-1].copy(), obstacles, bounds, one, body).polygons
+    if len(grown) != 1:  # the body segment was split (it cannot keep the clearance): leave the corridor
+        return corridor
+    g = grown[0]
+    poly = CorridorPolygon(g.A, g.b, g.vertices, len(corridor.path) - 1)
+    return Corridor((*corridor.polygons, poly), np.vstack([corridor.path, goal[None, :]]), corridor.prescribed)
