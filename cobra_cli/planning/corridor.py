@@ -26,9 +26,11 @@ Circle obstacles use a circumscribed polygon (``corridor_circle_sides``) only to
 pick the half-plane direction; the offsets use the exact circle.
 
 Implementation: all segments and pieces are processed together in array operations (see the section
-"the decomposition" below); the only per-segment Python work is Liu's greedy scan over precomputed
-bitmask-like rows and the final clipping of a few vertices. The polygon pieces' padded arrays are built
-once per map (:class:`~cobra_cli.planning.geometry.PieceArrays`).
+"the decomposition" below); the only per-segment Python work is the region R (a few vertices), Liu's
+greedy scan over precomputed bitmasks and the final clipping of a few vertices. The polygon pieces'
+padded arrays are built once per map (:class:`~cobra_cli.planning.geometry.PieceArrays`). The calls are
+small (a few segments, tens of pieces), so the code keeps the number of array operations low: one
+gather per table, the slots of all pairs as one flat list for the ellipse, plain floats per segment.
 """
 
 from __future__ import annotations
@@ -135,19 +137,19 @@ class Corridor:
 
 def split_path(path: np.ndarray, max_len: float) -> np.ndarray:
     """Split every segment longer than max_len into equal pieces; drop repeated points. (M,2)->(N+1,2)."""
-    path = np.asarray(path, dtype=float).reshape(-1, 2)
-    out = [path[0]]
-    for q in path[1:]:
-        p = out[-1]
-        L = float(np.hypot(*(q - p)))
+    pts = np.asarray(path, dtype=float).reshape(-1, 2).tolist()  # plain floats: a few points
+    out = [pts[0]]
+    for qx, qy in pts[1:]:
+        px, py = out[-1]
+        dx, dy = qx - px, qy - py
+        L = math.hypot(dx, dy)
         if L <= 1e-12:
             continue
         n = max(1, math.ceil(L / max_len - 1e-9))
-        for k in range(1, n + 1):
-            out.append(p + (q - p) * (k / n))
+        out.extend([px + dx * (k / n), py + dy * (k / n)] for k in range(1, n + 1))
     if len(out) == 1:
-        out.append(out[0].copy())
-    return np.asarray(out)
+        out.append(out[0])
+    return np.array(out)
 
 
 def clip_convex(verts: np.ndarray, labels: list[int], n: np.ndarray, off: float, label: int):
@@ -173,12 +175,8 @@ def clip_convex(verts: np.ndarray, labels: list[int], n: np.ndarray, off: float,
 # circumscribed polygon (unclipped) for the ellipse metric.
 # A piece's tangent half-plane depends only on that piece (its closest point in the ellipse metric and
 # its own support), so all candidate half-planes and which pieces each one cuts off are computed at
-# once; Liu's greedy order is then a scan over bitmasks.
+# once; Liu's greedy order is then a scan over bitmasks (kill rows packed into Python ints).
 
-_A_BND = np.array([[-1.0, 0.0], [1.0, 0.0], [0.0, -1.0], [0.0, 1.0]])  # map bounds: left, right, bottom, top
-_BOX_SU = np.array([-1.0, 1.0, 1.0, -1.0])  # box corner k = c + su_k hx u + sw_k hy w (CCW)
-_BOX_SW = np.array([-1.0, -1.0, 1.0, 1.0])
-_NEXT4 = np.array([1, 2, 3, 0])
 _T_EMPTY = 1e-12  # a clipped slot shorter than this (in its parameter) is dropped
 _PAR_TOL = 1e-9  # a slot parallel to a half-plane's line is kept if at most this far outside (m)
 
@@ -192,9 +190,9 @@ def _clip_t(X0: np.ndarray, D: np.ndarray, N: np.ndarray, c: np.ndarray) -> tupl
     num = c[..., None, :] - X0 @ Nt  # (..., M, K)
     den = D @ Nt
     r = num / den
-    t1 = np.minimum(np.where(den > 1e-13, r, np.inf).min(axis=-1), 1.0)
-    t0 = np.maximum(np.where(den < -1e-13, r, -np.inf).max(axis=-1), 0.0)
-    ok = (t1 > t0 + _T_EMPTY) & ~((np.abs(den) <= 1e-13) & (num < -_PAR_TOL)).any(axis=-1)
+    t1 = np.where(den > 1e-13, r, np.inf).min(axis=-1, initial=1.0)
+    t0 = np.where(den < -1e-13, r, -np.inf).max(axis=-1, initial=0.0)
+    ok = (t1 > t0 + _T_EMPTY) & ((np.abs(den) > 1e-13) | (num >= -_PAR_TOL)).all(axis=-1)
     return t0, t1, ok
 
 
@@ -202,50 +200,54 @@ _UNIT_POLY: dict[int, np.ndarray] = {}
 
 
 def _unit_circumscribed(sides: int) -> np.ndarray:
-    """Vertices (sides + 1, 2) of the regular polygon circumscribing the unit circle, first repeated."""
+    """Edges (sides, 2 ends, 2) of the regular polygon circumscribing the unit circle (edge k from vertex
+    k to vertex k + 1)."""
     if sides not in _UNIT_POLY:
         ang = 2 * np.pi * np.arange(sides + 1) / sides
-        _UNIT_POLY[sides] = np.column_stack([np.cos(ang), np.sin(ang)]) / math.cos(math.pi / sides)
+        U = np.column_stack([np.cos(ang), np.sin(ang)]) / math.cos(math.pi / sides)
+        _UNIT_POLY[sides] = np.stack([U[:-1], U[1:]], axis=1)
     return _UNIT_POLY[sides]
 
 
-def _shrink_b2(x0, y0, x1, y1, ok, a):  # noqa: ANN001, ANN202
-    """Per row, the smallest b^2 at which the ellipse x^2/a^2 + y^2/b^2 = 1 (segment frame) touches
-    the slots (x0, y0) -> (x1, y1) (rows of slots, mask ok; a (rows, 1)): closed form, a vertex on the
-    ellipse or an edge at its point of tangency (a^2 nx^2 + b^2 ny^2 = d^2). (rows,), inf if none."""
+def _shrink_b2(x0, y0, x1, y1, a):  # noqa: ANN001, ANN202
+    """Per slot, the smallest b^2 at which the ellipse x^2/a^2 + y^2/b^2 = 1 (segment frame) touches
+    the slot (x0, y0) -> (x1, y1) (all (n,); a (n,) the slot's semi-major axis): closed form, a vertex on
+    the ellipse or an edge at its point of tangency (a^2 nx^2 + b^2 ny^2 = d^2). (n,), inf if neither."""
     xa = x0 / a
-    vb = np.where(ok & (np.abs(x0) < a), y0 * y0 / (1.0 - xa * xa), np.inf)
+    vb = np.where(np.abs(x0) < a, y0 * y0 / (1.0 - xa * xa), np.inf)
     ex, ey = x1 - x0, y1 - y0
     ll = ex * ex + ey * ey
     ln = np.sqrt(ll)
     nx, ny = ey / ln, -ex / ln
     d = nx * x0 + ny * y0
-    b2 = (d * d - a * a * nx * nx) / (ny * ny)
-    s = ((a * a * nx / d - x0) * ex + (b2 * ny / d - y0) * ey) / ll  # where the tangency point lies
-    good = ok & (b2 > 0) & (np.abs(s - 0.5) <= 0.5)  # degenerate edges give NaN here, never True
-    return np.minimum(vb.min(axis=1), np.where(good, b2, np.inf).min(axis=1))
+    aanx = a * a * nx
+    b2 = (d * d - aanx * nx) / (ny * ny)
+    s = ((aanx / d - x0) * ex + (b2 * ny / d - y0) * ey) / ll  # where the tangency point lies
+    good = (b2 > 0) & (np.abs(s - 0.5) <= 0.5)  # degenerate edges give NaN here, never True
+    return np.minimum(vb, np.where(good, b2, np.inf))
 
 
-def _closest_to_origin(x0, y0, x1, y1, ok):  # noqa: ANN001, ANN202
-    """Per row, the point of the slots closest to the origin: distances (rows,), points x, y (rows,)."""
+def _closest_to_origin(x0, y0, x1, y1, pair, first):  # noqa: ANN001, ANN202
+    """Per pair, the point of its slots closest to the origin: distances (G,), points x, y (G,). Slots
+    (x0, y0) -> (x1, y1) (n,) of pair ``pair`` (n,) (ascending, each pair's slots contiguous from
+    ``first`` (G,), every pair has one at least); ties: the first slot."""
     ex, ey = x1 - x0, y1 - y0
     ee = ex * ex + ey * ey
-    t = np.minimum(np.maximum(np.where(ee > 0, -(x0 * ex + y0 * ey) / ee, 0.0), 0.0), 1.0)
+    t = np.fmin(np.fmax(-(x0 * ex + y0 * ey) / ee, 0.0), 1.0)  # fmax: a zero-length slot (0 / 0) gives 0
     cx, cy = x0 + t * ex, y0 + t * ey
-    d = np.where(ok, np.hypot(cx, cy), np.inf)
-    j = d.argmin(axis=1)
-    r = np.arange(len(d))
-    return d[r, j], cx[r, j], cy[r, j]
+    d = np.hypot(cx, cy)
+    dmin = np.minimum.reduceat(d, first)
+    j = np.minimum.reduceat(np.where(d == dmin[pair], np.arange(len(d)), len(d)), first)
+    return dmin, cx[j], cy[j]
 
 
-def _point_segment_closest(P: np.ndarray, S0: np.ndarray, S1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Closest points on segments S0 -> S1 (..., 2) to points P (..., 2) (broadcast): distances, points."""
-    e = S1 - S0
+def _point_segment_closest(P: np.ndarray, S0: np.ndarray, e: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Closest points on segments S0 -> S0 + e (..., 2) to points P (..., 2) (broadcast): distances, points.
+    (Called within the decomposition's np.errstate: a zero-length segment divides 0 by 0.)"""
     ee = e[..., 0] * e[..., 0] + e[..., 1] * e[..., 1]
     rel = P - S0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = np.where(ee > 0, (rel[..., 0] * e[..., 0] + rel[..., 1] * e[..., 1]) / ee, 0.0)
-    C = S0 + np.minimum(np.maximum(t, 0.0), 1.0)[..., None] * e
+    t = np.fmin(np.fmax((rel[..., 0] * e[..., 0] + rel[..., 1] * e[..., 1]) / ee, 0.0), 1.0)  # fmax: NaN -> 0
+    C = S0 + t[..., None] * e
     dd = P - C
     return np.hypot(dd[..., 0], dd[..., 1]), C
 
@@ -261,12 +263,12 @@ def _keep_separating(
     jj = [j for i in range(k) for j in range(i + 1, k)] or [0]
     k0, k1 = keep[ii], keep[jj]  # all point pairs: the hull's edges and (farther) diagonals
     if disc is not None:
-        dist, C = _point_segment_closest(disc[None, :2], k0, k1)
+        dist, C = _point_segment_closest(disc[None, :2], k0, k1 - k0)
         i = int(np.argmin(dist))
         k_pt, o_pt = C[i], disc[:2]
     else:
-        d1, C1 = _point_segment_closest(keep[:, None], s0[None], s1[None])  # keep points to piece slots
-        d2, C2 = _point_segment_closest(pts[:, None], k0[None], k1[None])  # piece points to keep edges
+        d1, C1 = _point_segment_closest(keep[:, None], s0[None], (s1 - s0)[None])  # keep points to piece slots
+        d2, C2 = _point_segment_closest(pts[:, None], k0[None], (k1 - k0)[None])  # piece points to keep edges
         i1, i2 = np.unravel_index(np.argmin(d1), d1.shape), np.unravel_index(np.argmin(d2), d2.shape)
         if d1[i1] <= d2[i2]:
             k_pt, o_pt = keep[i1[0]], C1[i1]
@@ -311,35 +313,24 @@ def _clip_list(V: list, lab: list, nx: float, ny: float, off: float, label: int)
             out.append((xi + t * (xj - xi), yi + t * (yj - yi)))
             ol.append(lab[i])
     # drop repeated vertices (a clip through a vertex)
-    m = len(out)
-    keep = [math.hypot(out[i][0] - out[(i + 1) % m][0], out[i][1] - out[(i + 1) % m][1]) > 1e-12 for i in range(m)]
+    keep = [math.dist(v, w) > 1e-12 for v, w in zip(out, out[1:] + out[:1], strict=True)]
     if not all(keep):
         out = [v for v, k in zip(out, keep, strict=True) if k]
         ol = [x for x, k in zip(ol, keep, strict=True) if k]
     return out, ol
 
 
-def _decompose_segments(
-    wp: np.ndarray,
-    obs: ObstacleSet,
-    bounds: tuple[float, float, float, float],
-    st: PlanningSettings,
-    start_body: np.ndarray | None,
-) -> list[CorridorPolygon]:
+def _decompose(wp, obs, bounds, st, start_body):  # noqa: ANN001, ANN202
     """One polygon per segment wp[i] -> wp[i + 1] (wp (S + 1, 2)); start_body (2, 2) or None is kept in
     polygon 0 where it stays clear (see the module docstring)."""
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        return _decompose(wp, obs, bounds, st, start_body)
-
-
-def _decompose(wp, obs, bounds, st, start_body):  # noqa: ANN001, ANN202, C901, PLR0915
     S = len(wp) - 1
     m = float(st.corridor_box_margin_m)
     xmin, ymin, xmax, ymax = (float(v) for v in bounds)
     # per segment, in plain floats (a handful of segments: cheaper than array calls): frame u, w, centre
-    # c, semi-major axis a = half the segment, region R = local box ∩ bounds as rows A x <= b (box sides
-    # -w, u, w, -u from corner k to k + 1, then bounds l, r, b, t), box corners, bounding box of R
-    fr, Arows, brows, crn, inbl, lohi = [], [], [], [], [], []
+    # c, semi-major axis a = half the segment, R's bounding box as (hi, -lo); rows A x <= b of the box sides
+    # -w, u, w, -u (from corner k to k + 1) and the bounds l, r, b, t; region R = local box ∩ bounds as a
+    # CCW polygon whose edge i lies on row lab[i]; and R's sides for the array stage
+    fr, Arows, brows, Rpoly, sides = [], [], [], [], []
     bnd_rows = [(-1.0, 0.0), (1.0, 0.0), (0.0, -1.0), (0.0, 1.0)]
     pl = wp.tolist()
     for i in range(S):
@@ -351,28 +342,37 @@ def _decompose(wp, obs, bounds, st, start_body):  # noqa: ANN001, ANN202, C901, 
         cx, cy = 0.5 * (px + qx), 0.5 * (py + qy)
         hx, hy = 0.5 * L + m, m
         cu, cw = cx * ux + cy * uy, cx * wx + cy * wy
-        fr.append((ux, uy, wx, wy, cx, cy, max(0.5 * L, 1e-6)))
-        Arows.append([(-wx, -wy), (ux, uy), (wx, wy), (-ux, -uy), *bnd_rows])
-        brows.append([hy - cw, cu + hx, cw + hy, hx - cu, -xmin, xmax, -ymin, ymax])
-        cc = [(cx + su * hx * ux + sw * hy * wx, cy + su * hx * uy + sw * hy * wy) for su, sw in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
-        crn.append(cc)
-        xs, ys = [v[0] for v in cc], [v[1] for v in cc]
-        inbl.append(min(xs) >= xmin and min(ys) >= ymin and max(xs) <= xmax and max(ys) <= ymax)
-        lohi.append((max(min(xs), xmin), max(min(ys), ymin), min(max(xs), xmax), min(max(ys), ymax)))
+        rows = [(-wx, -wy), (ux, uy), (wx, wy), (-ux, -uy), *bnd_rows]
+        offs = [hy - cw, cu + hx, cw + hy, hx - cu, -xmin, xmax, -ymin, ymax]
+        V = [(cx + su * hx * ux + sw * hy * wx, cy + su * hx * uy + sw * hy * wy) for su, sw in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+        lab = [0, 1, 2, 3]
+        xs, ys = [v[0] for v in V], [v[1] for v in V]
+        if not (min(xs) >= xmin and min(ys) >= ymin and max(xs) <= xmax and max(ys) <= ymax):
+            for k in range(4, 8):  # the bounds cut the box
+                V, lab = _clip_list(V, lab, rows[k][0], rows[k][1], offs[k], k)
+        lo_x, lo_y, hi_x, hi_y = max(min(xs), xmin), max(min(ys), ymin), min(max(xs), xmax), min(max(ys), ymax)
+        fr.append((ux, uy, wx, wy, cx, cy, max(0.5 * L, 1e-6), hi_x, hi_y, -lo_x, -lo_y))
+        Arows.append(rows)
+        brows.append(offs)
+        Rpoly.append((V, lab))
+        # R's sides: edge start, edge vector (zero when R has no edge on that side), normal, offset, has edge
+        sd = [0.0] * 64
+        sd[4::8], sd[5::8], sd[6::8] = [r[0] for r in rows], [r[1] for r in rows], offs
+        for (x0, y0), (x1, y1), k in zip(V, V[1:] + V[:1], lab, strict=True):
+            sd[8 * k : 8 * k + 4] = x0, y0, x1 - x0, y1 - y0
+            sd[8 * k + 7] = 1.0
+        sides.append(sd)
     sel_n: list[list] = [[] for _ in range(S)]
     sel_b: list[list[float]] = [[] for _ in range(S)]
-    PA, D = obs.arrays, obs.discs
-    if len(PA.V) or len(D):
-        _tangent_halfplanes(wp, obs, bounds, st, start_body, fr, Arows, brows, crn, inbl, lohi, sel_n, sel_b)
+    if len(obs.arrays.V) or len(obs.discs):
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            _tangent_halfplanes(wp, obs, bounds, st, start_body, fr, sides, sel_n, sel_b)
 
-    # ---- polygons: R ∩ the tangent half-planes (R: the box clipped by the bounds)
+    # ---- polygons: R ∩ the tangent half-planes
     out = []
     for s in range(S):
-        V, lab = crn[s], [0, 1, 2, 3]
+        V, lab = Rpoly[s]
         rows_s, b_s = Arows[s], brows[s]
-        if not inbl[s]:
-            for k in range(4):
-                V, lab = _clip_list(V, lab, rows_s[4 + k][0], rows_s[4 + k][1], b_s[4 + k], 4 + k)
         if sel_n[s]:
             rows_s, b_s = rows_s + sel_n[s], b_s + sel_b[s]
             for k in range(8, len(b_s)):
@@ -389,32 +389,19 @@ def _decompose(wp, obs, bounds, st, start_body):  # noqa: ANN001, ANN202, C901, 
     return out
 
 
-def _tangent_halfplanes(wp, obs, bounds, st, start_body, fr, Arows, brows, crn, inbl, lohi, sel_n, sel_b):  # noqa: ANN001, ANN202, C901, PLR0912, PLR0915
+def _tangent_halfplanes(wp, obs, bounds, st, start_body, fr, sides, sel_n, sel_b):  # noqa: ANN001, ANN202, C901, PLR0915
     """Liu's tangent half-planes of every segment (steps 3-5 of the module docstring), appended to
-    sel_n[s] (unit normals (x, y)) and sel_b[s] (offsets) in the order they were chosen."""
+    sel_n[s] (unit normals (x, y)) and sel_b[s] (offsets) in the order they were chosen.
+
+    fr: per segment (u, w, c, a, then hi and -lo of R's bounding box) as 11 floats; sides: per segment
+    R's 8 sides, 8 floats each (edge start (2), edge vector (2), outward unit normal (2), offset, 1.0 if
+    R has an edge there)."""
     S = len(wp) - 1
     p, q = wp[:-1], wp[1:]
-    xmin, ymin, xmax, ymax = (float(v) for v in bounds)
-    F = np.array(fr)
-    c, a = F[:, 4:6], F[:, 6]
-    A_reg = np.array(Arows)
-    b_reg = np.array(brows)
-    corners = np.array(crn)
-    LH = np.array(lohi)
-    lo, hi = LH[:, :2], LH[:, 2:]
-    # R's edges: box sides and bounds sides, each clipped to R
-    R0 = np.empty((S, 8, 2))
-    R1 = np.empty((S, 8, 2))
-    R0[:, :4], R1[:, :4] = corners, corners[:, _NEXT4]
-    R0[:, 4:] = ((xmin, ymax), (xmax, ymin), (xmin, ymin), (xmax, ymax))
-    R1[:, 4:] = ((xmin, ymin), (xmax, ymax), (xmax, ymin), (xmin, ymax))
-    if all(inbl):  # the bounds do not cut any box
-        R_ok = np.zeros((S, 8), dtype=bool)
-        R_ok[:, :4] = True
-    else:
-        ED = R1 - R0
-        t0, t1, R_ok = _clip_t(R0, ED, A_reg, b_reg)
-        R0, R1 = R0 + t0[..., None] * ED, R0 + t1[..., None] * ED
+    F = np.array(fr)  # (S, 11)
+    c, a, box_hi_nlo = F[:, 4:6], F[:, 6], F[:, None, 7:11]
+    RS = np.array(sides).reshape(S, 8, 8)
+    A_reg, b_reg = RS[..., 4:6], RS[..., 6]
 
     # keep sets: the segment (+ r_keep); for segment 0 the start body too (+ r_body) when it is clear
     r_keep = min(st.corridor_keep_radius_m, 0.5 * st.clearance_m) if st.clearance_m > 0 else st.corridor_keep_radius_m
@@ -429,27 +416,19 @@ def _tangent_halfplanes(wp, obs, bounds, st, start_body, fr, Arows, brows, crn, 
     Gp = Gd = 0
     PA = obs.arrays
     if len(PA.V):
-        bb = PA.aabb
-        ov = (bb[:, 0] <= hi[:, None, 0]) & (bb[:, 2] >= lo[:, None, 0]) & (bb[:, 1] <= hi[:, None, 1]) & (bb[:, 3] >= lo[:, None, 1])
-        ps, pj = ov.nonzero()
+        ps, pj = (PA.box_key <= box_hi_nlo).all(axis=2).nonzero()  # bounding boxes overlap
         if len(ps):
-            K = PA.packed[pj]  # (G, W, 7): vertex, edge vector, outward normal, offset
-            V, okp = K[..., 0:2], PA.mask[pj]
-            Ar, br = A_reg[ps], b_reg[ps]
-            if (V @ np.swapaxes(Ar, 1, 2) <= br[:, None]).all() and R_ok[ps].all():
-                X0, X1 = V, V + K[..., 2:4]  # every piece lies inside its R: no clipping
+            K, RSp = PA.packed[pj], RS[ps]  # (G, W, 8): vertex, edge vector, outward normal, offset, edge exists
+            if (K[..., 0:2] @ np.swapaxes(RSp[..., 4:6], 1, 2) <= RSp[:, None, :, 6]).all():
+                X0, X1, okp = K[..., 0:2], K[..., 0:2] + K[..., 2:4], K[..., 7] > 0.0  # all inside R: no clipping
             else:
-                # slots: the piece's edges, then R's; each clipped to the piece and to R
-                Wn = V.shape[1]
-                R0p = R0[ps]
-                X0 = np.concatenate([V, R0p], axis=1)
-                XD = np.concatenate([K[..., 2:4], R1[ps] - R0p], axis=1)
-                NC = np.concatenate([np.concatenate([Ar, br[..., None]], axis=2), K[..., 4:7]], axis=1)
-                t0, t1, okc = _clip_t(X0, XD, NC[..., 0:2], NC[..., 2])
-                okc[:, :Wn] &= okp
-                okc[:, Wn:] &= R_ok[ps]
-                X0, X1 = X0 + t0[..., None] * XD, X0 + t1[..., None] * XD
-                okp = okc
+                # slots: the piece's edges, then R's, each row a slot and the side it lies on (as K); every
+                # slot clipped to the piece and to R
+                Z = np.concatenate([K, RSp], axis=1)  # (G, W + 8, 8)
+                XS, XD = Z[..., 0:2], Z[..., 2:4]
+                t0, t1, okp = _clip_t(XS, XD, Z[..., 4:6], Z[..., 6])
+                okp &= Z[..., 7] > 0.0
+                X0, X1 = XS + t0[..., None] * XD, XS + t1[..., None] * XD
                 # pieces that only touch R (no area inside it) are not obstacles there
                 cps = c[ps][:, None]
                 Q0, Q1 = X0 - cps, X1 - cps
@@ -460,118 +439,116 @@ def _tangent_halfplanes(wp, obs, bounds, st, start_body, fr, Arows, brows, crn, 
             Gp = len(ps)
     D = obs.discs
     if len(D):
-        near = (D[:, 0] + D[:, 2] >= lo[:, None, 0]) & (D[:, 0] - D[:, 2] <= hi[:, None, 0])
-        near &= (D[:, 1] + D[:, 2] >= lo[:, None, 1]) & (D[:, 1] - D[:, 2] <= hi[:, None, 1])
-        ds, dj = near.nonzero()
+        ds, dj = (obs.disc_box_key <= box_hi_nlo).all(axis=2).nonzero()  # bounding boxes overlap
         if len(ds):
             Dc, Dr = D[dj, :2], D[dj, 2]
-            Ad, bd = A_reg[ds], b_reg[ds]
-            inside = ((Ad[..., 0] * Dc[:, None, 0] + Ad[..., 1] * Dc[:, None, 1]) <= bd).all(axis=1)
-            dist, _ = _point_segment_closest(Dc[:, None], R0[ds], R1[ds])
-            meet = inside | (np.where(R_ok[ds], dist, np.inf).min(axis=1) < Dr)  # the disc meets R
+            RSd = RS[ds]
+            inside = ((RSd[..., 4] * Dc[:, None, 0] + RSd[..., 5] * Dc[:, None, 1]) <= RSd[..., 6]).all(axis=1)
+            dist, _ = _point_segment_closest(Dc[:, None], RSd[..., 0:2], RSd[..., 2:4])
+            meet = inside | (np.where(RSd[..., 7] > 0.0, dist, np.inf).min(axis=1) < Dr)  # the disc meets R
             if not meet.all():
                 ds, Dc, Dr = ds[meet], Dc[meet], Dr[meet]
             Gd = len(ds)
     G = Gp + Gd
-    # ---- all pairs together: slots in the segment frame (discs: their circumscribed polygons)
-    if G and not Gd:  # polygon pieces only: the soups as they are
-        seg, PX0, PX1, ok, rr = ps, X0, X1, okp, np.zeros(G)
-    elif G:
-        sides = st.corridor_circle_sides
-        W = max(X0.shape[1] if Gp else 0, sides)
-        seg = np.empty(G, dtype=int)
-        PX0 = np.empty((G, W, 2))
-        PX1 = np.empty((G, W, 2))
-        ok = np.zeros((G, W), dtype=bool)
-        rr = np.zeros(G)
-        if Gp:
-            wn = X0.shape[1]
-            seg[:Gp] = ps
-            PX0[:Gp, :wn], PX1[:Gp, :wn], ok[:Gp, :wn] = X0, X1, okp
-            if wn < W:
-                PX0[:Gp, wn:] = PX1[:Gp, wn:] = X0[:, :1]
-        if Gd:
-            U = _unit_circumscribed(sides)
-            seg[Gp:] = ds
-            pr = Dc[:, None] + Dr[:, None, None] * U
-            PX0[Gp:, :sides], PX1[Gp:, :sides], ok[Gp:, :sides] = pr[:, :-1], pr[:, 1:], True
-            if sides < W:
-                PX0[Gp:, sides:] = PX1[Gp:, sides:] = pr[:, :1]
-            rr[Gp:] = Dr
-    if G:
-        M = F[:, :4].reshape(S, 2, 2).transpose(0, 2, 1)  # columns u, w: local = (x - c) @ M
-        Mseg, cseg, aseg = M[seg], c[seg][:, None], a[seg][:, None]
-        L0, L1 = (PX0 - cseg) @ Mseg, (PX1 - cseg) @ Mseg  # (G, W, 2) segment frame
-        lx0, ly0, lx1, ly1 = L0[..., 0], L0[..., 1], L1[..., 0], L1[..., 1]
+    if not G:
+        return
+    # ---- all pairs (polygon pairs, then disc pairs): their slots as one flat list, SE[v] = (start, end)
+    # of slot v, pair k's slots contiguous from first[k] (discs: their circumscribed polygons), and their
+    # support points SP (G, Ws, 2): polygon pairs their slot ends (unused slots repeat a used one), discs
+    # their centre (support = min n.x - r, exact for discs)
+    seg, rr, pair, SE, nslot, SP = [], [], [], [], [], []
+    Ws = 2 * X0.shape[1] if Gp else 1
+    if Gp:
+        X01 = np.stack([X0, X1], axis=2)  # (Gp, W, 2 ends, 2)
+        seg.append(ps)
+        rr.append(np.zeros(Gp))
+        pair.append(okp.nonzero()[0])
+        SE.append(X01[okp])
+        nslot.append(okp.sum(axis=1))
+        fill = X0[np.arange(Gp), okp.argmax(axis=1)][:, None]
+        SP.append(np.where(np.repeat(okp, 2, axis=1)[..., None], X01.reshape(Gp, Ws, 2), fill))
+    if Gd:
+        n_sides = st.corridor_circle_sides
+        seg.append(ds)
+        rr.append(Dr)
+        pair.append(np.repeat(np.arange(Gp, G), n_sides))
+        SE.append((Dc[:, None, None] + Dr[:, None, None, None] * _unit_circumscribed(n_sides)).reshape(-1, 2, 2))
+        nslot.append(np.full(Gd, n_sides))
+        SP.append(np.broadcast_to(Dc[:, None], (Gd, Ws, 2)))
+    if Gp and Gd:
+        seg, rr, pair, SE, nslot, SP = (np.concatenate(v) for v in (seg, rr, pair, SE, nslot, SP))
+    else:
+        seg, rr, pair, SE, nslot, SP = (v[0] for v in (seg, rr, pair, SE, nslot, SP))
+    first = np.cumsum(nslot) - nslot
+    # slots in their segment's frame: local = ((x - c).u, (x - c).w), lx[v], ly[v] (n, 2 ends)
+    sv = seg[pair]
+    Fs = F[sv, None]  # (n, 1, 11)
+    Q = SE - Fs[..., 4:6]
+    lx, ly = Q[..., 0] * Fs[..., 0] + Q[..., 1] * Fs[..., 1], Q[..., 0] * Fs[..., 2] + Q[..., 1] * Fs[..., 3]
 
-        # ---- ellipse: shrink the minor axis until it touches the nearest piece (closed form)
-        b2 = a * a
-        np.minimum.at(b2, seg, _shrink_b2(lx0, ly0, lx1, ly1, ok, aseg))
-        bm = np.maximum(np.sqrt(b2), 1e-9)
-        bseg = bm[seg][:, None]
+    # ---- ellipse: shrink the minor axis until it touches the nearest piece (closed form)
+    b2 = a * a
+    np.minimum.at(b2, sv, _shrink_b2(lx[:, 0], ly[:, 0], lx[:, 1], ly[:, 1], Fs[:, 0, 6]))
+    bm = np.maximum(np.sqrt(b2), 1e-9)
 
-        # ---- every pair's tangent half-plane at its closest point in the ellipse metric
-        dist, gx, gy = _closest_to_origin(lx0 / aseg, ly0 / bseg, lx1 / aseg, ly1 / bseg, ok)
-        gl = np.empty((G, 2, 1))
-        gl[:, 0, 0], gl[:, 1, 0] = gx / aseg[:, 0], gy / bseg[:, 0]  # gradient of the ellipse's form (/2)
-        n = (Mseg @ gl)[..., 0]
-        nn = np.hypot(n[:, 0], n[:, 1])
-        tiny = nn < 1e-15
-        n /= np.where(tiny, 1.0, nn)[:, None]
-        if tiny.any():
-            n[tiny] = Mseg[tiny, :, 1] * np.where(gy[tiny] >= 0, 1.0, -1.0)[:, None]
-        # support points: polygon pairs their slot ends (unused slots repeat a used one), discs their
-        # centre (support = min n.x - r, exact for discs)
-        first = ok.argmax(axis=1)
-        SP = np.concatenate([PX0, PX1], axis=1)  # (G, 2W, 2)
-        SP = np.where(np.concatenate([ok, ok], axis=1)[..., None], SP, PX0[np.arange(G), first][:, None])
-        if Gd:
-            SP[Gp:] = Dc[:, None]
-        off = (SP @ n[:, :, None])[..., 0].min(axis=1) - rr
+    # ---- every pair's tangent half-plane at its closest point in the ellipse metric
+    ex, ey = lx / Fs[..., 6], ly / bm[sv, None]
+    dist, gx, gy = _closest_to_origin(ex[:, 0], ey[:, 0], ex[:, 1], ey[:, 1], pair, first)
+    Fp = F[seg]
+    gxa, gyb = gx / Fp[:, 6], gy / bm[seg]  # gradient of the ellipse's form (/2), in the frame u, w
+    n = Fp[:, 0:2] * gxa[:, None] + Fp[:, 2:4] * gyb[:, None]
+    nn = np.hypot(n[:, 0], n[:, 1])
+    n /= nn[:, None]
+    tiny = nn < 1e-15
+    if tiny.any():
+        n[tiny] = Fp[tiny, 2:4] * np.where(gy[tiny] >= 0, 1.0, -1.0)[:, None]
 
-        # ---- Liu's order per segment; kill[s, i, j]: pair j lies entirely outside pair i's half-plane
-        order = np.lexsort((dist, seg))
-        cnt = np.bincount(seg, minlength=S)
-        so = seg[order]
-        gm = int(cnt.max())
-        ord2d = np.zeros((S, gm), dtype=int)  # pairs of segment s in Liu's order (padding: cnt[s] on)
-        ord2d[so, np.arange(G) - (np.cumsum(cnt) - cnt)[so]] = order
-        nI, oI, rJ = n[ord2d], off[ord2d], rr[ord2d]  # (S, gm, 2), (S, gm), (S, gm)
-        SPI = SP[ord2d]  # (S, gm, 2W, 2)
-        sup = (SPI.reshape(S, 1, -1, 2) @ nI[..., None]).reshape(S, gm, gm, -1).min(axis=3) - rJ[:, None]
-        kill = sup >= (oI - _EPS_OFFSET)[..., None]  # (S, gm, gm)
-        # keep sets: a tangent half-plane cutting into one is replaced by the Euclidean separating one
-        need = np.maximum(nI @ p[:, :, None], nI @ q[:, :, None])[..., 0] + r_keep > oI
-        if body is not None:
-            need[0] |= (body @ nI[0].T).max(axis=0) + r_body > oI[0]
-        pv = ord2d
-        killl, needl, ordl, cntl = kill.tolist(), need.tolist(), pv.tolist(), cnt.tolist()
-        for s in range(S):
-            gs = cntl[s]
-            alive = [True] * gs
-            ks, nd, og = killl[s], needl[s], ordl[s]
-            for i in range(gs):
-                if not alive[i]:
-                    continue
-                kk = og[i]
-                ni, oi = n[kk], float(off[kk])
-                krow = ks[i]
-                if nd[i]:
-                    keep = np.vstack([wp[s : s + 2], body]) if (s == 0 and body is not None) else wp[s : s + 2]
-                    if kk < Gp:
-                        sl = ok[kk]
-                        sep = _keep_separating(keep, np.vstack([PX0[kk][sl], PX1[kk][sl]]), PX0[kk][sl], PX1[kk][sl], None)
-                    else:
-                        j = kk - Gp
-                        sep = _keep_separating(keep, np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), np.array([*Dc[j], Dr[j]]))
-                    if sep is not None:
-                        ni, oi = sep
-                        krow = ((SPI[s, :gs] @ ni).min(axis=1) - rJ[s, :gs] >= oi - _EPS_OFFSET).tolist()
-                sel_n[s].append((float(ni[0]), float(ni[1])))
-                sel_b[s].append(oi - _EPS_OFFSET)
-                alive[i] = False
-                alive = [al and not kl for al, kl in zip(alive, krow, strict=False)]
-
+    # ---- Liu's order per segment; kill[s, i, j]: pair j lies entirely outside pair i's half-plane
+    order = np.lexsort((dist, seg))
+    cntl = np.bincount(seg, minlength=S).tolist()
+    gm = max(cntl)
+    ol, ordl, k0 = order.tolist(), [], 0
+    for cs in cntl:  # pairs of segment s in Liu's order, padded (with pair 0) to gm
+        ordl.append(ol[k0 : k0 + cs] + [0] * (gm - cs))
+        k0 += cs
+    ord2d = np.array(ordl)
+    nI, rJ, SPI = n[ord2d], rr[ord2d], SP[ord2d]  # (S, gm, 2), (S, gm), (S, gm, Ws, 2)
+    # sup[s, i, j]: support of pair j along pair i's normal; pair i's offset oI[s, i] = sup[s, i, i]
+    sup = (SPI.reshape(S, 1, -1, 2) @ nI[..., None]).reshape(S, gm, gm, -1).min(axis=3) - rJ[:, None]
+    oI = np.diagonal(sup, axis1=1, axis2=2)  # (S, gm)
+    kill = sup >= (oI - _EPS_OFFSET)[..., None]  # (S, gm, gm)
+    nb = (gm + 7) // 8  # kill row (s, i) as the bits of bytes (s gm + i) nb ...: bit j = kill[s, i, j]
+    kbits = np.packbits(kill, axis=-1, bitorder="little").tobytes()
+    # keep sets: a tangent half-plane cutting into one is replaced by the Euclidean separating one
+    need = np.maximum(nI @ p[:, :, None], nI @ q[:, :, None])[..., 0] + r_keep > oI
+    if body is not None:
+        need[0] |= (body @ nI[0].T).max(axis=0) + r_body > oI[0]
+    needl, nl, oIl = need.tolist(), n.tolist(), oI.tolist()
+    for s in range(S):
+        gs = cntl[s]
+        nd, og, offs_s = needl[s], ordl[s], oIl[s]
+        alive = (1 << gs) - 1  # bit i: pair og[i] not cut off yet
+        while alive:
+            i = (alive & -alive).bit_length() - 1  # the nearest one left
+            kk = og[i]
+            ni, oi = nl[kk], offs_s[i]
+            o = (s * gm + i) * nb
+            krow = int.from_bytes(kbits[o : o + nb], "little")
+            if nd[i]:
+                keep = np.vstack([wp[s : s + 2], body]) if (s == 0 and body is not None) else wp[s : s + 2]
+                if kk < Gp:
+                    S0, S1 = SE[first[kk] : first[kk] + nslot[kk]].transpose(1, 0, 2)
+                    sep = _keep_separating(keep, np.vstack([S0, S1]), S0, S1, None)
+                else:
+                    j = kk - Gp
+                    sep = _keep_separating(keep, np.zeros((0, 2)), np.zeros((0, 2)), np.zeros((0, 2)), np.array([*Dc[j], Dr[j]]))
+                if sep is not None:
+                    ni, oi = sep
+                    cut = (SPI[s, :gs] @ ni).min(axis=1) - rJ[s, :gs] >= oi - _EPS_OFFSET
+                    krow = int.from_bytes(np.packbits(cut, bitorder="little").tobytes(), "little")
+            sel_n[s].append((float(ni[0]), float(ni[1])))
+            sel_b[s].append(oi - _EPS_OFFSET)
+            alive &= ~krow & ~(1 << i)
 
 
 def start_body_segment(start: tuple[float, float, float], front: float, back: float) -> np.ndarray:
@@ -630,7 +607,7 @@ def decompose(
         # the body's polygon keeps the path's clearance from the obstacles where it can: the NMPC keeps
         # its (smooth, over-approximated) box a margin inside the polygon, which a 1 mm gap would not allow
         wp = _fit_first_segment(wp, obstacles, bounds, body, settings.clearance_m)
-    return Corridor(tuple(_decompose_segments(wp, obstacles, bounds, settings, body)), wp)
+    return Corridor(tuple(_decompose(wp, obstacles, bounds, settings, body)), wp)
 
 
 def polygon_from_vertices(verts: np.ndarray, index: int) -> CorridorPolygon:

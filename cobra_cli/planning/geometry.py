@@ -39,8 +39,9 @@ class PieceArrays:
     P pieces, at most W vertices each. V: (P, W, 2) CCW vertices, padded by repeating the last one;
     V1: (P, W, 2) end of edge w (vertex w + 1, cyclic); mask: (P, W) edge w exists; N: (P, W, 2)
     outward unit edge normals and c: (P, W) offsets, the piece being {x : N x <= c} (padding rows
-    0 x <= 1); aabb: (P, 4) xmin, ymin, xmax, ymax; packed: (P, W, 7) the columns V, V1 - V, N, c
-    side by side (one gather per use).
+    0 x <= 1); aabb: (P, 4) xmin, ymin, xmax, ymax; box_key: (P, 4) xmin, ymin, -xmax, -ymax (the
+    piece's box meets the box [lo, hi] iff box_key <= (hi, -lo), one comparison); packed: (P, W, 8) the
+    columns V, V1 - V, N, c and mask (1.0 / 0.0) side by side (one gather per use).
     """
 
     V: np.ndarray
@@ -49,6 +50,7 @@ class PieceArrays:
     N: np.ndarray
     c: np.ndarray
     aabb: np.ndarray
+    box_key: np.ndarray
     packed: np.ndarray
 
     @staticmethod
@@ -56,7 +58,7 @@ class PieceArrays:
         P = len(polys)
         if not P:
             z = np.zeros((0, 0, 2))
-            return PieceArrays(z, z, np.zeros((0, 0), bool), z, np.zeros((0, 0)), np.zeros((0, 4)), np.zeros((0, 0, 7)))
+            return PieceArrays(z, z, np.zeros((0, 0), bool), z, np.zeros((0, 0)), np.zeros((0, 4)), np.zeros((0, 4)), np.zeros((0, 0, 8)))
         sizes = np.array([len(p) for p in polys])
         W = int(sizes.max())
         Vall = np.vstack(polys)
@@ -78,8 +80,9 @@ class PieceArrays:
         N[..., 1] = np.where(mask, -e[..., 0], 0.0) / np.where(mask, le, 1.0)
         c = np.where(mask, N[..., 0] * V[..., 0] + N[..., 1] * V[..., 1], 1.0)
         aabb = np.concatenate([V.min(axis=1), V.max(axis=1)], axis=1)
-        packed = np.concatenate([V, e, N, c[..., None]], axis=2)
-        return PieceArrays(V, V1, mask, N, c, aabb, packed)
+        box_key = np.concatenate([aabb[:, :2], -aabb[:, 2:]], axis=1)
+        packed = np.concatenate([V, e, N, c[..., None], mask[..., None]], axis=2)
+        return PieceArrays(V, V1, mask, N, c, aabb, box_key, packed)
 
 
 @dataclass(frozen=True)
@@ -100,6 +103,7 @@ class ObstacleSet:
     _V: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)), repr=False, compare=False)
     _starts: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int), repr=False, compare=False)
     _arrays: PieceArrays | None = field(default=None, repr=False, compare=False)
+    _disc_box_key: np.ndarray | None = field(default=None, repr=False, compare=False)
 
     @staticmethod
     def from_obstacles(obstacles: tuple[Obstacle, ...] | list[Obstacle]) -> ObstacleSet:
@@ -160,6 +164,14 @@ class ObstacleSet:
         if self._arrays is None:  # built directly rather than by from_obstacles
             object.__setattr__(self, "_arrays", PieceArrays.from_polys(self.polys))
         return self._arrays
+
+    @property
+    def disc_box_key(self) -> np.ndarray:
+        """(D, 4) cx - r, cy - r, -(cx + r), -(cy + r): the discs' bounding boxes as PieceArrays.box_key."""
+        if self._disc_box_key is None:
+            D = self.discs
+            object.__setattr__(self, "_disc_box_key", np.concatenate([D[:, :2] - D[:, 2:], -(D[:, :2] + D[:, 2:])], axis=1))
+        return self._disc_box_key
 
     @property
     def shapes(self) -> tuple[Polygon, ...]:

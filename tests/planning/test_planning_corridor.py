@@ -266,6 +266,8 @@ def test_piece_arrays_are_the_pieces() -> None:
         assert np.all(pa.N[k] @ inside <= pa.c[k] - 1e-9)  # the centroid is strictly inside every side
         assert np.allclose(np.einsum("ij,ij->i", pa.N[k, :n], piece), pa.c[k, :n])  # vertex k on side k
         assert np.allclose(np.hypot(*pa.N[k, :n].T), 1.0)
+    assert np.array_equal(pa.packed[..., 7] > 0, pa.mask)  # the packed columns: V, V1 - V, N, c, mask
+    assert np.array_equal(pa.box_key, np.concatenate([pa.aabb[:, :2], -pa.aabb[:, 2:]], axis=1))
 
 
 def test_room_turn_polygons_hold_the_body_along_the_second_corridor() -> None:
