@@ -93,6 +93,18 @@ safety_resolves: 2
 # runs failed 0.73 m and 4.29 m from the goal with the box 1.37 and 2.87 m out of the corridor (without
 # it: scattered 0.66 m short, 0.515 m out; gap reached, 0.814 m out).
 safety_check_plants: [kinematic]
+# Piecewise gait over the horizon (nmpc.py, gait_pieces): 1 = the paper's gait numbers held over the
+# whole horizon; 2 = a second set of gait numbers from piece_split_s on, ramped in from the first (only the
+# first is ever sent; the loop re-solves every update_s), the warm start carries the second on. Measured on
+# the bundled maps (`cobra plan maps/X.yaml --config FILE` with gait_pieces 2): split 1.5 s failed
+# narrow_corridor (5 consecutive "stalled" solves: 12 numbers do not converge in max_iter 10); split 2.4 s
+# reached all six with violation 0, traverse open_field 4.5 s (4.9 with 1 piece), open_field_forward 6.5
+# (4.0), narrow_corridor 10.6 (8.7), scattered 8.5 (10.5), gap 9.1 (25.9), corridor_room_turn 94.6 (41.4),
+# solves about 2x longer. The CPG ramps (configs/cpg.yaml: amplitudes and phases 0.5 rad/s) leave a second
+# piece little to change within the horizon: stopping (the hold gait) from 1.2 s on changes the end of a
+# 3 s sidewinding prediction by only 0.036 m. Not run on the 50-map batch; 1 stays the default.
+gait_pieces: 1
+piece_split_s: 1.5
 lookahead_m: 1.0             # P_des: point this far along the nominal path ahead of the CoM's projection
 corridor_margin_m: 0.03      # box kept this far inside the polygon (the optimiser checks 0.1 s samples)
 # (0.06 on the clutter seeds 0-11: 7 reached / 4 with the box inside, against 10 / 6 with 0.03. The box

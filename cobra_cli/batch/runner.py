@@ -423,19 +423,14 @@ def sim_outcome(plan: dict[str, Any], sim: dict[str, Any]) -> dict[str, Any]:
     }
     corridor = plan.get("corridor")
     if corridor:
-        import shapely
-        from shapely.geometry import Polygon
-        from shapely.ops import unary_union
+        from cobra_cli.planning.containment import box_violation
+        from cobra_cli.robot.rom import box_corners
 
         heading = np.asarray(sim["heading"], float)
         half = np.asarray(sim["box_half_extents"], float)[:, :2]
         centre = np.asarray(sim["box_center"], float)[:, :2] if "box_center" in sim else np.zeros_like(half)
-        from cobra_cli.robot.rom import box_corners
-
         corners = box_corners(com, heading, half, centre)  # (T, 4, 2)
-        union = unary_union([Polygon(p["vertices"]) for p in corridor])
-        dist = shapely.distance(union, shapely.points(corners.reshape(-1, 2)))
-        out["corridor_violation_max_m"] = float(np.max(dist, initial=0.0))
+        out["corridor_violation_max_m"] = box_violation(corners, [p["vertices"] for p in corridor])
     return out
 
 

@@ -138,11 +138,20 @@ def union_polygons(polys: list[Polygon], corners: np.ndarray, com: np.ndarray, t
 
 
 def corridor_excess(polys: list[Polygon], corners: np.ndarray) -> float:
-    """How far (m, the largest row A c - b) the corners (..., 4, 2) lie outside every corridor polygon at
-    worst; <= 0: each corner inside some polygon (the union of the corridor, which is obstacle-free)."""
+    """How far (m, the largest row A c - b) the points (..., M, 2) lie outside every corridor polygon at
+    worst; <= 0: each point inside some polygon (the union of the corridor, which is obstacle-free).
+    Pass :func:`check_points` of a box, not its corners: the union is not convex."""
     if corners.size == 0:
         return -np.inf
     return float(np.max(np.min([corner_excess(P, corners) for P in polys], axis=0)))
+
+
+def check_points(corners: np.ndarray) -> np.ndarray:
+    """(..., M, 2) points of the boxes (corners (..., 4, 2)) for the safety check's corridor test: every
+    0.05 m along, 3 lines across (:func:`cobra_cli.planning.containment.box_points`)."""
+    from cobra_cli.planning.containment import box_points
+
+    return box_points(corners, 0.05, 3)
 
 
 def box_slack(polys: list[Polygon], centre: np.ndarray, headings: np.ndarray, half: np.ndarray) -> np.ndarray:
@@ -441,15 +450,11 @@ class GaitPlanResult:
 
 
 def _violation(corners: np.ndarray, polys: list[Polygon]) -> float:
-    """Max distance (m) any corner (T, 4, 2) lies outside the union of the corridor polygons."""
-    import shapely
-    from shapely.geometry import Polygon as SP
-    from shapely.ops import unary_union
+    """Max distance (m) any point of the boxes (corners (T, 4, 2)) lies outside the union of the corridor
+    polygons (:func:`cobra_cli.planning.containment.box_violation`)."""
+    from cobra_cli.planning.containment import box_violation
 
-    U = unary_union([SP(P.vertices) for P in polys])
-    pts = shapely.points(corners.reshape(-1, 2))
-    d = shapely.distance(U, pts)
-    return float(np.max(d, initial=0.0))
+    return box_violation(corners, [P.vertices for P in polys])
 
 
 def _mujoco_plant(desc, cpg_settings, model, start, world=None):
@@ -466,13 +471,15 @@ def predicted_excess(pl, model: BodyModel, sched: CPGSchedule, x0: np.ndarray, p
     """Safety check of a command: the box over the next ``seconds`` under the schedule ``sched`` from CPG
     state x0, predicted with the exact motion model (:func:`kinematic_chunk`: eq. 9 with the exact eq. 7
     threshold, not the optimiser's smoothed one) from the plant's observed CoM, level heading psi and
-    joints; returns :func:`corridor_excess` of its corners (<= 0: inside the corridor throughout).
+    joints; returns :func:`corridor_excess` of its :func:`check_points` (<= 0: inside the corridor
+    throughout).
     For the kinematic plant the prediction is the plant's own motion; for the others it is the model."""
     dt = pl.cpg.dt
     k0 = int(round(pl.t / dt))
     n = max(1, int(round(seconds / dt)))
     r = kinematic_chunk(model, pl.cpg, x0, pl.q, pl.com, psi, pl.t, sched.step_inputs(k0 + n, dt)[k0:])
-    return corridor_excess(polys, box_corners(r["com"], r["heading"], r["Delta"][:, :2] + pl.desc.radius, r["bc"]))
+    return corridor_excess(polys, check_points(box_corners(r["com"], r["heading"], r["Delta"][:, :2] + pl.desc.radius,
+                                                           r["bc"])))
 
 
 def _solve_in(mpc: NMPC, polys: list[Polygon], i: int, corners: np.ndarray, s: NMPCSettings, obs: tuple,
@@ -530,6 +537,7 @@ def run_closed_loop(
     presets = [np.asarray(v, float) for v in s.presets.values()]
     g_hold = np.asarray(s.hold, float)
     g_last, good = g_hold.copy(), False
+    tail = np.zeros(0)  # the last solution's later pieces (gait_pieces > 1): warm start with g_last
     u = gait_vectors(g_last, desc)  # the input row in force
     sched: CPGSchedule | None = None  # what is actually sent: each update as a rate-limited ramp
     solve_ms, gait_log = [], []
@@ -565,7 +573,7 @@ def run_closed_loop(
             cands = (union_polygons if s.corridor_union else holding_polygons)(polys, corners, pl.com)
             p_des = goal if dist <= s.lookahead_m or len(path) < 2 else lookahead_point(path, pl.com, s.lookahead_m)
             nsol = len(solve_ms)
-            starts = [g_last] if good else []
+            starts = [np.concatenate([g_last, tail])] if good else []
             if not good or consecutive > 0 or (s.multistart_every > 0 and nsol % s.multistart_every == 0):
                 starts += presets
             if not starts:
@@ -593,6 +601,7 @@ def run_closed_loop(
             solve_ms.append(ms)
             if sol.ok:
                 g_last, good, consecutive = hold_idle_yaw_phases(sol.g, g_last, s.yaw_idle_rad), True, 0
+                tail = sol.w[N_GAIT:] if sol.w is not None else np.zeros(0)
                 recoveries += sol.status.startswith("recovery")
             else:
                 consecutive += 1
@@ -606,7 +615,7 @@ def run_closed_loop(
                 # safety check (exact model): a command predicted to take the box further out of the
                 # corridor than it is now is re-solved with a larger margin, else the schedule in force
                 # is kept if it is predicted to do better
-                e_now = max(corridor_excess(polys, corners), 0.0)
+                e_now = max(corridor_excess(polys, check_points(corners)), 0.0)
                 ex = predicted_excess(pl, model, trial, x0, psi, s.safety_check_s, polys)
                 extra, n_try = 0.0, 0
                 while ex > e_now + 1e-4 and n_try < s.safety_resolves:

@@ -1,6 +1,8 @@
 """NMPC over CPG parameters (paper section "Nonlinear Model Predictive Control"), CasADi.
 
 Decision vector (``formulation: lifted``, the paper's): the gait numbers g (6,) held over the horizon
+(or, with ``gait_pieces: 2``, condensed only, a second g from ``piece_split_s`` on, ramped in from the
+first; the first is what is sent)
 (pitch and yaw amplitude, phase per joint, yaw-wave offset, frequency, and the offset gradient that
 turns the body in place; names in ``GAIT_NAMES``; a number with equal bounds in configs/nmpc.yaml is
 fixed, as the offset gradient is by default) and mapped to the full CPG vectors (a (n), omega (n),
@@ -101,6 +103,8 @@ class NMPCSettings:
     safety_check_s: float = 3.0
     safety_resolves: int = 2
     safety_check_plants: list[str] = field(default_factory=lambda: ["kinematic"])
+    gait_pieces: int = 1
+    piece_split_s: float = 1.5
     polygon_switch: bool = False
     corridor_union: bool = False
     union_smoothing_m: float = 0.003
@@ -149,6 +153,12 @@ def load_nmpc_settings(path=None) -> NMPCSettings:
         raise InvalidInput(f"nmpc: solver: must be one of {', '.join(SOLVERS)}, got {s.solver!r}")
     if len(s.gait_lower) != N_GAIT or len(s.gait_upper) != N_GAIT:
         raise InvalidInput(f"nmpc: gait_lower/gait_upper: need {N_GAIT} values ({', '.join(GAIT_NAMES)})")
+    if s.gait_pieces not in (1, 2):
+        raise InvalidInput(f"nmpc: gait_pieces: must be 1 or 2, got {s.gait_pieces!r}")
+    if s.gait_pieces == 2 and not 0 < s.piece_split_s < s.horizon_steps * s.step_s:
+        raise InvalidInput("nmpc: piece_split_s: must lie inside the horizon (0 < piece_split_s < horizon_steps * step_s)")
+    if s.gait_pieces == 2 and s.formulation != "condensed":
+        raise InvalidInput("nmpc: gait_pieces 2 needs formulation: condensed")
     for name, v in [("hold", s.hold), *((f"presets.{k}", v) for k, v in s.presets.items())]:
         if len(v) != N_GAIT:
             raise InvalidInput(f"nmpc: {name}: need {N_GAIT} gait numbers ({', '.join(GAIT_NAMES)}), got {len(v)}")
@@ -214,8 +224,9 @@ def _corners(Pm, hd, hf, bc):
 
 @dataclass(frozen=True)
 class NMPCSolution:
-    """One solve: gait numbers g (6,), the CPG inputs u (3n-1,), predicted CoM (N+1, 2) and heading
-    (N+1,), objective, ok (usable), status string, solve time ms, number of starts tried."""
+    """One solve: gait numbers g (6,) sent now (piece 1), the CPG inputs u (3n-1,), predicted CoM
+    (N+1, 2) and heading (N+1,), objective, ok (usable), status string, solve time ms, number of starts
+    tried, and all decision numbers w (nd,) (the pieces in turn; the warm start of the next solve)."""
 
     g: np.ndarray
     u: np.ndarray
@@ -226,6 +237,7 @@ class NMPCSolution:
     status: str
     solve_ms: float
     starts: int
+    w: np.ndarray | None = None
 
 
 class NMPC:
@@ -245,6 +257,11 @@ class NMPC:
         self.ub[1] = min(self.ub[1], amax)
         if np.any(self.ub < self.lb):
             raise ValueError("nmpc: gait_upper must be >= gait_lower")
+        # decision numbers: the gait numbers of each piece of the horizon (gait_pieces), bounds per piece
+        self.pieces = int(settings.gait_pieces)
+        self.nd = N_GAIT * self.pieces
+        self.k_split = int(round(settings.piece_split_s / self.h)) if self.pieces == 2 else self.N
+        self.lb, self.ub = np.tile(self.lb, self.pieces), np.tile(self.ub, self.pieces)
         # per-number scale of the regulariser and the Levenberg-Marquardt term; a number with equal bounds
         # is fixed (the QP keeps its step at 0)
         self.gait_scale = np.where(self.ub - self.lb > 0, self.ub - self.lb, 1.0)
@@ -302,7 +319,7 @@ class NMPC:
         s, n, N, h, K = self.s, self.n, self.N, self.h, self.K
         Ac, Bc = continuous_system(self.n, self.cs)
         X = ca.MX  # an MX graph of N calls to one SX stage function (compact VM and C code)
-        g = X.sym("g", N_GAIT)
+        g = X.sym("g", self.nd)  # gait numbers of piece 1 (steps < k_split), then of piece 2 if any
         x0 = X.sym("x_cpg0", 3 * n)
         c0 = X.sym("com0", 2)
         psi0 = X.sym("psi0")
@@ -330,7 +347,12 @@ class NMPC:
         inputs = ca.Function("nmpc_inputs", [gs, us], [
             ca.mmax(ca.sqrt(dus * dus + 1e-10) / rate),
             Bh @ us, Bh @ dus, Bd @ us, Bd @ dus, (ca.DM(Bc) @ us)[:n], (ca.DM(Bc) @ dus)[:n]])
-        T_ramp, Bh0, Bhd, Bd0, Bdd, Bc0, Bcd = inputs(g, ucur)
+        # per piece: (first step, ramp time, input products); piece 2 ramps in from piece 1's input
+        # (predicted as if piece 1's ramp had ended by then; only piece 1 is ever sent)
+        piece_in = [(0, *inputs(g[:N_GAIT], ucur))]
+        if self.pieces == 2:
+            u1 = ca.Function("nmpc_u", [gs], [gait_vectors(gs, self.desc)])(g[:N_GAIT])
+            piece_in.append((self.k_split, *inputs(g[N_GAIT:], u1)))
         stage = self._stage_function(Ac, Ad, Ah)
 
         def chain(Pv=None, Sv=None):
@@ -339,7 +361,8 @@ class NMPC:
             xs, Pk, psik = x0, c0, psi0
             Ps, Ss, cin, boxes, gaps = [], [], [], [], []
             for k in range(N):
-                alpha = ca.fmin(1, (k + 0.5) * h / (T_ramp + 1e-6))  # u_k = u_cur + alpha_k du
+                k0, T_ramp, Bh0, Bhd, Bd0, Bdd, Bc0, Bcd = piece_in[-1] if k >= self.k_split else piece_in[0]
+                alpha = ca.fmin(1, (k - k0 + 0.5) * h / (T_ramp + 1e-6))  # u_k = u_from + alpha_k du
                 xs, Pn, psin, ck, bx = stage(xs, Pk, psik, alpha, Bh0, Bhd, Bd0, Bdd, Bc0, Bcd, A[:, 2 * k : 2 * k + 2],
                                           b[:, k], margins[k], An, bn)
                 if Pv is not None:
@@ -375,10 +398,14 @@ class NMPC:
             hinge = 0.5 * (e + ca.sqrt(e * e + eps * eps))
             res.append(np.sqrt(s.w_next) * hinge)
             J += s.w_next * ca.sumsqr(hinge)
-        scale = ca.DM(self.gait_scale)
-        res.append(np.sqrt(s.w_reg) * (g - gprev) / scale)
-        res.append(np.sqrt(s.w_yaw_amp) * g[1])
-        J += s.w_reg * ca.sumsqr((g - gprev) / scale) + s.w_yaw_amp * g[1] ** 2
+        scale = ca.DM(self.gait_scale[:N_GAIT])
+        prev = gprev  # each piece regularised toward the one before it (piece 1: the command in force)
+        for j in range(self.pieces):
+            gj = g[j * N_GAIT : (j + 1) * N_GAIT]
+            res.append(np.sqrt(s.w_reg) * (gj - prev) / scale)
+            res.append(np.sqrt(s.w_yaw_amp) * gj[1])
+            J += s.w_reg * ca.sumsqr((gj - prev) / scale) + s.w_yaw_amp * gj[1] ** 2
+            prev = gj
         wv = ca.vertcat(*w_list)
         gcon = ca.vertcat(*(cons_eq + cons_in))
         self.n_eq = int(sum(c.numel() for c in cons_eq))
@@ -424,7 +451,7 @@ class NMPC:
                 raise ValueError("solver gauss-newton needs formulation: condensed")
             r = ca.vertcat(*res)
             cin = ca.vertcat(*cons_in)
-            seeds = ca.DM.eye(N_GAIT)  # forward mode, one direction per gait number
+            seeds = ca.DM.eye(self.nd)  # forward mode, one direction per decision number
             rc = ca.vertcat(r, cin)
             Jrc = ca.jtimes(rc, g, seeds)  # one forward sweep for both blocks (two would repeat the shared part)
             nr = r.numel()
@@ -483,13 +510,21 @@ class NMPC:
         that step's margin (margins (N,)), or None."""
         from cobra_cli.robot.rom import box_corners
 
-        _, _, bx = self.rollout(np.clip(g, self.lb, self.ub), p)
+        _, _, bx = self.rollout(self.decision(g), p)
         bx = np.asarray(bx)  # (7, N): midpoint CoM, heading, half extents, box centre
         corners = box_corners(bx[0:2].T, bx[2], bx[3:5].T, bx[5:7].T)  # (N, 4, 2)
         A_next, b_next = np.asarray(A_next, float), np.asarray(b_next, float)
         slack = np.min(b_next - corners @ A_next.T, axis=(1, 2))
         fits = np.nonzero(slack >= margins)[0]
         return int(fits[0]) if fits.size else None
+
+    def decision(self, g) -> np.ndarray:
+        """(nd,) decision numbers within the bounds from gait numbers g: (6,) is held over the whole
+        horizon (repeated for each piece), (nd,) is taken as it is."""
+        g = np.asarray(g, float).ravel()
+        if g.size == N_GAIT and self.nd != N_GAIT:
+            g = np.tile(g, self.pieces)
+        return np.clip(g, self.lb, self.ub)
 
     def _initial_w(self, g0, p):
         if self.s.formulation == "condensed":
@@ -502,12 +537,13 @@ class NMPC:
         return np.concatenate(w)
 
     def _qp(self, m: int) -> ca.Function:
-        """The elastic QP of the Gauss-Newton step over (d, s) (7 variables) with m constraint rows."""
+        """The elastic QP of the Gauss-Newton step over (d, s) (nd + 1 variables) with m constraint rows."""
         if m not in self._qps:
-            H = ca.DM.ones(N_GAIT + 1, N_GAIT + 1)
+            nv = self.nd + 1
+            H = ca.DM.ones(nv, nv)
             with silence_c_stdout():  # qpOASES prints its licence banner on construction
                 self._qps[m] = ca.conic(
-                    "gnqp", "qpoases", {"h": H.sparsity(), "a": ca.DM.ones(m, N_GAIT + 1).sparsity()},
+                    "gnqp", "qpoases", {"h": H.sparsity(), "a": ca.DM.ones(m, nv).sparsity()},
                     {"printLevel": "none", "error_on_fail": False},
                 )
         return self._qps[m]
@@ -531,19 +567,20 @@ class NMPC:
 
         m0, f0, c0 = merit(g)
         status = "max_iter"
+        nd = self.nd
         for _it in range(s.max_iter):
             r, Jr, c, Jc = (np.asarray(v) for v in self.gn_fun(g, p))
             r, c = r.ravel(), c.ravel()
-            H = np.zeros((N_GAIT + 1, N_GAIT + 1))
-            H[:N_GAIT, :N_GAIT] = 2 * (Jr.T @ Jr) + 2 * mu * np.diag(1 / scale**2)
-            H[N_GAIT, N_GAIT] = 1e-8
+            H = np.zeros((nd + 1, nd + 1))
+            H[:nd, :nd] = 2 * (Jr.T @ Jr) + 2 * mu * np.diag(1 / scale**2)
+            H[nd, nd] = 1e-8
             q = np.concatenate([2 * Jr.T @ r, [rho]])
             rows = c > -0.5 * PAD_B  # the padding rows (0 d <= 1e3) cannot bind: left out of the QP
             Aq = np.hstack([Jc[rows], -np.ones((int(rows.sum()), 1))])
             lbx = np.concatenate([self.lb - g, [0.0]])
             ubx = np.concatenate([self.ub - g, [np.inf]])
             sol = self._qp(Aq.shape[0])(h=H, g=q, a=Aq, lba=-np.inf, uba=-c[rows], lbx=lbx, ubx=ubx)
-            d = np.asarray(sol["x"]).ravel()[:N_GAIT]
+            d = np.asarray(sol["x"]).ravel()[:nd]
             if not np.all(np.isfinite(d)):
                 status = "qp_failed"
                 break
@@ -587,7 +624,7 @@ class NMPC:
                                       margin_extra=margin_extra)
         lbw = np.full(self.nw, -np.inf)
         ubw = np.full(self.nw, np.inf)
-        lbw[:N_GAIT], ubw[:N_GAIT] = self.lb, self.ub
+        lbw[: self.nd], ubw[: self.nd] = self.lb, self.ub
         lbg = np.concatenate([np.zeros(self.n_eq), np.full(self.n_in, -np.inf)])
         ubg = np.zeros(self.n_eq + self.n_in)
         best = least = None
@@ -598,13 +635,13 @@ class NMPC:
             rho = self.s.gn_penalty
 
             def merit0(g0):
-                r, c = (np.asarray(v).ravel() for v in self.gn_fun0(np.clip(np.asarray(g0, float), self.lb, self.ub), p))
+                r, c = (np.asarray(v).ravel() for v in self.gn_fun0(self.decision(g0), p))
                 return float(r @ r) + rho * max(float(np.max(c, initial=0.0)), 0.0)
 
             rest = sorted(starts[1:], key=merit0)
             starts = [starts[0], *rest[: keep - 1]]
         for g0 in starts:
-            g0 = np.clip(np.asarray(g0, float), self.lb, self.ub)
+            g0 = self.decision(g0)
             w0 = self._initial_w(g0, p)
             if self.solver is None:
                 f, w, viol, st = self._gauss_newton(w0, p)
@@ -638,20 +675,19 @@ class NMPC:
             # Recovery: no start satisfies the constraints (typically the plant state is already outside
             # the model's feasible set). Accept the least-violating solution only if it violates them
             # less than the previous parameters would from this state; reported in the status.
-            v_prev = float(self.violation_fun(np.clip(np.asarray(g_prev, float), self.lb, self.ub), p))
-            v_new = float(self.violation_fun(least[1][:N_GAIT], p))
+            v_prev = float(self.violation_fun(self.decision(g_prev), p))
+            v_new = float(self.violation_fun(least[1][: self.nd], p))
             if v_new < v_prev:
-                g = least[1][:N_GAIT]
-                P, S, _ = self.rollout(g, p)
-                return NMPCSolution(g, gait_vectors(g, self.desc), np.asarray(P).T, np.asarray(S).ravel(),
-                                    float("nan"), True, f"recovery (violation {v_new:.3f} < {v_prev:.3f} m)",
-                                    ms, len(starts))
+                return self._solution(least[1][: self.nd], p, float("nan"), True,
+                                      f"recovery (violation {v_new:.3f} < {v_prev:.3f} m)", ms, len(starts))
         if best is None:
-            g = np.clip(np.asarray(starts[0], float), self.lb, self.ub)
-            P, S, _ = self.rollout(g, p)
-            return NMPCSolution(g, gait_vectors(g, self.desc), np.asarray(P).T, np.asarray(S).ravel(),
-                                float("inf"), False, "; ".join(statuses), ms, len(starts))
-        g = best[1][:N_GAIT]
-        P, S, _ = self.rollout(g, p)
-        return NMPCSolution(g, gait_vectors(g, self.desc), np.asarray(P).T, np.asarray(S).ravel(),
-                            best[0], True, "; ".join(statuses), ms, len(starts))
+            return self._solution(self.decision(starts[0]), p, float("inf"), False, "; ".join(statuses), ms,
+                                  len(starts))
+        return self._solution(best[1][: self.nd], p, best[0], True, "; ".join(statuses), ms, len(starts))
+
+    def _solution(self, w, p, objective: float, ok: bool, status: str, ms: float, n_starts: int) -> NMPCSolution:
+        """NMPCSolution of decision numbers w (nd,): piece 1's gait numbers are what is sent."""
+        g = np.asarray(w[:N_GAIT], float)
+        P, S, _ = self.rollout(w, p)
+        return NMPCSolution(g, gait_vectors(g, self.desc), np.asarray(P).T, np.asarray(S).ravel(), objective, ok,
+                            status, ms, n_starts, np.asarray(w, float))

@@ -456,3 +456,28 @@ def test_settings_defaults_are_the_config_file():
     differ = [f.name for f in fields(NMPCSettings) if f.name != "presets" and getattr(d, f.name) != getattr(c, f.name)]
     assert differ == []
     assert c.presets and set(c.presets) >= {"sidewind-left", "forward", "turn-left"}
+
+
+def test_two_gait_pieces_hold_piece_one_until_the_split(fast_settings):
+    """gait_pieces 2: the decision numbers are two gait vectors; the second acts from piece_split_s on
+    (the prediction before it does not depend on it), and a repeated vector from a settled state gives
+    the one-piece prediction (no ramp: the input in force is already that gait's)."""
+    s2 = replace(fast_settings, gait_pieces=2, piece_split_s=1.2)
+    m2, m1 = NMPC(DESC, CS, s2), NMPC(DESC, CS, fast_settings)
+    assert m2.nd == 2 * N_GAIT and m2.k_split == 10
+    g = np.asarray(fast_settings.presets["sidewind-left"], float)
+    pl, u = _settled_plant(g)
+    P = as_polygons(OPEN)[0]
+    args = (pl.x, pl.com, pl.psi, np.array([0.0, 1.5]), P.A, P.b, g, u)
+    p1, p2 = m1._pack_params(*args), m2._pack_params(*args)
+    P1, S1, _ = (np.asarray(v) for v in m1.rollout(g, p1))
+    P2, S2, _ = (np.asarray(v) for v in m2.rollout(m2.decision(g), p2))
+    assert np.allclose(P1, P2, atol=1e-12) and np.allclose(S1, S2, atol=1e-12)
+    other = np.concatenate([g, fast_settings.hold])  # stop: the amplitudes ramp down to 0
+    P3, _, _ = (np.asarray(v) for v in m2.rollout(other, p2))
+    k = m2.k_split  # column k = the CoM after step k - 1: the first k + 1 columns use piece 1 only
+    assert np.allclose(P3[:, : k + 1], P2[:, : k + 1], atol=1e-12)
+    # it stops after the split: 0.036 m less travel by the end (the amplitudes ramp down at 0.5 rad/s)
+    assert np.linalg.norm(P3[:, -1] - P2[:, -1]) > 0.02
+    sol = m2.solve(*args[:7], [g, other], u_cur=u)
+    assert sol.ok and sol.w.shape == (2 * N_GAIT,) and np.array_equal(sol.g, sol.w[:N_GAIT])
