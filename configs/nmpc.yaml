@@ -169,6 +169,9 @@ polygon_switch: false
 # offset to be conservative); the active polygon is then the furthest whose union with the next holds
 # the box (closed_loop.union_polygons). Off: on the clutter seeds 0-11 it reached 10, 6 with the box
 # inside, the same as without (the violations left come from the solves with no feasible start).
+# On the 50 clutter maps (with the goal-pose polygon) it reached 31 against 25 and 26 against 21 "inside"
+# by the corner measure, but only 14 keep the whole box inside: four corners in the union of two convex
+# polygons do not put the box in it, and the box's middle crossed obstacles (containment.py). Off.
 corridor_union: false
 union_smoothing_m: 0.003
 # The kinematic model's pitch waves move the body along its axis at ~0.02-0.03 m/s: corridor_room_turn

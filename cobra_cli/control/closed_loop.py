@@ -140,18 +140,13 @@ def union_polygons(polys: list[Polygon], corners: np.ndarray, com: np.ndarray, t
 def corridor_excess(polys: list[Polygon], corners: np.ndarray) -> float:
     """How far (m, the largest row A c - b) the points (..., M, 2) lie outside every corridor polygon at
     worst; <= 0: each point inside some polygon (the union of the corridor, which is obstacle-free).
-    Pass :func:`check_points` of a box, not its corners: the union is not convex."""
+    For box corners this is a lower bound on how far the box is out: the union is not convex (the
+    metric, containment.box_violation, measures the whole box). The safety check uses the corners:
+    on the 50 clutter maps, points over the whole box (5 cm, 3 lines) gave 23 reached / 16 inside
+    against 28 / 18 with the corners (issue-7 report)."""
     if corners.size == 0:
         return -np.inf
     return float(np.max(np.min([corner_excess(P, corners) for P in polys], axis=0)))
-
-
-def check_points(corners: np.ndarray) -> np.ndarray:
-    """(..., M, 2) points of the boxes (corners (..., 4, 2)) for the safety check's corridor test: every
-    0.05 m along, 3 lines across (:func:`cobra_cli.planning.containment.box_points`)."""
-    from cobra_cli.planning.containment import box_points
-
-    return box_points(corners, 0.05, 3)
 
 
 def box_slack(polys: list[Polygon], centre: np.ndarray, headings: np.ndarray, half: np.ndarray) -> np.ndarray:
@@ -471,15 +466,13 @@ def predicted_excess(pl, model: BodyModel, sched: CPGSchedule, x0: np.ndarray, p
     """Safety check of a command: the box over the next ``seconds`` under the schedule ``sched`` from CPG
     state x0, predicted with the exact motion model (:func:`kinematic_chunk`: eq. 9 with the exact eq. 7
     threshold, not the optimiser's smoothed one) from the plant's observed CoM, level heading psi and
-    joints; returns :func:`corridor_excess` of its :func:`check_points` (<= 0: inside the corridor
-    throughout).
+    joints; returns :func:`corridor_excess` of its corners (<= 0: inside the corridor throughout).
     For the kinematic plant the prediction is the plant's own motion; for the others it is the model."""
     dt = pl.cpg.dt
     k0 = int(round(pl.t / dt))
     n = max(1, int(round(seconds / dt)))
     r = kinematic_chunk(model, pl.cpg, x0, pl.q, pl.com, psi, pl.t, sched.step_inputs(k0 + n, dt)[k0:])
-    return corridor_excess(polys, check_points(box_corners(r["com"], r["heading"], r["Delta"][:, :2] + pl.desc.radius,
-                                                           r["bc"])))
+    return corridor_excess(polys, box_corners(r["com"], r["heading"], r["Delta"][:, :2] + pl.desc.radius, r["bc"]))
 
 
 def _solve_in(mpc: NMPC, polys: list[Polygon], i: int, corners: np.ndarray, s: NMPCSettings, obs: tuple,
@@ -615,7 +608,7 @@ def run_closed_loop(
                 # safety check (exact model): a command predicted to take the box further out of the
                 # corridor than it is now is re-solved with a larger margin, else the schedule in force
                 # is kept if it is predicted to do better
-                e_now = max(corridor_excess(polys, check_points(corners)), 0.0)
+                e_now = max(corridor_excess(polys, corners), 0.0)
                 ex = predicted_excess(pl, model, trial, x0, psi, s.safety_check_s, polys)
                 extra, n_try = 0.0, 0
                 while ex > e_now + 1e-4 and n_try < s.safety_resolves:

@@ -84,7 +84,9 @@ class CorridorPolygon:
 class Corridor:
     """The safety corridor: polygons in path order, and the (split) path they were grown along.
 
-    path: (N + 1, 2) waypoints; polygons[i] belongs to segment ``polygons[i].segment_index`` (= i here).
+    path: (N + 1, 2) waypoints; polygons[i] belongs to segment ``polygons[i].segment_index`` (= i here; a
+    goal-pose polygon, :mod:`cobra_cli.planning.goal_pose`, belongs to a last zero-length segment at the
+    goal).
     prescribed: True when the polygons came from the map's ``corridor`` (then ``path`` chains the start,
     the centroids of consecutive overlaps and the goal).
     """

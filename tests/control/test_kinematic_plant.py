@@ -74,13 +74,7 @@ def test_corridor_excess_is_the_distance_outside_the_union():
 def test_safety_check_predicts_the_kinematic_plant_exactly():
     """predicted_excess on the kinematic plant is the plant's own motion: a sidewinding body in the 0.3 m
     corridor leaves it (the prediction says so, and by how much the plant then does), a resting one does not."""
-    from cobra_cli.control.closed_loop import (
-        as_polygons,
-        box_corners,
-        check_points,
-        corridor_excess,
-        predicted_excess,
-    )
+    from cobra_cli.control.closed_loop import as_polygons, box_corners, corridor_excess, predicted_excess
 
     desc, cs, s = load_description(), load_cpg_settings(), load_nmpc_settings()
     model = BodyModel(desc, s.model)
@@ -92,7 +86,7 @@ def test_safety_check_predicts_the_kinematic_plant_exactly():
         pred = predicted_excess(pl, model, sched, x0, pl.psi, 2.0, polys)
         pl.x = x0
         _, com, hd, De, bc, _ = pl.advance(sched.step_inputs(int(round(2.0 / pl.dt)), pl.dt))
-        actual = corridor_excess(polys, check_points(box_corners(com[:, :2], hd, De[:, :2] + desc.radius, bc[:, :2])))
+        actual = corridor_excess(polys, box_corners(com[:, :2], hd, De[:, :2] + desc.radius, bc[:, :2]))
         assert abs(pred - actual) < 1e-12
         res[name] = pred
     assert res["sidewind"] > 0.1 and res["hold"] < 0

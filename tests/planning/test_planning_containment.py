@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import shapely
 
-from cobra_cli.control.closed_loop import as_polygons, check_points, corridor_excess
+from cobra_cli.control.closed_loop import as_polygons, corridor_excess
 from cobra_cli.planning.containment import box_points, box_violation
 
 # an L-shaped corridor: a horizontal strip and a vertical one sharing the corner square
@@ -27,8 +27,8 @@ def test_corners_inside_the_union_do_not_put_the_box_inside():
     ref = float(np.max(shapely.distance(shapely.union(shapely.Polygon(A), shapely.Polygon(B)), shapely.points(pts))))
     assert ref > 0.4
     assert ref - 0.01 <= v <= ref + 1e-9  # the 1 cm grid is at most a grid step short of it
-    # the safety check's coarser points see it too
-    assert corridor_excess(polys, check_points(DIAG)) > 0.3
+    # the same measure on points spread over the box (corridor_excess takes any points) sees it too
+    assert corridor_excess(polys, box_points(DIAG, 0.05, 3)) > 0.3
 
 
 def test_a_box_inside_one_polygon_or_across_the_overlap_is_inside():
