@@ -594,7 +594,7 @@ def run_closed_loop(
             solve_ms.append(ms)
             if sol.ok:
                 g_last, good, consecutive = hold_idle_yaw_phases(sol.g, g_last, s.yaw_idle_rad), True, 0
-                tail = sol.w[N_GAIT:] if sol.w is not None else np.zeros(0)
+                tail = sol.w[N_GAIT:]
                 recoveries += sol.status.startswith("recovery")
             else:
                 consecutive += 1

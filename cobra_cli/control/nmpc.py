@@ -237,7 +237,7 @@ class NMPCSolution:
     status: str
     solve_ms: float
     starts: int
-    w: np.ndarray | None = None
+    w: np.ndarray
 
 
 class NMPC:
