@@ -174,6 +174,20 @@ polygon_switch: false
 # polygons do not put the box in it, and the box's middle crossed obstacles (containment.py). Off.
 corridor_union: false
 union_smoothing_m: 0.003
+# Bridge polygon (planning/bridge.py, closed_loop.bridge_for): at every solve, a convex polygon inside the
+# union of the corridor polygons that holds the box now, grown from the box toward P_des by the corridor's
+# decomposition with the outside of the corridor as the obstacles; the box is constrained by it instead
+# of by the active polygon (which still names the next polygon for w_next and the transition heading).
+# The box can then lie partly in one polygon and partly in the next: switching polygon no longer needs
+# the overlap of the two to hold the whole box (on 8 of 26 failed clutter runs it held none).
+# A static polygon is tried after it only if it holds the box. bridge_max_sides: the NMPC's padded rows
+# are at least this many when it is on (bridges with more sides are not used).
+# Measured, 50 clutter maps seeds 0-49 (`cobra batch --workers 2`): on: 32 reached, 28 with the box
+# inside throughout, 17 maps with a violation, 1526 s; off: 28 / 18 / 23, 1755 s. Bundled maps: all
+# reached with violation 0 either way; gap 7.4 s (off 25.9), corridor_room_turn 135.0 s (off 35.4).
+# Only while the box or P_des is outside the active polygon: corridor_room_turn failed (150 s, 0.051 m).
+bridge_polygon: true
+bridge_max_sides: 8
 # The kinematic model's pitch waves move the body along its axis at ~0.02-0.03 m/s: corridor_room_turn
 # needs ~0.9 m forward out of the first corridor, a 90 degree turn and ~0.9 m forward into the second
 # (measured traverse 112 s), so 60 s was too short.

@@ -476,14 +476,32 @@ def predicted_excess(pl, model: BodyModel, sched: CPGSchedule, x0: np.ndarray, p
 
 
 def _solve_in(mpc: NMPC, polys: list[Polygon], i: int, corners: np.ndarray, s: NMPCSettings, obs: tuple,
-              g_prev: np.ndarray, starts: list[np.ndarray], margin_extra: float = 0.0, **kw):
+              g_prev: np.ndarray, starts: list[np.ndarray], margin_extra: float = 0.0,
+              active: Polygon | None = None, **kw):
     """The NMPC solve with polygon i active (the next one for its next-polygon term) from the observed
     ``obs`` = (CPG state, CoM, level heading, P_des); v0 = the present box's excess over polygon i (or,
-    with corridor_union, over its union with the next)."""
+    with corridor_union, over its union with the next). ``active``: constrain the box by this polygon
+    instead of polygon i (a bridge polygon inside the corridor, :func:`bridge_for`)."""
     Pn = polys[min(i + 1, len(polys) - 1)]
-    v0 = union_excess(polys, i, corners) if s.corridor_union else float(np.max(corner_excess(polys[i], corners)))
-    return mpc.solve(*obs, polys[i].A, polys[i].b, g_prev, starts, A_next=Pn.A, b_next=Pn.b, v0=v0,
+    P = polys[i] if active is None else active
+    if s.corridor_union and active is None:
+        v0 = union_excess(polys, i, corners)
+    else:
+        v0 = float(np.max(corner_excess(P, corners)))
+    return mpc.solve(*obs, P.A, P.b, g_prev, starts, A_next=Pn.A, b_next=Pn.b, v0=v0,
                      margin_extra=margin_extra, **kw)
+
+
+def bridge_for(union, corners: np.ndarray, target: np.ndarray, bounds, planning, max_sides: int) -> Polygon | None:
+    """The bridge polygon (planning/bridge.py: convex, inside the corridor's ``union``, holding the box
+    ``corners`` (4, 2), grown toward ``target`` (2,)) as a :class:`Polygon`, or None when there is none or it
+    has more sides than the NMPC's padded rows ``max_sides``."""
+    from cobra_cli.planning.bridge import bridge_polygon
+
+    B = bridge_polygon(union, corners, target, bounds, planning)
+    if B is None or len(B.b) > max_sides:
+        return None
+    return as_polygons([B])[0]
 
 
 def _command(g, pl, sched, u, cpg_settings: CPGSettings, desc: RobotDescription, s: NMPCSettings):
@@ -505,12 +523,14 @@ def run_closed_loop(
     time_limit_s: float | None = None,
     nmpc: NMPC | None = None,
     traj_decimation: int = 10,
+    planning=None,
 ) -> GaitPlanResult:
     """Run the receding-horizon loop from ``world.start`` to ``world.goal``.
 
     path (M, 2): nominal CoM path; corridor: convex polygons in path order (see :func:`as_polygons`).
     plant: "kinematic" (the optimiser's motion model with the exact contact threshold, 200 Hz) or
-    "motion" (robot/motion.py's MotionModel: exact ground rule and rolling contacts, 200 Hz)."""
+    "motion" (robot/motion.py's MotionModel: exact ground rule and rolling contacts, 200 Hz).
+    planning: PlanningSettings of the bridge polygons (settings.bridge_polygon; default configs/planning.yaml)."""
     if plant not in PLANTS:
         from cobra_cli.errors import InvalidInput
 
@@ -527,6 +547,14 @@ def run_closed_loop(
     pl = PLANTS[plant](desc, cpg_settings, model, tuple(world.start), **({"world": world} if plant == "mujoco" else {}))
     steps_per_update = max(1, int(round(s.update_s / pl.dt)))
     check_on = s.safety_check_s > 0 and plant in s.safety_check_plants
+    union = None
+    if s.bridge_polygon and len(polys) > 1:
+        from cobra_cli.planning.bridge import union_of
+        from cobra_cli.planning.settings import load_planning_settings
+
+        union = union_of([P.vertices for P in polys])
+        planning = planning or load_planning_settings()
+    n_bridge = 0
     presets = [np.asarray(v, float) for v in s.presets.values()]
     g_hold = np.asarray(s.hold, float)
     g_last, good = g_hold.copy(), False
@@ -581,16 +609,28 @@ def run_closed_loop(
             # horizon (no feasible solve: it only just fits, or the gait in force is too wide for it); then
             # the previous one holding the box as well (at most 2 tries; solve time = their sum), while the
             # next-polygon term (nmpc.py) steers the box into the other.
+            # With bridge_polygon, first a convex polygon inside the corridor's union that holds the box
+            # now, grown toward P_des: the box can then cross into the next polygon where the overlap of
+            # the two is too small for it (planning/bridge.py).
             first, ms, g_prev = None, 0.0, g_last  # g_last: the command in force
             obs, kw = (pl.x, pl.com, psi, p_des), {"u_cur": u, "psi_des": psi_ref}
-            for idx in cands[: 2 if s.polygon_fallback else 1]:
-                sol = _solve_in(mpc, polys, idx, corners, s, obs, g_prev, starts, **kw)
+            tries = [(i, None) for i in cands[: 2 if s.polygon_fallback else 1]]
+            if union is not None:
+                t_b = time.perf_counter()
+                B = bridge_for(union, corners, p_des, world.bounds, planning, mpc.K)
+                ms += 1e3 * (time.perf_counter() - t_b)
+                if B is not None:  # then a static polygon only if it holds the box (else its v0 is large)
+                    tries = [(cands[0], B)] + [(i, None) for i, _ in tries
+                                               if np.max(corner_excess(polys[i], corners)) <= 1e-3][:1]
+            for idx, act in tries:
+                sol = _solve_in(mpc, polys, idx, corners, s, obs, g_prev, starts, active=act, **kw)
                 ms += sol.solve_ms
                 if sol.ok and not sol.status.startswith("recovery"):
                     break
-                first = first or (idx, sol)
+                first = first or (idx, act, sol)
             else:
-                idx, sol = first
+                idx, act, sol = first
+            n_bridge += act is not None
             solve_ms.append(ms)
             if sol.ok:
                 g_last, good, consecutive = hold_idle_yaw_phases(sol.g, g_last, s.yaw_idle_rad), True, 0
@@ -614,7 +654,7 @@ def run_closed_loop(
                 while ex > e_now + 1e-4 and n_try < s.safety_resolves:
                     n_try += 1
                     extra += ex - e_now + s.corridor_margin_m
-                    sol2 = _solve_in(mpc, polys, idx, corners, s, obs, g_prev, [g_try, *starts], extra, **kw)
+                    sol2 = _solve_in(mpc, polys, idx, corners, s, obs, g_prev, [g_try, *starts], extra, act, **kw)
                     solve_ms[-1] += sol2.solve_ms
                     if not sol2.ok:
                         continue
@@ -678,6 +718,7 @@ def run_closed_loop(
         "solver_failures": int(total_fail),
         "nmpc_recoveries": int(recoveries),  # infeasible solves accepted because they reduce the violation
         "heading_reference_solves": int(n_href),  # solves with the heading reference on
+        "bridge_polygon_solves": int(n_bridge),  # solves whose box constraint was a bridge polygon
         "servo_amplitude_reductions": int(shrinks),  # commands scaled down by send_within_limits
         "safety_check": {"flagged": int(safety_flagged), "resolved": int(safety_resolved), "kept": int(safety_kept)},
         "plan_wall_s": wall,

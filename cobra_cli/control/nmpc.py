@@ -112,6 +112,8 @@ class NMPCSettings:
     servo_velocity_fraction: float = 0.8
     yaw_idle_rad: float = 0.0
     polygon_fallback: bool = False
+    bridge_polygon: bool = True
+    bridge_max_sides: int = 8
     max_polygon_sides: int = 12
     multistart_every: int = 2
     multistart_keep: int = 4

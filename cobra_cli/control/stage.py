@@ -52,9 +52,14 @@ def gait_stage(world, record, config=None, plant: str = "kinematic", progress: b
     from dataclasses import replace
 
     # the solver is built for this corridor's largest polygon (fewer padded rows, a faster QP)
-    s = replace(s, max_polygon_sides=max(len(p.b) for p in polys))
+    # (bridge polygons, planning/bridge.py: up to bridge_max_sides)
+    k = max(len(p.b) for p in polys)
+    s = replace(s, max_polygon_sides=max(k, s.bridge_max_sides) if s.bridge_polygon else k)
     mpc = NMPC(desc, cs, s)
-    res = run_closed_loop(world, record.nominal_path, polys, s, desc, cs, plant=plant, progress=progress, nmpc=mpc)
+    from cobra_cli.planning.settings import load_planning_settings
+
+    res = run_closed_loop(world, record.nominal_path, polys, s, desc, cs, plant=plant, progress=progress, nmpc=mpc,
+                          planning=load_planning_settings(config))
     rec = record.with_status(res.status, gait_s=res.metrics["plan_wall_s"])
     for name, val in result_sections(res, desc.n_joints, cs.rate_hz).items():
         rec = rec.with_section(name, val)

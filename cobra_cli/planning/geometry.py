@@ -19,8 +19,8 @@ from shapely.geometry.polygon import orient
 from cobra_cli.world.model import Obstacle, World
 
 
-def _convex_pieces(poly: Polygon) -> list[np.ndarray]:
-    """Convex pieces of a simple polygon as CCW (V, 2) vertex arrays (no repeated closing vertex)."""
+def convex_pieces(poly: Polygon) -> list[np.ndarray]:
+    """Convex pieces of a polygon (holes allowed) as CCW (V, 2) vertex arrays (no repeated closing vertex)."""
     poly = orient(poly, 1.0)
     if poly.convex_hull.area - poly.area <= 1e-12 * max(1.0, poly.area):
         return [np.asarray(poly.exterior.coords[:-1], dtype=float)]
@@ -125,9 +125,20 @@ class ObstacleSet:
                 pts = loc @ np.array([[c, s], [-s, c]]) + np.array([cx, cy])
                 pieces = [pts]
             else:
-                pieces = _convex_pieces(Polygon(o.params["points"]))
+                pieces = convex_pieces(Polygon(o.params["points"]))
             polys.extend(pieces)
             owner.extend([i] * len(pieces))
+        return ObstacleSet.from_pieces(polys, owner, discs, downer)
+
+    @staticmethod
+    def from_pieces(
+        polys: list[np.ndarray],
+        owner: list[int] | None = None,
+        discs: list[tuple[float, float, float]] = (),
+        downer: list[int] = (),
+    ) -> ObstacleSet:
+        """From convex CCW pieces (V, 2) (owner: obstacle index of each, default its own index) and discs."""
+        owner = list(range(len(polys))) if owner is None else owner
         shapes = tuple(Polygon(p) for p in polys)
         for s in shapes:
             shapely.prepare(s)

@@ -395,8 +395,8 @@ def _room_turn(config=None):
 def test_closed_loop_corridor_room_turn():
     """maps/corridor_room_turn.yaml through `cobra plan`'s stages with the default settings: out of the
     first corridor, a 90 degree turn in the room and into the second corridor, box inside the corridor
-    (measured: reached in 51.4 s, violation 0.000 m; sensitive to the settings, see configs/nmpc.yaml
-    multistart_every)."""
+    (measured: reached in 135.0 s with the bridge polygons, 35.4 s without, violation 0.000 m; sensitive
+    to the settings, see configs/nmpc.yaml multistart_every)."""
     res = _room_turn()
     assert res.status == "reached", res.reason
     assert res.metrics["corridor_violation_max_m"] <= 0.01
@@ -481,3 +481,47 @@ def test_two_gait_pieces_hold_piece_one_until_the_split(fast_settings):
     assert np.linalg.norm(P3[:, -1] - P2[:, -1]) > 0.02
     sol = m2.solve(*args[:7], [g, other], u_cur=u)
     assert sol.ok and sol.w.shape == (2 * N_GAIT,) and np.array_equal(sol.g, sol.w[:N_GAIT])
+
+
+def test_bridge_polygon_constrains_a_box_across_two_polygons(fast_settings, monkeypatch):
+    """A body lying across a 20 degree bend of two strips, held by neither: with bridge_polygon each solve
+    is constrained by a convex polygon inside the strips' union that holds the box (the box's corners
+    satisfy the rows sent to the solver), not by a strip the box is 0.6 m out of."""
+    from types import SimpleNamespace
+
+    from cobra_cli.planning.bridge import union_of
+
+    bend = np.radians(20)
+    c, s_ = np.cos(bend), np.sin(bend)
+    P0 = np.array([[-2.0, -0.3], [0.3, -0.3], [0.3, 0.3], [-2.0, 0.3]])
+    P1 = np.array([[-0.3, -0.3], [2.5, -0.3], [2.5, 0.3], [-0.3, 0.3]]) @ np.array([[c, s_], [-s_, c]])
+    world = SimpleNamespace(start=(0.0, 0.0, 0.5 * bend), goal=(2.0 * c, 2.0 * s_), goal_tolerance=0.15,
+                            bounds=(-3.0, -3.0, 3.0, 3.0))
+    path = np.array([[-1.0, 0.0], [0.0, 0.0], [2.0 * c, 2.0 * s_]])
+    s = replace(fast_settings, bridge_polygon=True)
+    mpc = NMPC(DESC, CS, s)
+    seen = []
+    real_solve = mpc.solve
+
+    def solve(x, com, psi, p_des, A, b, *a, **k):
+        seen.append((np.asarray(A), np.asarray(b), k["v0"]))
+        return real_solve(x, com, psi, p_des, A, b, *a, **k)
+
+    monkeypatch.setattr(mpc, "solve", solve)
+    res = run_closed_loop(world, path, [P0, P1], s, DESC, CS, progress=False, time_limit_s=1.0, nmpc=mpc)
+    assert res.metrics["bridge_polygon_solves"] == res.metrics["nmpc_solves"] == 2
+    polys = as_polygons([P0, P1])
+    half = np.asarray(res.box_half_extents[0][:2]) + DESC.radius
+    corners = box_corners(res.com[0], res.heading[0], half, res.box_center[0])
+    assert all(np.max(corners @ P.A.T - P.b) > 0.3 for P in polys)  # neither strip holds the start box
+    A, b, v0 = seen[0]
+    assert v0 <= 1e-6 and np.max(corners @ A.T - b) <= 1e-6  # the first solve's polygon holds it
+    union = union_of([P0, P1]).buffer(1e-6)
+    from shapely.geometry import Polygon as SP
+    for A, b, _ in seen:
+        assert union.covers(SP(as_polygons([(A, b)])[0].vertices))  # and lies inside the corridor
+    # off: the same start is constrained by a strip it is far out of (v0 > 0.3)
+    s_off = replace(fast_settings, bridge_polygon=False)
+    seen.clear()
+    run_closed_loop(world, path, [P0, P1], s_off, DESC, CS, progress=False, time_limit_s=0.5, nmpc=mpc)
+    assert seen[0][2] > 0.3
