@@ -299,7 +299,13 @@ def test_ctrl_c_stops_the_batch_and_its_running_plans(tmp_path):
         time.sleep(0.2)
     assert running_fakes() == 2  # two workers: two plans at once
     proc.send_signal(signal.SIGINT)
-    proc.wait(timeout=20)  # well before the 60 s the fake plans sleep
+    try:
+        # before the 60 s the fake plans sleep (took 4-8 s here, also with the 2 cores busy; once, in a
+        # full parallel suite run, more than 20 s: the bound is 40 s, and a timeout shows the batch's stderr)
+        proc.wait(timeout=40)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        pytest.fail(f"the batch did not stop within 40 s of Ctrl-C; its stderr: {proc.communicate()[1][-2000:]}")
     assert proc.returncode != 0
     time.sleep(0.5)
     assert running_fakes() == 0
