@@ -280,7 +280,10 @@ def test_ctrl_c_stops_the_batch_and_its_running_plans(tmp_path):
         "import sys; from cobra_cli.batch.evaluate import run_batch; "
         f"run_batch([{str(maps)!r}], {str(tmp_path / 'out')!r}, workers=2, progress=False, program={FAKE!r})"
     )
-    proc = subprocess.Popen([sys.executable, "-c", script], stderr=subprocess.PIPE, text=True)
+    # SIGINT at its default in the batch: a shell ignores it in the jobs it starts in the background
+    # (`cmd &`), and an ignored SIGINT is inherited, so the suite run that way never delivered the Ctrl-C
+    proc = subprocess.Popen([sys.executable, "-c", script], stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
     def running_fakes() -> int:
         n = 0
@@ -300,12 +303,10 @@ def test_ctrl_c_stops_the_batch_and_its_running_plans(tmp_path):
     assert running_fakes() == 2  # two workers: two plans at once
     proc.send_signal(signal.SIGINT)
     try:
-        # before the 60 s the fake plans sleep (took 4-8 s here, also with the 2 cores busy; once, in a
-        # full parallel suite run, more than 20 s: the bound is 40 s, and a timeout shows the batch's stderr)
-        proc.wait(timeout=40)
+        proc.wait(timeout=20)  # well before the 60 s the fake plans sleep
     except subprocess.TimeoutExpired:
         proc.kill()
-        pytest.fail(f"the batch did not stop within 40 s of Ctrl-C; its stderr: {proc.communicate()[1][-2000:]}")
+        pytest.fail(f"the batch did not stop within 20 s of Ctrl-C; its stderr: {proc.communicate()[1][-2000:]}")
     assert proc.returncode != 0
     time.sleep(0.5)
     assert running_fakes() == 0
