@@ -549,7 +549,7 @@ def run_closed_loop(
     check_on = s.safety_check_s > 0 and plant in s.safety_check_plants
     union = None
     if s.bridge_polygon and len(polys) > 1:
-        from cobra_cli.planning.bridge import union_of
+        from cobra_cli.planning.containment import union_of
         from cobra_cli.planning.settings import load_planning_settings
 
         union = union_of([P.vertices for P in polys])

@@ -48,10 +48,10 @@ def bridge_polygon(
     max_shrink_m: float = 0.1,
 ) -> CorridorPolygon | None:
     """The bridge polygon (module docstring) for the box ``corners`` (4, 2) toward ``target`` (2,), inside
-    ``union`` (the shapely union of the corridor polygons) and the map ``bounds``. A box partly outside the
-    union (no convex subset of it holds the box) gets the polygon of the box shrunk by how far it is out
-    (at most ``max_shrink_m``, else None). None too when the decomposition could not keep the (shrunk)
-    box (its corners within 1e-6 m)."""
+    ``union`` (:func:`cobra_cli.planning.containment.union_of` of the corridor polygons) and the map
+    ``bounds``. A box partly outside the union (no convex subset of it holds the box) gets the polygon of
+    the box shrunk by how far it is out (at most ``max_shrink_m``, else None). None too when the
+    decomposition could not keep the (shrunk) box (its corners within 1e-6 m)."""
     corners = np.asarray(corners, dtype=float)
     c = corners.mean(axis=0)
     keep = corners
@@ -113,9 +113,3 @@ def shrink_box(corners: np.ndarray, d: float) -> np.ndarray:
         out = out + np.outer(r * (f - 1.0), u)
     return out
 
-
-def union_of(polygons) -> Polygon:
-    """Shapely union (prepared) of convex polygons given by their vertex arrays (V, 2)."""
-    u = shapely.union_all([Polygon(np.asarray(v, dtype=float)) for v in polygons])
-    shapely.prepare(u)
-    return u

@@ -12,6 +12,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import shapely
+
+
+def union_of(polygons: list[np.ndarray]) -> shapely.Geometry:
+    """The corridor as one shapely geometry (prepared): the union of its convex polygons (vertex arrays
+    (V_i, 2))."""
+    u = shapely.union_all([shapely.Polygon(np.asarray(v, float)) for v in polygons])
+    shapely.prepare(u)
+    return u
 
 
 def box_points(corners: np.ndarray, step: float, across: int = 5) -> np.ndarray:
@@ -36,14 +45,10 @@ def box_violation(corners: np.ndarray, polygons: list[np.ndarray], step: float =
     """Max distance (m) any point of the boxes (corners (T, 4, 2)) lies outside the union of the corridor
     polygons (vertex arrays (V_i, 2)); 0 if every box stays inside. Boxes the union covers (exact, shapely)
     count 0; the others are measured on :func:`box_points` (``step`` apart along, ``across`` lines across)."""
-    import shapely
-    from shapely.ops import unary_union
-
     corners = np.asarray(corners, float).reshape(-1, 4, 2)
     if corners.shape[0] == 0 or not polygons:
         return 0.0
-    U = unary_union([shapely.Polygon(np.asarray(v, float)) for v in polygons])
-    shapely.prepare(U)
+    U = union_of(polygons)
     out = ~shapely.covers(U, shapely.polygons(corners))
     if not np.any(out):
         return 0.0

@@ -489,7 +489,7 @@ def test_bridge_polygon_constrains_a_box_across_two_polygons(fast_settings, monk
     satisfy the rows sent to the solver), not by a strip the box is 0.6 m out of."""
     from types import SimpleNamespace
 
-    from cobra_cli.planning.bridge import union_of
+    from cobra_cli.planning.containment import union_of
 
     bend = np.radians(20)
     c, s_ = np.cos(bend), np.sin(bend)
