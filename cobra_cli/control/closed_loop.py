@@ -26,6 +26,7 @@ and the NMPC predicts that ramp (linear, from the input in force, see nmpc.py).
 from __future__ import annotations
 
 import logging
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -252,10 +253,14 @@ def kinematic_chunk(model: BodyModel, cpg: CPG, x: np.ndarray, q: np.ndarray, co
     nj = cpg.n
     X = np.empty((T + 1, len(x)))
     X[0] = x
-    Qd = np.empty((T, nj))
-    for k in range(T):  # the CPG exactly as CPG.joints / CPG.step compute it
-        Qd[k] = cpg.joints(X[k], U[k])[1]
-        X[k + 1] = cpg.step(X[k], U[k])
+    for k in range(T):
+        X[k + 1] = cpg.Ad @ X[k] + cpg.Bd @ U[k]  # CPG.step
+    # eq. (8)'s q' at every step of the chunk at once, as CPG.joints computes it row by row (einsum, not a
+    # matrix product: it sums each row in the matrix-vector product's order, the plant's numbers stay
+    # the same to the last bit; tests/control/test_kinematic_plant.py)
+    theta, r, rd = X[:-1, :nj], X[:-1, nj : 2 * nj], X[:-1, 2 * nj :]
+    thd = (np.einsum("ij,kj->ki", cpg.Ac, X[:-1]) + np.einsum("ij,kj->ki", cpg.Bc, U))[:, :nj]
+    Qd = rd * np.sin(theta) + r * thd * np.cos(theta)
     Q = X[:, nj : 2 * nj] * np.sin(X[:, :nj])
     Q[0] = q
     tw, th, half, _, z, bc = model.hard_map(T + 1)(Q.T, np.vstack([Qd, Qd[-1:]]).T)
@@ -264,10 +269,9 @@ def kinematic_chunk(model: BodyModel, cpg: CPG, x: np.ndarray, q: np.ndarray, co
     dt = cpg.dt
     out_com, out_psi, out_t = np.empty((T, 2)), np.empty(T), np.empty(T)
     cx, cy, ps, tk = float(com[0]), float(com[1]), float(psi), float(t)
-    for k in range(T):
-        vx, vy, wz = tw[k]
+    for k, (vx, vy, wz) in enumerate(tw[:T].tolist()):
         pm = ps + 0.5 * dt * wz
-        c, s = np.cos(pm), np.sin(pm)
+        c, s = math.cos(pm), math.sin(pm)
         cx, cy = cx + dt * (c * vx - s * vy), cy + dt * (s * vx + c * vy)
         ps += dt * wz
         tk += dt  # accumulated step by step, as the clock of the other plants

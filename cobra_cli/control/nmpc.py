@@ -59,7 +59,7 @@ from scipy.linalg import expm
 
 from cobra_cli.config import load_settings
 from cobra_cli.control.body_model import BodyModelSettings, body_expr
-from cobra_cli.control.codegen import compile_functions
+from cobra_cli.control.codegen import NumpyCall, compile_functions
 from cobra_cli.io import silence_c_stdout
 from cobra_cli.robot.cpg import CPGParams, CPGSettings, continuous_system
 from cobra_cli.robot.description import RobotDescription
@@ -474,7 +474,8 @@ class NMPC:
         self.compiled = compiled is not None
         fns = dict(zip(mx, compiled, strict=True)) if compiled else {k: f.expand() for k, f in mx.items()}
         self.rollout, self.violation_fun = fns["rollout"], fns["violation"]
-        self.gn_fun, self.gn_fun0 = fns.get("gn"), fns.get("gn0")
+        # the Gauss-Newton loop's functions on numpy buffers (no DM conversion, codegen.NumpyCall)
+        self.gn_fun, self.gn_fun0 = (NumpyCall(fns[k]) if k in fns else None for k in ("gn", "gn0"))
 
     # ---- solve --------------------------------------------------------------------------------------
     def _padded(self, A, b):
@@ -544,10 +545,10 @@ class NMPC:
             nv = self.nd + 1
             H = ca.DM.ones(nv, nv)
             with silence_c_stdout():  # qpOASES prints its licence banner on construction
-                self._qps[m] = ca.conic(
+                self._qps[m] = NumpyCall(ca.conic(
                     "gnqp", "qpoases", {"h": H.sparsity(), "a": ca.DM.ones(m, nv).sparsity()},
                     {"printLevel": "none", "error_on_fail": False},
-                )
+                ))
         return self._qps[m]
 
     def _gauss_newton(self, g, p):
@@ -582,7 +583,7 @@ class NMPC:
             lbx = np.concatenate([self.lb - g, [0.0]])
             ubx = np.concatenate([self.ub - g, [np.inf]])
             sol = self._qp(Aq.shape[0])(h=H, g=q, a=Aq, lba=-np.inf, uba=-c[rows], lbx=lbx, ubx=ubx)
-            d = np.asarray(sol["x"]).ravel()[:nd]
+            d = sol[0].ravel()[:nd]  # output 0 of the conic: x
             if not np.all(np.isfinite(d)):
                 status = "qp_failed"
                 break

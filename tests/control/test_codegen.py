@@ -1,5 +1,5 @@
 """Compiled CasADi functions (control/codegen.py): same values as CasADi's virtual machine, cached by
-source, and a clean fall-back without a compiler."""
+source, and a clean fall-back without a compiler; NumpyCall returns the DM call's numbers."""
 
 from __future__ import annotations
 
@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from cobra_cli.control import codegen
+from cobra_cli.control.codegen import NumpyCall
 
 needs_cc = pytest.mark.skipif(shutil.which(os.environ.get("CC", "cc")) is None, reason="no C compiler on this machine")
 
@@ -79,3 +80,28 @@ def test_nmpc_compiled_and_virtual_machine_agree():
     sb = b.solve(x, np.zeros(2), 0.0, np.array([0.0, 1.5]), A, bb, g, [g])
     assert sa.ok and sb.ok
     assert np.allclose(sa.g, sb.g, atol=1e-6)
+
+
+def test_numpy_call_returns_what_the_dm_call_returns():
+    x, y = ca.SX.sym("x", 3), ca.SX.sym("y", 2, 2)
+    # a dense matrix output, a sparse one (Jacobian with structural zeros) and a scalar
+    f = ca.Function("f", [x, y], [ca.mtimes(y, x[:2]) * x[2], ca.jacobian(ca.vertcat(x[0] ** 2, x[1] * x[2]), x),
+                                  ca.sum1(x)], ["x", "y"], ["a", "J", "s"])
+    assert not f.sparsity_out(1).is_dense()
+    fast = NumpyCall(f)
+    rng = np.random.default_rng(3)
+    for _ in range(3):  # buffers are reused between calls
+        xv, yv = rng.normal(size=3), rng.normal(size=(2, 2))
+        want = [np.asarray(v) for v in f(xv, yv)]
+        for got in (fast(xv, yv), fast(y=yv, x=xv)):
+            assert [g.shape for g in got] == [w.shape for w in want]
+            for g, w in zip(got, want, strict=True):
+                np.testing.assert_array_equal(g, w)
+    first = fast(np.ones(3), np.eye(2))
+    fast(np.zeros(3), np.zeros((2, 2)))
+    np.testing.assert_array_equal(first[0], np.ones((2, 1)))  # a returned array is a copy
+    # an omitted input is zero, a scalar fills its input
+    np.testing.assert_array_equal(fast(x=2.0)[2], [[0.0 + 6.0]])
+    np.testing.assert_array_equal(fast(x=2.0)[0], np.zeros((2, 1)))
+    with pytest.raises(ValueError, match="not dense"):
+        NumpyCall(ca.Function("g", [ca.SX.sym("s", ca.Sparsity.diag(2))], [ca.SX(1)]))
