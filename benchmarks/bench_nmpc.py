@@ -12,11 +12,14 @@ TITLE = "NMPC over CPG parameters (issue 5)"
 NOTES = (
     "solve/<solver>: one NMPC solve (horizon and step of configs/nmpc.yaml, 4-sided polygon: 16 corridor rows and 1 height row per step), single start from the "
     "state's own gait (warm), over 6 problems (3 settled gaits x {open field lateral goal, 0.3 m corridor "
-    "axial goal}); the multistart row is 1 + the presets of configs/nmpc.yaml as the closed loop does on its "
+    "axial goal}, each solved 3 times; median and p95 over the 18); the multistart row is 1 + the presets of configs/nmpc.yaml as the closed loop does on its "
     "first solve (6 gait numbers, nmpc.GAIT_NAMES). "
-    "sqpmethod: 2 problems, max_iter 10, no multistart (seconds per solve). Excludes the one-off build "
-    "(graph, and the C compile unless cached: build_s). closed/<map>: run_closed_loop with the kinematic plant, gauss-newton, corridor = map "
-    "bounds; wall includes the solver build (the per-map plan numbers come from `cobra plan`). Targets: median <= 50 ms, p95 <= 200 ms, wall <= 0.5 x traverse."
+    "sqpmethod (only with COBRA_BENCH_SQPMETHOD=1: about 4 min per solve): 2 problems, max_iter 10, no "
+    "multistart (seconds per solve). Excludes the one-off build (graph, and the C compile unless cached: "
+    "build_s). plan/<map>: the whole `cobra plan` pipeline with the defaults on every bundled map (path, "
+    "corridor, closed loop with the kinematic plant); wall = the closed loop's plan_wall_s (solver build "
+    "included), solve median / p95 over all the loop's solves, half of them multi-start (configs/nmpc.yaml "
+    "multistart_every). Targets: median <= 50 ms, p95 <= 200 ms, wall <= 0.5 x traverse."
 )
 
 OPEN = [np.array([[-3.0, -3.0], [3.0, -3.0], [3.0, 3.0], [-3.0, 3.0]])]
@@ -42,9 +45,7 @@ def _problems(s):
 
 
 def run() -> dict:
-    from cobra_cli.control.closed_loop import run_closed_loop
     from cobra_cli.control.nmpc import NMPC, load_nmpc_settings
-    from cobra_cli.world.mapfile import load_map
 
     quick = os.environ.get("BENCH_QUICK") == "1"
     base = replace(load_nmpc_settings(), max_polygon_sides=4)  # the bundled maps' polygons have 4 sides
@@ -56,6 +57,8 @@ def run() -> dict:
     }
     if quick:
         variants = dict(list(variants.items())[:1])
+    elif os.environ.get("COBRA_BENCH_SQPMETHOD") != "1":
+        del variants["sqpmethod+qrqp (lifted)"]
     for label, s in variants.items():
         desc, cs, probs = _problems(s)
         t0 = time.perf_counter()
@@ -63,10 +66,12 @@ def run() -> dict:
         build = time.perf_counter() - t0
         ms, fails = [], 0
         n_probs = 2 if quick or "sqpmethod" in label else None  # sqpmethod: seconds per solve, 2 problems
-        for x, c0, psi0, goal, A, b, g in probs[:n_probs]:
-            sol = mpc.solve(x, c0, psi0, goal, A, b, g, [g])
-            ms.append(sol.solve_ms)
-            fails += 0 if sol.ok else 1
+        repeats = 1 if quick or "sqpmethod" in label else 3  # the same solves again: the machine's noise
+        for rep in range(repeats):
+            for x, c0, psi0, goal, A, b, g in probs[:n_probs]:
+                sol = mpc.solve(x, c0, psi0, goal, A, b, g, [g])
+                ms.append(sol.solve_ms)
+                fails += 0 if sol.ok or rep else 1
         x, c0, psi0, goal, A, b, g = probs[0]
         starts = [g] + [np.asarray(v) for v in s.presets.values()]
         multi = mpc.solve(x, c0, psi0, goal, A, b, g, starts).solve_ms if "sqpmethod" not in label else float("nan")
@@ -76,32 +81,41 @@ def run() -> dict:
             "max_ms": float(np.max(ms)),
             "multistart_ms": float(multi),
             "failed": fails,
-            "of": len(ms),
+            "of": len(ms) // repeats,
             "build_s": build,
             "target": "median <= 50, p95 <= 200",
             "met": bool(np.median(ms) <= 50 and np.percentile(ms, 95) <= 200),
         }
     if not quick:
-        s = variants["gauss-newton (condensed)"]
-        from cobra_cli.robot.cpg import load_cpg_settings
-        from cobra_cli.robot.description import load_description
-
-        desc, cs = load_description(), load_cpg_settings()
-        for mp, corr in (("maps/open_field.yaml", OPEN),):
-            w = load_map(mp)
-            t0 = time.perf_counter()
-            res = run_closed_loop(w, np.array([w.start[:2], w.goal]), corr, s, desc, cs, progress=False)
-            wall = time.perf_counter() - t0
-            m = res.metrics
-            results[f"closed/{w.name}"] = {
-                "status": res.status,
-                "wall_s": wall,
-                "traverse_s": m["traverse_time_s"],
-                "ratio": wall / max(m["traverse_time_s"], 1e-9),
-                "solve_median_ms": m["nmpc_solve_ms"]["median"],
-                "solve_p95_ms": m["nmpc_solve_ms"]["p95"],
-                "violation_m": m["corridor_violation_max_m"],
-                "target": "ratio <= 0.5",
-                "met": bool(wall <= 0.5 * m["traverse_time_s"]),
-            }
+        results.update(_plans())
     return results
+
+
+def _plans() -> dict:
+    """The whole pipeline (`cobra plan` with the defaults) on every bundled map."""
+    from pathlib import Path
+
+    from cobra_cli.control.stage import gait_stage
+    from cobra_cli.planning.pipeline import plan_corridor, plan_path
+    from cobra_cli.planning.settings import load_planning_settings
+    from cobra_cli.world.mapfile import load_map
+
+    out = {}
+    st = load_planning_settings()
+    for mp in sorted((Path(__file__).resolve().parents[1] / "maps").glob("*.yaml")):
+        w = load_map(mp, clearance=st.clearance_m)
+        rec = plan_corridor(w, plan_path(w, st), st)
+        _, res = gait_stage(w, rec, progress=False)
+        m = res.metrics
+        out[f"plan/{mp.stem}"] = {
+            "status": res.status,
+            "wall_s": m["plan_wall_s"],
+            "traverse_s": m["traverse_time_s"],
+            "ratio": m["plan_wall_s"] / max(m["traverse_time_s"], 1e-9),
+            "solve_median_ms": m["nmpc_solve_ms"]["median"],
+            "solve_p95_ms": m["nmpc_solve_ms"]["p95"],
+            "violation_m": m["corridor_violation_max_m"],
+            "target": "ratio <= 0.5",
+            "met": bool(m["plan_wall_s"] <= 0.5 * m["traverse_time_s"]),
+        }
+    return out
