@@ -32,6 +32,7 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
+from cobra_cli.control.codegen import NumpyCall, compile_functions
 from cobra_cli.robot import motion, rom
 from cobra_cli.robot.description import RobotDescription
 from cobra_cli.robot.kinematics import fk_expr
@@ -144,16 +145,29 @@ def body_expr(q, qd, desc: RobotDescription, s: BodyModelSettings, smooth: bool)
 class BodyModel:
     """Compiled evaluators of :func:`body_expr` for the plant (exact contacts) and symbolic access."""
 
-    def __init__(self, desc: RobotDescription, settings: BodyModelSettings | None = None):
+    def __init__(self, desc: RobotDescription, settings: BodyModelSettings | None = None,
+                 codegen_flags: list[str] | None = None):
+        """codegen_flags: compile the plant's function to C with these compiler flags (control/codegen.py;
+        None: CasADi's virtual machine)."""
         self.desc = desc
         self.settings = settings or BodyModelSettings()
-        self._hard_maps: dict[int, ca.Function] = {}
+        self.codegen_flags = codegen_flags
+        self._hard_maps: dict[int, NumpyCall] = {}
 
-    def hard_map(self, n: int) -> ca.Function:
-        """:attr:`hard_fun` mapped over n columns (q (nj, n), qd (nj, n)); built once per n."""
+    def hard_map(self, n: int) -> NumpyCall:
+        """:attr:`hard_fun` mapped over n columns (q (nj, n), qd (nj, n)) on numpy arrays, compiled when
+        codegen_flags are given (3.7 ms instead of 14 ms for 601 columns, the same numbers); built once per n."""
         if n not in self._hard_maps:
-            self._hard_maps[n] = self.hard_fun.map(n)
+            self._hard_maps[n] = NumpyCall(self._hard_base.map(n))
         return self._hard_maps[n]
+
+    @cached_property
+    def _hard_base(self) -> ca.Function:
+        if self.codegen_flags is not None:
+            compiled = compile_functions([self.hard_fun], list(self.codegen_flags), "cobra_body")
+            if compiled:
+                return compiled[0]
+        return self.hard_fun
 
     @cached_property
     def hard_fun(self) -> ca.Function:

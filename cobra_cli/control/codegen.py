@@ -58,7 +58,7 @@ def compile_functions(funcs: list[ca.Function], flags: list[str], prefix: str = 
             try:
                 out_dir.mkdir(parents=True, exist_ok=True)
                 # a one-off wait of ~10 s: say so (stderr, the progress channel)
-                print(f"compiling the NMPC to C, once for this configuration ({len(text) // 1024} kB; cached in "
+                print(f"compiling {prefix} (CasADi functions) to C, once for this configuration ({len(text) // 1024} kB; cached in "
                       f"{out_dir}) ...", file=sys.stderr, flush=True)
                 t0 = time.perf_counter()
                 subprocess.run([cc, *flags, "-fPIC", "-shared", str(src), "-o", str(part), "-lm"],
