@@ -105,3 +105,19 @@ def test_numpy_call_returns_what_the_dm_call_returns():
     np.testing.assert_array_equal(fast(x=2.0)[0], np.zeros((2, 1)))
     with pytest.raises(ValueError, match="not dense"):
         NumpyCall(ca.Function("g", [ca.SX.sym("s", ca.Sparsity.diag(2))], [ca.SX(1)]))
+
+
+@needs_cc
+def test_compiled_plant_body_model_gives_the_virtual_machine_numbers(tmp_path, monkeypatch):
+    from cobra_cli.control.body_model import BodyModel
+    from cobra_cli.control.nmpc import load_nmpc_settings
+    from cobra_cli.robot.description import load_description
+
+    monkeypatch.setenv("COBRA_CACHE_DIR", str(tmp_path))
+    desc, s = load_description(), load_nmpc_settings()
+    vm, cc = BodyModel(desc, s.model), BodyModel(desc, s.model, ["-O1"])
+    assert cc._hard_base is not cc.hard_fun  # compiled (an external function)
+    rng = np.random.default_rng(5)
+    Q, Qd = rng.normal(0, 0.5, (desc.n_joints, 7)), rng.normal(0, 1.0, (desc.n_joints, 7))
+    for a, b in zip(vm.hard_map(7)(Q, Qd), cc.hard_map(7)(Q, Qd), strict=True):
+        np.testing.assert_array_equal(a, b)
