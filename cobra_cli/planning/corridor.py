@@ -295,30 +295,30 @@ def _clip_list(V: list, lab: list, nx: float, ny: float, off: float, label: int)
         return V, lab
     if min(s) > 0.0:
         return [], []
-    n = len(V)
     out: list = []
     ol: list = []
+    n = len(V)
+    sj, (xj, yj) = s[0], V[0]
     for i in range(n):
+        si, xi, yi = sj, xj, yj
         j = i + 1 if i + 1 < n else 0
-        si, sj = s[i], s[j]
+        sj = s[j]
+        xj, yj = V[j]
         if si <= 0.0:
-            out.append(V[i])
+            out.append((xi, yi))
             ol.append(lab[i])
             if sj > 0.0:  # leaving: the crossing point starts the new edge
                 t = si / (si - sj)
-                (xi, yi), (xj, yj) = V[i], V[j]
                 out.append((xi + t * (xj - xi), yi + t * (yj - yi)))
                 ol.append(label)
         elif sj <= 0.0:  # entering
             t = si / (si - sj)
-            (xi, yi), (xj, yj) = V[i], V[j]
             out.append((xi + t * (xj - xi), yi + t * (yj - yi)))
             ol.append(lab[i])
     # drop repeated vertices (a clip through a vertex)
-    keep = [math.dist(v, w) > 1e-12 for v, w in zip(out, out[1:] + out[:1], strict=True)]
-    if not all(keep):
-        out = [v for v, k in zip(out, keep, strict=True) if k]
-        ol = [x for x, k in zip(ol, keep, strict=True) if k]
+    m = len(out)
+    for k in [k for k in range(m) if math.dist(out[k], out[k + 1 - m]) <= 1e-12][::-1]:
+        del out[k], ol[k]
     return out, ol
 
 
@@ -349,11 +349,12 @@ def _decompose(wp, obs, bounds, st, start_body):  # noqa: ANN001, ANN202
         V = [(cx + su * hx * ux + sw * hy * wx, cy + su * hx * uy + sw * hy * wy) for su, sw in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
         lab = [0, 1, 2, 3]
         xs, ys = [v[0] for v in V], [v[1] for v in V]
-        if not (min(xs) >= xmin and min(ys) >= ymin and max(xs) <= xmax and max(ys) <= ymax):
-            for k in range(4, 8):  # the bounds cut the box
+        lo_x, lo_y, hi_x, hi_y = min(xs), min(ys), max(xs), max(ys)
+        for k, cut in ((4, lo_x < xmin), (5, hi_x > xmax), (6, lo_y < ymin), (7, hi_y > ymax)):
+            if cut:  # this bound cuts the box
                 V, lab = _clip_list(V, lab, rows[k][0], rows[k][1], offs[k], k)
-        lo_x, lo_y, hi_x, hi_y = max(min(xs), xmin), max(min(ys), ymin), min(max(xs), xmax), min(max(ys), ymax)
-        fr.append((ux, uy, wx, wy, cx, cy, max(0.5 * L, 1e-6), hi_x, hi_y, -lo_x, -lo_y))
+        lo_x, lo_y, hi_x, hi_y = max(lo_x, xmin), max(lo_y, ymin), min(hi_x, xmax), min(hi_y, ymax)
+        fr.append([ux, uy, wx, wy, cx, cy, max(0.5 * L, 1e-6), hi_x, hi_y, -lo_x, -lo_y])
         Arows.append(rows)
         brows.append(offs)
         Rpoly.append((V, lab))
@@ -370,24 +371,24 @@ def _decompose(wp, obs, bounds, st, start_body):  # noqa: ANN001, ANN202
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             _tangent_halfplanes(wp, obs, bounds, st, start_body, fr, sides, sel_n, sel_b)
 
-    # ---- polygons: R ∩ the tangent half-planes
-    out = []
+    # ---- polygons: R ∩ the tangent half-planes (all segments' rows, offsets and vertices in one array each)
+    rows, offs, verts, nk, nv = [], [], [], [], []
     for s in range(S):
         V, lab = Rpoly[s]
-        rows_s, b_s = Arows[s], brows[s]
-        if sel_n[s]:
-            rows_s, b_s = rows_s + sel_n[s], b_s + sel_b[s]
-            for k in range(8, len(b_s)):
-                V, lab = _clip_list(V, lab, rows_s[k][0], rows_s[k][1], b_s[k], k)
+        rows_s, b_s = Arows[s] + sel_n[s], brows[s] + sel_b[s]
+        for k in range(8, len(b_s)):
+            V, lab = _clip_list(V, lab, rows_s[k][0], rows_s[k][1], b_s[k], k)
         idx = list(dict.fromkeys(lab))
-        out.append(
-            CorridorPolygon(
-                np.array([rows_s[k] for k in idx], dtype=float).reshape(-1, 2),
-                np.array([b_s[k] for k in idx], dtype=float),
-                np.array(V, dtype=float).reshape(-1, 2),
-                s,
-            )
-        )
+        rows += [rows_s[k] for k in idx]
+        offs += [b_s[k] for k in idx]
+        verts += V
+        nk.append(len(idx))
+        nv.append(len(V))
+    A, b, V = np.array(rows, dtype=float).reshape(-1, 2), np.array(offs, dtype=float), np.array(verts, dtype=float).reshape(-1, 2)
+    out, k0, v0 = [], 0, 0
+    for s in range(S):
+        out.append(CorridorPolygon(A[k0 : k0 + nk[s]], b[k0 : k0 + nk[s]], V[v0 : v0 + nv[s]], s))
+        k0, v0 = k0 + nk[s], v0 + nv[s]
     return out
 
 
@@ -400,9 +401,9 @@ def _tangent_halfplanes(wp, obs, bounds, st, start_body, fr, sides, sel_n, sel_b
     R has an edge there)."""
     S = len(wp) - 1
     p, q = wp[:-1], wp[1:]
-    F = np.array(fr)  # (S, 11)
+    FR = np.array([f + sd for f, sd in zip(fr, sides, strict=True)])  # (S, 11 + 64)
+    F, RS = FR[:, :11], FR[:, 11:].reshape(S, 8, 8)
     c, a, box_hi_nlo = F[:, 4:6], F[:, 6], F[:, None, 7:11]
-    RS = np.array(sides).reshape(S, 8, 8)
     A_reg, b_reg = RS[..., 4:6], RS[..., 6]
 
     # keep sets: the segment (+ r_keep); for segment 0 the start body too (+ r_body) when it is clear
@@ -445,10 +446,10 @@ def _tangent_halfplanes(wp, obs, bounds, st, start_body, fr, sides, sel_n, sel_b
         if len(ds):
             Dc, Dr = D[dj, :2], D[dj, 2]
             RSd = RS[ds]
-            inside = ((RSd[..., 4] * Dc[:, None, 0] + RSd[..., 5] * Dc[:, None, 1]) <= RSd[..., 6]).all(axis=1)
-            dist, _ = _point_segment_closest(Dc[:, None], RSd[..., 0:2], RSd[..., 2:4])
-            meet = inside | (np.where(RSd[..., 7] > 0.0, dist, np.inf).min(axis=1) < Dr)  # the disc meets R
-            if not meet.all():
+            meet = ((RSd[..., 4] * Dc[:, None, 0] + RSd[..., 5] * Dc[:, None, 1]) <= RSd[..., 6]).all(axis=1)  # centre in R
+            if not meet.all():  # else the disc meets R if it reaches one of R's edges
+                dist, _ = _point_segment_closest(Dc[:, None], RSd[..., 0:2], RSd[..., 2:4])
+                meet |= np.where(RSd[..., 7] > 0.0, dist, np.inf).min(axis=1) < Dr
                 ds, Dc, Dr = ds[meet], Dc[meet], Dr[meet]
             Gd = len(ds)
     G = Gp + Gd
