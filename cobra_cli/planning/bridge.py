@@ -29,13 +29,16 @@ from cobra_cli.planning.settings import PlanningSettings
 
 
 def outside_pieces(union, region) -> list[np.ndarray]:
-    """Convex pieces (CCW (V, 2) vertex arrays) of ``region`` minus ``union`` (shapely geometries)."""
+    """Convex pieces (CCW (V, 2) vertex arrays) of ``region`` minus ``union`` (shapely geometries), slivers
+    (area <= 1e-12 m^2) left out: the triangulation of a difference with nearly collinear vertices yields
+    pieces of 1e-32 m^2, which the decomposition takes for obstacles along whole edges of its local box
+    (it then returned an empty polygon: 138 of 784 bridge calls at the waypoints of generated maps)."""
     rest = region.difference(union)
     out: list[np.ndarray] = []
     for part in shapely.get_parts(rest):
         if part.geom_type != "Polygon" or part.area <= 1e-12:
             continue
-        out.extend(convex_pieces(part))
+        out.extend(p for p in convex_pieces(part) if shapely.polygons(p).area > 1e-12)
     return out
 
 
@@ -91,7 +94,7 @@ def bridge_polygon(
     one = dataclasses.replace(settings, corridor_max_segment_m=float(np.linalg.norm(seg[1] - seg[0])) + 1.0,
                               corridor_contain_start_body=True)
     P = decompose(seg, obs, bounds, one, keep).polygons[0]
-    if np.max(keep @ P.A.T - P.b) > 1e-6:
+    if len(P.vertices) < 3 or np.max(keep @ P.A.T - P.b) > 1e-6:
         return None
     return P
 

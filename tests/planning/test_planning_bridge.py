@@ -83,3 +83,35 @@ def test_a_bridge_always_holds_the_box_and_stays_in_the_union(x, y, yaw, tx):
         assert np.max(corners @ P.A.T - P.b) <= 1e-6
     else:  # the shrunk box's polygon: the box is out of it by at most about max_shrink_m
         assert np.max(corners @ P.A.T - P.b) <= 0.1 * np.sqrt(2) + 1e-6
+
+
+def test_no_sliver_of_the_triangulation_empties_a_bridge(tmp_path):
+    """Regression: on a generated room-turn map the outside of the corridor triangulates into pieces of
+    1e-32 m^2, which emptied the decomposition's polygon and made bridge_polygon raise (138 of 784 calls at
+    the waypoints of generated maps)."""
+    from cobra_cli.planning.pipeline import plan_corridor, plan_path
+    from cobra_cli.planning.settings import load_planning_settings
+    from cobra_cli.world.generate import generate_map
+    from cobra_cli.world.mapfile import load_map
+
+    f = tmp_path / "room-turn-10.yaml"
+    f.write_text(generate_map("room-turn", 10).text)
+    s = load_planning_settings()
+    w = load_map(f, clearance=s.clearance_m)
+    rec = plan_corridor(w, plan_path(w, s), s)
+    verts = [p.vertices for p in rec.corridor]
+    union = union_of(verts)
+    path = np.asarray(rec.nominal_path)
+    held = 0
+    for i in range(1, len(path) - 1):
+        for yaw in (np.arctan2(*(path[i] - path[i - 1])[::-1]), np.arctan2(*(path[i + 1] - path[i])[::-1])):
+            for half in (HALF, np.array([0.4, 0.05])):
+                corners = box_corners(path[i], float(yaw), half)
+                P = bridge_polygon(union, corners, path[i + 1], w.bounds, s)
+                if P is None:
+                    continue
+                assert _covered(union, P)
+                if union.covers(shapely.Polygon(corners)):  # (a box partly out gets a shrunk box's polygon)
+                    held += 1
+                    assert np.max(corners @ P.A.T - P.b) <= 1e-6
+    assert held > 0
