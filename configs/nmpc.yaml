@@ -188,6 +188,15 @@ union_smoothing_m: 0.003
 # Only while the box or P_des is outside the active polygon: corridor_room_turn failed (150 s, 0.051 m).
 bridge_polygon: true
 bridge_max_sides: 8
+# Grow the bridge around the box grown by this much on every side, where the union covers that (0 = the
+# box itself): the decomposition otherwise may press a half-plane to within 1 mm of the box's corners
+# (41 of 596 bridges at the waypoints of generated maps left less than the 0.03 m corridor margin that
+# the NMPC must keep from margin_ramp_s on, so those solves started infeasible). Measured with 0.03
+# against 0: 50 clutter maps 31 reached / 30 with the box inside throughout / 15 maps with a violation
+# (0: 32 / 29 / 16); generated corridor, gap and room-turn maps seeds 0-4: 14 of 15 reached, 13 within
+# 0.01 m (0: 12, all inside); bundled maps all reached with violation 0, corridor_room_turn in 61.5 s
+# (0: 135.0 s). The loop is chaotic: maps flip both ways (clutter-39, 42 no longer reached; 41, 49 now).
+bridge_grow_m: 0.03
 # The kinematic model's pitch waves move the body along its axis at ~0.02-0.03 m/s: corridor_room_turn
 # needs ~0.9 m forward out of the first corridor, a 90 degree turn and ~0.9 m forward into the second
 # (measured traverse 112 s), so 60 s was too short.

@@ -496,13 +496,15 @@ def _solve_in(mpc: NMPC, polys: list[Polygon], i: int, corners: np.ndarray, s: N
                      margin_extra=margin_extra, **kw)
 
 
-def bridge_for(union, corners: np.ndarray, target: np.ndarray, bounds, planning, max_sides: int) -> Polygon | None:
+def bridge_for(union, corners: np.ndarray, target: np.ndarray, bounds, planning, max_sides: int,
+               grow_m: float = 0.0) -> Polygon | None:
     """The bridge polygon (planning/bridge.py: convex, inside the corridor's ``union``, holding the box
     ``corners`` (4, 2), grown toward ``target`` (2,)) as a :class:`Polygon`, or None when there is none or it
-    has more sides than the NMPC's padded rows ``max_sides``."""
+    has more sides than the NMPC's padded rows ``max_sides``; ``grow_m``: the margin the polygon should leave
+    around the box where the union has room (bridge_polygon)."""
     from cobra_cli.planning.bridge import bridge_polygon
 
-    B = bridge_polygon(union, corners, target, bounds, planning)
+    B = bridge_polygon(union, corners, target, bounds, planning, grow_m=grow_m)
     if B is None or len(B.b) > max_sides:
         return None
     return as_polygons([B])[0]
@@ -621,7 +623,7 @@ def run_closed_loop(
             tries = [(i, None) for i in cands[: 2 if s.polygon_fallback else 1]]
             if union is not None:
                 t_b = time.perf_counter()
-                B = bridge_for(union, corners, p_des, world.bounds, planning, mpc.K)
+                B = bridge_for(union, corners, p_des, world.bounds, planning, mpc.K, s.bridge_grow_m)
                 ms += 1e3 * (time.perf_counter() - t_b)
                 if B is not None:  # then a static polygon only if it holds the box (else its v0 is large)
                     tries = [(cands[0], B)] + [(i, None) for i, _ in tries

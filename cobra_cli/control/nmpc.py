@@ -114,6 +114,7 @@ class NMPCSettings:
     polygon_fallback: bool = False
     bridge_polygon: bool = True
     bridge_max_sides: int = 8
+    bridge_grow_m: float = 0.03
     max_polygon_sides: int = 12
     multistart_every: int = 2
     multistart_keep: int = 4

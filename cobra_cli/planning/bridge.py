@@ -49,16 +49,21 @@ def bridge_polygon(
     bounds: tuple[float, float, float, float],
     settings: PlanningSettings,
     max_shrink_m: float = 0.1,
+    grow_m: float = 0.0,
 ) -> CorridorPolygon | None:
     """The bridge polygon (module docstring) for the box ``corners`` (4, 2) toward ``target`` (2,), inside
     ``union`` (:func:`cobra_cli.planning.containment.union_of` of the corridor polygons) and the map
     ``bounds``. A box partly outside the union (no convex subset of it holds the box) gets the polygon of
     the box shrunk by how far it is out (at most ``max_shrink_m``, else None). None too when the
-    decomposition could not keep the (shrunk) box (its corners within 1e-6 m)."""
+    decomposition could not keep the (shrunk) box (its corners within 1e-6 m). ``grow_m``: keep the box grown
+    by this much on every side instead, where the union covers that (the NMPC's corridor margin: the
+    polygon then leaves the box the margin it must keep, where the corridor has the room)."""
     corners = np.asarray(corners, dtype=float)
     c = corners.mean(axis=0)
     keep = corners
-    if not union.covers(Polygon(keep)):
+    if grow_m > 0 and union.covers(Polygon(grown := shrink_box(corners, -grow_m))):
+        keep = grown  # the box with grow_m to spare on every side, where the union has room for it
+    elif not union.covers(Polygon(keep)):
         # a box a little out of the corridor (the plant is not the optimiser's model): the polygon is grown
         # around the box shrunk by how far it is out, so that the NMPC's v0 (the box's present excess,
         # allowed at first and ramped to 0) brings it back in; None beyond max_shrink_m
@@ -101,7 +106,7 @@ def bridge_polygon(
 
 def shrink_box(corners: np.ndarray, d: float) -> np.ndarray:
     """The box (corners (4, 2), a rectangle in cycle order) with each half extent reduced by ``d`` (m), down
-    to 10 % of it."""
+    to 10 % of it (a negative ``d`` grows it)."""
     c = corners.mean(axis=0)
     e1, e2 = corners[1] - corners[0], corners[3] - corners[0]
     out = corners.copy()

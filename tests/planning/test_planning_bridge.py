@@ -57,11 +57,36 @@ def test_a_box_a_little_out_gets_the_polygon_of_the_shrunk_box_and_none_far_out(
     assert bridge_polygon(union, far, np.array([0.0, 0.0]), BOUNDS, ST) is None
 
 
+def test_grow_m_leaves_the_margin_around_the_box_where_the_union_has_room(tmp_path):
+    """On generated clutter map 21, a box at a waypoint of its corridor: the plain bridge passes 0.029 m from
+    the box (less than the NMPC's 0.03 m margin), the one grown with grow_m 0.03 leaves it the margin."""
+    from cobra_cli.planning.pipeline import plan_corridor, plan_path
+    from cobra_cli.planning.settings import load_planning_settings
+    from cobra_cli.world.generate import generate_map
+    from cobra_cli.world.mapfile import load_map
+
+    f = tmp_path / "clutter-21.yaml"
+    f.write_text(generate_map("clutter", 21).text)
+    s = load_planning_settings()
+    w = load_map(f, clearance=s.clearance_m)
+    union = union_of([p.vertices for p in plan_corridor(w, plan_path(w, s), s).corridor])
+    corners = np.array([[-0.87937182, -0.11918669], [-0.90105259, -0.02156526],
+                        [-0.12008111, 0.15188084], [-0.09840034, 0.05425941]])
+    target = np.array([-0.58169235, -0.06741059])
+    plain = bridge_polygon(union, corners, target, w.bounds, s)
+    grown = bridge_polygon(union, corners, target, w.bounds, s, grow_m=0.03)
+    assert plain is not None and grown is not None
+    assert _covered(union, plain) and _covered(union, grown)
+    assert float(np.min(plain.b - corners @ plain.A.T)) < 0.03
+    assert float(np.min(grown.b - corners @ grown.A.T)) >= 0.03 - 1e-9
+
+
 def test_shrink_box_reduces_both_half_extents():
     c = box_corners(np.array([1.0, 2.0]), 0.3, np.array([0.9, 0.2]))
     k = shrink_box(c, 0.05)
     assert np.allclose(k, box_corners(np.array([1.0, 2.0]), 0.3, np.array([0.85, 0.15])))
     assert np.allclose(shrink_box(c, 0.5), box_corners(np.array([1.0, 2.0]), 0.3, np.array([0.4, 0.02])))
+    assert np.allclose(shrink_box(c, -0.03), box_corners(np.array([1.0, 2.0]), 0.3, np.array([0.93, 0.23])))
 
 
 @settings(max_examples=25, deadline=None)
