@@ -560,7 +560,7 @@ def run_closed_loop(
 
         union = union_of([P.vertices for P in polys])
         planning = planning or load_planning_settings()
-    n_bridge = 0
+    n_bridge, bridge_ms = 0, []  # bridge polygons used, and the time to build each (not in solve_ms)
     presets = [np.asarray(v, float) for v in s.presets.values()]
     g_hold = np.asarray(s.hold, float)
     g_last, good = g_hold.copy(), False
@@ -624,7 +624,7 @@ def run_closed_loop(
             if union is not None:
                 t_b = time.perf_counter()
                 B = bridge_for(union, corners, p_des, world.bounds, planning, mpc.K, s.bridge_grow_m)
-                ms += 1e3 * (time.perf_counter() - t_b)
+                bridge_ms.append(1e3 * (time.perf_counter() - t_b))
                 if B is not None:  # then a static polygon only if it holds the box (else its v0 is large)
                     tries = [(cands[0], B)] + [(i, None) for i, _ in tries
                                                if np.max(corner_excess(polys[i], corners)) <= 1e-3][:1]
@@ -725,6 +725,8 @@ def run_closed_loop(
         "nmpc_recoveries": int(recoveries),  # infeasible solves accepted because they reduce the violation
         "heading_reference_solves": int(n_href),  # solves with the heading reference on
         "bridge_polygon_solves": int(n_bridge),  # solves whose box constraint was a bridge polygon
+        "bridge_polygon_ms": {"median": float(np.median(bridge_ms)) if bridge_ms else 0.0,
+                              "max": float(np.max(bridge_ms)) if bridge_ms else 0.0},
         "servo_amplitude_reductions": int(shrinks),  # commands scaled down by send_within_limits
         "safety_check": {"flagged": int(safety_flagged), "resolved": int(safety_resolved), "kept": int(safety_kept)},
         "plan_wall_s": wall,

@@ -510,6 +510,7 @@ def test_bridge_polygon_constrains_a_box_across_two_polygons(fast_settings, monk
     monkeypatch.setattr(mpc, "solve", solve)
     res = run_closed_loop(world, path, [P0, P1], s, DESC, CS, progress=False, time_limit_s=1.0, nmpc=mpc)
     assert res.metrics["bridge_polygon_solves"] == res.metrics["nmpc_solves"] == 2
+    assert 0 < res.metrics["bridge_polygon_ms"]["median"] <= res.metrics["bridge_polygon_ms"]["max"]
     polys = as_polygons([P0, P1])
     half = np.asarray(res.box_half_extents[0][:2]) + DESC.radius
     corners = box_corners(res.com[0], res.heading[0], half, res.box_center[0])
