@@ -13,10 +13,10 @@ update_s: 0.5                # re-solve period in closed loop (receding horizon)
 formulation: condensed
 # Solver: gauss-newton (condensed only: Gauss-Newton SQP with AD Jacobians), ipopt (lifted or
 # condensed; the paper's NLP with IPOPT) or sqpmethod (qrqp QP solver). Default gauss-newton, because
-# it measured 7x faster with no failures (`python -m benchmarks.run --only nmpc`, 6 problems, one
-# warm-started solve each, functions compiled (codegen below): gauss-newton 22.6 / 23.7 ms median /
-# p95, 0 of 6 failed; ipopt L-BFGS on the lifted form 160 / 163 ms with max_iter 10, 1 of 6 failed;
-# sqpmethod + qrqp 261 / 493 s). For IPOPT set formulation: lifted, solver: ipopt, max_iter: 60.
+# it measured 7-14x faster with no failures (`python -m benchmarks.run --only nmpc`, 6 problems, one
+# warm-started solve each, functions compiled (codegen below), three runs: gauss-newton 12-26 / 15-29 ms
+# median / p95, 0 of 6 failed; ipopt L-BFGS on the lifted form 169-195 / 187-217 ms with max_iter 10,
+# 1 of 6 failed; sqpmethod + qrqp 261 / 493 s). For IPOPT set formulation: lifted, solver: ipopt, max_iter: 60.
 solver: gauss-newton
 ipopt_hessian: limited-memory   # exact | limited-memory
 max_iter: 10
