@@ -101,7 +101,7 @@ def test_numpy_call_returns_what_the_dm_call_returns():
     fast(np.zeros(3), np.zeros((2, 2)))
     np.testing.assert_array_equal(first[0], np.ones((2, 1)))  # a returned array is a copy
     # an omitted input is zero, a scalar fills its input
-    np.testing.assert_array_equal(fast(x=2.0)[2], [[0.0 + 6.0]])
+    np.testing.assert_array_equal(fast(x=2.0)[2], [[6.0]])
     np.testing.assert_array_equal(fast(x=2.0)[0], np.zeros((2, 1)))
     with pytest.raises(ValueError, match="not dense"):
         NumpyCall(ca.Function("g", [ca.SX.sym("s", ca.Sparsity.diag(2))], [ca.SX(1)]))
