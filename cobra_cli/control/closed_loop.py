@@ -250,18 +250,8 @@ def kinematic_chunk(model: BodyModel, cpg: CPG, x: np.ndarray, q: np.ndarray, co
     height), q (T, n); and x (3n,), the CPG state after the last step."""
     U = np.atleast_2d(np.asarray(U, float))
     T = U.shape[0]
-    nj = cpg.n
-    X = np.empty((T + 1, len(x)))
-    X[0] = x
-    for k in range(T):
-        X[k + 1] = cpg.Ad @ X[k] + cpg.Bd @ U[k]  # CPG.step
-    # eq. (8)'s q' at every step of the chunk at once, as CPG.joints computes it row by row (einsum, not a
-    # matrix product: it sums each row in the matrix-vector product's order, the plant's numbers stay
-    # the same to the last bit; tests/control/test_kinematic_plant.py)
-    theta, r, rd = X[:-1, :nj], X[:-1, nj : 2 * nj], X[:-1, 2 * nj :]
-    thd = (np.einsum("ij,kj->ki", cpg.Ac, X[:-1]) + np.einsum("ij,kj->ki", cpg.Bc, U))[:, :nj]
-    Qd = rd * np.sin(theta) + r * thd * np.cos(theta)
-    Q = X[:, nj : 2 * nj] * np.sin(X[:, :nj])
+    X, Q, Qd = cpg.rollout(x, U)  # eq. (8) at every step (q' of step k: state k, input k)
+    Qd = Qd[:-1]
     Q[0] = q
     tw, th, half, _, z, bc = model.hard_map(T + 1)(Q.T, np.vstack([Qd, Qd[-1:]]).T)
     tw, half, bc = np.asarray(tw).T, np.asarray(half).T, np.asarray(bc).T

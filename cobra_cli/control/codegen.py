@@ -108,12 +108,9 @@ class NumpyCall:
             self._buf.set_res(i, memoryview(a))
 
     def __call__(self, *args, **kwargs) -> list[np.ndarray]:
-        for a in self._ins:
-            a[:] = 0.0
-        for i, v in enumerate(args):
-            self._ins[i][:] = np.ravel(np.asarray(v, float), order="F")
-        for k, v in kwargs.items():
-            self._ins[self.names.index(k)][:] = np.ravel(np.asarray(v, float), order="F")
+        vals = dict(enumerate(args)) | {self.names.index(k): v for k, v in kwargs.items()}
+        for i, a in enumerate(self._ins):
+            a[:] = np.ravel(np.asarray(vals[i], float), order="F") if i in vals else 0.0
         self._eval()
         out = []
         for a, shape, nz in zip(self._outs, self._shapes, self._nz, strict=True):

@@ -170,13 +170,18 @@ class CPG:
         X[0] = x0
         for k in range(T):
             X[k + 1] = self.Ad @ X[k] + self.Bd @ U[k]
-        Uk = np.vstack([U, U[-1:]])
+        n = self.n
+        q = X[:, n : 2 * n] * np.sin(X[:, :n])
+        return X, q, self.joint_rates(X, np.vstack([U, U[-1:]]))
+
+    def joint_rates(self, X: np.ndarray, U: np.ndarray) -> np.ndarray:
+        """Paper eq. (8)'s q' (T, n) at the states X (T, 3n) under the inputs U (T, 3n-1), row by row as
+        :meth:`joints` computes it (einsum, not a matrix product: it sums each row in the matrix-vector
+        product's order, so the numbers are those of :meth:`joints` to the last bit)."""
         n = self.n
         theta, r, rd = X[:, :n], X[:, n : 2 * n], X[:, 2 * n :]
-        thd = (X @ self.Ac.T + Uk @ self.Bc.T)[:, :n]
-        q = r * np.sin(theta)
-        qd = rd * np.sin(theta) + r * thd * np.cos(theta)
-        return X, q, qd
+        thd = (np.einsum("ij,kj->ki", self.Ac, X) + np.einsum("ij,kj->ki", self.Bc, U))[:, :n]
+        return rd * np.sin(theta) + r * thd * np.cos(theta)
 
 
 @dataclass(frozen=True)
