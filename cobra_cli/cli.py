@@ -147,9 +147,9 @@ def plan(
     if until is not Until.path:
         record = plan_corridor(world, record, settings)
     if until is Until.gait and record.status == "corridor":
-        from cobra_cli.control.stage import gait_stage  # ---- gait stage (NMPC issue)
+        from cobra_cli.control.stage import gait_stage_with_fallback  # ---- gait stage (NMPC issue)
 
-        record, _gait = gait_stage(world, record, config, plant=plant)
+        record, _gait = gait_stage_with_fallback(world, record, settings, config, plant=plant)
     ext = body_extent()
     write_plan(out / "plan.json", record)
     save_figure(plan_figure(world, record, start_body_segment(world.start, ext.front, ext.back)), out / "plan.png")

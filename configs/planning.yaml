@@ -14,6 +14,20 @@ max_grid_cells: 4000000
 # the full-grid search as fallback). Much faster on large open grids; see benchmarks/bench_planning.py.
 astar_coarse_factor: 4
 astar_band_cells: 2
+# Clearance preference (the 1.7 m body needs room beyond the CoM's clearance_m to sidewind and turn): each
+# move costs its length times 1 + astar_clearance_weight ((p - d) / (p - clearance_m))^2 where the distance d
+# to the obstacles and map edges is below p = astar_preferred_clearance_m, and the shortcut keeps the
+# clearance (up to p) that the grid path had. 0 = off (the shortest path at clearance_m).
+astar_preferred_clearance_m: 0.0
+astar_clearance_weight: 0.0
+# Gait-stage fallback (`cobra plan`, A* only): when the closed loop along the path fails, or reaches the goal
+# with the box more than gait_fallback_violation_m out of the corridor, the path and corridor are planned
+# again with each of these [astar_preferred_clearance_m, astar_clearance_weight] pairs in turn (a path equal
+# to one already tried is skipped) and the closed loop is run along it; the first attempt that reaches the
+# goal within the violation is kept, else the best one (reached first, then the smaller violation, then the
+# smaller final distance). plan.json lists every attempt. [] = off.
+gait_fallback_paths: [[0.85, 3.0], [0.5, 3.0]]
+gait_fallback_violation_m: 0.01
 
 # ---- OMPL planners (cobra_cli/planning/ompl_planners.py) ----
 # Planning time budget when --time-limit is not given, s.

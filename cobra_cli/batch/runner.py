@@ -36,6 +36,7 @@ COLUMNS = (
     "traverse_time_s",
     "plan_wall_s",
     "nmpc_solve_ms_median",
+    "gait_attempts",
     "error",
 )
 #: Columns that depend on the machine's speed, not on the plan: excluded when comparing executors.
@@ -93,6 +94,7 @@ class Row:
     traverse_time_s: float | None = None
     plan_wall_s: float | None = None
     nmpc_solve_ms_median: float | None = None
+    gait_attempts: int | None = None
     error: str = ""
     map_name: str = ""
     exit_code: int | None = None
@@ -232,9 +234,18 @@ def row_from_plan(name: str, plan: dict[str, Any]) -> Row:
         traverse_time_s=_num(metrics.get("traverse_time_s")),
         plan_wall_s=wall,
         nmpc_solve_ms_median=solve_median,
+        gait_attempts=_attempts(plan),
         map_name=str(m.get("name") or name),
         extra={"solver_failures": metrics.get("solver_failures")} if "solver_failures" in metrics else {},
     )
+
+
+def _attempts(plan: dict[str, Any]) -> int | None:
+    """How many closed loops ran (the gait stage's fallback paths, control/stage.py); None without one."""
+    att = plan.get("gait_attempts")
+    if isinstance(att, list):
+        return len(att)
+    return 1 if isinstance(plan.get("metrics"), dict) and "reached" in plan["metrics"] else None
 
 
 def _map_name(map_path: str, fallback: str) -> str:

@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
+import logging
+from dataclasses import replace
+
 import numpy as np
 
 from cobra_cli.control.closed_loop import GaitPlanResult, as_polygons, run_closed_loop
 from cobra_cli.control.nmpc import NMPC, load_nmpc_settings
+
+log = logging.getLogger("cobra.control")
 
 
 def result_sections(res: GaitPlanResult, n_joints: int, rate_hz: float) -> dict:
@@ -49,8 +54,6 @@ def gait_stage(world, record, config=None, plant: str = "kinematic", progress: b
     desc = load_description()
     cs = load_cpg_settings()
     polys = as_polygons(record.corridor)
-    from dataclasses import replace
-
     # the solver is built for this corridor's largest polygon (fewer padded rows, a faster QP)
     # (bridge polygons, planning/bridge.py: up to bridge_max_sides)
     k = max(len(p.b) for p in polys)
@@ -67,4 +70,70 @@ def gait_stage(world, record, config=None, plant: str = "kinematic", progress: b
         "gait_plan",
         {"plant": plant, "solver": s.solver, "formulation": s.formulation, "reason": res.reason},
     )
+    return rec, res
+
+
+def _attempt_summary(label, record, res) -> dict:
+    m = res.metrics
+    from cobra_cli.planning.geometry import path_length
+
+    return {
+        "path": label,
+        "path_length_m": path_length(np.asarray(record.nominal_path, float)),
+        "corridor_polygons": len(record.corridor or ()),
+        **{k: m.get(k) for k in ("reached", "final_distance_m", "corridor_violation_max_m", "traverse_time_s",
+                                 "plan_wall_s")},
+    }
+
+
+def _rank(res, tol: float) -> tuple:
+    """Sort key of an attempt (smaller is better): within the violation, reached, violation, distance."""
+    m = res.metrics
+    reached = bool(m.get("reached"))
+    viol = float(m.get("corridor_violation_max_m") or 0.0)
+    return (not (reached and viol <= tol), not reached, viol if reached else 0.0, float(m.get("final_distance_m")))
+
+
+def gait_stage_with_fallback(world, record, settings, config=None, plant: str = "kinematic", progress: bool = True):
+    """:func:`gait_stage` along ``record``'s path, then, while no attempt has reached the goal with the box
+    within ``settings.gait_fallback_violation_m`` of the corridor, along the A* paths of
+    ``settings.gait_fallback_paths`` ((preferred clearance m, weight) pairs, configs/planning.yaml).
+
+    Only for A* paths (not a prescribed corridor nor an OMPL path). Returns (record of the best attempt
+    with a "gait_attempts" section listing every attempt in order, and metrics.plan_wall_s the total wall
+    time of all attempts; its GaitPlanResult)."""
+    from cobra_cli.planning.pipeline import plan_corridor, plan_path
+
+    tol = settings.gait_fallback_violation_m
+    rec, res = gait_stage(world, record, config, plant=plant, progress=progress)
+    attempts = [(rec, res)]
+    summary = [_attempt_summary("shortest" if settings.astar_clearance_weight == 0 else
+                                [settings.astar_preferred_clearance_m, settings.astar_clearance_weight], rec, res)]
+    tried = [np.asarray(record.nominal_path, float)]
+    if record.planner == "astar":
+        for pref, weight in settings.gait_fallback_paths:
+            best = min((r for _, r in attempts), key=lambda r: _rank(r, tol))
+            if not _rank(best, tol)[0]:
+                break  # reached within the violation
+            s2 = replace(settings, astar_preferred_clearance_m=float(pref), astar_clearance_weight=float(weight))
+            alt = plan_corridor(world, plan_path(world, s2, "astar"), s2)
+            if alt.status != "corridor" or any(np.array_equal(p, alt.nominal_path) for p in tried):
+                continue
+            m = best.metrics
+            log.warning(
+                "gait plan %s (%.2f m from the goal, box up to %.3f m out of the corridor); planning again along "
+                "a path keeping up to %.2f m from the obstacles (weight %g)",
+                "reached the goal" if m.get("reached") else "failed", m.get("final_distance_m"),
+                m.get("corridor_violation_max_m") or 0.0, pref, weight,
+            )
+            tried.append(np.asarray(alt.nominal_path, float))
+            r2, res2 = gait_stage(world, alt, config, plant=plant, progress=progress)
+            attempts.append((r2, res2))
+            summary.append(_attempt_summary([float(pref), float(weight)], r2, res2))
+    k = min(range(len(attempts)), key=lambda i: _rank(attempts[i][1], tol))
+    rec, res = attempts[k]
+    if len(attempts) > 1:
+        total = float(sum(a["plan_wall_s"] for a in summary))
+        rec = rec.with_section("metrics", {**rec.sections["metrics"], "plan_wall_s": total})
+        rec = rec.with_section("gait_attempts", [{**a, "kept": i == k} for i, a in enumerate(summary)])
     return rec, res

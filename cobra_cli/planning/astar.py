@@ -33,7 +33,7 @@ from scipy.sparse import csr_array
 from scipy.sparse.csgraph import dijkstra
 
 from cobra_cli.errors import InvalidInput
-from cobra_cli.planning.geometry import FreeSpace, shortcut
+from cobra_cli.planning.geometry import FreeSpace, segment_clearance, shortcut
 
 _S2 = float(np.sqrt(2.0))
 _OFFS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
@@ -89,8 +89,11 @@ def _window(xs: np.ndarray, lo: float, hi: float) -> tuple[int, int]:
     return int(np.searchsorted(xs, lo, "left")), int(np.searchsorted(xs, hi, "right"))
 
 
-def _grid_graph(occ: np.ndarray, goal: tuple[int, int]) -> tuple[csr_array, np.ndarray, np.ndarray]:
+def _grid_graph(occ: np.ndarray, goal: tuple[int, int], cost: np.ndarray | None = None) -> tuple[csr_array, np.ndarray, np.ndarray]:
     """8-connected graph of the free cells with reduced costs w - h(u) + h(v) (h: octile to goal).
+
+    cost: (H, W) cell cost factors >= 1 (None: 1): a move costs its length times the mean factor of its
+    two cells, so the octile heuristic stays consistent.
 
     Nodes are the free cells only, numbered in row-major order; row u has 8 slots (one per move), moves
     off the grid or into blocked cells cost inf. Returns (graph, node id map (H, W) with -1 for blocked
@@ -107,12 +110,15 @@ def _grid_graph(occ: np.ndarray, goal: tuple[int, int]) -> tuple[csr_array, np.n
     dat = np.empty((n, 8))
     idx = np.empty((n, 8), dtype=np.int32)
     self_id = np.arange(n, dtype=np.int32)
+    c = None if cost is None else np.asarray(cost, float)[ai, aj]
     for k, (a, b) in enumerate(_OFFS):
         w = _S2 if (a and b) else 1.0
         nb = idmap[ai + 1 + a, aj + 1 + b]
         ok = nb >= 0
         nbc = np.where(ok, nb, self_id)
         idx[:, k] = nbc
+        if c is not None:
+            w = w * 0.5 * (c + c[nbc])
         dat[:, k] = np.where(ok, np.maximum(w - h + h[nbc], 0.0), np.inf)  # consistent: >= 0 up to rounding
     ptr = np.arange(0, 8 * n + 1, 8, dtype=np.int32)
     G = csr_array((dat.reshape(-1), idx.reshape(-1), ptr), shape=(n, n))
@@ -141,14 +147,16 @@ def _walk(P: np.ndarray, si: int, gi: int) -> list[int]:
     return out[::-1]
 
 
-def grid_astar(occ: np.ndarray, start: tuple[int, int], goal: tuple[int, int], upper: float | None = None) -> np.ndarray | None:
-    """Exact 8-connected A* on the whole grid: (L, 2) cell indices from start to goal, or None."""
+def grid_astar(occ: np.ndarray, start: tuple[int, int], goal: tuple[int, int], upper: float | None = None,
+               cost: np.ndarray | None = None) -> np.ndarray | None:
+    """Exact 8-connected A* on the whole grid: (L, 2) cell indices from start to goal, or None.
+    cost: (H, W) cell cost factors >= 1 (see :func:`_grid_graph`); upper: a bound on the path cost."""
     H, W = occ.shape
     if occ[start] or occ[goal]:
         return None
     if start == goal:
         return np.array([start])
-    G, idmap, cells = _grid_graph(occ, goal)
+    G, idmap, cells = _grid_graph(occ, goal, cost)
     si, gi = int(idmap[start]), int(idmap[goal])
     dr, dc = abs(start[0] - goal[0]), abs(start[1] - goal[1])
     h_s = max(dr, dc) + (_S2 - 1.0) * min(dr, dc)
@@ -158,8 +166,10 @@ def grid_astar(occ: np.ndarray, start: tuple[int, int], goal: tuple[int, int], u
     return cells[np.asarray(_walk(P, si, gi))]
 
 
-def band_astar(occ: np.ndarray, start: tuple[int, int], goal: tuple[int, int], factor: int, band: int) -> np.ndarray | None:
-    """Two-level A*: coarse A* (factor x coarser, optimistic), then A* within a band around it."""
+def band_astar(occ: np.ndarray, start: tuple[int, int], goal: tuple[int, int], factor: int, band: int,
+               cost: np.ndarray | None = None) -> np.ndarray | None:
+    """Two-level A*: coarse A* (factor x coarser, optimistic: a coarse cell is free if any of its cells
+    is, and costs the least factor of its free cells), then A* within a band around it."""
     H, W = occ.shape
     if occ[start] or occ[goal]:
         return None
@@ -167,10 +177,15 @@ def band_astar(occ: np.ndarray, start: tuple[int, int], goal: tuple[int, int], f
     pad = np.ones((Hc * factor, Wc * factor), dtype=bool)
     pad[:H, :W] = occ
     coarse = pad.reshape(Hc, factor, Wc, factor).all(axis=(1, 3))  # blocked only if all cells are
+    ccost = None
+    if cost is not None:
+        cpad = np.full(pad.shape, np.inf)
+        cpad[:H, :W] = np.where(occ, np.inf, cost)
+        ccost = np.where(coarse, 1.0, cpad.reshape(Hc, factor, Wc, factor).min(axis=(1, 3)))
     cs, cg = (start[0] // factor, start[1] // factor), (goal[0] // factor, goal[1] // factor)
-    cpath = grid_astar(coarse, cs, cg)
+    cpath = grid_astar(coarse, cs, cg, cost=ccost)
     if cpath is None:
-        return grid_astar(occ, start, goal)
+        return grid_astar(occ, start, goal, cost=cost)
     mask_c = np.zeros((Hc, Wc), dtype=bool)
     mask_c[cpath[:, 0], cpath[:, 1]] = True
     mask_c = ndimage.binary_dilation(mask_c, np.ones((3, 3), bool), iterations=max(band, 1))
@@ -180,11 +195,16 @@ def band_astar(occ: np.ndarray, start: tuple[int, int], goal: tuple[int, int], f
     ii, jj = np.nonzero(mask)
     i0, i1, j0, j1 = ii.min(), ii.max() + 1, jj.min(), jj.max() + 1
     # the coarse path's length in fine cells estimates the optimum: A* limit just above it (grown if short)
-    estimate = float(np.hypot(*np.diff(cpath, axis=0).T).sum()) * factor
+    steps = np.hypot(*np.diff(cpath, axis=0).T)
+    if ccost is not None:
+        cc = ccost[cpath[:, 0], cpath[:, 1]]
+        steps = steps * 0.5 * (cc[:-1] + cc[1:])
+    estimate = float(steps.sum()) * factor
     upper = 1.03 * estimate + 2 * factor
-    path = grid_astar(sub[i0:i1, j0:j1], (start[0] - i0, start[1] - j0), (goal[0] - i0, goal[1] - j0), upper)
+    path = grid_astar(sub[i0:i1, j0:j1], (start[0] - i0, start[1] - j0), (goal[0] - i0, goal[1] - j0), upper,
+                      None if cost is None else cost[i0:i1, j0:j1])
     if path is None:
-        return grid_astar(occ, start, goal)
+        return grid_astar(occ, start, goal, cost=cost)
     return path + np.array([i0, j0])
 
 
@@ -209,6 +229,23 @@ def _attach(grid: Grid, free: FreeSpace, p: np.ndarray, radius_cells: int) -> tu
     return None
 
 
+def clearance_cost(grid: Grid, free: FreeSpace, preferred: float, weight: float) -> np.ndarray:
+    """Cell cost factors (H, W) of the clearance preference: 1 + weight ((preferred - d) / (preferred -
+    clearance))^2 where a cell centre's distance d to the obstacles and map edges is below ``preferred``
+    (m), else 1. d comes from the Euclidean distance transform of the occupancy grid (blocked cells lie
+    within clearance + half a cell diagonal), so it is exact to about a cell."""
+    edt = ndimage.distance_transform_edt(~grid.occ)
+    d = free.clearance + np.maximum(edt - 0.5, 0.0) * grid.res
+    span = max(preferred - free.clearance, 1e-9)
+    short = np.clip((preferred - d) / span, 0.0, 1.0)
+    return 1.0 + weight * short * short
+
+
+def _segment_requirements(free: FreeSpace, path: np.ndarray, preferred: float) -> np.ndarray:
+    """(M - 1,) clearance each piece of ``path`` keeps, capped at ``preferred``: what its shortcut keeps."""
+    return np.array([min(preferred, segment_clearance(free, a, b)) for a, b in zip(path[:-1], path[1:], strict=True)])
+
+
 def plan_astar(
     free: FreeSpace,
     start: np.ndarray,
@@ -219,25 +256,41 @@ def plan_astar(
     shortcut_passes: int = 3,
     max_cells: int = 4_000_000,
     grid: Grid | None = None,
+    preferred_clearance: float = 0.0,
+    clearance_weight: float = 0.0,
 ) -> np.ndarray | None:
-    """Nominal CoM path (M, 2) from start to goal (exact end points), or None when there is none."""
+    """Nominal CoM path (M, 2) from start to goal (exact end points), or None when there is none.
+
+    With ``preferred_clearance`` > free.clearance and ``clearance_weight`` > 0, the search weighs each
+    move by :func:`clearance_cost` (it trades length for distance from the obstacles, as a costmap's
+    inflation layer does), and the shortcut keeps, along every piece of the grid path, the clearance that
+    piece had (up to ``preferred_clearance``), so that smoothing does not pull the path back against the
+    obstacles."""
     start = np.asarray(start, dtype=float)[:2]
     goal = np.asarray(goal, dtype=float)[:2]
     if not (free.point_valid(*start) and free.point_valid(*goal)):
         return None
+    prefer = preferred_clearance > free.clearance and clearance_weight > 0
     if free.segment_valid(start, goal):
-        return np.array([start, goal])
+        if not prefer:
+            return np.array([start, goal])
+        # the straight line when it keeps the preferred clearance (or all that its end points allow)
+        ends = min(segment_clearance(free, start, start), segment_clearance(free, goal, goal))
+        if segment_clearance(free, start, goal) >= min(preferred_clearance, ends) * (1.0 - 1e-9):
+            return np.array([start, goal])
     grid = grid if grid is not None else occupancy_grid(free, res, max_cells)
     reach = max(3, int(math.ceil(2 * (free.clearance + res) / res)))
     s = _attach(grid, free, start, reach)
     g = _attach(grid, free, goal, reach)
     if s is None or g is None:
         return None
+    cost = clearance_cost(grid, free, preferred_clearance, clearance_weight) if prefer else None
     if coarse_factor >= 2:
-        cells = band_astar(grid.occ, s, g, coarse_factor, band_cells)
+        cells = band_astar(grid.occ, s, g, coarse_factor, band_cells, cost)
     else:
-        cells = grid_astar(grid.occ, s, g)
+        cells = grid_astar(grid.occ, s, g, cost=cost)
     if cells is None:
         return None
     path = np.vstack([start, grid.center(cells), goal])
-    return shortcut(path, free, shortcut_passes)
+    required = _segment_requirements(free, path, preferred_clearance) if prefer else None
+    return shortcut(path, free, shortcut_passes, required=required)

@@ -297,7 +297,41 @@ class FreeSpace:
         return all(self.segment_valid(path[i], path[i + 1]) for i in range(len(path) - 1))
 
 
-def shortcut(path: np.ndarray, free: FreeSpace, passes: int = 3, step: float = 0.05) -> np.ndarray:
+def segment_clearance(free: FreeSpace, p: np.ndarray, q: np.ndarray) -> float:
+    """Exact clearance of the segment p-q, m: its distance to the nearest obstacle or map edge. (The
+    distance to the edges of the bounds box is concave inside it, so its minimum is at an end point.)"""
+    return min(free.obstacles.distance_segment(p, q), _edge_distance(free, p, q))
+
+
+def _edge_distance(free: FreeSpace, p: np.ndarray, q: np.ndarray) -> float:
+    xmin, ymin, xmax, ymax = free.bounds
+    return max(min(min(x - xmin, xmax - x, y - ymin, ymax - y) for x, y in (p, q)), 0.0)
+
+
+class _Keep:
+    """Segment test of :func:`shortcut`: valid in ``free`` and, where a piece of the input path kept more
+    than ``free.clearance`` from the obstacles, at least that much (its ``required`` clearance)."""
+
+    def __init__(self, free: FreeSpace):
+        self.free = free
+
+    def ok(self, p: np.ndarray, q: np.ndarray, r: float) -> bool:
+        free = self.free
+        if r <= free.clearance:
+            return free.segment_valid(p, q)
+        xmin, ymin, xmax, ymax = free.inner_bounds()
+        for x, y in (p, q):
+            if not (xmin - 1e-12 <= x <= xmax + 1e-12 and ymin - 1e-12 <= y <= ymax + 1e-12):
+                return False
+        # segment_valid and segment_clearance >= r, with one distance computation
+        d = free.obstacles.distance_segment(p, q)
+        if not (d > 0.0 and d >= free.clearance * (1.0 - 1e-9)):
+            return False
+        return min(d, _edge_distance(free, p, q)) >= r * (1.0 - 1e-9)
+
+
+def shortcut(path: np.ndarray, free: FreeSpace, passes: int = 3, step: float = 0.05,
+             required: np.ndarray | None = None) -> np.ndarray:
     """Shortcut and smooth a valid polyline against the exact geometry; the ends stay put.
 
     1. Greedy line of sight: from each kept waypoint jump to the farthest later waypoint reachable by
@@ -305,57 +339,71 @@ def shortcut(path: np.ndarray, free: FreeSpace, passes: int = 3, step: float = 0
     2. ``passes`` rounds of: subdivide every segment every ``step`` m (so that line of sight can reach
        points part way along a segment), step 1 again, then a pattern search that slides each interior
        waypoint (steps of ``step`` halved down to 2 mm) while that shortens the path and keeps it valid.
-    path: (M, 2) valid polyline -> (M', 2) valid polyline, never longer.
+    path: (M, 2) valid polyline -> (M', 2) valid polyline, never longer. required: (M - 1,) clearance
+    (m) each input segment keeps and its replacement must keep too (a segment that replaces pieces
+    i..j must keep min(required[i:j])); None: ``free.clearance`` everywhere.
     """
-    path = _dedupe(np.asarray(path, dtype=float))
-    path = _line_of_sight(path, free)
+    path = np.asarray(path, dtype=float)
+    req = np.full(max(len(path) - 1, 0), free.clearance) if required is None else np.asarray(required, float)
+    keep = _Keep(free)
+    path, req = _dedupe(path, req)
+    path, req = _line_of_sight(path, req, keep)
     for _ in range(max(passes, 0)):
         if len(path) <= 2:
             break
         before = path_length(path)
-        path = _line_of_sight(subdivide(path, step), free)
-        path = _line_of_sight(_pull(path, free, step), free)
+        path, req = _line_of_sight(*subdivide(path, step, req), keep)
+        path, req = _line_of_sight(_pull(path, req, keep, step), req, keep)
         if path_length(path) > before - 1e-6:
             break
     return path
 
 
-def _line_of_sight(path: np.ndarray, free: FreeSpace) -> np.ndarray:
+def _line_of_sight(path: np.ndarray, req: np.ndarray, keep: _Keep) -> tuple[np.ndarray, np.ndarray]:
     n = len(path)
     if n <= 2:
-        return path
+        return path, req
     out = [path[0]]
+    out_req = []
     i = 0
     while i < n - 1:
         # farthest visible later waypoint: scan down in strides, then refine upwards from the first hit
         j = n - 1
         stride = max(1, (j - i) // 16)
-        while j > i + 1 and not free.segment_valid(path[i], path[j]):
+        while j > i + 1 and not keep.ok(path[i], path[j], float(req[i:j].min())):
             j = max(i + 1, j - stride)
-        while j + 1 < n and j + 1 < (n if j == n - 1 else j + stride) and free.segment_valid(path[i], path[j + 1]):
+        while (j + 1 < n and j + 1 < (n if j == n - 1 else j + stride)
+               and keep.ok(path[i], path[j + 1], float(req[i : j + 1].min()))):
             j += 1
         out.append(path[j])
+        out_req.append(float(req[i:j].min()))
         i = j
-    return _dedupe(np.asarray(out))
+    return _dedupe(np.asarray(out), np.asarray(out_req))
 
 
-def subdivide(path: np.ndarray, step: float) -> np.ndarray:
-    """The polyline ``path`` (M, 2) with points inserted so that no piece is longer than ``step``."""
+def subdivide(path: np.ndarray, step: float, req: np.ndarray | None = None):
+    """The polyline ``path`` (M, 2) with points inserted so that no piece is longer than ``step``. With
+    ``req`` (M - 1,) per-segment values, returns (path, req) with each piece's value repeated."""
     out = [path[:1]]
+    counts = []
     for a, b in zip(path[:-1], path[1:], strict=True):
         n = max(1, int(math.ceil(float(np.hypot(*(b - a))) / step)))
         t = np.arange(1, n + 1)[:, None] / n
         out.append(a + t * (b - a))
-    return np.vstack(out)
+        counts.append(n)
+    if req is None:
+        return np.vstack(out)
+    return np.vstack(out), np.repeat(np.asarray(req, float), counts)
 
 
 _DIRS = np.array([[np.cos(a), np.sin(a)] for a in np.arange(8) * np.pi / 4])
 
 
-def _pull(path: np.ndarray, free: FreeSpace, delta: float = 0.05, delta_min: float = 2e-3) -> np.ndarray:
+def _pull(path: np.ndarray, req: np.ndarray, keep: _Keep, delta: float = 0.05, delta_min: float = 2e-3) -> np.ndarray:
     """Pattern search on the interior waypoints: move one by +-delta in 8 directions whenever that
-    shortens |a - w| + |w - b| and keeps both segments valid; halve delta when no move helps. It slides
-    waypoints along obstacle boundaries (where moving straight to the chord is blocked)."""
+    shortens |a - w| + |w - b| and keeps both segments valid (and their required clearance); halve delta
+    when no move helps. It slides waypoints along obstacle boundaries (where moving straight to the chord
+    is blocked)."""
     path = path.copy()
     while delta >= delta_min and len(path) > 2:
         moved = False
@@ -373,7 +421,7 @@ def _pull(path: np.ndarray, free: FreeSpace, delta: float = 0.05, delta_min: flo
             for k in np.argsort(lens):
                 if lens[k] >= best - 1e-12:
                     break
-                if free.segment_valid(a, cands[k]) and free.segment_valid(cands[k], b):
+                if keep.ok(a, cands[k], float(req[i - 1])) and keep.ok(cands[k], b, float(req[i])):
                     path[i] = cands[k]
                     moved = True
                     break
@@ -382,14 +430,18 @@ def _pull(path: np.ndarray, free: FreeSpace, delta: float = 0.05, delta_min: flo
     return path
 
 
-def _dedupe(path: np.ndarray, tol: float = 1e-12) -> np.ndarray:
+def _dedupe(path: np.ndarray, req: np.ndarray | None = None, tol: float = 1e-12):
+    """path (M, 2) without repeated points; with req (M - 1,) per-segment values, returns (path, req):
+    a dropped zero-length piece's value goes too."""
     if len(path) < 2:
-        return path
+        return path if req is None else (path, req)
     keep = np.concatenate([[True], np.hypot(*np.diff(path, axis=0).T) > tol])
     out = path[keep]
+    r = None if req is None else np.asarray(req, float)[keep[1:]]
     if len(out) == 1 and len(path) > 1:
         out = np.vstack([out, path[-1:]])
-    return out
+        r = None if req is None else np.asarray(req, float)[:1]
+    return out if req is None else (out, r)
 
 
 def path_length(path: np.ndarray) -> float:

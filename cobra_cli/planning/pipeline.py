@@ -45,6 +45,8 @@ def find_path(
             settings.astar_band_cells,
             settings.shortcut_passes,
             settings.max_grid_cells,
+            preferred_clearance=settings.astar_preferred_clearance_m,
+            clearance_weight=settings.astar_clearance_weight,
         )
     from cobra_cli.planning.ompl_planners import plan_ompl
 

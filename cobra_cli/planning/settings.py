@@ -18,6 +18,10 @@ class PlanningSettings:
     max_grid_cells: int = 4_000_000
     astar_coarse_factor: int = 4
     astar_band_cells: int = 2
+    astar_preferred_clearance_m: float = 0.0
+    astar_clearance_weight: float = 0.0
+    gait_fallback_paths: tuple[tuple[float, float], ...] = ()
+    gait_fallback_violation_m: float = 0.01
     ompl_time_limit_s: float = 1.0
     ompl_cost_threshold_factor: float = 1.05
     ompl_check_resolution: float = 0.002
@@ -48,6 +52,11 @@ class PlanningSettings:
             raise InvalidInput("planning settings: ompl_cost_threshold_factor: must be >= 1")
         if self.astar_coarse_factor < 0 or self.astar_coarse_factor == 1:
             raise InvalidInput("planning settings: astar_coarse_factor: must be 0 (exact A*) or >= 2")
+        if self.astar_preferred_clearance_m < 0 or self.astar_clearance_weight < 0:
+            raise InvalidInput("planning settings: astar_preferred_clearance_m and astar_clearance_weight: must be >= 0")
+        if any(p < 0 or w < 0 for p, w in self.gait_fallback_paths) or self.gait_fallback_violation_m < 0:
+            raise InvalidInput("planning settings: gait_fallback_paths (preferred clearance, weight) and "
+                               "gait_fallback_violation_m: must be >= 0")
         if self.corridor_goal_headings < 0:
             raise InvalidInput("planning settings: corridor_goal_headings: must be >= 0 (0 = off)")
         if self.corridor_circle_sides < 8:

@@ -52,7 +52,10 @@ def plan_figure(world: World, record: PlanRecord, body: np.ndarray | None = None
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     n = len(record.corridor or ())
-    ax.set_title(f"{world.name}: {record.status}" + (f", {n} corridor polygons" if n else ""))
+    att = (record.sections or {}).get("gait_attempts") or []
+    kept = next((i for i, a in enumerate(att) if a.get("kept")), None)
+    ax.set_title(f"{world.name}: {record.status}" + (f", {n} corridor polygons" if n else "")
+                 + (f" (gait attempt {kept + 1} of {len(att)}: fallback path)" if kept else ""))
     ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
     return fig
 

@@ -91,7 +91,9 @@ def test_crash_timeout_and_refusal_become_rows(tmp_path):
         12.5,
     )
     assert (bad.status, bad.reached, bad.error) == ("failed", False, "gait: goal not reached")
+    assert (ok.gait_attempts, bad.gait_attempts) == (1, 1)  # one closed loop each (no gait_attempts section)
     plain = rows["f-plain"]  # before the gait stage: no metrics, plan time = the stages' timings
+    assert plain.gait_attempts is None
     assert (plain.status, plain.reached, plain.final_distance_m, plain.plan_wall_s) == (
         "corridor",
         None,
@@ -332,3 +334,11 @@ def test_a_plan_started_during_ctrl_c_is_killed_too(tmp_path):
         allow_jobs()
     rc, _err = _call([sys.executable, "-c", "pass"], job, timeout=60.0)
     assert rc == 0  # jobs run again
+
+
+def test_row_counts_the_gait_attempts():
+    """A plan whose gait stage fell back to other paths (control/stage.py) reports how many loops ran."""
+    plan = {"status": "reached", "metrics": {"reached": True, "final_distance_m": 0.1, "plan_wall_s": 9.0},
+            "gait_attempts": [{"path": "shortest", "kept": False}, {"path": [0.85, 3.0], "kept": True}]}
+    row = row_from_plan("m", plan)
+    assert (row.gait_attempts, row.plan_wall_s, row.reached) == (2, 9.0, True)

@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cobra_cli.planning.astar import band_astar, grid_astar, occupancy_grid, plan_astar
-from cobra_cli.planning.geometry import FreeSpace, ObstacleSet, path_length, shortcut
+from cobra_cli.planning.astar import band_astar, clearance_cost, grid_astar, occupancy_grid, plan_astar
+from cobra_cli.planning.geometry import FreeSpace, ObstacleSet, path_length, segment_clearance, shortcut
 from cobra_cli.planning.pipeline import find_path
 from cobra_cli.planning.settings import PlanningSettings
 from cobra_cli.world.mapfile import load_map, parse_map
@@ -20,8 +20,9 @@ MAPS = sorted((Path(__file__).resolve().parents[2] / "maps").glob("*.yaml"))
 ST = PlanningSettings()
 
 
-def _dijkstra_cost(occ: np.ndarray, s: tuple[int, int], g: tuple[int, int]) -> float:
-    """Reference: plain 8-connected Dijkstra in Python."""
+def _dijkstra_cost(occ: np.ndarray, s: tuple[int, int], g: tuple[int, int], cost: np.ndarray | None = None) -> float:
+    """Reference: plain 8-connected Dijkstra in Python (a move costs its length times the mean of its
+    two cells' cost factors)."""
     H, W = occ.shape
     dist = {s: 0.0}
     pq = [(0.0, s)]
@@ -37,7 +38,8 @@ def _dijkstra_cost(occ: np.ndarray, s: tuple[int, int], g: tuple[int, int]) -> f
                     continue
                 v = (u[0] + a, u[1] + b)
                 if 0 <= v[0] < H and 0 <= v[1] < W and not occ[v]:
-                    nd = d + (math.sqrt(2) if a and b else 1.0)
+                    f = 1.0 if cost is None else 0.5 * (cost[u] + cost[v])
+                    nd = d + (math.sqrt(2) if a and b else 1.0) * f
                     if nd < dist.get(v, math.inf):
                         dist[v] = nd
                         heapq.heappush(pq, (nd, v))
@@ -217,3 +219,90 @@ def test_zero_clearance_still_refuses_obstacles() -> None:
     assert free.point_valid(0.0, 0.31) and free.point_valid(1.0, 0.11)
     assert not free.segment_valid(np.array([-1.0, 0.0]), np.array([1.5, 0.0]))
     assert free.segment_valid(np.array([-1.0, 0.5]), np.array([1.5, 0.5]))
+
+
+def _weighted_cost(cells: np.ndarray, cost: np.ndarray) -> float:
+    c = cost[cells[:, 0], cells[:, 1]]
+    return float((np.hypot(*np.diff(cells, axis=0).T) * 0.5 * (c[:-1] + c[1:])).sum())
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_grid_astar_with_cell_costs_is_optimal(seed: int) -> None:
+    """With cost factors >= 1 the reduced-cost search is still A* with a consistent heuristic: optimal."""
+    rng = np.random.default_rng(100 + seed)
+    occ = rng.random((30, 30)) < 0.25
+    cost = 1.0 + 3.0 * rng.random((30, 30))
+    s, g = (0, 0), (29, 29)
+    occ[s] = occ[g] = False
+    ref = _dijkstra_cost(occ, s, g, cost)
+    cells = grid_astar(occ, s, g, cost=cost)
+    if not np.isfinite(ref):
+        assert cells is None
+        return
+    _check_cells(occ, cells, s, g)
+    assert _weighted_cost(cells, cost) == pytest.approx(ref, rel=1e-9)
+    band = band_astar(occ, s, g, 4, 2, cost)  # two-level: valid, never better than optimal
+    _check_cells(occ, band, s, g)
+    assert _weighted_cost(band, cost) >= ref - 1e-9
+
+
+def test_shortcut_keeps_the_required_clearance() -> None:
+    """A path that keeps 0.5 m from a disc is not pulled back to the 0.1 m clearance when its pieces
+    require what they had; without the requirement it is."""
+    obs = ObstacleSet.from_obstacles(parse_map("bounds: [-3, -3, 3, 3]\nstart: [-2, 0, 0]\ngoal: [2, 0]\n"
+                                               "obstacles:\n  - circle: {center: [0, 0], radius: 0.3}\n",
+                                               "disc.yaml").obstacles)
+    free = FreeSpace(obs, (-3.0, -3.0, 3.0, 3.0), 0.1, 0.1)
+    ang = np.linspace(np.pi, 0.0, 41)
+    arc = np.column_stack([0.8 * np.cos(ang), 0.8 * np.sin(ang)])  # 0.5 m from the disc
+    path = np.vstack([[-2.0, 0.0], arc, [2.0, 0.0]])
+    req = np.array([min(0.5, segment_clearance(free, a, b)) for a, b in zip(path[:-1], path[1:], strict=True)])
+    kept = shortcut(path, free, required=req)
+    tight = shortcut(path, free)
+    assert free.path_valid(kept) and free.path_valid(tight)
+    keep_d = min(segment_clearance(free, a, b) for a, b in zip(kept[:-1], kept[1:], strict=True))
+    tight_d = min(segment_clearance(free, a, b) for a, b in zip(tight[:-1], tight[1:], strict=True))
+    assert keep_d >= req.min() * (1 - 1e-9) > 0.45 and tight_d < 0.2
+    assert path_length(tight) < path_length(kept) <= path_length(path) + 1e-9
+
+
+def test_preferred_clearance_takes_the_wide_way_and_still_passes_a_gap() -> None:
+    """The shortest path squeezes between two discs 0.5 m apart; with the preference (p = 0.85 m) the
+    path goes around them, keeping more than the gap allows. A gap that is the only way stays usable."""
+    text = ("bounds: [-3, -3, 3, 3]\nstart: [-2, 0, 1.5708]\ngoal: [2, 0]\nobstacles:\n"
+            "  - circle: {center: [0, 0.5], radius: 0.25}\n  - circle: {center: [0, -0.5], radius: 0.25}\n")
+    w = parse_map(text, "gap2.yaml")
+    pref = replace(ST, astar_preferred_clearance_m=0.85, astar_clearance_weight=3.0)
+    short, wide = find_path(w, ST), find_path(w, pref)
+    free = FreeSpace.from_world(w, ST.clearance_m)
+    assert free.path_valid(short) and free.path_valid(wide)
+    d = [min(segment_clearance(free, a, b) for a, b in zip(p[:-1], p[1:], strict=True)) for p in (short, wide)]
+    assert d[0] < 0.26 and d[1] > 0.5
+    assert path_length(short) < path_length(wide) < 1.5 * path_length(short)
+    walls = text + "  - box: {center: [0, 1.9], size: [0.4, 2.3]}\n  - box: {center: [0, -1.9], size: [0.4, 2.3]}\n"
+    only_gap = find_path(parse_map(walls, "gap3.yaml"), pref)
+    assert only_gap is not None and FreeSpace.from_world(w, ST.clearance_m).path_valid(only_gap)
+    assert abs(_crossing_y(only_gap)) < 0.25 < 0.75 < abs(_crossing_y(wide))  # through the gap / around
+
+
+def _crossing_y(path: np.ndarray) -> float:
+    """y where the polyline first crosses x = 0."""
+    for a, b in zip(path[:-1], path[1:], strict=True):
+        if a[0] <= 0.0 <= b[0] and b[0] > a[0]:
+            return float(a[1] + (b[1] - a[1]) * (0.0 - a[0]) / (b[0] - a[0]))
+    raise AssertionError("the path does not cross x = 0")
+
+
+def test_clearance_cost_is_one_beyond_the_preferred_clearance() -> None:
+    w = parse_map("bounds: [-3, -3, 3, 3]\nstart: [-2, 0, 0]\ngoal: [2, 0]\n"
+                  "obstacles:\n  - circle: {center: [0, 0], radius: 0.3}\n", "disc.yaml")
+    free = FreeSpace.from_world(w, 0.1)
+    grid = occupancy_grid(free, 0.02)
+    cost = clearance_cost(grid, free, 0.85, 3.0)
+    c = grid.center(np.argwhere(np.ones_like(grid.occ)))
+    d = np.minimum(free.obstacles.distance_points(c), np.min(np.abs(np.column_stack([c + 3, 3 - c])), axis=1))
+    cc = cost.ravel()
+    free_cells = ~grid.occ.ravel()
+    assert np.all(cc[free_cells & (d > 0.85 + 0.03)] == 1.0)
+    assert np.all(cc[free_cells & (d < 0.85 - 0.03)] > 1.0)
+    assert cc[free_cells].max() <= 4.0 + 1e-12

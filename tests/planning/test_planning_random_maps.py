@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import LineString, Point, Polygon
@@ -18,6 +19,8 @@ from cobra_cli.planning.settings import PlanningSettings
 from cobra_cli.world.mapfile import parse_map
 
 ST = PlanningSettings(grid_resolution_m=0.04)
+# the gait stage's fallback path (configs/planning.yaml gait_fallback_paths): a clearance cost on the A*
+ST_WIDE = PlanningSettings(grid_resolution_m=0.04, astar_preferred_clearance_m=0.85, astar_clearance_weight=3.0)
 coord = st.floats(-2.8, 2.8, allow_nan=False)
 
 
@@ -68,15 +71,18 @@ def world_text(draw) -> str:
     return text
 
 
+@pytest.mark.parametrize("cfg", [ST, ST_WIDE], ids=["shortest", "clearance-cost"])
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
-@given(world_text())
-def test_random_maps_plan_or_refuse_cleanly(text: str) -> None:
+@given(text=world_text())
+def test_random_maps_plan_or_refuse_cleanly(cfg: PlanningSettings, text: str) -> None:
     try:
         world = parse_map(text, "random.yaml", ST.clearance_m)
     except InvalidInput:
         assume(False)  # a clean refusal by the loader
         return
-    rec = plan_corridor(world, plan_path(world, ST), ST)
+    rec = plan_corridor(world, plan_path(world, cfg), cfg)
+    if cfg is ST_WIDE:  # the clearance cost never loses a path the shortest-path search finds, nor invents one
+        assert (rec.status == "no_path") == (plan_path(world, ST).status == "no_path")
     if rec.status == "no_path":
         assert rec.nominal_path is None and rec.corridor is None
         return
