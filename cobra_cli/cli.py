@@ -127,6 +127,8 @@ def plan(
 ) -> None:
     """Plan the nominal CoM path and the safety corridor for MAP; write OUT/plan.json and OUT/plan.png.
 
+    With --until gait (the default) the NMPC closed loop follows the path; if it fails along the shortest A* path, it is run again along paths that keep more clearance (configs/planning.yaml gait_fallback_paths) and the best attempt is kept (plan.json gait_attempts).
+
     Exit 2 for an invalid map or config, 1 (after writing plan.json with status "no_path") when no collision-free path exists.
     """
     from cobra_cli.errors import InvalidInput, PlanningFailed
