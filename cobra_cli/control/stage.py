@@ -109,7 +109,6 @@ def gait_stage_with_fallback(world, record, settings, config=None, plant: str = 
     attempts = [(rec, res)]
     summary = [_attempt_summary("shortest" if settings.astar_clearance_weight == 0 else
                                 [settings.astar_preferred_clearance_m, settings.astar_clearance_weight], rec, res)]
-    tried = [np.asarray(record.nominal_path, float)]
     if record.planner == "astar":
         for pref, weight in settings.gait_fallback_paths:
             best = min((r for _, r in attempts), key=lambda r: _rank(r, tol))
@@ -117,7 +116,7 @@ def gait_stage_with_fallback(world, record, settings, config=None, plant: str = 
                 break  # reached within the violation
             s2 = replace(settings, astar_preferred_clearance_m=float(pref), astar_clearance_weight=float(weight))
             alt = plan_corridor(world, plan_path(world, s2, "astar"), s2)
-            if alt.status != "corridor" or any(np.array_equal(p, alt.nominal_path) for p in tried):
+            if alt.status != "corridor" or any(np.array_equal(r.nominal_path, alt.nominal_path) for r, _ in attempts):
                 continue
             m = best.metrics
             log.warning(
@@ -126,7 +125,6 @@ def gait_stage_with_fallback(world, record, settings, config=None, plant: str = 
                 "reached the goal" if m.get("reached") else "failed", m.get("final_distance_m"),
                 m.get("corridor_violation_max_m") or 0.0, pref, weight,
             )
-            tried.append(np.asarray(alt.nominal_path, float))
             r2, res2 = gait_stage(world, alt, config, plant=plant, progress=progress)
             attempts.append((r2, res2))
             summary.append(_attempt_summary([float(pref), float(weight)], r2, res2))

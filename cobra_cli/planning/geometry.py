@@ -284,14 +284,18 @@ class FreeSpace:
                         return False
         return True
 
-    def segment_valid(self, p: np.ndarray, q: np.ndarray) -> bool:
-        """Exact test of the straight segment p-q (both inside the inner bounds, clearance kept)."""
+    def segment_valid(self, p: np.ndarray, q: np.ndarray, required: float = 0.0) -> bool:
+        """Exact test of the straight segment p-q (both inside the inner bounds, clearance kept); with
+        ``required`` above the clearance, the segment must also keep that much from the obstacles and the
+        map edges (:func:`segment_clearance`)."""
         xmin, ymin, xmax, ymax = self.inner_bounds()
         for x, y in (p, q):
             if not (xmin - 1e-12 <= x <= xmax + 1e-12 and ymin - 1e-12 <= y <= ymax + 1e-12):
                 return False
         d = self.obstacles.distance_segment(p, q)
-        return d > 0.0 and d >= self.clearance * (1.0 - 1e-9)
+        if not (d > 0.0 and d >= self.clearance * (1.0 - 1e-9)):
+            return False
+        return required <= self.clearance or min(d, _edge_distance(self, p, q)) >= required * (1.0 - 1e-9)
 
     def path_valid(self, path: np.ndarray) -> bool:
         return all(self.segment_valid(path[i], path[i + 1]) for i in range(len(path) - 1))
@@ -306,28 +310,6 @@ def segment_clearance(free: FreeSpace, p: np.ndarray, q: np.ndarray) -> float:
 def _edge_distance(free: FreeSpace, p: np.ndarray, q: np.ndarray) -> float:
     xmin, ymin, xmax, ymax = free.bounds
     return max(min(min(x - xmin, xmax - x, y - ymin, ymax - y) for x, y in (p, q)), 0.0)
-
-
-class _Keep:
-    """Segment test of :func:`shortcut`: valid in ``free`` and, where a piece of the input path kept more
-    than ``free.clearance`` from the obstacles, at least that much (its ``required`` clearance)."""
-
-    def __init__(self, free: FreeSpace):
-        self.free = free
-
-    def ok(self, p: np.ndarray, q: np.ndarray, r: float) -> bool:
-        free = self.free
-        if r <= free.clearance:
-            return free.segment_valid(p, q)
-        xmin, ymin, xmax, ymax = free.inner_bounds()
-        for x, y in (p, q):
-            if not (xmin - 1e-12 <= x <= xmax + 1e-12 and ymin - 1e-12 <= y <= ymax + 1e-12):
-                return False
-        # segment_valid and segment_clearance >= r, with one distance computation
-        d = free.obstacles.distance_segment(p, q)
-        if not (d > 0.0 and d >= free.clearance * (1.0 - 1e-9)):
-            return False
-        return min(d, _edge_distance(free, p, q)) >= r * (1.0 - 1e-9)
 
 
 def shortcut(path: np.ndarray, free: FreeSpace, passes: int = 3, step: float = 0.05,
@@ -345,21 +327,20 @@ def shortcut(path: np.ndarray, free: FreeSpace, passes: int = 3, step: float = 0
     """
     path = np.asarray(path, dtype=float)
     req = np.full(max(len(path) - 1, 0), free.clearance) if required is None else np.asarray(required, float)
-    keep = _Keep(free)
     path, req = _dedupe(path, req)
-    path, req = _line_of_sight(path, req, keep)
+    path, req = _line_of_sight(path, req, free)
     for _ in range(max(passes, 0)):
         if len(path) <= 2:
             break
         before = path_length(path)
-        path, req = _line_of_sight(*subdivide(path, step, req), keep)
-        path, req = _line_of_sight(_pull(path, req, keep, step), req, keep)
+        path, req = _line_of_sight(*subdivide(path, step, req), free)
+        path, req = _line_of_sight(_pull(path, req, free, step), req, free)
         if path_length(path) > before - 1e-6:
             break
     return path
 
 
-def _line_of_sight(path: np.ndarray, req: np.ndarray, keep: _Keep) -> tuple[np.ndarray, np.ndarray]:
+def _line_of_sight(path: np.ndarray, req: np.ndarray, free: FreeSpace) -> tuple[np.ndarray, np.ndarray]:
     n = len(path)
     if n <= 2:
         return path, req
@@ -370,10 +351,10 @@ def _line_of_sight(path: np.ndarray, req: np.ndarray, keep: _Keep) -> tuple[np.n
         # farthest visible later waypoint: scan down in strides, then refine upwards from the first hit
         j = n - 1
         stride = max(1, (j - i) // 16)
-        while j > i + 1 and not keep.ok(path[i], path[j], float(req[i:j].min())):
+        while j > i + 1 and not free.segment_valid(path[i], path[j], float(req[i:j].min())):
             j = max(i + 1, j - stride)
         while (j + 1 < n and j + 1 < (n if j == n - 1 else j + stride)
-               and keep.ok(path[i], path[j + 1], float(req[i : j + 1].min()))):
+               and free.segment_valid(path[i], path[j + 1], float(req[i : j + 1].min()))):
             j += 1
         out.append(path[j])
         out_req.append(float(req[i:j].min()))
@@ -399,7 +380,7 @@ def subdivide(path: np.ndarray, step: float, req: np.ndarray | None = None):
 _DIRS = np.array([[np.cos(a), np.sin(a)] for a in np.arange(8) * np.pi / 4])
 
 
-def _pull(path: np.ndarray, req: np.ndarray, keep: _Keep, delta: float = 0.05, delta_min: float = 2e-3) -> np.ndarray:
+def _pull(path: np.ndarray, req: np.ndarray, free: FreeSpace, delta: float = 0.05, delta_min: float = 2e-3) -> np.ndarray:
     """Pattern search on the interior waypoints: move one by +-delta in 8 directions whenever that
     shortens |a - w| + |w - b| and keeps both segments valid (and their required clearance); halve delta
     when no move helps. It slides waypoints along obstacle boundaries (where moving straight to the chord
@@ -421,7 +402,7 @@ def _pull(path: np.ndarray, req: np.ndarray, keep: _Keep, delta: float = 0.05, d
             for k in np.argsort(lens):
                 if lens[k] >= best - 1e-12:
                     break
-                if keep.ok(a, cands[k], float(req[i - 1])) and keep.ok(cands[k], b, float(req[i])):
+                if free.segment_valid(a, cands[k], float(req[i - 1])) and free.segment_valid(cands[k], b, float(req[i])):
                     path[i] = cands[k]
                     moved = True
                     break
@@ -430,18 +411,15 @@ def _pull(path: np.ndarray, req: np.ndarray, keep: _Keep, delta: float = 0.05, d
     return path
 
 
-def _dedupe(path: np.ndarray, req: np.ndarray | None = None, tol: float = 1e-12):
-    """path (M, 2) without repeated points; with req (M - 1,) per-segment values, returns (path, req):
-    a dropped zero-length piece's value goes too."""
+def _dedupe(path: np.ndarray, req: np.ndarray, tol: float = 1e-12) -> tuple[np.ndarray, np.ndarray]:
+    """path (M, 2) without repeated points, and req (M - 1,) (per-segment values) without those of the
+    dropped zero-length pieces."""
     if len(path) < 2:
-        return path if req is None else (path, req)
+        return path, req
     keep = np.concatenate([[True], np.hypot(*np.diff(path, axis=0).T) > tol])
-    out = path[keep]
-    r = None if req is None else np.asarray(req, float)[keep[1:]]
-    if len(out) == 1 and len(path) > 1:
-        out = np.vstack([out, path[-1:]])
-        r = None if req is None else np.asarray(req, float)[:1]
-    return out if req is None else (out, r)
+    if keep.sum() == 1:  # all points equal: one piece from the first to the last
+        return np.vstack([path[:1], path[-1:]]), np.asarray(req, float)[:1]
+    return path[keep], np.asarray(req, float)[keep[1:]]
 
 
 def path_length(path: np.ndarray) -> float:
