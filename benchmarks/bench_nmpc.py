@@ -12,8 +12,8 @@ TITLE = "NMPC over CPG parameters (issue 5)"
 NOTES = (
     "solve/<solver>: one NMPC solve (horizon and step of configs/nmpc.yaml, 4-sided polygon: 16 corridor rows and 1 height row per step), single start from the "
     "state's own gait (warm), over 6 problems (3 settled gaits x {open field lateral goal, 0.3 m corridor "
-    "axial goal}, each solved 3 times; median and p95 over the 18); the multistart row is 1 + the presets of configs/nmpc.yaml as the closed loop does on its "
-    "first solve (6 gait numbers, nmpc.GAIT_NAMES). "
+    "axial goal}, each solved 3 times; median and p95 over the 18); multistart: the median over the 6 problems of a solve from 1 + the presets of configs/nmpc.yaml as the closed loop does on its "
+    "first solve (6 gait numbers, nmpc.GAIT_NAMES; Gauss-Newton: the multistart_keep of lowest merit, in solve_threads threads; multistart_1thread: the same in one thread). "
     "sqpmethod (only with COBRA_BENCH_SQPMETHOD=1: about 4 min per solve): 2 problems, max_iter 10, no "
     "multistart (seconds per solve). Excludes the one-off build (graph, and the C compile unless cached: "
     "build_s). plan/<map>: the whole `cobra plan` pipeline with the defaults on every bundled map (path, "
@@ -44,6 +44,16 @@ def _problems(s):
     return desc, cs, out
 
 
+def _multistart_ms(mpc, s, probs) -> float:
+    """Median time of a multi-start solve (the warm start and every preset, as the closed loop's first
+    solve) over the problems."""
+    ms = []
+    for x, c0, psi0, goal, A, b, g in probs:
+        starts = [g] + [np.asarray(v) for v in s.presets.values()]
+        ms.append(mpc.solve(x, c0, psi0, goal, A, b, g, starts).solve_ms)
+    return float(np.median(ms))
+
+
 def run() -> dict:
     from cobra_cli.control.nmpc import NMPC, load_nmpc_settings
 
@@ -72,14 +82,17 @@ def run() -> dict:
                 sol = mpc.solve(x, c0, psi0, goal, A, b, g, [g])
                 ms.append(sol.solve_ms)
                 fails += 0 if sol.ok or rep else 1
-        x, c0, psi0, goal, A, b, g = probs[0]
-        starts = [g] + [np.asarray(v) for v in s.presets.values()]
-        multi = mpc.solve(x, c0, psi0, goal, A, b, g, starts).solve_ms if "sqpmethod" not in label else float("nan")
+        multi = multi1 = float("nan")
+        if "sqpmethod" not in label:  # the multi-start as the loop runs it, and in one thread (Gauss-Newton)
+            multi = _multistart_ms(mpc, s, probs[:n_probs])
+            if s.solver == "gauss-newton" and mpc.threads > 1:
+                multi1 = _multistart_ms(NMPC(desc, cs, replace(s, solve_threads=1)), s, probs[:n_probs])
         results[f"solve/{label}"] = {
             "median_ms": float(np.median(ms)),
             "p95_ms": float(np.percentile(ms, 95)),
             "max_ms": float(np.max(ms)),
             "multistart_ms": float(multi),
+            "multistart_1thread_ms": float(multi1),
             "failed": fails,
             "of": len(ms) // repeats,
             "build_s": build,

@@ -4,7 +4,8 @@ workers: 0
 # Wall-clock limit per map (the whole `cobra plan` subprocess, interpreter start included), s. A map that
 # exceeds it is killed (its whole process group) and reported as a row with status "timeout".
 timeout_s: 900.0
-# Threads each job's numerical libraries may use (OMP/OpenBLAS/MKL): 1 so that N workers use N cores.
+# Threads each job's numerical libraries (OMP/OpenBLAS/MKL) and the NMPC's multi-start
+# (COBRA_SOLVE_THREADS, a cap on nmpc.solve_threads) may use: 1 so that N workers use N cores.
 threads_per_job: 1
 # Longest error message kept in results.csv, characters.
 max_error_chars: 300

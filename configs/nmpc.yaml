@@ -144,6 +144,19 @@ multistart_every: 2
 # bundled maps, all still reached (scattered's violation went 0.012 -> 0.003).
 # 4 with the two turning presets (measured with 4).
 multistart_keep: 4
+# Gauss-Newton only: the multi-start's starts run in this many threads at once (capped at the number of
+# CPUs), each on its own copy of the compiled functions' buffers; the compiled evaluations release the
+# GIL. 1 = one after another. The numbers are the same either way (tests/control/test_nmpc_threads.py).
+# A multi-start took 59 ms in 2 threads against 99 ms in 1 (benchmark, one run). `cobra batch` caps it
+# at its threads per job (COBRA_SOLVE_THREADS).
+solve_threads: 2
+# Gauss-Newton only: with more than multistart_survivors starts, all of them run multistart_prune_iter
+# iterations, and only the multistart_survivors of lowest merit then run on to max_iter (0 = no pruning).
+# (5, 2) made a multi-start 72 -> 56 ms and kept the bundled maps reached inside, but gave 40 reached /
+# 33 inside of the 50 clutter maps (without: 38 / 35) and 13 / 12 of the 15 family maps (14 / 13);
+# (3, 2) left corridor_room_turn 0.097 m out. Off.
+multistart_prune_iter: 0
+multistart_survivors: 2
 presets:
   sidewind-left: [0.35, 0.7, -0.7, 1.5708, 0.5, 0.0]
   sidewind-right: [0.35, 0.7, -0.7, -1.5708, 0.5, 0.0]

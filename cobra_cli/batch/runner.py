@@ -338,7 +338,7 @@ def _run_job(job: Job, t0: float) -> Row:
 def _env(job: Job) -> dict[str, str]:
     env = dict(os.environ)
     n = str(job.threads)
-    env.update(OMP_NUM_THREADS=n, OPENBLAS_NUM_THREADS=n, MKL_NUM_THREADS=n, MPLBACKEND="Agg")
+    env.update(OMP_NUM_THREADS=n, OPENBLAS_NUM_THREADS=n, MKL_NUM_THREADS=n, COBRA_SOLVE_THREADS=n, MPLBACKEND="Agg")
     return env
 
 

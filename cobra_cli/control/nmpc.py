@@ -29,7 +29,9 @@ residuals and forward Jacobian, rollout, violation) are compiled to C once and c
 (control/codegen.py, ``codegen`` in configs/nmpc.yaml), or expanded into CasADi's virtual machine.
 Every solve tries the given starts (previous solution, presets) and keeps the best feasible one; if
 none is feasible, the least-violating one is used only if it violates less than the previous
-parameters would ("recovery", counted), otherwise the solve has failed.
+parameters would ("recovery", counted), otherwise the solve has failed. Gauss-Newton runs the starts in
+``solve_threads`` threads, each start on its own evaluators (the same numbers in any thread count), and
+may stop all but the best few after a few iterations (``multistart_prune_iter``).
 
 Cost: sum_i w_track ||P_com,i - P_des||^2 + w_terminal ||P_com,N - P_des||^2
       + w_reg ||(g - g_prev) / (g_max - g_min)||^2   (smooth changes between solves)
@@ -50,7 +52,10 @@ least-squares residuals for Gauss-Newton and a cost term for IPOPT / sqpmethod.
 
 from __future__ import annotations
 
+import os
+import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -65,6 +70,7 @@ from cobra_cli.robot.cpg import CPGParams, CPGSettings, continuous_system
 from cobra_cli.robot.description import RobotDescription
 
 N_GAIT = 6
+_BUILD_LOCK = threading.Lock()
 #: b of the padding rows (A = 0) that fill a polygon up to max_polygon_sides: never active
 PAD_B = 1e3
 #: ipopt: interior point on the lifted NLP (default); sqpmethod: CasADi SQP with the qrqp QP solver;
@@ -118,6 +124,9 @@ class NMPCSettings:
     max_polygon_sides: int = 12
     multistart_every: int = 2
     multistart_keep: int = 4
+    solve_threads: int = 2
+    multistart_prune_iter: int = 0
+    multistart_survivors: int = 2
     presets: dict[str, list[float]] = field(default_factory=dict)
     hold: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0, 0.0, 0.5, 0.0])
     time_limit_s: float = 150.0
@@ -166,6 +175,38 @@ def load_nmpc_settings(path=None) -> NMPCSettings:
         if len(v) != N_GAIT:
             raise InvalidInput(f"nmpc: {name}: need {N_GAIT} gait numbers ({', '.join(GAIT_NAMES)}), got {len(v)}")
     return s
+
+
+def solve_threads(s: NMPCSettings) -> int:
+    """Threads of the Gauss-Newton multi-start: ``solve_threads``, capped by the CPUs and by the
+    environment's COBRA_SOLVE_THREADS (the batch runner sets it to its threads per job)."""
+    cap = os.environ.get("COBRA_SOLVE_THREADS", "").strip()
+    n = min(int(s.solve_threads), os.cpu_count() or 1)
+    if cap.isdigit() and int(cap) > 0:
+        n = min(n, int(cap))
+    return max(1, n)
+
+
+class _GNKit:
+    """One start's Gauss-Newton evaluators: residual + Jacobian (gn) and residual (gn0) functions and the
+    elastic QPs by number of constraint rows, each on its own numpy buffers (codegen.NumpyCall is not
+    safe to share between threads, and qpOASES hot-starts from the last QP it solved)."""
+
+    def __init__(self, gn: ca.Function, gn0: ca.Function, nd: int):
+        self.gn, self.gn0, self.nd = NumpyCall(gn), NumpyCall(gn0), nd
+        self._qps: dict[int, NumpyCall] = {}
+
+    def qp(self, m: int) -> NumpyCall:
+        """The elastic QP of the Gauss-Newton step over (d, s) (nd + 1 variables) with m constraint rows."""
+        if m not in self._qps:
+            nv = self.nd + 1
+            H = ca.DM.ones(nv, nv)
+            with _BUILD_LOCK, silence_c_stdout():  # one thread at a time redirects fd 1  # qpOASES prints its licence banner on construction
+                self._qps[m] = NumpyCall(ca.conic(
+                    "gnqp", "qpoases", {"h": H.sparsity(), "a": ca.DM.ones(m, nv).sparsity()},
+                    {"printLevel": "none", "error_on_fail": False},
+                ))
+        return self._qps[m]
 
 
 def gait_vectors(g, desc: RobotDescription):
@@ -460,7 +501,6 @@ class NMPC:
             nr = r.numel()
             mx["gn"] = ca.Function("gn", [g, pv], [r, Jrc[:nr, :], cin, Jrc[nr:, :]])
             mx["gn0"] = ca.Function("gn0", [g, pv], [r, cin])
-            self._qps: dict[int, ca.Function] = {}  # the elastic QP by number of constraint rows
             self.solver = None
         else:
             self.solver = ca.nlpsol("nmpc", s.solver, nlp, opts)
@@ -475,8 +515,13 @@ class NMPC:
         self.compiled = compiled is not None
         fns = dict(zip(mx, compiled, strict=True)) if compiled else {k: f.expand() for k, f in mx.items()}
         self.rollout, self.violation_fun = fns["rollout"], fns["violation"]
-        # the Gauss-Newton loop's functions on numpy buffers (no DM conversion, codegen.NumpyCall)
-        self.gn_fun, self.gn_fun0 = (NumpyCall(fns[k]) if k in fns else None for k in ("gn", "gn0"))
+        # the Gauss-Newton loop's functions on numpy buffers (no DM conversion, codegen.NumpyCall), one set
+        # per start of the multi-start (_GNKit); the first one's are also self.gn_fun, self.gn_fun0
+        self._gn_fns = (fns["gn"], fns["gn0"]) if "gn" in fns else None
+        self._kits: list[_GNKit] = [_GNKit(*self._gn_fns, self.nd)] if self._gn_fns else []
+        self._pool: ThreadPoolExecutor | None = None
+        self.threads = solve_threads(s)
+        self.gn_fun, self.gn_fun0 = (self._kits[0].gn, self._kits[0].gn0) if self._kits else (None, None)
 
     # ---- solve --------------------------------------------------------------------------------------
     def _padded(self, A, b):
@@ -540,69 +585,86 @@ class NMPC:
             w += [P[:, k + 1], [S[k + 1]]]
         return np.concatenate(w)
 
-    def _qp(self, m: int) -> ca.Function:
-        """The elastic QP of the Gauss-Newton step over (d, s) (nd + 1 variables) with m constraint rows."""
-        if m not in self._qps:
-            nv = self.nd + 1
-            H = ca.DM.ones(nv, nv)
-            with silence_c_stdout():  # qpOASES prints its licence banner on construction
-                self._qps[m] = NumpyCall(ca.conic(
-                    "gnqp", "qpoases", {"h": H.sparsity(), "a": ca.DM.ones(m, nv).sparsity()},
-                    {"printLevel": "none", "error_on_fail": False},
-                ))
-        return self._qps[m]
+    def _gauss_newton(self, g, p, kit: _GNKit):
+        """Condensed Gauss-Newton SQP with a Levenberg-Marquardt term and an elastic slack, run to the
+        end (:meth:`_gauss_newton_iterations`). Returns (objective, g, max violation, status)."""
+        last = None
+        for last in self._gauss_newton_iterations(g, p, kit):  # noqa: B007 (the last yield is the result)
+            pass
+        return last[1]
 
-    def _gauss_newton(self, g, p):
-        """Condensed Gauss-Newton SQP with a Levenberg-Marquardt term and an elastic slack.
+    def _gauss_newton_iterations(self, g, p, kit: _GNKit):
+        """The Gauss-Newton loop as a generator, one yield per iteration (and one if max_iter is 0):
+        (merit, (objective, g, max violation, status), done).
 
         Each iteration solves min ||r + Jr d||^2 + mu ||d / scale||^2 + rho s over (d, s), subject to
         c + Jc d <= s, s >= 0, lb <= g + d <= ub; the step is accepted if the merit ||r||^2 + rho max(c, 0)
-        decreases, else mu grows. Returns (objective, g, max violation, status)."""
+        decreases, else mu grows. The status is "max_iter" until the loop ends otherwise. kit: the
+        evaluators."""
         s = self.s
         rho = s.gn_penalty
         scale = self.gait_scale
         mu = 1e-3
         g = np.asarray(g, float).copy()
 
-        def merit(gv):
-            r, c = self.gn_fun0(gv, p)
-            r, c = np.asarray(r).ravel(), np.asarray(c).ravel()
-            return float(r @ r) + rho * max(float(np.max(c, initial=0.0)), 0.0), float(r @ r), c
-
-        m0, f0, c0 = merit(g)
-        status = "max_iter"
-        nd = self.nd
-        for _it in range(s.max_iter):
-            r, Jr, c, Jc = (np.asarray(v) for v in self.gn_fun(g, p))
+        def merit(gv, jacobian: bool):
+            """(merit, ||r||^2, r, c, Jr, Jc) at gv; the Jacobians (None unless asked for) come from the
+            same compiled evaluation as r and c (gn's r and c equal gn0's to the bit)."""
+            if jacobian:
+                r, Jr, c, Jc = kit.gn(gv, p)
+            else:
+                (r, c), Jr, Jc = kit.gn0(gv, p), None, None
             r, c = r.ravel(), c.ravel()
-            H = np.zeros((nd + 1, nd + 1))
-            H[:nd, :nd] = 2 * (Jr.T @ Jr) + 2 * mu * np.diag(1 / scale**2)
-            H[nd, nd] = 1e-8
-            q = np.concatenate([2 * Jr.T @ r, [rho]])
-            rows = c > -0.5 * PAD_B  # the padding rows (0 d <= 1e3) cannot bind: left out of the QP
-            Aq = np.hstack([Jc[rows], -np.ones((int(rows.sum()), 1))])
-            lbx = np.concatenate([self.lb - g, [0.0]])
-            ubx = np.concatenate([self.ub - g, [np.inf]])
-            sol = self._qp(Aq.shape[0])(h=H, g=q, a=Aq, lba=-np.inf, uba=-c[rows], lbx=lbx, ubx=ubx)
+            return float(r @ r) + rho * max(float(np.max(c, initial=0.0)), 0.0), float(r @ r), r, c, Jr, Jc
+
+        def result(status):
+            return m0, (f0, g, float(np.max(c0, initial=0.0)), status)
+
+        # the Jacobians at the present g are kept: a rejected step evaluates nothing again, and the trial
+        # point's residual evaluation is also its Jacobian (needed if the step is accepted), but for the
+        # last iteration's, which is never linearised
+        m0, f0, r, c0, Jr, Jc = merit(g, s.max_iter > 0)
+        if s.max_iter <= 0:
+            yield *result("max_iter"), True
+            return
+        nd = self.nd
+        # the QP's arrays, filled in place each iteration (the same numbers as building them anew)
+        rows = np.flatnonzero(c0 > -0.5 * PAD_B)  # the padding rows (0 d <= 1e3) cannot bind: left out
+        D = np.diag(1 / scale**2)
+        H = np.zeros((nd + 1, nd + 1))
+        H[nd, nd] = 1e-8
+        q = np.empty(nd + 1)
+        q[nd] = rho
+        Aq = np.empty((rows.size, nd + 1))
+        Aq[:, nd] = -1.0
+        lbx, ubx = np.zeros(nd + 1), np.full(nd + 1, np.inf)
+        qp = kit.qp(rows.size)
+        for it in range(s.max_iter):
+            c = c0
+            H[:nd, :nd] = 2 * (Jr.T @ Jr) + 2 * mu * D
+            q[:nd] = 2 * Jr.T @ r
+            Aq[:, :nd] = Jc[rows]
+            lbx[:nd], ubx[:nd] = self.lb - g, self.ub - g
+            sol = qp(h=H, g=q, a=Aq, lba=-np.inf, uba=-c[rows], lbx=lbx, ubx=ubx)
             d = sol[0].ravel()[:nd]  # output 0 of the conic: x
             if not np.all(np.isfinite(d)):
-                status = "qp_failed"
-                break
+                yield *result("qp_failed"), True
+                return
             gn = np.clip(g + d, self.lb, self.ub)
-            m1, f1, c1 = merit(gn)
+            m1, f1, r1, c1, Jr1, Jc1 = merit(gn, it + 1 < s.max_iter)
             if m1 < m0:
                 small = np.max(np.abs(d) / scale) < 1e-4 or (m0 - m1) < s.tolerance * max(1.0, m0)
-                g, m0, f0, c0 = gn, m1, f1, c1
+                g, m0, f0, r, c0, Jr, Jc = gn, m1, f1, r1, c1, Jr1, Jc1
                 mu = max(mu / 3, 1e-6)
                 if small:
-                    status = "converged"
-                    break
+                    yield *result("converged"), True
+                    return
             else:
                 mu *= 10
                 if mu > 1e4:
-                    status = "converged" if np.max(c0, initial=0) <= 1e-4 else "stalled"
-                    break
-        return f0, g, float(np.max(c0, initial=0.0)), status
+                    yield *result("converged" if np.max(c0, initial=0) <= 1e-4 else "stalled"), True
+                    return
+            yield *result("max_iter"), it + 1 == s.max_iter
 
     def solve(self, x_cpg0, com0, psi0, p_des, A, b, g_prev, starts: list[np.ndarray], u_cur=None,
               A_next=None, b_next=None, psi_des=None, v0: float = 0.0, margin_extra: float = 0.0) -> NMPCSolution:
@@ -644,17 +706,16 @@ class NMPC:
 
             rest = sorted(starts[1:], key=merit0)
             starts = [starts[0], *rest[: keep - 1]]
-        for g0 in starts:
-            g0 = self.decision(g0)
-            w0 = self._initial_w(g0, p)
-            if self.solver is None:
-                f, w, viol, st = self._gauss_newton(w0, p)
+        if self.solver is None:
+            for f, w, viol, st in self._gauss_newton_starts([self._initial_w(self.decision(g0), p) for g0 in starts], p):
                 statuses.append(st)
                 if np.all(np.isfinite(w)) and viol <= 1e-4 and (best is None or f < best[0]):
                     best = (f, w)
                 if np.all(np.isfinite(w)) and (least is None or viol < least[0]):
                     least = (viol, w)
-                continue
+        for g0 in starts if self.solver is not None else []:
+            g0 = self.decision(g0)
+            w0 = self._initial_w(g0, p)
             try:
                 res = self.solver(x0=w0, p=p, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)
             except RuntimeError as exc:  # evaluation errors (NaN) are a failed start
@@ -688,6 +749,43 @@ class NMPC:
             return self._solution(self.decision(starts[0]), p, float("inf"), False, "; ".join(statuses), ms,
                                   len(starts))
         return self._solution(best[1][: self.nd], p, best[0], True, "; ".join(statuses), ms, len(starts))
+
+    def _gauss_newton_starts(self, w0s: list[np.ndarray], p) -> list[tuple]:
+        """:meth:`_gauss_newton` from each start in w0s; the results in start order.
+
+        With ``multistart_prune_iter`` k > 0 and more than ``multistart_survivors`` m starts, every start
+        runs k iterations, and only the m of lowest merit then (ties: the earlier start) run on to
+        max_iter; the others' iterates after k iterations stay candidates. Start i always runs on
+        evaluators i (_GNKit): qpOASES hot-starts each QP from the one its memory solved before, so a
+        start's numbers depend on that history, and this keeps it the same whatever the thread count.
+        With ``solve_threads`` > 1 the starts run in that many threads at once (the compiled functions
+        and qpOASES release the GIL while they evaluate)."""
+        while len(self._kits) < len(w0s):
+            self._kits.append(_GNKit(*self._gn_fns, self.nd))
+        runs = [self._gauss_newton_iterations(w0, p, kit) for w0, kit in zip(w0s, self._kits, strict=False)]
+        last: list[tuple] = [(np.inf, None, False)] * len(runs)
+
+        def advance(i: int, n: int) -> None:  # run i on by up to n iterations
+            for _ in range(n):
+                if last[i][2]:
+                    return
+                last[i] = next(runs[i])
+
+        k, m = int(self.s.multistart_prune_iter), int(self.s.multistart_survivors)
+        phases = [(list(range(len(runs))), self.s.max_iter + 1)]
+        if 0 < k < self.s.max_iter and 0 < m < len(runs):
+            phases = [(list(range(len(runs))), k), (None, self.s.max_iter + 1)]
+        for idx, n in phases:
+            if idx is None:  # the survivors of the first phase
+                idx = sorted(sorted(range(len(runs)), key=lambda i: last[i][0])[:m])
+            if self.threads == 1 or len(idx) == 1:
+                for i in idx:
+                    advance(i, n)
+            else:
+                if self._pool is None:
+                    self._pool = ThreadPoolExecutor(self.threads, thread_name_prefix="cobra-gn")
+                list(self._pool.map(lambda i, n=n: advance(i, n), idx))
+        return [res for _merit, res, _done in last]
 
     def _solution(self, w, p, objective: float, ok: bool, status: str, ms: float, n_starts: int) -> NMPCSolution:
         """NMPCSolution of decision numbers w (nd,): piece 1's gait numbers are what is sent."""
