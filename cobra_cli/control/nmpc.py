@@ -201,7 +201,8 @@ class _GNKit:
         if m not in self._qps:
             nv = self.nd + 1
             H = ca.DM.ones(nv, nv)
-            with _BUILD_LOCK, silence_c_stdout():  # one thread at a time redirects fd 1  # qpOASES prints its licence banner on construction
+            # qpOASES prints its licence banner on construction; one thread at a time redirects fd 1
+            with _BUILD_LOCK, silence_c_stdout():
                 self._qps[m] = NumpyCall(ca.conic(
                     "gnqp", "qpoases", {"h": H.sparsity(), "a": ca.DM.ones(m, nv).sparsity()},
                     {"printLevel": "none", "error_on_fail": False},
@@ -707,29 +708,12 @@ class NMPC:
             rest = sorted(starts[1:], key=merit0)
             starts = [starts[0], *rest[: keep - 1]]
         if self.solver is None:
-            for f, w, viol, st in self._gauss_newton_starts([self._initial_w(self.decision(g0), p) for g0 in starts], p):
-                statuses.append(st)
-                if np.all(np.isfinite(w)) and viol <= 1e-4 and (best is None or f < best[0]):
-                    best = (f, w)
-                if np.all(np.isfinite(w)) and (least is None or viol < least[0]):
-                    least = (viol, w)
-        for g0 in starts if self.solver is not None else []:
-            g0 = self.decision(g0)
-            w0 = self._initial_w(g0, p)
-            try:
-                res = self.solver(x0=w0, p=p, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)
-            except RuntimeError as exc:  # evaluation errors (NaN) are a failed start
-                statuses.append(f"error: {exc}")
-                continue
-            st = self.solver.stats()
-            statuses.append(str(st.get("return_status", "")))
-            w = np.asarray(res["x"]).ravel()
-            gv = np.asarray(res["g"]).ravel()
-            viol = max(
-                float(np.max(np.abs(gv[: self.n_eq]), initial=0.0)),
-                float(np.max(gv[self.n_eq :], initial=-1.0)),
-            )
-            f = float(res["f"])
+            results = self._gauss_newton_starts([self._initial_w(self.decision(g0), p) for g0 in starts], p)
+        else:
+            results = [self._nlp_start(self._initial_w(self.decision(g0), p), p, (lbw, ubw, lbg, ubg))
+                       for g0 in starts]
+        for f, w, viol, st in results:
+            statuses.append(st)
             if np.all(np.isfinite(w)) and viol <= 1e-4 and (best is None or f < best[0]):
                 best = (f, w)
             if np.all(np.isfinite(w)) and (least is None or viol < least[0]):
@@ -749,6 +733,22 @@ class NMPC:
             return self._solution(self.decision(starts[0]), p, float("inf"), False, "; ".join(statuses), ms,
                                   len(starts))
         return self._solution(best[1][: self.nd], p, best[0], True, "; ".join(statuses), ms, len(starts))
+
+    def _nlp_start(self, w0, p, bounds) -> tuple:
+        """One start of the nlpsol solver (ipopt, sqpmethod): (objective, w, max violation, status); an
+        evaluation error (NaN) is a failed start (w all NaN)."""
+        lbw, ubw, lbg, ubg = bounds
+        try:
+            res = self.solver(x0=w0, p=p, lbx=lbw, ubx=ubw, lbg=lbg, ubg=ubg)
+        except RuntimeError as exc:
+            return float("inf"), np.full(self.nw, np.nan), float("inf"), f"error: {exc}"
+        w = np.asarray(res["x"]).ravel()
+        gv = np.asarray(res["g"]).ravel()
+        viol = max(
+            float(np.max(np.abs(gv[: self.n_eq]), initial=0.0)),
+            float(np.max(gv[self.n_eq :], initial=-1.0)),
+        )
+        return float(res["f"]), w, viol, str(self.solver.stats().get("return_status", ""))
 
     def _gauss_newton_starts(self, w0s: list[np.ndarray], p) -> list[tuple]:
         """:meth:`_gauss_newton` from each start in w0s; the results in start order.
