@@ -142,8 +142,12 @@ multistart_every: 2
 # Gauss-Newton only: of the multi-start candidates run the warm start and the multistart_keep - 1 presets
 # of lowest merit at their starting point (0 = all). 3 cut the p95 solve time from ~930 to ~530 ms on the
 # bundled maps, all still reached (scattered's violation went 0.012 -> 0.003).
-# 4 with the two turning presets (measured with 4).
-multistart_keep: 4
+# 4 with the two turning presets (measured with 4). 2 (this session): the warm start and the one preset
+# of lowest merit, run side by side in the two solve_threads, so that a multi-start costs about one
+# single solve: bundled maps all reached inside, loop solve medians 14-26 ms (with 4: 31-72 ms); 50
+# clutter maps 42 reached / 32 inside / 36 within 0.01 m (with 4: 38 / 35 / 36), batch 1024 s
+# (README, closed-loop and batch sections).
+multistart_keep: 2
 # Gauss-Newton only: the multi-start's starts run in this many threads at once (capped at the number of
 # CPUs), each on its own copy of the compiled functions' buffers; the compiled evaluations release the
 # GIL. 1 = one after another. The numbers are the same either way (tests/control/test_nmpc_threads.py).

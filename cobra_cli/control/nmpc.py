@@ -123,7 +123,7 @@ class NMPCSettings:
     bridge_grow_m: float = 0.03
     max_polygon_sides: int = 12
     multistart_every: int = 2
-    multistart_keep: int = 4
+    multistart_keep: int = 2
     solve_threads: int = 2
     multistart_prune_iter: int = 0
     multistart_survivors: int = 2
