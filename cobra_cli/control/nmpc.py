@@ -586,17 +586,10 @@ class NMPC:
             w += [P[:, k + 1], [S[k + 1]]]
         return np.concatenate(w)
 
-    def _gauss_newton(self, g, p, kit: _GNKit):
-        """Condensed Gauss-Newton SQP with a Levenberg-Marquardt term and an elastic slack, run to the
-        end (:meth:`_gauss_newton_iterations`). Returns (objective, g, max violation, status)."""
-        last = None
-        for last in self._gauss_newton_iterations(g, p, kit):  # noqa: B007 (the last yield is the result)
-            pass
-        return last[1]
-
     def _gauss_newton_iterations(self, g, p, kit: _GNKit):
-        """The Gauss-Newton loop as a generator, one yield per iteration (and one if max_iter is 0):
-        (merit, (objective, g, max violation, status), done).
+        """Condensed Gauss-Newton SQP with a Levenberg-Marquardt term and an elastic slack, as a generator:
+        one yield per iteration (and one if max_iter is 0), (merit, (objective, g, max violation, status),
+        done); :meth:`_gauss_newton_starts` runs it.
 
         Each iteration solves min ||r + Jr d||^2 + mu ||d / scale||^2 + rho s over (d, s), subject to
         c + Jc d <= s, s >= 0, lb <= g + d <= ub; the step is accepted if the merit ||r||^2 + rho max(c, 0)
@@ -751,7 +744,8 @@ class NMPC:
         return float(res["f"]), w, viol, str(self.solver.stats().get("return_status", ""))
 
     def _gauss_newton_starts(self, w0s: list[np.ndarray], p) -> list[tuple]:
-        """:meth:`_gauss_newton` from each start in w0s; the results in start order.
+        """:meth:`_gauss_newton_iterations` from each start in w0s, to the end; the results (objective, g,
+        max violation, status) in start order.
 
         With ``multistart_prune_iter`` k > 0 and more than ``multistart_survivors`` m starts, every start
         runs k iterations, and only the m of lowest merit then (ties: the earlier start) run on to
@@ -771,20 +765,21 @@ class NMPC:
                     return
                 last[i] = next(runs[i])
 
-        k, m = int(self.s.multistart_prune_iter), int(self.s.multistart_survivors)
-        phases = [(list(range(len(runs))), self.s.max_iter + 1)]
-        if 0 < k < self.s.max_iter and 0 < m < len(runs):
-            phases = [(list(range(len(runs))), k), (None, self.s.max_iter + 1)]
-        for idx, n in phases:
-            if idx is None:  # the survivors of the first phase
-                idx = sorted(sorted(range(len(runs)), key=lambda i: last[i][0])[:m])
+        def run(idx: list[int], n: int) -> None:  # the runs idx on by up to n iterations, in threads
             if self.threads == 1 or len(idx) == 1:
                 for i in idx:
                     advance(i, n)
-            else:
-                if self._pool is None:
-                    self._pool = ThreadPoolExecutor(self.threads, thread_name_prefix="cobra-gn")
-                list(self._pool.map(lambda i, n=n: advance(i, n), idx))
+                return
+            if self._pool is None:
+                self._pool = ThreadPoolExecutor(self.threads, thread_name_prefix="cobra-gn")
+            list(self._pool.map(lambda i: advance(i, n), idx))
+
+        k, m = int(self.s.multistart_prune_iter), int(self.s.multistart_survivors)
+        idx = list(range(len(runs)))
+        if 0 < k < self.s.max_iter and 0 < m < len(runs):
+            run(idx, k)
+            idx = sorted(sorted(idx, key=lambda i: last[i][0])[:m])  # the survivors
+        run(idx, max(self.s.max_iter, 1))  # a run yields max_iter times (once if max_iter is 0)
         return [res for _merit, res, _done in last]
 
     def _solution(self, w, p, objective: float, ok: bool, status: str, ms: float, n_starts: int) -> NMPCSolution:

@@ -113,13 +113,14 @@ def _reference_gauss_newton(mpc, g, p, kit):
 
 def test_gauss_newton_reuses_its_evaluations_without_changing_the_iterates(settings):
     mpc = NMPC(DESC, CS, replace(settings, solve_threads=1))
-    mine, ref = mpc._kits[0], type(mpc._kits[0])(*mpc._gn_fns, mpc.nd)  # same QP history on both sides
+    # a second set of evaluators for the reference: the same QP history as the solver's start 0
+    ref = type(mpc._kits[0])(*mpc._gn_fns, mpc.nd)
     statuses = set()
     for x, c0, psi0, goal, A, b, g in _problems(settings):
         p = mpc._pack_params(x, c0, psi0, goal, A, b, g, gait_vectors(g, DESC))
         for g0 in [g, *(np.asarray(v, float) for v in settings.presets.values())]:
             w0 = mpc.decision(g0)
-            f, w, viol, st = mpc._gauss_newton(w0, p, mine)
+            (f, w, viol, st), = mpc._gauss_newton_starts([w0], p)  # on the solver's evaluators 0
             fr, wr, violr, str_ = _reference_gauss_newton(mpc, w0, p, ref)
             np.testing.assert_array_equal(w, wr)
             assert (f, viol, st) == (fr, violr, str_)
