@@ -491,7 +491,7 @@ def _tangent_halfplanes(wp, obs, bounds, st, start_body, fr, sides, sel_n, sel_b
 
     # ---- ellipse: shrink the minor axis until it touches the nearest piece (closed form)
     b2 = a * a
-    np.minimum.at(b2, sv, _shrink_b2(lx[:, 0], ly[:, 0], lx[:, 1], ly[:, 1], Fs[:, 0, 6]))
+    np.minimum.at(b2, seg, np.minimum.reduceat(_shrink_b2(lx[:, 0], ly[:, 0], lx[:, 1], ly[:, 1], Fs[:, 0, 6]), first))
     bm = np.maximum(np.sqrt(b2), 1e-9)
 
     # ---- every pair's tangent half-plane at its closest point in the ellipse metric
