@@ -266,17 +266,11 @@ def simulate_run(
     t_log = np.empty(n_samples)
     raw: list[tuple] = []  # raw contact records (k, geom, efc_address, dim, dist, efc_force, pos) per sample
 
-    def log(k: int, qpos_k: np.ndarray, qvel_k: np.ndarray, t_k: float) -> None:
-        """Record sample k. ``data`` holds the forward quantities (positions, contacts, constraint
-        forces) of the state (qpos_k, qvel_k) at time t_k under the servo references in force."""
-        t_log[k] = t_k
-        qpos[k] = qpos_k
-        qvel[k] = qvel_k
-        xpos[k] = data.xpos
-        if data.ncon:
-            con = data.contact
-            raw.append((k, np.array(con.geom), np.array(con.efc_address), np.array(con.dim),
-                        np.array(con.dist), np.array(data.efc_force), np.array(con.pos)))
+    def log_contacts(k: int) -> None:
+        """Record sample k's contacts (``data`` holds the forward quantities of its state)."""
+        con = data.contact
+        raw.append((k, con.geom.copy(), con.efc_address.copy(), con.dim.copy(), con.dist.copy(),
+                    data.efc_force.copy(), con.pos.copy()))
 
     bar = None
     if progress:
@@ -285,19 +279,25 @@ def simulate_run(
         bar = stderr_progress()
         bar.start()
         task = bar.add_task("mujoco", total=n_ticks)
+    step = mujoco.mj_step
+    ctrl = data.ctrl
     try:
         t0 = time.perf_counter()
         for tick in range(n_ticks):
-            data.ctrl[:] = q_ref[tick]
+            ctrl[:] = q_ref[tick]
             if tick % n_log == 0:
-                # One step computes the forward quantities of the current state: log them.
-                q_k, v_k, t_k = data.qpos.copy(), data.qvel.copy(), data.time
-                mujoco.mj_step(model, data)
-                log(tick // n_log, q_k, v_k, t_k)
+                # One step computes the forward quantities (positions, contacts, constraint forces) of
+                # the current state under the references in force: log the state and them.
+                k = tick // n_log
+                qpos[k], qvel[k], t_log[k] = data.qpos, data.qvel, data.time
+                step(model, data)
+                xpos[k] = data.xpos
+                if data.ncon:
+                    log_contacts(k)
                 if n_ctrl > 1:
-                    mujoco.mj_step(model, data, nstep=n_ctrl - 1)
+                    step(model, data, nstep=n_ctrl - 1)
             else:
-                mujoco.mj_step(model, data, nstep=n_ctrl)
+                step(model, data, nstep=n_ctrl)
             if tick % 50 == 0:
                 if bar is not None:
                     bar.update(task, completed=tick)
@@ -305,7 +305,10 @@ def simulate_run(
                     raise PlanningFailed(f"MuJoCo: simulation diverged at t = {data.time:.3f} s")
         data.ctrl[:] = q_ref[n_ticks]
         mujoco.mj_forward(model, data)
-        log(n_samples - 1, data.qpos.copy(), data.qvel.copy(), data.time)
+        k = n_samples - 1
+        qpos[k], qvel[k], t_log[k], xpos[k] = data.qpos, data.qvel, data.time, data.xpos
+        if data.ncon:
+            log_contacts(k)
         if not np.isfinite(qpos).all():
             raise PlanningFailed("MuJoCo: simulation diverged")
 
