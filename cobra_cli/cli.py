@@ -81,12 +81,14 @@ def check_map(
         typer.Option(help="Robot clearance, m (default: configs/planning.yaml clearance_m)."),
     ] = None,
 ) -> None:
-    """Validate maps and print a summary of each (bounds, obstacles by kind, free area, start and goal clearance, straight-line distance).
+    """Validate maps and print a summary of each (bounds, obstacles by kind, free area, start and goal clearance, straight-line distance, and the room the straight 1.7 m body has at the start and at the goal).
 
     Every map is checked: each invalid one prints one line `error: FILE[:LINE]: field: what is wrong` on stderr; the exit code is 2 if any map was invalid, 0 if all are valid.
     """
     from cobra_cli.errors import InvalidInput
-    from cobra_cli.world.mapfile import load_map, planning_clearance, summary
+    from cobra_cli.planning.goal_pose import room_summary
+    from cobra_cli.planning.settings import load_planning_settings
+    from cobra_cli.world.mapfile import body_extent, load_map, planning_clearance, summary
 
     c = planning_clearance() if clearance is None else clearance
     if not (c >= 0 and c < float("inf")):
@@ -99,7 +101,9 @@ def check_map(
             typer.echo(f"error: {exc}", err=True)
             bad += 1
             continue
-        typer.echo(("\n" if i else "") + summary(world, clearance_m=c))
+        ext = body_extent()
+        rooms = room_summary(world, load_planning_settings(), ext.front, ext.back)
+        typer.echo(("\n" if i else "") + summary(world, clearance_m=c) + "\n" + rooms)
     if bad:
         raise typer.Exit(2)
 

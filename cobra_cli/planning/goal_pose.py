@@ -35,11 +35,38 @@ def _holds(polygons: tuple[CorridorPolygon, ...], bodies: np.ndarray, clearance:
     return any(np.any(np.all(bodies @ P.A.T <= P.b - clearance, axis=(1, 2))) for P in polygons)
 
 
-def _clearance(body: np.ndarray, obs: ObstacleSet, bounds: tuple[float, float, float, float]) -> float:
+def body_clearance(body: np.ndarray, obs: ObstacleSet, bounds: tuple[float, float, float, float]) -> float:
     """Distance (m) from the body segment (2, 2) to the nearest obstacle or map edge."""
     xmin, ymin, xmax, ymax = bounds
     edge = min(body[:, 0].min() - xmin, xmax - body[:, 0].max(), body[:, 1].min() - ymin, ymax - body[:, 1].max())
     return min(float(obs.distance_segment(body[0], body[1])), float(edge))
+
+
+def _roomiest(bodies: np.ndarray, obs: ObstacleSet, bounds: tuple[float, float, float, float]) -> tuple[float, int]:
+    """The largest clearance (m) of the bodies (H, 2, 2) from the obstacles and map edges, and its index."""
+    clear = [body_clearance(B, obs, bounds) for B in bodies]
+    k = int(np.argmax(clear))
+    return float(clear[k]), k
+
+
+def body_room(
+    point: np.ndarray,
+    obstacles: ObstacleSet,
+    bounds: tuple[float, float, float, float],
+    front: float,
+    back: float,
+    headings: int,
+) -> tuple[float, float]:
+    """Room for the straight body with its CoM at ``point`` (2,): over ``headings`` headings in
+    [0, 2 pi) (the CoM is not the body's middle, so h and h + pi differ), the largest distance (m) the body
+    segment keeps from the obstacles and the map edges, and the heading (rad) where it does (0: it touches
+    or crosses an obstacle at every heading; negative: it reaches beyond a map edge at every heading that
+    clears the obstacles)."""
+    x, y = (float(v) for v in point)
+    hs = np.linspace(0.0, 2.0 * np.pi, headings, endpoint=False)
+    bodies = np.stack([start_body_segment((x, y, h), front, back) for h in hs])
+    room, k = _roomiest(bodies, obstacles, bounds)
+    return room, float(hs[k])
 
 
 def add_goal_polygon(
@@ -63,9 +90,8 @@ def add_goal_polygon(
     c = settings.clearance_m
     if _holds(corridor.polygons, bodies, c):
         return corridor
-    clear = [_clearance(B, obstacles, bounds) for B in bodies]
-    k = int(np.argmax(clear))
-    if clear[k] < c:
+    room, k = _roomiest(bodies, obstacles, bounds)
+    if room < c:
         return corridor
     body = bodies[k]
     one = dataclasses.replace(settings, corridor_max_segment_m=2.0 * (front + back))
@@ -75,3 +101,21 @@ def add_goal_polygon(
     g = grown[0]
     poly = CorridorPolygon(g.A, g.b, g.vertices, len(corridor.path) - 1)
     return Corridor((*corridor.polygons, poly), np.vstack([corridor.path, goal[None, :]]), corridor.prescribed)
+
+
+def room_summary(world, settings: PlanningSettings, front: float, back: float) -> str:
+    """A line for ``cobra check-map``: how far the straight body keeps from the obstacles and map
+    edges at the start (at its yaw) and at the goal (at the roomiest of 2 ``corridor_goal_headings``
+    headings over the full turn, or the goal heading when the map gives one): 0 where it touches or crosses an obstacle,
+    negative where it reaches beyond a map edge."""
+    obs = ObstacleSet.from_world(world)
+    start = start_body_segment(tuple(world.start), front, back)
+    goal = np.asarray(world.goal[:2], dtype=float)
+    if world.goal_heading is not None:
+        room = body_clearance(start_body_segment((goal[0], goal[1], world.goal_heading), front, back), obs, world.bounds)
+        at = "goal heading"
+    else:
+        room, h = body_room(goal, obs, world.bounds, front, back, max(1, 2 * settings.corridor_goal_headings))
+        at = f"roomiest heading {np.degrees(h):.0f} deg"
+    s = body_clearance(start, obs, world.bounds)
+    return f"  body room  start {s:.3f} m (start yaw), goal {room:.3f} m ({at}); straight body to obstacles and edges"

@@ -9,7 +9,7 @@ import numpy as np
 from shapely.geometry import LineString, Polygon
 
 from cobra_cli.planning.geometry import ObstacleSet
-from cobra_cli.planning.goal_pose import goal_bodies
+from cobra_cli.planning.goal_pose import body_room, goal_bodies
 from cobra_cli.planning.pipeline import plan_corridor, plan_path
 from cobra_cli.planning.settings import PlanningSettings, load_planning_settings
 from cobra_cli.world.mapfile import body_extent, load_map, parse_map
@@ -93,3 +93,38 @@ def test_no_goal_polygon_where_the_body_fits_nowhere() -> None:
     obs = ObstacleSet.from_world(w)
     assert max(obs.distance_segment(*B) for B in bodies) < ST.clearance_m
     assert len(a.corridor) == len(b.corridor)
+
+
+def test_body_room_in_an_empty_square_is_best_on_the_diagonal() -> None:
+    """Only the map edges bound it: along an axis the longer half-body reaches max(front, back) towards an
+    edge, on the diagonal only max(front, back) / sqrt(2)."""
+    w = parse_map("bounds: [-2, -2, 2, 2]\nstart: [0, 0, 0]\ngoal: [0.0, 0.0]\n", "square.yaml")
+    ext = body_extent()
+    room, heading = body_room(np.asarray(w.goal), ObstacleSet.from_world(w), w.bounds, ext.front, ext.back, 72)
+    reach = max(ext.front, ext.back)
+    assert np.isclose(heading % (np.pi / 2), np.pi / 4)
+    assert np.isclose(room, 2.0 - reach / np.sqrt(2.0))
+    # a disc above the goal makes the horizontal body the roomiest: 0.8 - r from the disc
+    w2 = parse_map(
+        "bounds: [-5, -5, 5, 5]\nstart: [0, -3, 0]\ngoal: [0.0, 0.0]\nobstacles:\n"
+        "  - circle: {center: [0.0, 1.0], radius: 0.2}\n  - circle: {center: [0.0, -1.0], radius: 0.2}\n",
+        "discs.yaml",
+    )
+    room2, heading2 = body_room(np.asarray(w2.goal), ObstacleSet.from_world(w2), w2.bounds, ext.front, ext.back, 72)
+    assert heading2 == 0.0 and np.isclose(room2, 0.8)
+
+
+def test_check_map_reports_the_body_room(tmp_path: Path) -> None:
+    """`cobra check-map` prints the room at the start and the goal; a goal 0.2 m from a corner gets a
+    negative one: at best the shorter half-body points diagonally into the corner."""
+    import subprocess
+
+    f = tmp_path / "corner.yaml"
+    f.write_text("bounds: [-2, -2, 2, 2]\nstart: [0, 0, 0]\ngoal: [1.8, 1.8]\n")
+    cobra = ROOT / ".venv" / "bin" / "cobra"
+    res = subprocess.run([str(cobra), "check-map", str(f)], capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    line = next(ln for ln in res.stdout.splitlines() if "body room" in ln)
+    goal_room = float(line.split("goal ")[1].split(" m")[0])
+    ext = body_extent()
+    assert goal_room < 0 and np.isclose(goal_room, 0.2 - min(ext.front, ext.back) / np.sqrt(2), atol=1e-3)
