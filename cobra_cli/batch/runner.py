@@ -37,6 +37,7 @@ COLUMNS = (
     "plan_wall_s",
     "nmpc_solve_ms_median",
     "gait_attempts",
+    "goal_body_room_m",
     "error",
 )
 #: Columns that depend on the machine's speed, not on the plan: excluded when comparing executors.
@@ -95,6 +96,7 @@ class Row:
     plan_wall_s: float | None = None
     nmpc_solve_ms_median: float | None = None
     gait_attempts: int | None = None
+    goal_body_room_m: float | None = None
     error: str = ""
     map_name: str = ""
     exit_code: int | None = None
@@ -235,6 +237,7 @@ def row_from_plan(name: str, plan: dict[str, Any]) -> Row:
         plan_wall_s=wall,
         nmpc_solve_ms_median=solve_median,
         gait_attempts=_attempts(plan),
+        goal_body_room_m=_num(m.get("goal_body_room_m")),
         map_name=str(m.get("name") or name),
         extra={"solver_failures": metrics.get("solver_failures")} if "solver_failures" in metrics else {},
     )

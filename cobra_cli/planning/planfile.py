@@ -1,7 +1,9 @@
 """plan.json, format "cobra-plan/1": the record every stage reads and extends.
 
 Fields (issue 2): ``format``, ``status`` ("path", "corridor", "no_path"; later stages add "reached",
-"failed"), ``map`` {name, file, bounds, start, goal, goal_tolerance}, ``nominal_path`` [[x, y], ...],
+"failed"), ``map`` {name, file, bounds, start, goal, goal_tolerance, goal_heading; from the corridor stage on
+also goal_body_room_m, the room the straight body has at the goal (planning.goal_pose.body_room)},
+``nominal_path`` [[x, y], ...],
 ``corridor`` [{"A", "b", "vertices", "segment"}, ...] in path order, ``timings`` {path_s, corridor_s, ...}.
 Later stages add their own top-level sections (``trajectory``, ``cpg``, ``joints``, ``metrics``, ...)
 through :meth:`PlanRecord.with_section`; :func:`read_plan` keeps unknown sections as they are.

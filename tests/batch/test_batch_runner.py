@@ -342,3 +342,11 @@ def test_row_counts_the_gait_attempts():
             "gait_attempts": [{"path": "shortest", "kept": False}, {"path": [0.85, 3.0], "kept": True}]}
     row = row_from_plan("m", plan)
     assert (row.gait_attempts, row.plan_wall_s, row.reached) == (2, 9.0, True)
+
+
+def test_row_reads_the_goal_body_room():
+    """results.csv carries plan.json's map.goal_body_room_m (None before the corridor stage)."""
+    plan = {"status": "reached", "map": {"name": "m", "goal_body_room_m": 0.25},
+            "metrics": {"reached": True, "final_distance_m": 0.1}}
+    assert row_from_plan("m", plan).goal_body_room_m == 0.25
+    assert row_from_plan("m", {"status": "path", "map": {"name": "m"}}).goal_body_room_m is None

@@ -128,3 +128,14 @@ def test_check_map_reports_the_body_room(tmp_path: Path) -> None:
     goal_room = float(line.split("goal ")[1].split(" m")[0])
     ext = body_extent()
     assert goal_room < 0 and np.isclose(goal_room, 0.2 - min(ext.front, ext.back) / np.sqrt(2), atol=1e-3)
+
+
+def test_plan_json_records_the_goal_body_room() -> None:
+    """The corridor stage writes map.goal_body_room_m, the same number as body_room at the goal."""
+    w = parse_map(SLOT, "slot.yaml")
+    rec = _corridor(w, ST)
+    ext = body_extent()
+    room, _ = body_room(np.asarray(w.goal), ObstacleSet.from_world(w), w.bounds, ext.front, ext.back,
+                        2 * ST.corridor_goal_headings)
+    assert rec.map["goal_body_room_m"] == room
+    assert 0.0 < room < 0.5  # the discs around the slot leave the body little room
