@@ -103,19 +103,23 @@ def add_goal_polygon(
     return Corridor((*corridor.polygons, poly), np.vstack([corridor.path, goal[None, :]]), corridor.prescribed)
 
 
-def room_summary(world, settings: PlanningSettings, front: float, back: float) -> str:
-    """A line for ``cobra check-map``: how far the straight body keeps from the obstacles and map
-    edges at the start (at its yaw) and at the goal (at the roomiest of 2 ``corridor_goal_headings``
-    headings over the full turn, or the goal heading when the map gives one): 0 where it touches or crosses an obstacle,
-    negative where it reaches beyond a map edge."""
-    obs = ObstacleSet.from_world(world)
-    start = start_body_segment(tuple(world.start), front, back)
+def goal_room(world, obs: ObstacleSet, settings: PlanningSettings, front: float, back: float) -> tuple[float, float]:
+    """Room (m) the straight body has with its CoM on the world's goal, and at which heading (rad): the
+    map's goal heading when it gives one, else the roomiest of 2 ``corridor_goal_headings`` headings over
+    the full turn (:func:`body_room`)."""
     goal = np.asarray(world.goal[:2], dtype=float)
     if world.goal_heading is not None:
-        room = body_clearance(start_body_segment((goal[0], goal[1], world.goal_heading), front, back), obs, world.bounds)
-        at = "goal heading"
-    else:
-        room, h = body_room(goal, obs, world.bounds, front, back, max(1, 2 * settings.corridor_goal_headings))
-        at = f"roomiest heading {np.degrees(h):.0f} deg"
-    s = body_clearance(start, obs, world.bounds)
+        h = float(world.goal_heading)
+        return body_clearance(start_body_segment((goal[0], goal[1], h), front, back), obs, world.bounds), h
+    return body_room(goal, obs, world.bounds, front, back, max(1, 2 * settings.corridor_goal_headings))
+
+
+def room_summary(world, settings: PlanningSettings, front: float, back: float) -> str:
+    """A line for ``cobra check-map``: how far the straight body keeps from the obstacles and map edges
+    at the start (at its yaw) and at the goal (:func:`goal_room`); 0 where it touches or crosses an
+    obstacle, negative where it reaches beyond a map edge."""
+    obs = ObstacleSet.from_world(world)
+    room, h = goal_room(world, obs, settings, front, back)
+    at = "goal heading" if world.goal_heading is not None else f"roomiest heading {np.degrees(h):.0f} deg"
+    s = body_clearance(start_body_segment(tuple(world.start), front, back), obs, world.bounds)
     return f"  body room  start {s:.3f} m (start yaw), goal {room:.3f} m ({at}); straight body to obstacles and edges"

@@ -15,7 +15,7 @@ import numpy as np
 from cobra_cli.planning.astar import plan_astar
 from cobra_cli.planning.corridor import decompose, prescribed_corridor, start_body_segment
 from cobra_cli.planning.geometry import FreeSpace, ObstacleSet
-from cobra_cli.planning.goal_pose import add_goal_polygon, body_room
+from cobra_cli.planning.goal_pose import add_goal_polygon, goal_room
 from cobra_cli.planning.planfile import PlanRecord, map_section
 from cobra_cli.planning.settings import PlanningSettings
 from cobra_cli.world.model import World
@@ -104,8 +104,7 @@ def plan_corridor(world: World, record: PlanRecord, settings: PlanningSettings) 
     cor = add_goal_polygon(cor, np.asarray(world.goal[:2]), obs, world.bounds, settings, ext.front, ext.back)
     dt = time.perf_counter() - t0
     # how much room the straight body has at the goal (cobra check-map's "body room"; batch results.csv)
-    room, _ = body_room(np.asarray(world.goal[:2]), obs, world.bounds, ext.front, ext.back,
-                        max(1, 2 * settings.corridor_goal_headings))
+    room, _ = goal_room(world, obs, settings, ext.front, ext.back)
     return PlanRecord(
         "corridor",
         {**record.map, "goal_body_room_m": room},

@@ -139,3 +139,16 @@ def test_plan_json_records_the_goal_body_room() -> None:
                         2 * ST.corridor_goal_headings)
     assert rec.map["goal_body_room_m"] == room
     assert 0.0 < room < 0.5  # the discs around the slot leave the body little room
+
+
+def test_goal_room_uses_the_goal_heading_when_the_map_gives_one() -> None:
+    """With a goal heading only that orientation counts: along x in a 4 m square the longer half-body
+    reaches max(front, back) towards an edge, less room than on the diagonal."""
+    from cobra_cli.planning.goal_pose import goal_room
+
+    ext = body_extent()
+    w = parse_map("bounds: [-2, -2, 2, 2]\nstart: [0, 0, 0]\ngoal: [0.0, 0.0, 0.0]\n", "square.yaml")
+    room, h = goal_room(w, ObstacleSet.from_world(w), ST, ext.front, ext.back)
+    assert h == 0.0 and np.isclose(room, 2.0 - max(ext.front, ext.back))
+    free = parse_map("bounds: [-2, -2, 2, 2]\nstart: [0, 0, 0]\ngoal: [0.0, 0.0]\n", "square.yaml")
+    assert goal_room(free, ObstacleSet.from_world(free), ST, ext.front, ext.back)[0] > room
