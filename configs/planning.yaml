@@ -73,10 +73,14 @@ corridor_circle_sides: 64
 # first polygon when no obstacle is in the way.
 corridor_contain_start_body: true
 # Goal-pose polygon (cobra_cli/planning/goal_pose.py): when no polygon holds the straight body (buffered by
-# clearance_m) with its CoM at the goal at any of this many headings in [0, 180) degrees, one more polygon
+# clearance_m) with its CoM at the goal at any of this many headings over the full turn (the CoM is not the
+# body's middle: head 0.77 m, tail 0.93 m from it, so h and h + 180 degrees differ), one more polygon
 # is grown along the body at the sampled heading with the most room, so that the robot can end at the goal
 # with its box inside the corridor. 0 = off. 50 generated moderate clutter maps (seeds 0-49): 23 goals had
 # no polygon holding the body; 21 got one (the straight body at the other 2 goals is closer than clearance_m
 # to an obstacle at every heading). On those 21, `cobra batch --workers 2`: 7 -> 8 reached, 4 -> 6 reached
 # with the box inside throughout (the other 29 maps are unchanged). No bundled map gets one.
-corridor_goal_headings: 36
+# Eighth session, 72 over the full turn instead of 36 over [0, 180): 22 goals with no polygon holding the
+# body, 20 got one; the shortest-path corridors of 10 of the 50 maps changed, of no bundled or family map;
+# the 50-map batch kept its totals (42 reached / 32 inside / 36 within 0.01 m, only unreached maps moved).
+corridor_goal_headings: 72            # 5 degrees apart (36 over [0, 180) before: see the issue-7 report)

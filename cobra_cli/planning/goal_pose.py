@@ -23,11 +23,16 @@ from cobra_cli.planning.geometry import ObstacleSet
 from cobra_cli.planning.settings import PlanningSettings
 
 
+def goal_headings(headings: int) -> np.ndarray:
+    """``headings`` headings (rad) evenly spaced over the full turn [0, 2 pi): the CoM is not the body's
+    middle (head and tail are at different distances from it), so h and h + pi are different bodies."""
+    return np.linspace(0.0, 2.0 * np.pi, headings, endpoint=False)
+
+
 def goal_bodies(goal: np.ndarray, front: float, back: float, headings: int) -> np.ndarray:
-    """(H, 2, 2) head/tail points of the straight body with its CoM at ``goal`` (2,), at ``headings``
-    headings evenly spaced in [0, pi) (the box is symmetric, so these are all its orientations)."""
-    hs = np.linspace(0.0, np.pi, headings, endpoint=False)
-    return np.stack([start_body_segment((goal[0], goal[1], h), front, back) for h in hs])
+    """(H, 2, 2) head/tail points of the straight body with its CoM at ``goal`` (2,), at the
+    :func:`goal_headings`."""
+    return np.stack([start_body_segment((goal[0], goal[1], h), front, back) for h in goal_headings(headings)])
 
 
 def _holds(polygons: tuple[CorridorPolygon, ...], bodies: np.ndarray, clearance: float) -> bool:
@@ -57,16 +62,12 @@ def body_room(
     back: float,
     headings: int,
 ) -> tuple[float, float]:
-    """Room for the straight body with its CoM at ``point`` (2,): over ``headings`` headings in
-    [0, 2 pi) (the CoM is not the body's middle, so h and h + pi differ), the largest distance (m) the body
-    segment keeps from the obstacles and the map edges, and the heading (rad) where it does (0: it touches
-    or crosses an obstacle at every heading; negative: it reaches beyond a map edge at every heading that
-    clears the obstacles)."""
-    x, y = (float(v) for v in point)
-    hs = np.linspace(0.0, 2.0 * np.pi, headings, endpoint=False)
-    bodies = np.stack([start_body_segment((x, y, h), front, back) for h in hs])
-    room, k = _roomiest(bodies, obstacles, bounds)
-    return room, float(hs[k])
+    """Room for the straight body with its CoM at ``point`` (2,): over the :func:`goal_headings`, the
+    largest distance (m) the body segment keeps from the obstacles and the map edges, and the heading
+    (rad) where it does (0: it touches or crosses an obstacle at every heading; negative: it reaches
+    beyond a map edge at every heading that clears the obstacles)."""
+    room, k = _roomiest(goal_bodies(np.asarray(point, dtype=float), front, back, headings), obstacles, bounds)
+    return room, float(goal_headings(headings)[k])
 
 
 def add_goal_polygon(
@@ -105,13 +106,13 @@ def add_goal_polygon(
 
 def goal_room(world, obs: ObstacleSet, settings: PlanningSettings, front: float, back: float) -> tuple[float, float]:
     """Room (m) the straight body has with its CoM on the world's goal, and at which heading (rad): the
-    map's goal heading when it gives one, else the roomiest of 2 ``corridor_goal_headings`` headings over
-    the full turn (:func:`body_room`)."""
+    map's goal heading when it gives one, else the roomiest of the ``corridor_goal_headings`` headings
+    (:func:`body_room`)."""
     goal = np.asarray(world.goal[:2], dtype=float)
     if world.goal_heading is not None:
         h = float(world.goal_heading)
         return body_clearance(start_body_segment((goal[0], goal[1], h), front, back), obs, world.bounds), h
-    return body_room(goal, obs, world.bounds, front, back, max(1, 2 * settings.corridor_goal_headings))
+    return body_room(goal, obs, world.bounds, front, back, max(1, settings.corridor_goal_headings))
 
 
 def room_summary(world, settings: PlanningSettings, front: float, back: float) -> str:

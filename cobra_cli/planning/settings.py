@@ -32,7 +32,7 @@ class PlanningSettings:
     corridor_keep_radius_m: float = 0.02
     corridor_circle_sides: int = 64
     corridor_contain_start_body: bool = True
-    corridor_goal_headings: int = 36
+    corridor_goal_headings: int = 72
 
     def __post_init__(self) -> None:
         positive = (

@@ -136,7 +136,7 @@ def test_plan_json_records_the_goal_body_room() -> None:
     rec = _corridor(w, ST)
     ext = body_extent()
     room, _ = body_room(np.asarray(w.goal), ObstacleSet.from_world(w), w.bounds, ext.front, ext.back,
-                        2 * ST.corridor_goal_headings)
+                        ST.corridor_goal_headings)
     assert rec.map["goal_body_room_m"] == room
     assert 0.0 < room < 0.5  # the discs around the slot leave the body little room
 
