@@ -93,6 +93,7 @@ def check_map(
     c = planning_clearance() if clearance is None else clearance
     if not (c >= 0 and c < float("inf")):
         raise InvalidInput(f"--clearance: must be a finite number >= 0, got {c}")
+    ext, planning = body_extent(), load_planning_settings()
     bad = 0
     for i, path in enumerate(maps):
         try:
@@ -101,8 +102,7 @@ def check_map(
             typer.echo(f"error: {exc}", err=True)
             bad += 1
             continue
-        ext = body_extent()
-        rooms = room_summary(world, load_planning_settings(), ext.front, ext.back)
+        rooms = room_summary(world, planning, ext.front, ext.back)
         typer.echo(("\n" if i else "") + summary(world, clearance_m=c) + "\n" + rooms)
     if bad:
         raise typer.Exit(2)

@@ -634,12 +634,11 @@ class NMPC:
         lbx, ubx = np.zeros(nd + 1), np.full(nd + 1, np.inf)
         qp = kit.qp(rows.size)
         for it in range(s.max_iter):
-            c = c0
             H[:nd, :nd] = 2 * (Jr.T @ Jr) + 2 * mu * D
             q[:nd] = 2 * Jr.T @ r
             Aq[:, :nd] = Jc[rows]
             lbx[:nd], ubx[:nd] = self.lb - g, self.ub - g
-            sol = qp(h=H, g=q, a=Aq, lba=-np.inf, uba=-c[rows], lbx=lbx, ubx=ubx)
+            sol = qp(h=H, g=q, a=Aq, lba=-np.inf, uba=-c0[rows], lbx=lbx, ubx=ubx)
             d = sol[0].ravel()[:nd]  # output 0 of the conic: x
             if not np.all(np.isfinite(d)):
                 yield *result("qp_failed"), True

@@ -266,11 +266,14 @@ def simulate_run(
     t_log = np.empty(n_samples)
     raw: list[tuple] = []  # raw contact records (k, geom, efc_address, dim, dist, efc_force, pos) per sample
 
-    def log_contacts(k: int) -> None:
-        """Record sample k's contacts (``data`` holds the forward quantities of its state)."""
-        con = data.contact
-        raw.append((k, con.geom.copy(), con.efc_address.copy(), con.dim.copy(), con.dist.copy(),
-                    data.efc_force.copy(), con.pos.copy()))
+    def log_forward(k: int) -> None:
+        """Record sample k's forward quantities (link positions, contacts, constraint forces), which
+        ``data`` holds for the state logged at k (a step computes them before it integrates)."""
+        xpos[k] = data.xpos
+        if data.ncon:
+            con = data.contact
+            raw.append((k, con.geom.copy(), con.efc_address.copy(), con.dim.copy(), con.dist.copy(),
+                        data.efc_force.copy(), con.pos.copy()))
 
     bar = None
     if progress:
@@ -291,9 +294,7 @@ def simulate_run(
                 k = tick // n_log
                 qpos[k], qvel[k], t_log[k] = data.qpos, data.qvel, data.time
                 step(model, data)
-                xpos[k] = data.xpos
-                if data.ncon:
-                    log_contacts(k)
+                log_forward(k)
                 if n_ctrl > 1:
                     step(model, data, nstep=n_ctrl - 1)
             else:
@@ -306,9 +307,8 @@ def simulate_run(
         data.ctrl[:] = q_ref[n_ticks]
         mujoco.mj_forward(model, data)
         k = n_samples - 1
-        qpos[k], qvel[k], t_log[k], xpos[k] = data.qpos, data.qvel, data.time, data.xpos
-        if data.ncon:
-            log_contacts(k)
+        qpos[k], qvel[k], t_log[k] = data.qpos, data.qvel, data.time
+        log_forward(k)
         if not np.isfinite(qpos).all():
             raise PlanningFailed("MuJoCo: simulation diverged")
 
