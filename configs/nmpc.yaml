@@ -146,7 +146,7 @@ multistart_every: 2
 # of lowest merit, run side by side in the two solve_threads, so that a multi-start costs about one
 # single solve: bundled maps all reached inside, loop solve medians 14-26 ms (with 4: 31-72 ms); 50
 # clutter maps 42 reached / 32 inside / 36 within 0.01 m (with 4: 38 / 35 / 36), batch 1024 s
-# (README, closed-loop and batch sections).
+# (docs/MEASUREMENTS.md, closed-loop and batch sections).
 multistart_keep: 2
 # Gauss-Newton only: the multi-start's starts run in this many threads at once (capped at the number of
 # CPUs), each on its own copy of the compiled functions' buffers; the compiled evaluations release the
@@ -218,6 +218,10 @@ bridge_grow_m: 0.03
 # needs ~0.9 m forward out of the first corridor, a 90 degree turn and ~0.9 m forward into the second
 # (measured traverse 112 s), so 60 s was too short.
 time_limit_s: 150.0
+# ... or this much per metre of the nominal path where that is more (a map 20 m x 20 m with a 16.3 m
+# path was reached in 117 s; the bundled and generated maps' paths are under 4 m, so their limit stays
+# 150 s).
+time_limit_per_m_s: 10.0
 max_failures: 5              # consecutive solver failures before the run stops with status failed
 plant_rate_hz: 200.0
 # Compile the solver's functions to C (CasADi CodeGenerator + the machine's C compiler, $CC or cc) once

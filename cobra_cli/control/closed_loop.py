@@ -507,6 +507,14 @@ def _command(g, pl, sched, u, cpg_settings: CPGSettings, desc: RobotDescription,
                               desc, s.horizon_steps * s.step_s)
 
 
+def loop_time_limit(s: NMPCSettings, path: np.ndarray) -> float:
+    """Simulated-time budget of one run (s): time_limit_s, or time_limit_per_m_s per metre of the nominal
+    path (M, 2) where that is more (a 16 m path on a 20 m map took 117 s of the 150)."""
+    p = np.asarray(path, float).reshape(-1, 2)
+    length = float(np.sum(np.hypot(*np.diff(p, axis=0).T))) if len(p) > 1 else 0.0
+    return max(float(s.time_limit_s), float(s.time_limit_per_m_s) * length)
+
+
 def run_closed_loop(
     world,
     path,
@@ -537,7 +545,7 @@ def run_closed_loop(
     path = np.asarray(path, float)
     goal = np.asarray(world.goal, float)
     tol = float(world.goal_tolerance)
-    T_lim = s.time_limit_s if time_limit_s is None else time_limit_s
+    T_lim = loop_time_limit(s, path) if time_limit_s is None else time_limit_s
     model = BodyModel(desc, s.model, list(s.codegen_flags) if s.codegen else None)
     mpc = nmpc or NMPC(desc, cpg_settings, s)
     pl = PLANTS[plant](desc, cpg_settings, model, tuple(world.start), **({"world": world} if plant == "mujoco" else {}))

@@ -130,6 +130,7 @@ class NMPCSettings:
     presets: dict[str, list[float]] = field(default_factory=dict)
     hold: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0, 0.0, 0.5, 0.0])
     time_limit_s: float = 150.0
+    time_limit_per_m_s: float = 10.0
     max_failures: int = 5
     plant_rate_hz: float = 200.0
     codegen: bool = True

@@ -10,7 +10,13 @@ import numpy as np
 import pytest
 
 from cobra_cli.control.body_model import BodyModel
-from cobra_cli.control.closed_loop import KinematicPlant, as_polygons, box_corners, run_closed_loop
+from cobra_cli.control.closed_loop import (
+    KinematicPlant,
+    as_polygons,
+    box_corners,
+    loop_time_limit,
+    run_closed_loop,
+)
 from cobra_cli.control.nmpc import N_GAIT, NMPC, gait_params, gait_vectors, load_nmpc_settings
 from cobra_cli.robot.cpg import CPG, CPGSchedule, load_cpg_settings, run_schedule
 from cobra_cli.robot.description import load_description
@@ -526,3 +532,14 @@ def test_bridge_polygon_constrains_a_box_across_two_polygons(fast_settings, monk
     seen.clear()
     run_closed_loop(world, path, [P0, P1], s_off, DESC, CS, progress=False, time_limit_s=0.5, nmpc=mpc)
     assert seen[0][2] > 0.3
+
+
+def test_loop_time_limit_grows_with_the_path_length():
+    """The run's budget is time_limit_s, or time_limit_per_m_s per metre of nominal path if that is more."""
+    s = replace(load_nmpc_settings(), time_limit_s=150.0, time_limit_per_m_s=10.0)
+    short = np.array([[0.0, 0.0], [3.0, 4.0]])  # 5 m
+    long = np.array([[0.0, 0.0], [12.0, 0.0], [12.0, 9.0]])  # 21 m
+    assert loop_time_limit(s, short) == 150.0
+    assert loop_time_limit(s, long) == pytest.approx(210.0)
+    assert loop_time_limit(s, np.array([[1.0, 1.0]])) == 150.0
+    assert loop_time_limit(replace(s, time_limit_per_m_s=0.0), long) == 150.0
