@@ -23,6 +23,7 @@ The grid path is finally shortcut against the exact inflated geometry (:func:`ge
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass
 
@@ -34,6 +35,8 @@ from scipy.sparse.csgraph import dijkstra
 
 from cobra_cli.errors import InvalidInput
 from cobra_cli.planning.geometry import FreeSpace, segment_clearance, shortcut
+
+log = logging.getLogger("cobra.planning")
 
 _S2 = float(np.sqrt(2.0))
 _OFFS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
@@ -54,15 +57,33 @@ class Grid:
         return np.column_stack([self.x0 + (ij[..., 0] + 0.5) * self.res, self.y0 + (ij[..., 1] + 0.5) * self.res])
 
 
+def _grid_shape(bounds, res: float) -> tuple[int, int]:
+    """Cells (H along x, W along y) of the grid over bounds (xmin, ymin, xmax, ymax) at cell size res (m)."""
+    xmin, ymin, xmax, ymax = bounds
+    return max(1, math.ceil((xmax - xmin) / res - 1e-9)), max(1, math.ceil((ymax - ymin) / res - 1e-9))
+
+
 def occupancy_grid(free: FreeSpace, res: float, max_cells: int = 4_000_000) -> Grid:
-    """Rasterise the free space at resolution res (m)."""
+    """Rasterise the free space at resolution res (m); where that would give more than max_cells cells,
+    at the coarsest millimetre resolution that does not (a warning says so), as long as it stays finer
+    than the clearance (else InvalidInput)."""
     xmin, ymin, xmax, ymax = free.bounds
-    H = max(1, math.ceil((xmax - xmin) / res - 1e-9))
-    W = max(1, math.ceil((ymax - ymin) / res - 1e-9))
+    H, W = _grid_shape(free.bounds, res)
     if max_cells < H * W:
-        raise InvalidInput(
-            f"planning: grid_resolution_m: {res:g} m gives {H}x{W} cells, more than max_grid_cells {max_cells}"
-        )
+        # a large map: the coarsest millimetre resolution that fits (the path is shortcut against the
+        # exact geometry afterwards, so the grid only has to find the way)
+        coarse = math.ceil(res * math.sqrt(H * W / max_cells) * 1000.0) / 1000.0
+        while math.prod(_grid_shape(free.bounds, coarse)) > max_cells:
+            coarse += 0.001
+        if coarse > free.clearance:
+            raise InvalidInput(
+                f"planning: the map needs a grid cell of {coarse:g} m to stay within max_grid_cells {max_cells}, "
+                f"coarser than clearance_m {free.clearance:g} m: raise max_grid_cells (--config)"
+            )
+        log.warning("A* grid: %g m cells would be %dx%d, more than max_grid_cells %d; using %g m cells",
+                    res, H, W, max_cells, coarse)
+        res = coarse
+        H, W = _grid_shape(free.bounds, res)
     xs = xmin + (np.arange(H) + 0.5) * res
     ys = ymin + (np.arange(W) + 0.5) * res
     ixmin, iymin, ixmax, iymax = free.inner_bounds()

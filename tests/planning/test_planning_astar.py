@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from cobra_cli.errors import InvalidInput
 from cobra_cli.planning.astar import band_astar, clearance_cost, grid_astar, occupancy_grid, plan_astar
 from cobra_cli.planning.geometry import FreeSpace, ObstacleSet, path_length, segment_clearance, shortcut
 from cobra_cli.planning.pipeline import find_path
@@ -306,3 +307,33 @@ def test_clearance_cost_is_one_beyond_the_preferred_clearance() -> None:
     assert np.all(cc[free_cells & (d > 0.85 + 0.03)] == 1.0)
     assert np.all(cc[free_cells & (d < 0.85 - 0.03)] > 1.0)
     assert cc[free_cells].max() <= 4.0 + 1e-12
+
+
+def test_large_map_gets_a_coarser_grid_with_a_warning(caplog) -> None:
+    """A map that would exceed max_grid_cells at grid_resolution_m is planned on the coarsest millimetre
+    grid that fits, and the path still keeps the clearance at the exact geometry."""
+    w = parse_map(
+        """
+bounds: [-3, -3, 3, 3]
+start: [0.0, -1.5, 0.0]
+goal: [0.0, 1.5]
+obstacles:
+  - box: {center: [0.4, 0.0], size: [4.0, 0.2]}
+""",
+        "wall.yaml",
+    )
+    free = FreeSpace.from_world(w, ST.clearance_m)
+    with caplog.at_level("WARNING", logger="cobra.planning"):
+        grid = occupancy_grid(free, 0.02, max_cells=10_000)  # 300 x 300 at 2 cm
+    assert grid.occ.size <= 10_000 and grid.res == pytest.approx(0.06)  # 6 m / 100 cells
+    assert "using 0.06 m cells" in caplog.text
+    path = find_path(w, replace(ST, max_grid_cells=10_000))
+    assert path is not None and free.path_valid(path)
+    assert path[:, 0].min() <= -1.6 - ST.clearance_m + 1e-6  # still around the wall's end
+
+
+def test_grid_coarser_than_the_clearance_is_refused() -> None:
+    w = load_map(MAPS[[p.stem for p in MAPS].index("scattered")])  # 8 m x 8 m
+    free = FreeSpace.from_world(w, ST.clearance_m)
+    with pytest.raises(InvalidInput, match="coarser than clearance_m"):
+        occupancy_grid(free, 0.02, max_cells=1_000)  # would need 0.253 m cells
