@@ -242,7 +242,7 @@ def simulate_cmd(
     Writes OUT/sim.json and OUT/sim.png."""
     import dataclasses
 
-    from cobra_cli.errors import InvalidInput
+    from cobra_cli.errors import InvalidInput, check_duration
     from cobra_cli.io import atomic_path, save_figure
     from cobra_cli.robot.description import load_description
     from cobra_cli.sim.engines import joints_for_gait, joints_from_plan, simulate
@@ -252,8 +252,8 @@ def simulate_cmd(
 
     if (plan is None) == (gait is None):
         raise InvalidInput("give either a PLAN file or --gait NAME (not both)")
-    if duration is not None and not (0 < duration < float("inf")):
-        raise InvalidInput(f"--duration: must be a positive number of seconds, got {duration}")
+    if duration is not None:
+        check_duration(duration, load_sim_settings().max_duration_s)
     desc = load_description()
     world = None
     if gait is not None:
@@ -335,9 +335,13 @@ def validate_rom_cmd(
     """Validate the reduced-order model against MuJoCo (the paper's evaluation): contact estimate
     (eq. 7), 0.1 s CoM predictions (eq. 9) and a whole-run open-loop prediction.
     Writes OUT/validation.json and figures. --config may hold `mujoco:` and `rom:` sections."""
+    from cobra_cli.errors import check_duration
     from cobra_cli.robot.description import load_description
+    from cobra_cli.sim.kinematic import load_sim_settings
     from cobra_cli.sim.validation import load_validation_settings, run_validation, write_validation
 
+    if duration is not None:
+        check_duration(duration, load_sim_settings().max_duration_s)
     desc = load_description(robot)
     settings, rom_settings = load_validation_settings(config)
     v = settings.validation

@@ -28,3 +28,11 @@ class LimitViolation(CobraError):
     """A joint or servo limit would be exceeded (export without --clamp): exit code 1."""
 
     exit_code = 1
+
+
+def check_duration(value: float, max_s: float, flag: str = "--duration") -> float:
+    """``value`` if it is a number of seconds in (0, max_s], else InvalidInput naming ``flag``."""
+    v = float(value)
+    if not (0.0 < v <= max_s):  # NaN fails too
+        raise InvalidInput(f"{flag}: must be > 0 and at most {max_s:g} s, got {value:g}")
+    return v

@@ -3,3 +3,4 @@ chunk_steps: 2000          # the motion model is evaluated vectorised over chunk
 progress_min_steps: 6000   # show a progress bar on stderr for runs longer than this many steps
 snapshots: 6               # body snapshots (with their boxes) drawn on sim.png
 gait_warmup_cycles: 3      # `cobra gaits`: cycles run from the settled CPG state before the measured one
+max_duration_s: 3600.0     # `cobra simulate` / `cobra validate-rom` --duration above this is refused (exit 2)

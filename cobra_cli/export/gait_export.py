@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cobra_cli.errors import InvalidInput, LimitViolation
+from cobra_cli.errors import InvalidInput, LimitViolation, check_duration
 from cobra_cli.export.formats import FORMATS, UNITS, ServoTrajectory, render, to_units
 from cobra_cli.export.limits import check_limits, clamp
 from cobra_cli.export.trajectory import (
@@ -110,10 +110,7 @@ def export_gait(
     else:
         if duration_s is None:
             raise InvalidInput("--duration: required with --gait")
-        if not (math.isfinite(duration_s) and 0 < duration_s <= settings.max_duration_s):
-            raise InvalidInput(
-                f"--duration: must be > 0 and at most {settings.max_duration_s:g} s, got {duration_s:g}"
-            )
+        check_duration(duration_s, settings.max_duration_s)
         from cobra_cli.robot.gaits import get_gait
 
         g = get_gait(gait, gaits)

@@ -29,6 +29,7 @@ class SimSettings:
     progress_min_steps: int = 6000
     snapshots: int = 6
     gait_warmup_cycles: int = 3
+    max_duration_s: float = 3600.0
 
 
 def load_sim_settings(path=None) -> SimSettings:

@@ -89,3 +89,15 @@ def test_cli_simulate_writes_outputs(tmp_path):
     assert not (tmp_path / "x" / "sim.json").exists()
     neither = _run("simulate", "--out", str(tmp_path / "y"))
     assert neither.returncode == 2
+
+
+@pytest.mark.parametrize("cmd", ["simulate", "validate-rom"])
+@pytest.mark.parametrize("duration", ["1e9", "nan", "-1"])
+def test_cli_duration_out_of_range_is_one_line_and_exit_2(tmp_path, cmd, duration):
+    """A duration beyond configs/sim.yaml max_duration_s (or not positive) is refused before any work:
+    before, 1e9 s tried to allocate 1.46 TiB of CPG steps and ended in a traceback."""
+    args = ["--gait", "sidewind-left"] if cmd == "simulate" else []
+    r = _run(cmd, *args, "--duration", duration, "--out", str(tmp_path / "o"))
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.strip().count("\n") == 0 and "--duration: must be > 0 and at most 3600 s" in r.stderr
+    assert "Traceback" not in r.stderr and not (tmp_path / "o").exists()
