@@ -143,19 +143,47 @@ def from_mapping(cls: type[T], data: Any, where: str) -> T:
     return cls(**kwargs)
 
 
-def load_settings(cls: type[T], name: str, path: str | os.PathLike[str] | None = None) -> T:
-    """Load settings dataclass ``cls`` from ``path`` or from ``configs/<name>.yaml``.
+def override(obj: T, data: Any, where: str) -> T:
+    """Settings ``obj`` with the keys of mapping ``data`` replaced: a nested settings section key by key,
+    any other value whole (lists and mappings such as presets are replaced, not merged); unknown keys
+    and wrong types are refused as in :func:`from_mapping`."""
+    if data is None:
+        return obj
+    if not isinstance(data, dict):
+        raise InvalidInput(f"{where}: expected a mapping, got {type(data).__name__}")
+    hints = typing.get_type_hints(type(obj))
+    fields = {f.name for f in dataclasses.fields(obj)}
+    changes = {}
+    for key, value in data.items():
+        if key not in fields:
+            raise InvalidInput(f"{where}: unknown key '{key}'{suggest(key, fields)}")
+        w = f"{where}.{key}" if where else key
+        current = getattr(obj, key)
+        if dataclasses.is_dataclass(current) and isinstance(value, dict):
+            changes[key] = override(current, value, w)
+        else:
+            changes[key] = _coerce(value, hints[key], w)
+    return dataclasses.replace(obj, **changes)
 
-    A file given with ``--config`` may hold several sections; if it has a top-level key ``name``
-    that section is used, otherwise the whole file.
+
+def load_settings(cls: type[T], name: str, path: str | os.PathLike[str] | None = None) -> T:
+    """Load settings dataclass ``cls`` from ``configs/<name>.yaml``, overridden by ``path`` (--config).
+
+    The override file may hold several sections; if it has a top-level key ``name`` that section is
+    used, otherwise the whole file (a file of other stages' sections only leaves this stage as it is).
+    It overrides configs/<name>.yaml key by key (:func:`override`): keys it does not name keep the
+    configs/ value.
     """
-    p = Path(path) if path is not None else config_path(name)
+    base_path = config_path(name)
+    base = from_mapping(cls, read_yaml(base_path, what="config file"), str(base_path))
+    if path is None:
+        return base
+    p = Path(path)
     data = read_yaml(p, what="config file")
-    if path is not None and isinstance(data, dict):
+    if isinstance(data, dict):
         fields = {f.name for f in dataclasses.fields(cls)}
         if name in data and name not in fields:
             data = data[name]
         elif data and not (set(data) & fields) and all(isinstance(v, dict) for v in data.values()):
-            # a file of other stages' sections only: this stage keeps its defaults
-            return load_settings(cls, name)
-    return from_mapping(cls, data, str(p))
+            return base  # a file of other stages' sections only
+    return override(base, data, str(p))

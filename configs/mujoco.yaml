@@ -28,21 +28,34 @@ links:
   # box = flat-bottomed 2r x 2r cross-section (r = description radius; origin rests at height r),
   # capsule = radius r. Capsules roll freely about their axis, so a body bent only in pitch stands on
   # one line of contacts and topples (no pitch-wave gait stays upright). Measured, 10 s from a
-  # straight start (`cobra simulate --gait G --engine mujoco`, `cobra validate-rom`):
+  # straight start (`cobra simulate --gait G --engine mujoco`, `cobra validate-rom`), with the servo below:
   #                          box      capsule
-  #   forward    fwd, m    +0.971    +0.209 (lateral +0.24, toppled, half-width 0.25 m)
-  #   backward   fwd, m    -0.770    -0.152 (lateral +0.43, toppled)
-  #   sidewind-left dist, m  2.233     2.296
-  #   roll       dist, m     0.707     1.134
-  #   turn-left  turn, rad   6.94      6.04
-  #   validate-rom: contact_agreement 0.762 / 0.817, median relative CoM error 0.34 / 0.29,
-  #   open-loop relative error 0.255 / 0.165 (the motion model's capsule arc rolling fits capsules)
+  #   forward    fwd, m    +1.077    +0.148 (lateral +0.26, toppled)
+  #   backward   fwd, m    -0.827    -0.036 (lateral +0.28, toppled)
+  #   sidewind-left dist, m  2.303     2.321
+  #   roll       dist, m     1.171     1.125
+  #   turn-left  turn, rad   7.07
+  #   validate-rom: contact_agreement 0.948 / 0.947 (the paper's eq. 7 on origins: 0.790 / 0.836),
+  #   median relative CoM error 0.305 / 0.282, open-loop relative error 0.141 / 0.068
+  #   (with the former servo kp 30, kv 0.3: forward +0.971 / +0.209, roll 0.707 / 1.134, validate-rom
+  #   0.762 / 0.817 (origins), 0.34 / 0.29, 0.255 / 0.165)
   # box is the default: only it lets the corridor's pitch wave (issue 5) stay upright.
   shape: box
   box_clearance_m: 0.0          # box length = link span minus this (gap at the joints; 0 = touching)
 actuator:
-  kp: 30.0                      # [notes] position servo gain, N m / rad (kp 5 gave 60 % of the distance)
-  kv: 0.3                       # [notes] velocity damping of the servo, N m s / rad
+  # Position servo, from the XM540-W270 (configs/cobra.yaml servo) rather than [notes]' kp 30, kv 0.3:
+  # kp: at the default position P gain 800 (KPP = 800 / 128 PWM units per tick) the PWM saturates
+  # (885) at 141.6 ticks = 0.217 rad of error, where the servo gives its 10.6 N m stall torque:
+  # 10.6 / 0.217 = 49 N m / rad. kv: the motor's back-EMF; at a fixed PWM the torque falls from stall
+  # at rest to 0 at the no-load speed (30 rpm = 3.14 rad/s): 10.6 / 3.14 = 3.4 N m s / rad.
+  # Measured against kp 30 / kv 0.3 (`cobra validate-rom`, sidewind-left 10 s): pitch joints reach
+  # 78-83 % of the commanded amplitude (71-75 %), the heading drifts 12 degrees from the model's (28),
+  # open-loop relative error 0.141 (0.255), 0.1 s median relative error 0.305 (0.340), contact
+  # agreement 0.948 (0.939); `cobra plan MAP --plant mujoco` reached 5 of the 6 bundled maps inside the
+  # corridor (open_field, narrow_corridor, open_field_forward, scattered, gap; README).
+  # kp 60 / kv 0.6 and kp 100 / kv 1.0 gave open-loop 0.154 / 0.125 but 0.1 s errors 0.353 / 0.401.
+  kp: 49.0                      # N m / rad
+  kv: 3.4                       # N m s / rad
   armature: 0.01                # [notes] joint armature (rotor inertia), kg m^2
   damping: 0.05                 # [notes] joint damping, N m s / rad
   # force range = +- the servo torque limit of the robot description (servo.torque_limit_nm)

@@ -29,15 +29,17 @@ support_passes: 2                # at most this many such repeated searches
 # not roll: its no-slip points are the box corners of each contact link within box_corner_tolerance_m
 # of its lowest corner (a face lying flat: its four bottom corners).
 # Measured (`cobra validate-rom`, sidewind-left 10 s; median relative CoM error over 0.1 s / whole-run
-# open-loop relative error; commanded joints, as validate-rom reports):
-#                         box links      capsule links
-#   origin               0.312 / 0.251   0.272 / 0.157
-#   roll                 0.340 / 0.255   0.286 / 0.165
-#   capsule              0.379 / 0.385   0.273 / 0.286
-#   box                  0.360 / 0.358   0.299 / 0.258
-# No option meets 0.15 / 0.20 (targets of issue 4). roll stays the default: on the roll gait (box
-# links) it is the only one that predicts the motion (open loop 0.48; origin 0.98, box 1.03 predict
-# almost nothing), and on sidewinding it is within 0.03 of the best.
+# open-loop relative error; commanded joints, as validate-rom reports; the servo of configs/mujoco.yaml):
+#                         box links      capsule links   roll gait, box links
+#   origin               0.270 / 0.133   0.295 / 0.074   0.896 / 0.990
+#   roll                 0.305 / 0.141   0.282 / 0.068   0.464 / 0.115
+#   capsule              0.315 / 0.261   0.307 / 0.069   0.437 / 0.060
+#   box                  0.350 / 0.234   0.308 / 0.112   0.578 / 0.230
+# (with the former servo kp 30 / kv 0.3, box links: origin 0.312 / 0.251, roll 0.340 / 0.255, capsule
+# 0.379 / 0.385, box 0.360 / 0.358; roll gait open loop roll 0.48, origin 0.98, box 1.03.)
+# No option meets 0.15 over 0.1 s (issue 4; the open-loop 0.20 all but box and capsule on box links).
+# roll stays the default: it is the best or within 0.04 of it on both gaits and both link shapes, while
+# origin predicts almost nothing of the roll gait and capsule misses sidewinding's open loop on box links.
 contact_point: roll
 box_corner_tolerance_m: 0.005    # "box": corners this close to a link's lowest corner are no-slip points
 # Ground-plane rule points (motion.py): "origin" = the body rests on its link origins (the lowest at

@@ -69,10 +69,35 @@ def test_read_yaml_errors(tmp_path: Path):
         read_yaml(unsafe)
 
 
-def test_load_settings_override_section(tmp_path: Path):
+def test_load_settings_override_section(tmp_path: Path, monkeypatch):
+    import cobra_cli.config as config
+
+    (tmp_path / "mine.yaml").write_text("steps: 7\nsolver: qrqp\nflags: [true, true]\ninner:\n  gain: 5\n")
+    monkeypatch.setattr(config, "CONFIG_DIR", tmp_path)
     f = tmp_path / "over.yaml"
     f.write_text("mine:\n  steps: 3\nother:\n  x: 1\n")
-    assert load_settings(_Settings, "mine", f).steps == 3
+    s = load_settings(_Settings, "mine", f)
+    assert s.steps == 3 and s.solver == "qrqp" and s.inner.gain == 5.0  # the rest from configs/mine.yaml
+
+
+def test_load_settings_override_merges_nested_sections_key_by_key(tmp_path: Path, monkeypatch):
+    """--config names only what changes: a nested section keeps the configs/ values of the keys it does
+    not name (before, those came from the dataclass defaults, which may lag behind configs/), while a
+    list is replaced whole."""
+    import cobra_cli.config as config
+
+    (tmp_path / "mine.yaml").write_text("rate_hz: 50\nflags: [true, true]\ninner:\n  gain: 5\n")
+    monkeypatch.setattr(config, "CONFIG_DIR", tmp_path)
+    f = tmp_path / "over.yaml"
+    f.write_text("flags: [false]\ninner: {}\n")
+    s = load_settings(_Settings, "mine", f)
+    assert s.rate_hz == 50.0 and s.flags == [False] and s.inner.gain == 5.0
+    f.write_text("inner:\n  gian: 2\n")
+    with pytest.raises(InvalidInput, match=r"over.yaml.inner: unknown key 'gian' \(did you mean 'gain'\?\)"):
+        load_settings(_Settings, "mine", f)
+    f.write_text("inner:\n  gain: fast\n")
+    with pytest.raises(InvalidInput, match="inner.gain: expected a number"):
+        load_settings(_Settings, "mine", f)
 
 
 def test_atomic_write_leaves_nothing_on_failure(tmp_path: Path):
@@ -117,3 +142,39 @@ def test_load_settings_file_of_other_sections_keeps_defaults(tmp_path: Path, mon
     f.write_text("other:\n  x: 1\nstepz: 3\n")  # a stray key is still refused
     with pytest.raises(InvalidInput, match="unknown key 'other'"):
         load_settings(_Settings, "mine", f)
+
+
+def _scalar_differences(a, b, prefix=""):
+    import dataclasses
+
+    out = []
+    for f in dataclasses.fields(a):
+        x, y = getattr(a, f.name), getattr(b, f.name)
+        if dataclasses.is_dataclass(x):
+            out += _scalar_differences(x, y, f"{prefix}{f.name}.")
+        elif isinstance(x, (bool, int, float, str)) and x != y:
+            out.append(f"{prefix}{f.name}: dataclass {x!r}, configs {y!r}")
+    return out
+
+
+def test_dataclass_defaults_agree_with_configs():
+    """Every scalar default in a settings dataclass is the value configs/<name>.yaml gives (tables such
+    as presets or difficulty levels live in configs/ only): code that builds settings without the file,
+    and the docstrings, then tell the same story."""
+    from cobra_cli.batch.runner import BatchSettings
+    from cobra_cli.control.nmpc import NMPCSettings
+    from cobra_cli.export.trajectory import ExportSettings
+    from cobra_cli.planning.settings import PlanningSettings
+    from cobra_cli.robot.cpg import CPGSettings
+    from cobra_cli.robot.rom import ROMSettings
+    from cobra_cli.sim.kinematic import SimSettings
+    from cobra_cli.sim.mjcf import MujocoSettings
+    from cobra_cli.world.generate import GenerateSettings
+    from cobra_cli.world.mapfile import WorldSettings
+
+    pairs = [(PlanningSettings, "planning"), (ROMSettings, "rom"), (CPGSettings, "cpg"), (WorldSettings, "world"),
+             (GenerateSettings, "generate"), (ExportSettings, "export"), (SimSettings, "sim"),
+             (MujocoSettings, "mujoco"), (NMPCSettings, "nmpc"), (BatchSettings, "batch")]
+    diffs = [f"{name}: {d}" for cls, name in pairs
+             for d in _scalar_differences(from_mapping(cls, {}, name), load_settings(cls, name))]
+    assert diffs == []

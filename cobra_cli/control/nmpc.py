@@ -141,25 +141,7 @@ class NMPCSettings:
 def load_nmpc_settings(path=None) -> NMPCSettings:
     from cobra_cli.errors import InvalidInput
 
-    if path is None:
-        s = load_settings(NMPCSettings, "nmpc", None)
-    else:  # --config FILE: its "nmpc" section (or the whole file) overrides configs/nmpc.yaml key by key
-        from pathlib import Path
-
-        from cobra_cli.config import config_path, from_mapping, read_yaml
-
-        base = read_yaml(config_path("nmpc"), what="config file") or {}
-        over = read_yaml(Path(path), what="config file") or {}
-        if not isinstance(over, dict):
-            raise InvalidInput(f"{path}: expected a mapping")
-        if "nmpc" in over:
-            over = over["nmpc"] or {}
-        elif any(k in over for k in ("planning", "world", "cpg", "rom")):
-            over = {}  # a multi-section file without an nmpc section
-        merged = {**base, **over}
-        if isinstance(over.get("model"), dict):
-            merged["model"] = {**(base.get("model") or {}), **over["model"]}
-        s = from_mapping(NMPCSettings, merged, str(path))
+    s = load_settings(NMPCSettings, "nmpc", path)  # --config overrides configs/nmpc.yaml key by key
     if s.formulation not in ("lifted", "condensed"):
         raise InvalidInput(f"nmpc: formulation: must be 'lifted' or 'condensed', got {s.formulation!r}")
     if s.solver not in SOLVERS:

@@ -44,8 +44,8 @@ link positions still): a box link pivots about an edge or corner instead of roll
 points are the box corners of each contact link within ``box_corner_tolerance_m`` of its lowest
 corner (material points, one least-squares row each). Measured against MuJoCo (`cobra validate-rom`,
 sidewind-left 10 s, box links; median relative CoM error over 0.1 s / whole-run open loop):
-origin 0.31 / 0.25, roll 0.34 / 0.26, capsule 0.38 / 0.39, box 0.36 / 0.36; roll gait, open loop:
-roll 0.48, origin 0.98, box 1.03 (configs/rom.yaml has the table for capsule links too).
+origin 0.27 / 0.13, roll 0.31 / 0.14, capsule 0.32 / 0.26, box 0.35 / 0.23; roll gait, open loop:
+roll 0.12, capsule 0.06, origin 0.99, box 0.23 (configs/rom.yaml has the table for capsule links too).
 
 Ground points (``ground_points``, default "origin"): the ground rule below rests the body on its
 link origins (round links, the lowest origin at the link radius) or, with "box", on each box link's

@@ -60,8 +60,8 @@ class LinkGeometrySettings:
 
 @dataclass(frozen=True)
 class ActuatorSettings:
-    kp: float = 30.0
-    kv: float = 0.3
+    kp: float = 49.0
+    kv: float = 3.4
     armature: float = 0.01
     damping: float = 0.05
 

@@ -59,3 +59,26 @@ def test_plant_counts_wall_contacts(tmp_path):
     pl.advance(_sidewind_inputs(desc, cs, pl, 6.0))
     m = pl.metrics()
     assert m["collision_samples"] > 0 and m["collision_contacts_max"] >= 1
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["open_field", "narrow_corridor"])
+def test_closed_loop_in_mujoco_reaches_the_goal_without_wall_contact(tmp_path, name):
+    """Issue 5: `cobra plan MAP --plant mujoco` on open_field and narrow_corridor reaches the goal with
+    the box inside the corridor and no robot-obstacle contact (measured 18.7 s and 6.8 s of traverse)."""
+    import json
+    from pathlib import Path
+
+    from typer.testing import CliRunner
+
+    from cobra_cli.cli import app
+
+    root = Path(__file__).resolve().parents[2]
+    res = CliRunner().invoke(app, ["plan", str(root / "maps" / f"{name}.yaml"), "--plant", "mujoco",
+                                   "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    plan = json.loads((tmp_path / "plan.json").read_text())
+    m = plan["metrics"]
+    assert plan["status"] == "reached" and m["reached"]
+    assert m["corridor_violation_max_m"] <= 0.01
+    assert m["collision_samples"] == 0

@@ -70,34 +70,34 @@ def test_contact_agreement_target(report):
 def test_contact_estimate_diagnostics(report):
     """The low-point estimate is the one reported, the paper's origin form is reported beside it, and
     the ceiling diagnostics are there: eq. 9 on the simulated motion with MuJoCo's contacts tracks the
-    whole run (NOTES: within 6 % with the true contacts and joint motion)."""
+    whole run better than the model's own prediction does (NOTES: within 6 % with the true contacts and
+    joint motion; measured 0.054 with the former servo kp 30 / kv 0.3, 0.102 with kp 49 / kv 3.4, against
+    the model's own 0.255 / 0.141)."""
     d = report[1]["diagnostics"]
     assert d["contact_estimate"]["form"] == "low_point"
     assert d["contact_agreement_eq7_origins_paper"] < report[1]["contact_agreement"]
     assert d["rom_low_point_vs_mujoco_geom_max_m"] < 1e-9
     ceiling = d["no_slip_on_simulated_motion"]
-    assert ceiling["physics_contacts_origin"]["open_loop_relative_error"] < 0.10
+    assert ceiling["physics_contacts_origin"]["open_loop_relative_error"] < 0.15
+    assert ceiling["physics_contacts_origin"]["open_loop_relative_error"] < report[1]["open_loop"]["relative_error"]
     assert set(d["com_prediction_physics_contacts"]) == {"commanded", "simulated"}
 
 
-@pytest.mark.xfail(strict=True, reason="measured median relative error 0.340 (target 0.15; capsule links 0.286). "
-                   "Measured causes (validation.json diagnostics): the servos reach 71-75 % of the commanded "
-                   "amplitude on the loaded pitch joints, the 0.1 s joint increments are 33 % off the commanded "
-                   "(joint_tracking; with the simulated joints 0.278); eq. 9 holds link origins still but box links "
+@pytest.mark.xfail(strict=True, reason="measured median relative error 0.305 (target 0.15; capsule links 0.282). "
+                   "Measured causes (validation.json diagnostics): the servos reach 78-83 % of the commanded "
+                   "amplitude on the loaded pitch joints, the 0.1 s joint increments are 28 % off the commanded "
+                   "(joint_tracking; with the simulated joints 0.263); eq. 9 holds link origins still but box links "
                    "pivot about corners: on the exact simulated motion with MuJoCo's contacts, origin no-slip points "
-                   "give 0.257, box-corner points 0.137 (no_slip_on_simulated_motion), while in the model's own "
-                   "levelled shapes contact_point box gives 0.360 (0.262 simulated joints); the contacts slip "
-                   "10 % of the horizon's distance (slip). No contact_point / ground_points option reaches 0.31")
+                   "give 0.200, box-corner points 0.119 (no_slip_on_simulated_motion); the contacts slip 11 % of the "
+                   "horizon's distance (slip). With the former servo (kp 30, kv 0.3) 0.340, and no contact_point / "
+                   "ground_points option reached 0.31")
 def test_com_prediction_target(report):
     assert report[1]["com_prediction"]["median_relative_error"] <= 0.15
 
 
-@pytest.mark.xfail(strict=True, reason="measured 0.255 (target 0.20; capsule links 0.165): final heading error "
-                   "28 deg. Given MuJoCo's contacts and the simulated joints the motion model tracks the run within "
-                   "0.054; with MuJoCo's contacts but the commanded joints 0.278 (servo tracking), with its own "
-                   "eq. 7 contacts (5.0 links against 2.7 loaded) and the simulated joints 0.231 "
-                   "(com_prediction_physics_contacts, open_loop_simulated_joints). Heading drift makes it sensitive: "
-                   "0.25-0.89 over the contact_point / ground_points options, 0.07-0.48 with servo kp 100-300")
+# With the former servo (kp 30, kv 0.3) this measured 0.255 (capsule links 0.165; final heading error 28
+# deg) and was an expected failure; with the servo derived from the XM540 (configs/mujoco.yaml actuator)
+# 0.141 (12 deg; capsule links 0.068). Heading drift makes it sensitive to the servo model: 0.07-0.48 with kp 100-300.
 def test_open_loop_target(report):
     assert report[1]["open_loop"]["relative_error"] <= 0.20
 
