@@ -54,7 +54,9 @@ def plan_figure(world: World, record: PlanRecord, body: np.ndarray | None = None
     n = len(record.corridor or ())
     att = (record.sections or {}).get("gait_attempts") or []
     kept = next((i for i, a in enumerate(att) if a.get("kept")), None)
+    plant = ((record.sections or {}).get("gait_plan") or {}).get("plant")
     ax.set_title(f"{world.name}: {record.status}" + (f", {n} corridor polygons" if n else "")
+                 + (f", {plant} plant" if plant and plant != "kinematic" else "")
                  + (f" (gait attempt {kept + 1} of {len(att)}: fallback path)" if kept else ""))
     ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
     return fig
