@@ -543,3 +543,25 @@ def test_loop_time_limit_grows_with_the_path_length():
     assert loop_time_limit(s, long) == pytest.approx(210.0)
     assert loop_time_limit(s, np.array([[1.0, 1.0]])) == 150.0
     assert loop_time_limit(replace(s, time_limit_per_m_s=0.0), long) == 150.0
+
+
+@pytest.mark.slow
+def test_goal_heading_is_reached_as_an_axis(tmp_path):
+    """A map's goal heading pulls the box toward it all the way (w_heading sin^2: the box is symmetric, so
+    the axis, not the head's direction): a body starting along +y arrives lying along x."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from cobra_cli.cli import app
+
+    f = tmp_path / "heading.yaml"
+    f.write_text("bounds: [-3, -3, 3, 3]\nstart: [-1.0, 0.0, 1.5708]\ngoal: [1.0, 0.5, 0.0]\ngoal_tolerance: 0.2\n"
+                 "obstacles:\n  - circle: {center: [0.0, 2.2], radius: 0.4}\n")
+    r = CliRunner().invoke(app, ["plan", str(f), "--out", str(tmp_path / "o")])
+    assert r.exit_code == 0, r.output
+    d = json.loads((tmp_path / "o" / "plan.json").read_text())
+    assert d["metrics"]["reached"] and d["metrics"]["corridor_violation_max_m"] <= 0.01
+    psi = d["trajectory"]["heading"][-1]
+    # measured -0.05 rad; without the goal heading the same map ends at -0.37 rad
+    assert abs(np.sin(psi - 0.0)) < np.sin(0.15), f"arrived at heading {psi:.2f} rad, goal axis 0"
