@@ -88,11 +88,14 @@ transition_heading: true
 # horizon (on clutter-5, 3000 random gait vectors at the solves before an exit: none feasible).
 safety_check_s: 3.0
 safety_resolves: 2
-# The plants (--plant) the check is used with. Not MuJoCo: the model's 3 s prediction is too far from
-# MuJoCo's motion there, and the check then flagged 171 and 202 commands on scattered and gap, whose
-# runs failed 0.73 m and 4.29 m from the goal with the box 1.37 and 2.87 m out of the corridor (without
-# it: scattered 0.66 m short, 0.515 m out; gap reached, 0.814 m out).
-safety_check_plants: [kinematic]
+# The plants (--plant) the check is used with. MuJoCo too since its servo follows the XM540 (configs/
+# mujoco.yaml actuator; `cobra plan MAP --plant mujoco`, one run each): with the check gap was reached
+# in 18.1 s without wall contact (without it 49.6 s, 52 contact samples), scattered in 10.9 s (9.0 s),
+# open_field, narrow_corridor and open_field_forward flagged nothing and are unchanged, and
+# corridor_room_turn failed either way (0.74 / 0.73 m short). With the former servo (kp 30) the model's
+# 3 s prediction was too far from MuJoCo's motion: the check flagged 171 and 202 commands on scattered
+# and gap, whose runs failed 0.73 m and 4.29 m from the goal with the box 1.37 and 2.87 m out.
+safety_check_plants: [kinematic, mujoco]
 # Piecewise gait over the horizon (nmpc.py, gait_pieces): 1 = the paper's gait numbers held over the
 # whole horizon; 2 = a second set of gait numbers from piece_split_s on, ramped in from the first (only the
 # first is ever sent; the loop re-solves every update_s), the warm start carries the second on. Measured on

@@ -108,7 +108,7 @@ class NMPCSettings:
     transition_heading: bool = True
     safety_check_s: float = 3.0
     safety_resolves: int = 2
-    safety_check_plants: list[str] = field(default_factory=lambda: ["kinematic"])
+    safety_check_plants: list[str] = field(default_factory=lambda: ["kinematic", "mujoco"])
     gait_pieces: int = 1
     piece_split_s: float = 1.5
     polygon_switch: bool = False

@@ -341,7 +341,7 @@ def test_safety_check_resolves_then_keeps_the_schedule(fast_settings, monkeypatc
     assert sc["resolved"] == 0  # no re-solve predicted better (0.05 each time)
     assert sc["kept"] == 1  # the first update has no schedule in force yet; the second keeps it
     assert np.allclose(res.gait_numbers[1], res.gait_numbers[0])
-    # a plant not in safety_check_plants is not checked (configs/nmpc.yaml: not MuJoCo)
+    # a plant not in safety_check_plants is not checked
     res = run_closed_loop(world, np.array([[0, 0], [0.6, 0]]), CORRIDOR, replace(s, safety_check_plants=["mujoco"]),
                           DESC, CS, progress=False, time_limit_s=1.0, nmpc=mpc)
     assert res.metrics["safety_check"] == {"flagged": 0, "resolved": 0, "kept": 0}
