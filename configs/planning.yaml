@@ -7,7 +7,7 @@ clearance_m: 0.10
 # Occupancy grid cell size, m. A cell is blocked when its centre is closer than clearance_m + half a cell
 # diagonal to an obstacle or a map edge, so every grid move is collision free at the exact geometry.
 grid_resolution_m: 0.02
-# A map that would need more cells than this at grid_resolution_m gets the coarsest millimetre cell that
+# A map that would need more cells than this at grid_resolution_m gets the finest whole-millimetre cell that
 # fits (with a warning); refused (exit 2) only if that cell would be coarser than clearance_m.
 max_grid_cells: 4000000
 # 0: exact A* on the full grid. k >= 2: two-level A* (A* on a k-times coarser grid, then exact A* on the

@@ -65,12 +65,12 @@ def _grid_shape(bounds, res: float) -> tuple[int, int]:
 
 def occupancy_grid(free: FreeSpace, res: float, max_cells: int = 4_000_000) -> Grid:
     """Rasterise the free space at resolution res (m); where that would give more than max_cells cells,
-    at the coarsest millimetre resolution that does not (a warning says so), as long as it stays finer
+    at the finest whole-millimetre cell size that does not (a warning says so), as long as it stays finer
     than the clearance (else InvalidInput)."""
     xmin, ymin, xmax, ymax = free.bounds
     H, W = _grid_shape(free.bounds, res)
     if max_cells < H * W:
-        # a large map: the coarsest millimetre resolution that fits (the path is shortcut against the
+        # a large map: the finest whole-millimetre cell size that fits (the path is shortcut against the
         # exact geometry afterwards, so the grid only has to find the way)
         coarse = math.ceil(res * math.sqrt(H * W / max_cells) * 1000.0) / 1000.0
         while math.prod(_grid_shape(free.bounds, coarse)) > max_cells:

@@ -310,7 +310,7 @@ def test_clearance_cost_is_one_beyond_the_preferred_clearance() -> None:
 
 
 def test_large_map_gets_a_coarser_grid_with_a_warning(caplog) -> None:
-    """A map that would exceed max_grid_cells at grid_resolution_m is planned on the coarsest millimetre
+    """A map that would exceed max_grid_cells at grid_resolution_m is planned on the finest whole-millimetre
     grid that fits, and the path still keeps the clearance at the exact geometry."""
     w = parse_map(
         """
