@@ -175,15 +175,23 @@ def plan(
         reason = record.sections.get("gait_plan", {}).get("reason", "")
         if "from the goal" not in reason:  # the time-limit reason already says how far
             reason += f"; {m.get('final_distance_m', float('nan')):.2f} m from the goal"
-        raise PlanningFailed(f"{map_file}: gait plan failed: {reason} (plan.json written)")
+        raise PlanningFailed(f"{map_file}: gait plan failed: {reason}{_failed_solves(m)} (plan.json written)")
     n_poly = len(record.corridor or ())
     p = record.nominal_path
     typer.echo(
         f"{world.name}: {record.status}; path {path_length(p):.3f} m, {len(p)} waypoints ({record.planner})"
         + (f"; {n_poly} corridor polygons" if n_poly else "")
+        + _failed_solves(record.sections.get("metrics", {}))
         + f"; wrote {out / 'plan.json'} and {out / 'plan.png'}"
         + (f" and {gif}" if gif is not None and "trajectory" in (record.sections or {}) else "")
     )
+
+
+def _failed_solves(metrics: dict) -> str:
+    """'; N of M NMPC solves failed (...)' when any did (each is logged with --verbose), else ''."""
+    n = int(metrics.get("solver_failures") or 0)
+    return (f"; {n} of {metrics.get('nmpc_solves', '?')} NMPC solves failed (the last good parameters kept; "
+            "--verbose lists them)" if n else "")
 
 
 # ---- end planning commands -------------------------------------------------------------------------------

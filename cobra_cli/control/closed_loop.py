@@ -643,7 +643,7 @@ def run_closed_loop(
             else:
                 consecutive += 1
                 total_fail += 1
-                log.warning("NMPC solve %d failed (%s); keeping the last good parameters", nsol, sol.status)
+                log.info("NMPC solve %d failed (%s); keeping the last good parameters", nsol, sol.status)  # counted: metrics.solver_failures
                 if consecutive >= s.max_failures:
                     status, reason = "failed", f"{consecutive} consecutive NMPC failures: {sol.status}"
                     break
