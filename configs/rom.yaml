@@ -49,8 +49,10 @@ box_corner_tolerance_m: 0.005    # "box": corners this close to a link's lowest 
 # 40-100 deg onto a side, the support ends a few mm off). "box" reproduces the simulated box-link body
 # better (link heights against MuJoCo's, mean removed: median RMS 1.3 vs 7.5 mm; head tilt error
 # median 1.0 vs 4.2 deg) and the short horizons with the simulated joints (0.240-0.264 vs
-# 0.250-0.278), but not the headline numbers (box links, commanded joints: roll 0.415 / 0.475,
-# origin 0.454 / 0.606, box 0.364 / 0.876), so it is an option, not the default.
+# 0.250-0.278), but not the headline numbers (box links, commanded joints, former servo kp 30: roll
+# 0.415 / 0.475, origin 0.454 / 0.606, box 0.364 / 0.876; with the servo of configs/mujoco.yaml: roll
+# 0.389 / 0.351, box 0.377 / 0.743, against 0.305 / 0.141 with "origin"), so it is an option, not the
+# default.
 ground_points: origin
 # Contact estimate used by the ROM validation (`cobra validate-rom`, cobra_cli/sim/validation.py):
 # "origin" = eq. (7) as the paper writes it, on the link origins with epsilon_m; "low_point" = the same
@@ -59,6 +61,8 @@ ground_points: origin
 # tilted link touches the ground with an edge while its origin can be 20 mm above the lowest origin.
 # Measured against MuJoCo's contacts (sidewind-left 10 s, box / capsule links): origin, epsilon
 # 15 mm: 0.762 / 0.817 (best epsilon on origins, 1 mm: 0.884); low_point, 0.1 mm: 0.939 / 0.946
+# (with the servo of configs/mujoco.yaml: origins 15 mm 0.790 / 0.836, low_point 0.948 / 0.947; the
+# figures below are the former servo's)
 # (0.05 mm 0.943, 0.2 mm 0.921, 0.3 mm 0.900, 0.5 mm 0.869, 1 mm 0.815, 15 mm 0.655 on box links).
 # epsilon: in the simulation the geometry is exact, so it only has to absorb the stiff contact's
 # penetration: the links MuJoCo counts in contact have their lowest points between -0.076 and
