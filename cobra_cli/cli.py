@@ -343,13 +343,9 @@ def validate_rom_cmd(
     """Validate the reduced-order model against MuJoCo (the paper's evaluation): contact estimate
     (eq. 7), 0.1 s CoM predictions (eq. 9) and a whole-run open-loop prediction.
     Writes OUT/validation.json and figures. --config may hold `mujoco:` and `rom:` sections."""
-    from cobra_cli.errors import check_duration
     from cobra_cli.robot.description import load_description
-    from cobra_cli.sim.kinematic import load_sim_settings
     from cobra_cli.sim.validation import load_validation_settings, run_validation, write_validation
 
-    if duration is not None:
-        check_duration(duration, load_sim_settings().max_duration_s)
     desc = load_description(robot)
     settings, rom_settings = load_validation_settings(config)
     v = settings.validation

@@ -510,9 +510,9 @@ def _command(g, pl, sched, u, cpg_settings: CPGSettings, desc: RobotDescription,
 def loop_time_limit(s: NMPCSettings, path: np.ndarray) -> float:
     """Simulated-time budget of one run (s): time_limit_s, or time_limit_per_m_s per metre of the nominal
     path (M, 2) where that is more (a 16 m path on a 20 m map took 117 s of the 150)."""
-    p = np.asarray(path, float).reshape(-1, 2)
-    length = float(np.sum(np.hypot(*np.diff(p, axis=0).T))) if len(p) > 1 else 0.0
-    return max(float(s.time_limit_s), float(s.time_limit_per_m_s) * length)
+    from cobra_cli.planning.geometry import path_length
+
+    return max(float(s.time_limit_s), float(s.time_limit_per_m_s) * path_length(np.asarray(path, float).reshape(-1, 2)))
 
 
 def run_closed_loop(

@@ -542,10 +542,11 @@ def run_validation(desc: RobotDescription, gait: str, duration: float, settings:
                    progress: bool = False, rom_settings=None) -> ValidationReport:
     """Simulate ``gait`` for ``duration`` s in MuJoCo from the straight body at the origin and
     validate the ROM on that run."""
+    from cobra_cli.errors import check_duration
+    from cobra_cli.sim.kinematic import load_sim_settings
     from cobra_cli.sim.mujoco_engine import simulate_run
 
-    if not (0 < duration < float("inf")):
-        raise InvalidInput(f"--duration: must be a positive number of seconds, got {duration}")
+    check_duration(duration, load_sim_settings().max_duration_s)
     joints = gait_trajectory(desc, gait, duration)
     run = simulate_run(desc, joints, (0.0, 0.0, 0.0), settings=settings, progress=progress)
     return validate_run(run, desc, settings, rom_settings)

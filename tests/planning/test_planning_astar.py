@@ -133,17 +133,18 @@ def test_plan_astar_on_bundled_maps(map_path: Path, coarse: int) -> None:
     assert path_length(path) >= math.dist(w.start[:2], w.goal) - 1e-12
 
 
-def test_astar_goes_around_a_wall() -> None:
-    w = parse_map(
-        """
+#: a 4 m wall across the way from start to goal, its left end at x = -1.6
+WALL_MAP = """
 bounds: [-3, -3, 3, 3]
 start: [0.0, -1.5, 0.0]
 goal: [0.0, 1.5]
 obstacles:
   - box: {center: [0.4, 0.0], size: [4.0, 0.2]}
-""",
-        "wall.yaml",
-    )
+"""
+
+
+def test_astar_goes_around_a_wall() -> None:
+    w = parse_map(WALL_MAP, "wall.yaml")
     path = find_path(w, ST)
     assert path is not None and len(path) >= 3
     # around the left end of the wall (x = -1.6) with the clearance
@@ -312,16 +313,7 @@ def test_clearance_cost_is_one_beyond_the_preferred_clearance() -> None:
 def test_large_map_gets_a_coarser_grid_with_a_warning(caplog) -> None:
     """A map that would exceed max_grid_cells at grid_resolution_m is planned on the finest whole-millimetre
     grid that fits, and the path still keeps the clearance at the exact geometry."""
-    w = parse_map(
-        """
-bounds: [-3, -3, 3, 3]
-start: [0.0, -1.5, 0.0]
-goal: [0.0, 1.5]
-obstacles:
-  - box: {center: [0.4, 0.0], size: [4.0, 0.2]}
-""",
-        "wall.yaml",
-    )
+    w = parse_map(WALL_MAP, "wall.yaml")
     free = FreeSpace.from_world(w, ST.clearance_m)
     with caplog.at_level("WARNING", logger="cobra.planning"):
         grid = occupancy_grid(free, 0.02, max_cells=10_000)  # 300 x 300 at 2 cm
