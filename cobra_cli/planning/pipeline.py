@@ -101,13 +101,14 @@ def plan_corridor(world: World, record: PlanRecord, settings: PlanningSettings) 
     body = start_body_segment(world.start, ext.front, ext.back)
     obs = ObstacleSet.from_world(world)
     cor = decompose(record.nominal_path, obs, world.bounds, settings, body)
-    cor = add_goal_polygon(cor, np.asarray(world.goal[:2]), obs, world.bounds, settings, ext.front, ext.back)
-    dt = time.perf_counter() - t0
     # how much room the straight body has at the goal (cobra check-map's "body room"; batch results.csv)
-    room, _ = goal_room(world, obs, settings, ext.front, ext.back)
+    room = goal_room(world, obs, settings, ext.front, ext.back)
+    cor = add_goal_polygon(cor, np.asarray(world.goal[:2]), obs, world.bounds, settings, ext.front, ext.back,
+                           world.goal_heading, room)
+    dt = time.perf_counter() - t0
     return PlanRecord(
         "corridor",
-        {**record.map, "goal_body_room_m": room},
+        {**record.map, "goal_body_room_m": room[0]},
         cor.path,
         cor.polygons,
         {**record.timings, "corridor_s": dt},

@@ -152,3 +152,31 @@ def test_goal_room_uses_the_goal_heading_when_the_map_gives_one() -> None:
     assert h == 0.0 and np.isclose(room, 2.0 - max(ext.front, ext.back))
     free = parse_map("bounds: [-2, -2, 2, 2]\nstart: [0, 0, 0]\ngoal: [0.0, 0.0]\n", "square.yaml")
     assert goal_room(free, ObstacleSet.from_world(free), ST, ext.front, ext.back)[0] > room
+
+
+def test_goal_polygon_is_grown_at_the_maps_goal_heading() -> None:
+    """With a goal heading the goal-pose polygon holds the body on that axis (either end leading, as the
+    loop's heading pull), not at the roomiest heading; without one, at the roomiest."""
+    from cobra_cli.planning.corridor import Corridor, polygon_from_vertices
+    from cobra_cli.planning.goal_pose import add_goal_polygon, body_room
+
+    text = ("bounds: [-3, -3, 3, 3]\nstart: [0, -2, 1.57]\ngoal: [0.0, 0.0]\nobstacles:\n"
+            "  - circle: {center: [1.0, 0.3], radius: 0.2}\n  - circle: {center: [-1.0, -0.3], radius: 0.2}\n")
+    w = parse_map(text, "discs.yaml")
+    obs, ext = ObstacleSet.from_world(w), body_extent()
+    small = Corridor((polygon_from_vertices(np.array([[-0.2, -0.2], [0.2, -0.2], [0.2, 0.2], [-0.2, 0.2]]), 0),),
+                     np.array([[0.0, -0.1], [0.0, 0.0]]))
+    _, roomiest = body_room(np.zeros(2), obs, w.bounds, ext.front, ext.back, ST.corridor_goal_headings)
+
+    def holds_axis(poly, h: float) -> bool:
+        bodies = goal_bodies(np.zeros(2), ext.front, ext.back, 0, h)
+        return bool(np.any(np.all(bodies @ poly.A.T <= poly.b - 1e-3, axis=(1, 2))))
+
+    for h in (0.0, np.pi / 2, 1.0):
+        assert abs(np.sin(h - roomiest)) > 0.1  # so the roomiest polygon is not the answer by chance
+        cor = add_goal_polygon(small, np.zeros(2), obs, w.bounds, ST, ext.front, ext.back, heading=h)
+        assert len(cor) == 2
+        assert holds_axis(cor.polygons[-1], h), h
+        _assert_guarantees(cor, list(w.obstacles))
+    plain = add_goal_polygon(small, np.zeros(2), obs, w.bounds, ST, ext.front, ext.back)
+    assert holds_axis(plain.polygons[-1], roomiest) and not holds_axis(plain.polygons[-1], 0.0)
