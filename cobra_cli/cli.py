@@ -120,7 +120,7 @@ def plan(
         typer.Option(help="Last stage to run: path, corridor, or gait (the NMPC closed loop)."),
     ] = Until.gait,
     planner: Annotated[Planner, typer.Option(help="Nominal CoM path planner.")] = Planner.astar,
-    seed: Annotated[int | None, typer.Option(help="Random seed of the OMPL planners (same seed, same path).")] = None,
+    seed: Annotated[int | None, typer.Option(min=0, max=2**32 - 1, help="Random seed of the OMPL planners (same seed, same path).")] = None,
     time_limit: Annotated[
         float | None,
         typer.Option("--time-limit", min=0.001, help="OMPL planning time budget, s (default: configs/planning.yaml)."),
@@ -136,7 +136,7 @@ def plan(
     Exit 2 for an invalid map or config, 1 (after writing plan.json with status "no_path") when no collision-free path exists.
     """
     from cobra_cli.errors import InvalidInput, PlanningFailed
-    from cobra_cli.io import save_figure
+    from cobra_cli.io import check_output, save_figure
     from cobra_cli.planning.corridor import start_body_segment
     from cobra_cli.planning.geometry import path_length
     from cobra_cli.planning.pipeline import NO_PATH_MESSAGE, plan_corridor, plan_path
@@ -147,6 +147,9 @@ def plan(
 
     if gif is not None and until is not Until.gait:
         raise InvalidInput("--gif: the animation shows the gait plan; it needs --until gait (the default)")
+    check_output(out, folder=True)
+    if gif is not None:
+        check_output(gif, folder=False)
     settings = load_planning_settings(config)
     world = load_map(map_file, clearance=settings.clearance_m)
     record = plan_path(world, settings, planner.value, seed, time_limit)
@@ -251,7 +254,7 @@ def simulate_cmd(
     import dataclasses
 
     from cobra_cli.errors import InvalidInput, check_duration
-    from cobra_cli.io import atomic_path, save_figure
+    from cobra_cli.io import atomic_path, check_output, save_figure
     from cobra_cli.robot.description import load_description
     from cobra_cli.sim.engines import joints_for_gait, joints_from_plan, simulate
     from cobra_cli.sim.kinematic import load_sim_settings
@@ -262,6 +265,9 @@ def simulate_cmd(
         raise InvalidInput("give either a PLAN file or --gait NAME (not both)")
     if duration is not None:
         check_duration(duration, load_sim_settings().max_duration_s)
+    check_output(out, folder=True)
+    if video is not None:
+        check_output(video, folder=False)
     desc = load_description()
     world = None
     if gait is not None:
@@ -313,10 +319,11 @@ def mjcf_cmd(
     robot: RobotOpt = None,
 ) -> None:
     """Write the MuJoCo model (MJCF) generated from the robot description, with the map's walls."""
-    from cobra_cli.io import write_text
+    from cobra_cli.io import check_output, write_text
     from cobra_cli.robot.description import load_description
     from cobra_cli.sim.mjcf import build_model, load_mujoco_settings, mjcf_xml
 
+    check_output(output, folder=False)
     desc = load_description(robot)
     settings = load_mujoco_settings(config)
     world = None
@@ -343,9 +350,11 @@ def validate_rom_cmd(
     """Validate the reduced-order model against MuJoCo (the paper's evaluation): contact estimate
     (eq. 7), 0.1 s CoM predictions (eq. 9) and a whole-run open-loop prediction.
     Writes OUT/validation.json and figures. --config may hold `mujoco:` and `rom:` sections."""
+    from cobra_cli.io import check_output
     from cobra_cli.robot.description import load_description
     from cobra_cli.sim.validation import load_validation_settings, run_validation, write_validation
 
+    check_output(out, folder=True)
     desc = load_description(robot)
     settings, rom_settings = load_validation_settings(config)
     v = settings.validation
@@ -402,8 +411,9 @@ def export_gait_cmd(
     The trajectory is regenerated from the plan's CPG schedule with the planner's CPG code and must match the plan's recorded joints. A sample outside a joint's position limits or the servo velocity limit is an error (exit 1) unless --clamp; a missing, corrupt or other-format plan exits 2.
     """
     from cobra_cli.export.gait_export import export_gait, infer_format, load_export_config
-    from cobra_cli.io import write_text
+    from cobra_cli.io import check_output, write_text
 
+    check_output(out, folder=False)
     settings, cpg_settings = load_export_config(config)
     res = export_gait(
         plan=plan,
@@ -457,8 +467,10 @@ def generate_map_cmd(
     The map is validated with the map loader before it is written (atomically); an invalid draw is
     retried with derived seeds a bounded number of times. Its name is KIND-DIFFICULTY-sSEED.
     """
+    from cobra_cli.io import check_output
     from cobra_cli.world.generate import generate_map, load_generate_settings, write_generated
 
+    check_output(output, folder=False)
     gm = generate_map(
         kind.value, seed, size=size, difficulty=difficulty.value, settings=load_generate_settings(config)
     )
@@ -492,7 +504,7 @@ def batch_cmd(
     timeout: Annotated[float | None, typer.Option(help="Wall-clock limit per map, s (default: configs/batch.yaml).")] = None,
     until: Annotated[Until | None, typer.Option(help="Last stage of each plan, passed to `cobra plan`.")] = None,
     planner: Annotated[Planner | None, typer.Option(help="Path planner, passed to `cobra plan`.")] = None,
-    seed: Annotated[int | None, typer.Option(help="Planner seed, passed to `cobra plan`.")] = None,
+    seed: Annotated[int | None, typer.Option(min=0, max=2**32 - 1, help="Planner seed, passed to `cobra plan`.")] = None,
     plan_config: Annotated[
         Path | None, typer.Option("--plan-config", help="Config file passed to `cobra plan --config`.")
     ] = None,
@@ -510,7 +522,9 @@ def batch_cmd(
     from cobra_cli.batch.evaluate import plan_args as make_plan_args
     from cobra_cli.batch.evaluate import run_batch
     from cobra_cli.batch.runner import load_batch_settings
+    from cobra_cli.io import check_output
 
+    check_output(out, folder=True)
     settings = load_batch_settings(config)
     args = make_plan_args(
         {
@@ -543,19 +557,34 @@ def batch_cmd(
 # ---- end batch commands ----------------------------------------------------------------------------------
 
 
-def main() -> None:
-    """Console entry point: run the app, turning project errors into one line and an exit code.
+# typer's usage errors (unknown option, bad choice, missing argument): its click exception base class
+_UsageErrorBase = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "ClickException")
 
-    Usage errors (unknown option, bad choice) are typer's own: a short usage message and exit 2.
+
+def main() -> None:
+    """Console entry point: run the app, turning every error into one line and an exit code.
+
+    Project errors (:class:`~cobra_cli.errors.CobraError`) give their own exit code (2 invalid input, 1
+    could not plan); typer's usage errors (unknown option, bad choice, missing argument) exit 2 with
+    ``error: COMMAND: what is wrong (see 'COMMAND --help')`` instead of typer's boxed usage message.
     """
     try:
-        app()
+        rv = app(standalone_mode=False, prog_name="cobra")
     except CobraError as exc:
         typer.echo(f"error: {exc}", err=True)
         sys.exit(exc.exit_code)
-    except KeyboardInterrupt:
+    except _UsageErrorBase as exc:
+        if type(exc).__name__ != "NoArgsIsHelpError":  # that one has printed the help already
+            ctx = getattr(exc, "ctx", None)
+            where = f"{ctx.command_path}: " if ctx is not None else ""
+            hint = f" (see '{ctx.command_path} --help')" if ctx is not None else ""
+            typer.echo(f"error: {where}{' '.join(exc.format_message().split())}{hint}", err=True)
+        sys.exit(exc.exit_code)
+    except (KeyboardInterrupt, typer.Abort):
+        rv = 130
+    if rv == 130:  # typer turns Ctrl-C inside a command into exit code 130
         typer.echo("error: interrupted", err=True)
-        sys.exit(130)
+    sys.exit(rv if isinstance(rv, int) else 0)
 
 
 if __name__ == "__main__":

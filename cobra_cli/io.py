@@ -4,6 +4,7 @@ so an interrupted or failed run never leaves a partial file behind."""
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import math
 import os
@@ -21,22 +22,58 @@ def _umask() -> int:
     return mask
 
 
+_WRITE_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS, errno.EACCES, errno.EPERM}
+
+
+def _cannot_write(target: Path, exc: OSError):  # noqa: ANN202
+    from cobra_cli.errors import InvalidInput
+
+    return InvalidInput(f"{target}: cannot write: {exc.strerror or exc}")
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
-    """Yield a temporary path next to ``path``; rename it onto ``path`` only if the block succeeds."""
+    """Yield a temporary path next to ``path``; rename it onto ``path`` only if the block succeeds.
+    A folder that cannot be made or written, a full disk or a read-only file system becomes one
+    InvalidInput line (``FILE: cannot write: ...``), with no temporary file left behind."""
     target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix or ".tmp", dir=target.parent)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix or ".tmp", dir=target.parent)
+    except OSError as exc:
+        raise _cannot_write(target, exc) from None
     os.close(fd)
     tmp_path = Path(tmp)
     try:
         yield tmp_path
         os.chmod(tmp_path, 0o666 & ~_umask())  # mkstemp makes 0600; outputs get the usual mode
         os.replace(tmp_path, target)
-    except BaseException:
+    except BaseException as exc:
         with contextlib.suppress(FileNotFoundError):
             tmp_path.unlink()
+        if isinstance(exc, OSError) and (exc.errno in _WRITE_ERRNOS or exc.filename in (str(tmp_path), str(target))):
+            raise _cannot_write(target, exc) from None
         raise
+
+
+def check_output(path: str | os.PathLike[str], folder: bool) -> Path:
+    """Refuse, before any work starts, an output that cannot be written (InvalidInput, one line
+    ``PATH: cannot write: ...``): an existing path of the wrong kind (a folder where a file goes, or the
+    other way round), or a nearest existing parent that is not a folder or not writable. folder: the
+    path is an output folder (else a file). Creates nothing."""
+    from cobra_cli.errors import InvalidInput
+
+    p = Path(path)
+    if p.exists() and folder != p.is_dir():
+        raise InvalidInput(f"{p}: cannot write: {'exists and is not a folder' if folder else 'is a folder'}")
+    anc = p if folder else p.parent
+    while not anc.exists():
+        anc = anc.parent
+    if not anc.is_dir():
+        raise InvalidInput(f"{p}: cannot write: {anc} is not a folder")
+    if not os.access(anc, os.W_OK | os.X_OK):
+        raise InvalidInput(f"{p}: cannot write: permission denied in {anc}")
+    return p
 
 
 def read_input_bytes(path: str | os.PathLike[str], what: str, expected: str) -> bytes:
