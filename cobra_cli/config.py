@@ -20,7 +20,7 @@ from typing import Any, TypeVar
 
 import yaml
 
-from cobra_cli.errors import InvalidInput
+from cobra_cli.errors import InvalidInput, yaml_number_hint
 
 T = TypeVar("T")
 
@@ -97,7 +97,7 @@ def _coerce(value: Any, tp: Any, where: str) -> Any:
         return value
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise InvalidInput(f"{where}: expected a number, got {value!r}")
+            raise InvalidInput(f"{where}: expected a number, got {value!r}{yaml_number_hint(value)}")
         if not math.isfinite(float(value)):
             raise InvalidInput(f"{where}: must be finite, got {value!r}")
         return float(value)

@@ -36,3 +36,19 @@ def check_duration(value: float, max_s: float, flag: str = "--duration") -> floa
     if not (0.0 < v <= max_s):  # NaN fails too
         raise InvalidInput(f"{flag}: must be > 0 and at most {max_s:g} s, got {value:g}")
     return v
+
+
+def yaml_number_hint(value: object) -> str:
+    """For a YAML string that reads as a number in exponent form (YAML 1.1, which yaml.safe_load
+    follows, wants a decimal point and a signed exponent: ``1e-3`` and ``1.0e3`` are text, ``1.0e-3``
+    and ``1.0e+3`` numbers): a hint how to write it as a number, else ""."""
+    import re
+
+    m = re.fullmatch(r"\s*([-+]?(?:\d+\.?\d*|\.\d+))[eE]([-+]?)(\d+)\s*", value) if isinstance(value, str) else None
+    if m is None:
+        return ""
+    mant, sign, exp = m.groups()
+    fix = f"{mant if '.' in mant else mant + '.0'}e{sign or '+'}{exp}"
+    if fix == value.strip():  # already a YAML number: it was quoted
+        return " (a quoted number: write it without quotes)"
+    return f" (YAML reads {value.strip()} as text; write {fix})"

@@ -43,7 +43,7 @@ from shapely.geometry.polygon import orient
 from shapely.validation import explain_validity
 
 from cobra_cli.config import config_path, load_settings, read_yaml, suggest
-from cobra_cli.errors import InvalidInput
+from cobra_cli.errors import InvalidInput, yaml_number_hint
 from cobra_cli.io import read_input_bytes
 from cobra_cli.world.model import Obstacle, World
 
@@ -216,7 +216,7 @@ def _describe(value: Any) -> str:
 
 def _number(ctx: _Ctx, value: Any, path: Sequence[Any]) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        ctx.fail(path, f"expected a number, got {_describe(value)}")
+        ctx.fail(path, f"expected a number, got {_describe(value)}{yaml_number_hint(value)}")
     v = float(value)
     if not math.isfinite(v):
         ctx.fail(path, f"must be a finite number, got {'nan' if math.isnan(v) else repr(v)}")

@@ -613,3 +613,15 @@ def test_scattered_goal_reachable_by_heading_held_sidewinding():
     # and the obstacles are close enough to matter: some lie within 1.5 m of that line
     line = LineString([w.start[:2], w.goal])
     assert sum(o.geometry.distance(line) < 1.5 for o in w.obstacles) >= 4
+
+
+@pytest.mark.parametrize(("written", "hint"), [("1e-3", "write 1.0e-3"), ("25e-2", "write 25.0e-2"), ("'1.0e-3'", "without quotes")])
+def test_a_number_yaml_reads_as_text_gets_a_hint(written: str, hint: str) -> None:
+    """YAML 1.1 (yaml.safe_load) reads 1e-3 as a string; the error says how to write it as a number,
+    and the suggested spelling loads as that number."""
+    text = f"bounds: [0, 0, 5, 5]\nstart: [1, 1, 0]\ngoal: [3, 3]\nobstacles:\n  - circle: {{center: [4, 4], radius: {written}}}\n"
+    with pytest.raises(InvalidInput, match=r":5: obstacles\[0\]\.circle\.radius: expected a number, got the string") as e:
+        parse_map(text, "m.yaml")
+    assert hint in str(e.value)
+    if "write " in hint:
+        assert parse_map(text.replace(written, hint.split("write ")[1]), "m.yaml").obstacles
