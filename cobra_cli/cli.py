@@ -1,8 +1,9 @@
 """The ``cobra`` command line: a thin typer shell that loads, calls a pipeline stage, and writes.
 
 Errors go through one handler (:func:`main`): a :class:`~cobra_cli.errors.CobraError` becomes one
-line ``error: ...`` on stderr and its exit code (2 invalid input, 1 could not plan); nothing else
-is printed, and outputs are only ever written atomically.
+line ``error: ...`` on stderr and its exit code (2 invalid input, 1 could not plan), and so does a
+usage error of typer's (exit 2); nothing else is printed, outputs are checked before any work
+(:func:`cobra_cli.io.check_output`) and only ever written atomically.
 """
 
 from __future__ import annotations
