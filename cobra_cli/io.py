@@ -59,8 +59,9 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
 def check_output(path: str | os.PathLike[str], folder: bool) -> Path:
     """Refuse, before any work starts, an output that cannot be written (InvalidInput, one line
     ``PATH: cannot write: ...``): an existing path of the wrong kind (a folder where a file goes, or the
-    other way round), or a nearest existing parent that is not a folder or not writable. folder: the
-    path is an output folder (else a file). Creates nothing."""
+    other way round), or a nearest existing parent that is not a folder or where no file can be made
+    (probed with a temporary file, deleted at once). folder: the path is an output folder (else a
+    file). Creates nothing else."""
     from cobra_cli.errors import InvalidInput
 
     p = Path(path)
@@ -71,8 +72,11 @@ def check_output(path: str | os.PathLike[str], folder: bool) -> Path:
         anc = anc.parent
     if not anc.is_dir():
         raise InvalidInput(f"{p}: cannot write: {anc} is not a folder")
-    if not os.access(anc, os.W_OK | os.X_OK):
-        raise InvalidInput(f"{p}: cannot write: permission denied in {anc}")
+    try:  # a real probe: permission bits do not tell root, nor about read-only or virtual file systems
+        with tempfile.TemporaryFile(dir=anc):
+            pass
+    except OSError as exc:
+        raise InvalidInput(f"{p}: cannot write in {anc}: {exc.strerror or exc}") from None
     return p
 
 

@@ -76,3 +76,13 @@ def test_atomic_write_under_a_file_is_one_invalid_input_line(tmp_path: Path) -> 
     with pytest.raises(InvalidInput, match="cannot write"):
         write_text(tmp_path / "f" / "x.json", "{}")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["f"]
+
+
+@pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="needs Linux /proc")
+def test_a_folder_no_file_can_be_made_in_is_refused_even_for_root(tmp_path: Path) -> None:
+    """/proc passes permission checks for root but takes no new files: the probe catches it before the
+    pipeline runs (it used to run the whole plan and end in a traceback)."""
+    with pytest.raises(InvalidInput, match=r"cannot write in /proc"):
+        check_output("/proc/cobra-test-out", folder=True)
+    r = _run("plan", "maps/narrow_corridor.yaml", "--out", "/proc/cobra-test-out")
+    assert r.returncode == 2 and r.stderr.startswith("error: /proc/cobra-test-out: cannot write") and r.stdout == ""
