@@ -124,7 +124,7 @@ def _goal_room(goal: np.ndarray, obs: ObstacleSet, bounds, headings: int, front:
 
 def goal_room(world, obs: ObstacleSet, settings: PlanningSettings, front: float, back: float) -> tuple[float, float]:
     """Room (m) the straight body has with its CoM on the world's goal, and at which heading (rad): the
-    roomer end of the map's goal heading axis when it gives one, else the roomiest of the
+    roomier end of the map's goal heading axis when it gives one, else the roomiest of the
     ``corridor_goal_headings`` headings (:func:`body_room`)."""
     return _goal_room(np.asarray(world.goal[:2], dtype=float), obs, world.bounds,
                       max(1, settings.corridor_goal_headings), front, back, world.goal_heading)
