@@ -85,18 +85,31 @@ def run() -> dict[str, Any]:
             same = same and deterministic_columns(read_results(r1.results_csv)) == deterministic_columns(
                 read_results(rd.results_csv)
             )
-    s = r1.summary
+    return rows(r1.summary, n, until, t1, t2, same, t_dask, with_dask)
+
+
+def rows(
+    s: dict[str, Any], n: int, until: str | None, t1: float, t2: float, same: bool,
+    t_dask: float | None, with_dask: bool,
+) -> dict[str, Any]:
+    """The benchmark's table from the 1-worker batch's summary ``s`` (cobra_cli.batch.summary) and the
+    timings of the three batches."""
     ratio = t2 / t1 if t1 > 0 else None
     violations = s["corridor_violations"]
     med = s["medians"]
+    # the issue's success: a run that succeeds with zero corridor violation (full pipeline); with
+    # --until path|corridor there is no gait to leave the corridor, so the status alone counts
+    rate = s.get("success_rate_within_corridor", s["success_rate"])
     return {
         "batch/success_rate": {
-            "value": s["success_rate"],
+            "value": rate,
             "target": f">= {TARGET_SUCCESS}",
-            "met": s["success_rate"] is not None and s["success_rate"] >= TARGET_SUCCESS,
+            "met": rate is not None and rate >= TARGET_SUCCESS,
             "maps": n,
-            "success_status": "/".join(s["success_statuses"]),
+            "success_status": "/".join(s["success_statuses"])
+            + (" with violation 0" if "success_rate_within_corridor" in s else ""),
             "counts": ", ".join(f"{k} {v}" for k, v in s["counts"].items()),
+            "status_only_rate": s["success_rate"],
         },
         "batch/corridor_violations": {
             "value": violations,

@@ -144,6 +144,27 @@ def test_success_within_the_corridor_needs_zero_violation():
     assert list(summarize(rows, "path")["by_family"]) == ["clutter-moderate"]
 
 
+def test_batch_benchmark_counts_a_success_only_inside_the_corridor():
+    """make bench's success row is issue 7's criterion (reached, violation 0), not the status alone."""
+    from benchmarks import bench_batch
+
+    def plan(status, viol):
+        return {"status": status, "metrics": {"corridor_violation_max_m": viol}}
+
+    rows = [row_from_plan(f"clutter-moderate-s000{i}", p) for i, p in enumerate(
+        [plan("reached", 0.0), plan("reached", 0.02), plan("reached", 0.0), plan("failed", 0.0)])]
+    table = bench_batch.rows(summarize(rows, None), 4, None, 10.0, 6.0, True, None, False)
+    row = table["batch/success_rate"]
+    assert row["value"] == pytest.approx(0.5) and row["status_only_rate"] == pytest.approx(0.75)
+    assert not row["met"] and row["success_status"] == "reached with violation 0"
+    assert table["batch/corridor_violations"] == {"value": 1, "target": "0", "met": False, "maps_reporting": 4}
+    assert table["batch/scaling"]["value"] == pytest.approx(0.6) and table["batch/scaling"]["met"]
+    # a path-only batch has no corridor to leave: the status is the success
+    paths = [row_from_plan(f"clutter-moderate-s000{i}", {"status": "path"}) for i in range(2)]
+    assert bench_batch.rows(summarize(paths, "path"), 2, "path", 1.0, 1.0, True, None, False)[
+        "batch/success_rate"]["value"] == 1.0
+
+
 def test_plan_args_refuse_options_plan_does_not_have():
     known = plan_option_names()
     assert "--out" in known
