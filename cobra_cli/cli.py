@@ -45,6 +45,7 @@ class Until(StrEnum):
 class Engine(StrEnum):
     kinematic = "kinematic"
     mujoco = "mujoco"
+    body = "body"
 
 
 class ExportFormat(StrEnum):
@@ -244,14 +245,17 @@ def simulate_cmd(
         float | None, typer.Option("--duration", help="Simulated time, s (gait default 10; plan: its own).")
     ] = None,
     out: Annotated[Path, typer.Option("--out", help="Output folder for sim.json and sim.png.")] = Path("out/sim"),
-    engine: Annotated[Engine, typer.Option("--engine", help="Simulation engine.")] = Engine.kinematic,
+    engine: Annotated[Engine, typer.Option("--engine", help=(
+        "Simulation engine: kinematic (the no-slip motion model), mujoco (physics), body (the NMPC's "
+        "own plant model: a plan replays as it was planned)."))] = Engine.kinematic,
     video: Annotated[Path | None, typer.Option("--video", help="Also write an animation (.gif, or .mp4 with ffmpeg).")] = None,
     start: Annotated[
         str | None, typer.Option("--start", help="Start pose 'x,y,yaw' (CoM, heading) for --gait; default 0,0,0.")
     ] = None,
 ) -> None:
     """Simulate a gait preset open loop from a straight start, or replay a plan's CPG schedule.
-    Writes OUT/sim.json and OUT/sim.png."""
+    Writes OUT/sim.json and OUT/sim.png. A replay is scored as the plan scored itself (sim.json
+    `outcome`: reached, final_distance_m, traverse_time_s, corridor_violation_max_m) on this engine."""
     import dataclasses
 
     from cobra_cli.errors import InvalidInput, check_duration
@@ -259,6 +263,7 @@ def simulate_cmd(
     from cobra_cli.robot.description import load_description
     from cobra_cli.sim.engines import joints_for_gait, joints_from_plan, simulate
     from cobra_cli.sim.kinematic import load_sim_settings
+    from cobra_cli.sim.outcome import replay_outcome
     from cobra_cli.sim.result import write_sim_json
     from cobra_cli.viz.sim_fig import sim_animation, sim_figure
 
@@ -270,7 +275,7 @@ def simulate_cmd(
     if video is not None:
         check_output(video, folder=False)
     desc = load_description()
-    world = None
+    world = task = None
     if gait is not None:
         pose = (0.0, 0.0, 0.0)
         if start is not None:
@@ -283,10 +288,12 @@ def simulate_cmd(
         joints = joints_for_gait(desc, gait, 10.0 if duration is None else duration)
         source = f"gait {gait}"
     else:
-        joints, pose, world = joints_from_plan(plan, desc, duration)
+        replay = joints_from_plan(plan, desc, duration)
+        joints, pose, world, task = replay.joints, replay.start, replay.world, replay.task
         source = f"plan {plan}"
     result = simulate(engine.value, desc, joints, pose, world=world)
-    result = dataclasses.replace(result, source=source)
+    outcome = None if task is None else replay_outcome(result, task, desc.radius)
+    result = dataclasses.replace(result, source=source, outcome=outcome)
     write_sim_json(out / "sim.json", result)
     save_figure(sim_figure(result, load_sim_settings().snapshots, world=world), out / "sim.png")
     if video is not None:
@@ -302,6 +309,15 @@ def simulate_cmd(
         f"turned {s['turn_rad']:.3f} rad; wrote {out / 'sim.json'}, {out / 'sim.png'}"
         + (f", {video}" if video is not None else "")
     )
+    if outcome is not None:
+        viol = outcome["corridor_violation_max_m"]
+        hits = None if result.collisions is None else int((result.collisions > 0).sum())
+        typer.echo(
+            f"{result.engine}: {'reached' if outcome['reached'] else 'not reached'}, "
+            f"{outcome['final_distance_m']:.3f} m from the goal (tolerance {outcome['goal_tolerance']:g} m)"
+            + ("" if viol is None else f"; box out of the corridor by at most {viol:.3f} m")
+            + ("" if hits is None else f"; {hits} samples with obstacle contact")
+        )
 
 
 # ---- end robot-model commands ----------------------------------------------------------------------------

@@ -318,7 +318,7 @@ def _run_job(job: Job, t0: float) -> Row:
             )
         row = _replace(row_from_plan(job.name, plan), error=msg, exit_code=rc)
         if job.engine and isinstance(plan.get("cpg"), dict):
-            row = _simulate(job, plan, row, job.timeout_s - (time.perf_counter() - t0))
+            row = _simulate(job, row, job.timeout_s - (time.perf_counter() - t0))
         return _replace(row, wall_s=time.perf_counter() - t0)
     if rc == 2:
         status = STATUS_INVALID
@@ -416,39 +416,16 @@ def simulate_command(job: Job) -> list[str]:
     ] + ["--out", str(run / "sim")]
 
 
-def sim_outcome(plan: dict[str, Any], sim: dict[str, Any]) -> dict[str, Any]:
-    """Outcome of a plan replayed on an engine (``sim.json``): the final CoM's distance to the map goal,
-    whether it came within the goal tolerance (and when first), and how far the body's bounding box
-    (eq. 6: CoM, heading, half extents, optional centre offset) left the union of the plan's corridor."""
-    import numpy as np
-
-    m = plan.get("map") or {}
-    goal = np.asarray(m["goal"][:2], float)
-    tol = float(m.get("goal_tolerance") or 0.15)
-    t = np.asarray(sim["t"], float)
-    com = np.asarray(sim["com"], float)[:, :2]
-    d = np.linalg.norm(com - goal, axis=1)
-    hit = np.nonzero(d <= tol)[0]
-    out: dict[str, Any] = {
-        "final_distance_m": float(d[-1]),
-        "reached": bool(d[-1] <= tol),
-        "traverse_time_s": float(t[hit[0]] - t[0]) if hit.size else None,
-        "corridor_violation_max_m": None,
-    }
-    corridor = plan.get("corridor")
-    if corridor:
-        from cobra_cli.planning.containment import box_violation
-        from cobra_cli.robot.rom import box_corners
-
-        heading = np.asarray(sim["heading"], float)
-        half = np.asarray(sim["box_half_extents"], float)[:, :2]
-        centre = np.asarray(sim["box_center"], float)[:, :2] if "box_center" in sim else np.zeros_like(half)
-        corners = box_corners(com, heading, half, centre)  # (T, 4, 2)
-        out["corridor_violation_max_m"] = box_violation(corners, [p["vertices"] for p in corridor])
-    return out
+def sim_outcome(sim: dict[str, Any]) -> dict[str, Any]:
+    """The outcome columns of a replayed plan: ``cobra simulate`` scores the replay against the plan's
+    goal and corridor (sim.json ``outcome``, cobra_cli.sim.outcome)."""
+    o = sim["outcome"]
+    if not isinstance(o, dict):
+        raise TypeError("outcome: expected an object (the plan has no goal to score the replay by)")
+    return {k: o[k] for k in ("reached", "final_distance_m", "traverse_time_s", "corridor_violation_max_m")}
 
 
-def _simulate(job: Job, plan: dict[str, Any], row: Row, remaining_s: float) -> Row:
+def _simulate(job: Job, row: Row, remaining_s: float) -> Row:
     """Replay the plan on ``job.engine``; the row's outcome columns then come from the simulation."""
     if remaining_s <= 0:
         return _replace(
@@ -471,7 +448,7 @@ def _simulate(job: Job, plan: dict[str, Any], row: Row, remaining_s: float) -> R
             ],
         )
     try:
-        out = sim_outcome(plan, json.loads(sim_file.read_text(encoding="utf-8")))
+        out = sim_outcome(json.loads(sim_file.read_text(encoding="utf-8")))
     except (ValueError, KeyError, TypeError, IndexError, OSError) as exc:
         return _replace(row, status=STATUS_ERROR, error=f"unreadable sim.json: {exc}"[: job.max_error_chars])
     status = "reached" if out["reached"] else "failed"

@@ -190,3 +190,23 @@ class BodyModel:
         tw, th, hf, C, z, bc = f(q, qd)
         return (np.asarray(tw).ravel(), float(th), np.asarray(hf).ravel(), np.asarray(C).ravel(), float(z),
                 np.asarray(bc).ravel())
+
+
+def integrate_planar(tw: np.ndarray, com, psi: float, t: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Eq. (9) integrated in the plane: the body twists tw (T, 3) = (vx, vy, wz) in the level frame, one
+    per step of dt, move the CoM by dt R(psi + dt wz / 2) (vx, vy) (midpoint heading) from com (2,),
+    level heading psi and time t. Returns (t (T,), com (T, 2), psi (T,)) after each step; the clock is
+    accumulated step by step, as the plants' clocks are."""
+    import math
+
+    T = len(tw)
+    out_com, out_psi, out_t = np.empty((T, 2)), np.empty(T), np.empty(T)
+    cx, cy, ps, tk = float(com[0]), float(com[1]), float(psi), float(t)
+    for k, (vx, vy, wz) in enumerate(np.asarray(tw, float).tolist()):
+        pm = ps + 0.5 * dt * wz
+        c, s = math.cos(pm), math.sin(pm)
+        cx, cy = cx + dt * (c * vx - s * vy), cy + dt * (s * vx + c * vy)
+        ps += dt * wz
+        tk += dt
+        out_com[k], out_psi[k], out_t[k] = (cx, cy), ps, tk
+    return out_t, out_com, out_psi

@@ -26,17 +26,16 @@ and the NMPC predicts that ramp (linear, from the input in force, see nmpc.py).
 from __future__ import annotations
 
 import logging
-import math
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from cobra_cli.control.body_model import BodyModel
+from cobra_cli.control.body_model import BodyModel, integrate_planar
 from cobra_cli.control.nmpc import N_GAIT, NMPC, NMPCSettings, gait_vectors
 from cobra_cli.robot.cpg import CPG, CPGSchedule, CPGSettings, start_state
 from cobra_cli.robot.description import RobotDescription
-from cobra_cli.robot.rom import box_corners
+from cobra_cli.robot.rom import body_box_corners, box_corners
 
 log = logging.getLogger("cobra.control")
 
@@ -256,16 +255,7 @@ def kinematic_chunk(model: BodyModel, cpg: CPG, x: np.ndarray, q: np.ndarray, co
     tw, th, half, _, z, bc = model.hard_map(T + 1)(Q.T, np.vstack([Qd, Qd[-1:]]).T)
     tw, half, bc = np.asarray(tw).T, np.asarray(half).T, np.asarray(bc).T
     th, z = np.asarray(th).ravel(), np.asarray(z).ravel()
-    dt = cpg.dt
-    out_com, out_psi, out_t = np.empty((T, 2)), np.empty(T), np.empty(T)
-    cx, cy, ps, tk = float(com[0]), float(com[1]), float(psi), float(t)
-    for k, (vx, vy, wz) in enumerate(tw[:T].tolist()):
-        pm = ps + 0.5 * dt * wz
-        c, s = math.cos(pm), math.sin(pm)
-        cx, cy = cx + dt * (c * vx - s * vy), cy + dt * (s * vx + c * vy)
-        ps += dt * wz
-        tk += dt  # accumulated step by step, as the clock of the other plants
-        out_com[k], out_psi[k], out_t[k] = (cx, cy), ps, tk
+    out_t, out_com, out_psi = integrate_planar(tw[:T], com, psi, t, cpg.dt)
     return {"t": out_t, "com": out_com, "psi": out_psi, "heading": out_psi + th[1:],
             "Delta": half[1:] - model.desc.radius, "bc": bc[1:], "z": z[1:], "q": Q[1:].copy(), "x": X[-1].copy()}
 
@@ -326,6 +316,7 @@ class RobotMotionPlant:
         self.q = q0
         self.t = 0.0
         run = self.mm.run_joints(q0[None, :].repeat(2, 0), self.dt, self.pose, heading0=start[2])
+        self.up = None  # the ground rule's up direction before the next chunk (None: head upright)
         self._observe_rom(run.rom, 0)
 
     def advance(self, U: np.ndarray):
@@ -335,8 +326,10 @@ class RobotMotionPlant:
         n_steps = U.shape[0]
         X, q, _ = self.cpg.rollout(self.x, U)
         q[0] = self.q
-        run = self.mm.run_joints(q, self.dt, self.pose, heading0=self.heading)
-        self.x, self.q, self.pose = X[-1], q[-1], run.pose[-1]
+        # continue the ground rule from the last chunk's up direction (KinematicRun: a run continues from
+        # pose[-1], heading[-1] and up[-1]), so that the loop's chunks integrate as one run would
+        run = self.mm.run_joints(q, self.dt, self.pose, heading0=self.heading, up0=self.up)
+        self.x, self.q, self.pose, self.up = X[-1], q[-1], run.pose[-1], run.up[-1].copy()
         self._observe_rom(run.rom, -1)
         t = self.t + self.dt * np.arange(1, n_steps + 1)
         self.t = float(t[-1])
@@ -466,7 +459,7 @@ def predicted_excess(pl, model: BodyModel, sched: CPGSchedule, x0: np.ndarray, p
     k0 = int(round(pl.t / dt))
     n = max(1, int(round(seconds / dt)))
     r = kinematic_chunk(model, pl.cpg, x0, pl.q, pl.com, psi, pl.t, sched.step_inputs(k0 + n, dt)[k0:])
-    return corridor_excess(polys, box_corners(r["com"], r["heading"], r["Delta"][:, :2] + pl.desc.radius, r["bc"]))
+    return corridor_excess(polys, body_box_corners(r["com"], r["heading"], r["Delta"], r["bc"], pl.desc.radius))
 
 
 def _solve_in(mpc: NMPC, polys: list[Polygon], i: int, corners: np.ndarray, s: NMPCSettings, obs: tuple,
@@ -592,7 +585,7 @@ def run_closed_loop(
                 status, reason = "failed", f"time limit {T_lim:.1f} s reached, {dist:.2f} m from the goal"
                 break
             # ---- NMPC solve from the observed state
-            half = np.asarray(pl.Delta[:2]) + desc.radius
+            half = np.asarray(pl.Delta[:2]) + desc.radius  # the box the corridor holds (body_box_corners)
             bc0 = np.asarray(pl.bc[:2]) if hasattr(pl, "bc") else np.zeros(2)
             corners = box_corners(pl.com, pl.heading, half, bc0)
             cands = (union_polygons if s.corridor_union else holding_polygons)(polys, corners, pl.com)
@@ -702,9 +695,9 @@ def run_closed_loop(
     De = np.asarray(logs["Delta"])
     bc = np.asarray(logs["bc"])
     idx_all = np.asarray([logs["idx"][0] if logs["idx"] else 0] + logs["idx"], int)
-    # the robot's box (eq. 6 about its centre, plus the link radius: the links are capsules) at every
-    # plant sample, against the union of the corridor polygons
-    viol = _violation(box_corners(com, hd, De[:, :2] + desc.radius, bc), polys)
+    # the robot's box (eq. 6 about its centre, plus the link radius) at every plant sample, against the
+    # union of the corridor polygons
+    viol = _violation(body_box_corners(com, hd, De, bc, desc.radius), polys)
     sm = np.asarray(solve_ms, float)
     wall = time.perf_counter() - wall0
     if sched is None:

@@ -213,6 +213,39 @@ def read_plan(path: str | os.PathLike[str]) -> PlanRecord:
 # ---- the gait part of a plan: read by `cobra simulate PLAN` and `cobra export-gait PLAN` ----------------
 
 
+@dataclass(frozen=True, eq=False)
+class PlanTask:
+    """What a plan was asked to do, for scoring a replay: goal (2,) m, goal_tolerance m, and the corridor
+    as vertex arrays [(V_i, 2)] (empty when the plan has none)."""
+
+    goal: np.ndarray
+    goal_tolerance: float
+    corridor: list[np.ndarray]
+
+
+def _plan_task(m: Any, corridor: Any) -> PlanTask | None:
+    """The PlanTask of a plan's ``map`` and ``corridor`` sections, or None where the goal or its
+    tolerance is missing or not finite (a replay is then not scored)."""
+    if not isinstance(m, dict):
+        return None
+    try:
+        goal = np.asarray(m.get("goal"), float).reshape(-1)[:2]
+        tol = float(m.get("goal_tolerance"))
+    except (TypeError, ValueError):
+        return None
+    if goal.shape != (2,) or not np.all(np.isfinite(goal)) or not (math.isfinite(tol) and tol > 0):
+        return None
+    polys = []
+    for p in corridor if isinstance(corridor, list) else []:
+        try:
+            v = np.asarray(p.get("vertices"), float) if isinstance(p, dict) else None
+        except (TypeError, ValueError):
+            v = None
+        if v is not None and v.ndim == 2 and v.shape[0] >= 3 and v.shape[1] == 2 and np.all(np.isfinite(v)):
+            polys.append(v)
+    return PlanTask(goal, tol, polys)
+
+
 @dataclass(frozen=True)
 class PlanGait:
     """The gait part of a plan file.
@@ -231,6 +264,7 @@ class PlanGait:
     duration_s: float | None = None  # cpg.duration_s, used only when the plan has no joints record
     start: tuple[float, float, float] | None = None  # map.start [x, y, yaw], where the plan starts
     map_file: str | None = None  # map.file
+    task: PlanTask | None = None  # map.goal, map.goal_tolerance and the corridor, to score a replay
 
 
 def _numbers(f: str, data: dict, key: str, where: str, cols: int | None = None) -> np.ndarray:
@@ -304,6 +338,7 @@ def read_plan_gait(
     schedule = CPGSchedule(t=t, U=np.hstack([a, w, ph]))
     start = _start_pose(m)
     map_file = m.get("file") if isinstance(m, dict) and isinstance(m.get("file"), str) else None
+    task = _plan_task(m, plan.get("corridor"))
     if joints is None:
         d = cpg["duration_s"]
         if isinstance(d, bool) or not isinstance(d, (int, float)) or not math.isfinite(d) or d <= 0:
@@ -313,7 +348,7 @@ def read_plan_gait(
                 f"{f}: cpg.duration_s: {d:g} s is longer than the {max_duration_s:g} s accepted"
             )
         return PlanGait(
-            f, map_name, status, schedule, desc.joint_names, 1.0, None, None, float(d), start, map_file
+            f, map_name, status, schedule, desc.joint_names, 1.0, None, None, float(d), start, map_file, task
         )
     names = joints.get("names")
     if not isinstance(names, list) or names != desc.joint_names:
@@ -329,7 +364,7 @@ def read_plan_gait(
         raise InvalidInput(f"{f}: joints.t: must be >= 0 and increasing")
     if jt[-1] > max_duration_s:
         raise InvalidInput(f"{f}: joints.t: {jt[-1]:g} s is longer than the {max_duration_s:g} s accepted")
-    return PlanGait(f, map_name, status, schedule, list(names), float(rate), jt, jq, None, start, map_file)
+    return PlanGait(f, map_name, status, schedule, list(names), float(rate), jt, jq, None, start, map_file, task)
 
 
 @dataclass(frozen=True)

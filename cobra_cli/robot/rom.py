@@ -261,6 +261,13 @@ def box_corners(com, heading, half, center=None) -> np.ndarray:
     return com[..., None, :] + np.stack([c * loc[..., 0] - s * loc[..., 1], s * loc[..., 0] + c * loc[..., 1]], -1)
 
 
+def body_box_corners(com, heading, Delta, center, radius: float) -> np.ndarray:
+    """The box the corridor must hold, (..., 4, 2): eq. (6)'s box of the link origins (half extents
+    ``Delta`` (..., >= 2), centre ``center`` or None) grown by the link ``radius`` on every side (the links
+    have a cross-section). The closed loop's and the replay's ``corridor_violation_max_m`` both use it."""
+    return box_corners(com, heading, np.asarray(Delta, float)[..., :2] + radius, center)
+
+
 def contact_signal(Pbar, epsilon: float):
     """Eq. (7), exact: C_i = P_bar_z,i <= min_j P_bar_z,j + epsilon. numpy (..., 3, N) -> (..., N) bool."""
     z = Pbar[..., 2, :]

@@ -3,13 +3,16 @@
     simulate(engine_name, desc, joints, start_pose, world=None, settings=None) -> SimResult
 
 ``kinematic`` integrates the no-slip motion model (sim/kinematic.py); ``mujoco`` is the physics engine
-of sim/mujoco_engine.py (imported lazily: it loads MuJoCo). ``settings`` is passed to the engine
+of sim/mujoco_engine.py (imported lazily: it loads MuJoCo); ``body`` is the NMPC's own plant model
+(sim/body_engine.py: a plan replays there as it was planned). ``settings`` is passed to the engine
 (its own settings dataclass, or None for the defaults of configs/).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
 
 from cobra_cli.errors import InvalidInput
 from cobra_cli.robot.cpg import JointTrajectory
@@ -31,7 +34,13 @@ def _mujoco(desc, joints, start_pose, world=None, settings=None, **kw) -> SimRes
     return simulate_mujoco(desc, joints, start_pose, world=world, settings=settings, **kw)
 
 
-ENGINES: dict[str, Callable[..., SimResult]] = {"kinematic": _kinematic, "mujoco": _mujoco}
+def _body(desc, joints, start_pose, world=None, settings=None, **kw) -> SimResult:
+    from cobra_cli.sim.body_engine import simulate_body
+
+    return simulate_body(desc, joints, start_pose, world=world, settings=settings, **kw)
+
+
+ENGINES: dict[str, Callable[..., SimResult]] = {"kinematic": _kinematic, "mujoco": _mujoco, "body": _body}
 
 
 def register_engine(name: str, fn: Callable[..., SimResult]) -> None:
@@ -68,13 +77,22 @@ def joints_for_gait(desc: RobotDescription, gait_name: str, duration: float) -> 
     return joints
 
 
-def joints_from_plan(path, desc: RobotDescription, duration: float | None = None):
+@dataclass(frozen=True)
+class PlanReplay:
+    """What replaying a plan needs: joints (JointTrajectory at the CPG rate), start (x, y, yaw) from
+    ``map.start``, world (from ``map.file`` when that file exists, else None) and task (goal, tolerance
+    and corridor to score the replay by, planfile.PlanTask, or None)."""
+
+    joints: JointTrajectory
+    start: tuple[float, float, float]
+    world: Any
+    task: Any
+
+
+def joints_from_plan(path, desc: RobotDescription, duration: float | None = None) -> PlanReplay:
     """Regenerate a plan's joint reference from its ``cpg`` schedule (the planner's code path), checked
     against the plan's own ``joints`` record (planfile.plan_trajectory), for ``duration`` s if given.
-
-    Returns (JointTrajectory at the CPG rate, start_pose (x, y, yaw) from ``map.start``, world or None);
-    the world is loaded from ``map.file`` when that file exists. Bad plans raise InvalidInput.
-    """
+    Bad plans raise InvalidInput."""
     from pathlib import Path
 
     from cobra_cli.planning.planfile import plan_trajectory, read_plan_gait
@@ -99,4 +117,4 @@ def joints_from_plan(path, desc: RobotDescription, duration: float | None = None
             from cobra_cli.world.mapfile import load_map
 
             world = load_map(mp)
-    return joints, pg.start, world
+    return PlanReplay(joints, pg.start, world, pg.task)

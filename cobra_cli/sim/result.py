@@ -30,7 +30,8 @@ class SimResult:
     (T, 3) box centre in CoM-frame coordinates; joints_q (T, n) joint angles; physics_contacts (T, N)
     bool (engine's own contact); grf (T, N) vertical ground force per link, N; collisions (T,) int
     robot-obstacle contacts; metrics: any extra numbers; source: what was run (gait name, plan file);
-    start_pose (x, y, yaw).
+    start_pose (x, y, yaw); outcome: a plan replay's score against the plan's goal and corridor
+    (sim.outcome.replay_outcome), None for a gait run.
     """
 
     engine: str
@@ -49,6 +50,7 @@ class SimResult:
     metrics: dict[str, Any] = field(default_factory=dict)
     source: str = ""
     start_pose: tuple[float, float, float] | None = None
+    outcome: dict[str, Any] | None = None
 
     @property
     def duration(self) -> float:
@@ -90,6 +92,8 @@ class SimResult:
                 out[name] = np.asarray(v)
         if self.metrics:
             out["metrics"] = self.metrics
+        if self.outcome is not None:
+            out["outcome"] = self.outcome
         return out
 
 
@@ -115,6 +119,7 @@ def read_sim_json(path: str | Path) -> SimResult:
             metrics=d.get("metrics", {}),
             source=d.get("source", ""),
             start_pose=tuple(d["start_pose"]) if d.get("start_pose") else None,
+            outcome=d.get("outcome"),
             **opt,
         )
     except FileNotFoundError:

@@ -59,7 +59,8 @@ def test_plan_replay_matches_gait_run(desc, tmp_path):
                 "phase": [p.phase.tolist(), (-p.phase).tolist()], "duration_s": 2.0},
     }
     (tmp_path / "plan.json").write_text(json.dumps(plan))
-    joints, start, world = joints_from_plan(tmp_path / "plan.json", desc)
+    replay = joints_from_plan(tmp_path / "plan.json", desc)
+    joints, start, world = replay.joints, replay.start, replay.world
     assert start == (0.5, 0.5, 1.0) and world is None
     assert len(joints.t) == 401
     del plan["cpg"]
