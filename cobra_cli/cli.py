@@ -295,7 +295,7 @@ def simulate_cmd(
     outcome = None if task is None else replay_outcome(result, task, desc.radius)
     result = dataclasses.replace(result, source=source, outcome=outcome)
     write_sim_json(out / "sim.json", result)
-    save_figure(sim_figure(result, load_sim_settings().snapshots, world=world), out / "sim.png")
+    save_figure(sim_figure(result, load_sim_settings().snapshots, world=world, task=task), out / "sim.png")
     if video is not None:
         with atomic_path(video) as tmp:
             try:

@@ -73,6 +73,11 @@ corridor_circle_sides: 64
 # Try to keep the initial straight body (head to tail through the start, along start yaw) inside the
 # first polygon when no obstacle is in the way.
 corridor_contain_start_body: true
+# Run the tangent half-plane stage in C (planning/corridor_kernel.c, built once per machine with the C
+# compiler, 0.6 s, and cached, as the NMPC's functions are); false, or no compiler: the numpy code, the
+# same algorithm and the same polygons to the bit (tests/planning/test_corridor_kernel.py), 2-4x slower
+# on the maps with obstacles (scattered 0.95 against 0.25 ms per decomposition, 2026-12-22).
+corridor_native: true
 # Goal-pose polygon (cobra_cli/planning/goal_pose.py): when no polygon holds the straight body (buffered by
 # clearance_m) with its CoM at the goal at any of this many headings over the full turn (the CoM is not the
 # body's middle: head 0.77 m, tail 0.93 m from it, so h and h + 180 degrees differ), one more polygon

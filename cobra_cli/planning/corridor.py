@@ -415,6 +415,8 @@ def _tangent_halfplanes(wp, obs, bounds, st, start_body, fr, sides, sel_n, sel_b
         if np.all(cand @ A_reg[0].T <= b_reg[0] - r_body) and _hull_clear(cand, obs, bounds, r_body):
             body = np.asarray(start_body, dtype=float)
 
+    if st.corridor_native and _native_tangent(wp, obs, st, F, RS, r_keep, body, r_body, sel_n, sel_b):
+        return
     # ---- obstacle pieces meeting R, per segment: polygon pairs (edge soups) and disc pairs
     Gp = Gd = 0
     PA = obs.arrays
@@ -552,6 +554,78 @@ def _tangent_halfplanes(wp, obs, bounds, st, start_body, fr, sides, sel_n, sel_b
             sel_n[s].append((float(ni[0]), float(ni[1])))
             sel_b[s].append(oi - _EPS_OFFSET)
             alive &= ~krow & ~(1 << i)
+
+
+_KERNEL: list = []  # [(the loaded library, its cobra_tangent) or None], built on first use
+
+
+def _kernel_library():
+    """corridor_kernel.c built once per machine (cbuild) and loaded through ctypes; None when it cannot be
+    built (no compiler) or loaded: the numpy code runs instead."""
+    if not _KERNEL:
+        import ctypes
+        from pathlib import Path
+
+        from cobra_cli.cbuild import build_shared
+
+        src = (Path(__file__).with_name("corridor_kernel.c")).read_bytes()
+        lib = build_shared(src, ["-O2", "-ffp-contract=off"], "cobra_corridor", "the corridor kernel", announce=False)
+        entry = None
+        if lib is not None:
+            try:
+                dll = ctypes.CDLL(str(lib))
+                fn = dll.cobra_tangent
+            except (OSError, AttributeError) as exc:  # a library that does not load: the numpy code
+                import logging
+
+                logging.getLogger(__name__).warning("corridor kernel: %s; using the numpy code", exc)
+            else:
+                i, d, p = ctypes.c_int, ctypes.c_double, ctypes.c_void_p
+                fn.argtypes = [i, p, p, p, i, i, p, p, i, p, p, i, p, d, i, p, d, i, p, p, p]
+                fn.restype = i
+                entry = (dll, fn)
+        _KERNEL.append(entry)
+    return None if _KERNEL[0] is None else _KERNEL[0][0]
+
+
+def _kernel():
+    """The kernel's ``cobra_tangent`` (ctypes), or None (see :func:`_kernel_library`)."""
+    _kernel_library()
+    return None if _KERNEL[0] is None else _KERNEL[0][1]
+
+
+def _native_tangent(wp, obs, st, F, RS, r_keep, body, r_body, sel_n, sel_b) -> bool:  # noqa: ANN001
+    """_tangent_halfplanes' pairs, ellipses and greedy choice in C (corridor_kernel.c, the same algorithm);
+    False if the kernel is unavailable or declined (the caller then runs the numpy code)."""
+    fn = _kernel()
+    if fn is None:
+        return False
+    S = len(wp) - 1
+    PA = obs.arrays
+    P = len(PA.V)
+    W = PA.packed.shape[1] if P else 0
+    D = len(obs.discs)
+    n_sides = int(st.corridor_circle_sides)
+    cap = P + D
+    keep = []  # the arrays must outlive the call
+
+    def ptr(a) -> int:  # noqa: ANN001
+        a = np.ascontiguousarray(a, dtype=float)
+        keep.append(a)
+        return a.ctypes.data if a.size else None
+
+    out_n, out_b, out_cnt = np.zeros((S, cap, 2)), np.zeros((S, cap)), np.zeros(S, dtype=np.intc)
+    rc = fn(S, ptr(wp), ptr(F), ptr(RS), P, W, ptr(PA.packed) if P else None, ptr(PA.box_key) if P else None,
+            D, ptr(obs.discs) if D else None, ptr(obs.disc_box_key) if D else None, n_sides,
+            ptr(_unit_circumscribed(n_sides)), float(r_keep), 0 if body is None else len(body),
+            ptr(body) if body is not None else None, float(r_body), cap,
+            out_n.ctypes.data, out_b.ctypes.data, out_cnt.ctypes.data)
+    if rc != 0:
+        return False
+    for s, c in enumerate(out_cnt.tolist()):
+        sel_n[s] += [tuple(v) for v in out_n[s, :c].tolist()]
+        sel_b[s] += out_b[s, :c].tolist()
+    return True
 
 
 def start_body_segment(start: tuple[float, float, float], front: float, back: float) -> np.ndarray:

@@ -33,6 +33,7 @@ class PlanningSettings:
     corridor_circle_sides: int = 64
     corridor_contain_start_body: bool = True
     corridor_goal_headings: int = 72
+    corridor_native: bool = True
 
     def __post_init__(self) -> None:
         positive = (

@@ -26,8 +26,9 @@ def _box_corners(com, heading, half, center) -> np.ndarray:
     return np.vstack([B, B[:1]])
 
 
-def sim_figure(result: SimResult, snapshots: int = 6, world=None, title: str | None = None):
-    """Return the matplotlib Figure for ``result``."""
+def sim_figure(result: SimResult, snapshots: int = 6, world=None, title: str | None = None, task=None):
+    """Return the matplotlib Figure for ``result``; ``task`` (planfile.PlanTask, a plan replay) adds the
+    plan's corridor polygons and the goal with its tolerance circle."""
     plt = _plt()
     has_grf = result.grf is not None and np.size(result.grf) > 0
     nrows = 3 if has_grf else 2
@@ -39,6 +40,12 @@ def sim_figure(result: SimResult, snapshots: int = 6, world=None, title: str | N
             g = ob.geometry
             xs, ys = g.exterior.xy
             ax.fill(xs, ys, color="0.6", alpha=0.7, lw=0)
+    if task is not None:
+        for k, V in enumerate(task.corridor or []):
+            W = np.vstack([V, V[:1]])
+            ax.plot(W[:, 0], W[:, 1], "-", color="tab:orange", lw=0.8, alpha=0.7, label="corridor" if k == 0 else None)
+        ax.add_patch(plt.Circle(tuple(task.goal), task.goal_tolerance, fill=False, color="tab:red", lw=1.0))
+        ax.plot(*task.goal, "x", color="tab:red", label="goal")
     com = result.com
     T = len(result.t)
     ax.plot(com[:, 0], com[:, 1], color="tab:blue", lw=1.5, label="CoM path")
@@ -62,10 +69,14 @@ def sim_figure(result: SimResult, snapshots: int = 6, world=None, title: str | N
     ax.set_ylabel("y (m)")
     ax.legend(loc="best", fontsize=8)
     s = result.summary()
+    o = result.outcome
+    scored = "" if not o else (
+        f"\n{'reached' if o['reached'] else 'not reached'}, {o['final_distance_m']:.3f} m from the goal"
+        + ("" if o.get("corridor_violation_max_m") is None else f", box out of the corridor by at most {o['corridor_violation_max_m']:.3f} m"))
     ax.set_title(
         title
         or f"{result.engine}: {result.source}  {s['duration_s']:.1f} s, CoM moved {s['distance_m']:.2f} m, "
-        f"turned {np.degrees(s['turn_rad']):.0f} deg (snapshots: body, head dot, contacts black, box dashed)",
+        f"turned {np.degrees(s['turn_rad']):.0f} deg (snapshots: body, head dot, contacts black, box dashed)" + scored,
         fontsize=9,
     )
     ax = axes[1]

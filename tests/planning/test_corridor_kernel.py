@@ -1,0 +1,191 @@
+"""The corridor's tangent half-plane stage in C (planning/corridor_kernel.c) against the numpy code it
+replaces (corridor._tangent_halfplanes with ``corridor_native: false``): the same algorithm, so the same
+polygons (to the bit where numpy's matmul rounds as measured here), on the bundled maps, on generated maps
+of every family and on random maps; and the numpy code when there is no compiler."""
+
+from __future__ import annotations
+
+import shutil
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st_
+
+from cobra_cli.errors import InvalidInput
+from cobra_cli.planning import corridor as cmod
+from cobra_cli.planning.corridor import check_corridor, decompose, start_body_segment
+from cobra_cli.planning.geometry import ObstacleSet
+from cobra_cli.planning.pipeline import plan_path
+from cobra_cli.planning.settings import load_planning_settings
+from cobra_cli.world.generate import generate_map
+from cobra_cli.world.mapfile import body_extent, load_map, parse_map
+from tests.planning.test_planning_random_maps import ST, world_text
+
+MAPS = sorted((Path(__file__).resolve().parents[2] / "maps").glob("*.yaml"))
+needs_cc = pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+
+
+def _both(world, st):
+    """(numpy corridor, C corridor, obstacles) along the A* path of ``world`` with its start body."""
+    rec = plan_path(world, st)
+    assert rec.status == "path"
+    obs = ObstacleSet.from_world(world)
+    ext = body_extent()
+    body = start_body_segment(world.start, ext.front, ext.back)
+    ref = decompose(rec.nominal_path, obs, world.bounds, replace(st, corridor_native=False), body)
+    nat = decompose(rec.nominal_path, obs, world.bounds, replace(st, corridor_native=True), body)
+    return ref, nat, obs
+
+
+def _numpy_rounds_as_measured() -> bool:
+    """Whether numpy's matmul rounds 2-term products as the kernel assumes (corridor_kernel.c, MM1 / MM2):
+    gemm fma(a1, b1, a0 b0), gemv fma(a0, b0, a1 b1), dot term by term. On such a machine the kernel's
+    half-planes are the numpy code's to the bit; elsewhere they agree to rounding."""
+    import ctypes
+    import ctypes.util
+
+    try:
+        libm = ctypes.CDLL(ctypes.util.find_library("m") or "libm.so.6")
+    except OSError:
+        return False
+    fma = libm.fma
+    fma.restype, fma.argtypes = ctypes.c_double, [ctypes.c_double] * 3
+    rng = np.random.default_rng(3)
+    A, B, x = rng.standard_normal((6, 2)), rng.standard_normal((2, 5)), rng.standard_normal(2)
+    gemm, gemv, dot = A @ B, A @ x, A[0] @ x
+    return (all(gemm[i, j] == fma(A[i, 1], B[1, j], A[i, 0] * B[0, j]) for i in range(6) for j in range(5))
+            and all(gemv[i] == fma(A[i, 0], x[0], A[i, 1] * x[1]) for i in range(6))
+            and dot == A[0, 0] * x[0] + A[0, 1] * x[1])
+
+
+BITWISE = _numpy_rounds_as_measured()
+
+
+def _assert_same(ref, nat) -> None:
+    assert len(ref.polygons) == len(nat.polygons)
+    for p, q in zip(ref.polygons, nat.polygons, strict=True):
+        assert p.vertices.shape == q.vertices.shape and p.A.shape == q.A.shape
+        if BITWISE:
+            assert np.array_equal(p.vertices, q.vertices) and np.array_equal(p.A, q.A) and np.array_equal(p.b, q.b)
+        else:
+            assert np.allclose(p.vertices, q.vertices, rtol=0, atol=1e-9)
+            assert np.allclose(p.A, q.A, rtol=0, atol=1e-9) and np.allclose(p.b, q.b, rtol=0, atol=1e-9)
+
+
+@needs_cc
+def test_the_kernel_builds_and_is_used(monkeypatch):
+    assert cmod._kernel() is not None
+    calls = []
+    real = cmod._native_tangent
+    monkeypatch.setattr(cmod, "_native_tangent", lambda *a: calls.append(1) or real(*a))
+    st = load_planning_settings()
+    w = load_map(MAPS[0], clearance=st.clearance_m)
+    decompose(plan_path(w, st).nominal_path, ObstacleSet.from_world(w), w.bounds, st)
+    assert calls
+
+
+@needs_cc
+@pytest.mark.parametrize("map_path", MAPS, ids=lambda p: p.stem)
+def test_kernel_and_numpy_agree_on_bundled_maps(map_path):
+    st = load_planning_settings()
+    ref, nat, obs = _both(load_map(map_path, clearance=st.clearance_m), st)
+    _assert_same(ref, nat)
+    assert check_corridor(nat, obs) == []
+
+
+@needs_cc
+@pytest.mark.parametrize("kind", ["clutter", "corridor", "room-turn", "gap"])
+def test_kernel_and_numpy_agree_on_generated_maps(kind):
+    """Many pieces and discs per segment, pieces cut by the local box and the bounds, start bodies."""
+    st = load_planning_settings()
+    compared = 0
+    for seed in range(8 if kind == "clutter" else 3):
+        world = generate_map(kind, seed).world
+        if plan_path(world, st).status != "path":
+            continue
+        ref, nat, obs = _both(world, st)
+        _assert_same(ref, nat)
+        assert check_corridor(nat, obs) == []
+        compared += 1
+    assert compared >= 2
+
+
+def test_without_a_compiler_the_numpy_code_runs(monkeypatch, tmp_path):
+    monkeypatch.setenv("COBRA_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
+    monkeypatch.setattr(cmod, "_KERNEL", [])
+    assert cmod._kernel() is None
+    st = load_planning_settings()
+    w = load_map(MAPS[-1], clearance=st.clearance_m)
+    obs = ObstacleSet.from_world(w)
+    cor = decompose(plan_path(w, st).nominal_path, obs, w.bounds, st)
+    assert len(cor.polygons) >= 1 and check_corridor(cor, obs) == []
+    assert not list(tmp_path.glob("*.so"))
+
+
+@needs_cc
+def test_kernel_and_numpy_agree_with_a_box_as_the_keep_set():
+    """The bridge polygons (planning/bridge.py) keep a box's four corners in the polygon, not a body's
+    two ends."""
+    st = load_planning_settings()
+    compared = 0
+    for seed in range(6):
+        world = generate_map("clutter", seed).world
+        rec = plan_path(world, st)
+        if rec.status != "path":
+            continue
+        obs = ObstacleSet.from_world(world)
+        x, y, yaw = world.start
+        c, s = np.cos(yaw), np.sin(yaw)
+        corners = np.array([[x + c * u - s * v, y + s * u + c * v] for u, v in
+                            ((-0.85, -0.1), (0.85, -0.1), (0.85, 0.1), (-0.85, 0.1))])
+        seg = rec.nominal_path[:2]
+        ref = decompose(seg, obs, world.bounds, replace(st, corridor_native=False), corners)
+        nat = decompose(seg, obs, world.bounds, replace(st, corridor_native=True), corners)
+        _assert_same(ref, nat)
+        compared += 1
+    assert compared >= 3
+
+
+@needs_cc
+@settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck))
+@given(text=world_text(), margin=st_.sampled_from([2.0, 0.5]))
+def test_kernel_and_numpy_agree_on_random_maps(text, margin):
+    """Random circles, boxes, convex and concave polygons (the property tests' maps), local boxes cut by
+    the bounds or not."""
+    try:
+        world = parse_map(text, "random.yaml", ST.clearance_m)
+    except InvalidInput:
+        assume(False)
+        return
+    rec = plan_path(world, ST)
+    assume(rec.status == "path")
+    obs = ObstacleSet.from_world(world)
+    ext = body_extent()
+    body = start_body_segment(world.start, ext.front, ext.back)
+    cfg = replace(ST, corridor_box_margin_m=margin)
+    ref = decompose(rec.nominal_path, obs, world.bounds, replace(cfg, corridor_native=False), body)
+    nat = decompose(rec.nominal_path, obs, world.bounds, replace(cfg, corridor_native=True), body)
+    _assert_same(ref, nat)
+
+
+@needs_cc
+def test_the_kernels_hypot_is_pythons():
+    """The numpy code normalises the separating plane with math.hypot (CPython's own algorithm, which
+    glibc's hypot differs from in the last bit about once in a thousand); the kernel's replica gives the
+    same bits."""
+    import ctypes
+    import math
+
+    h = cmod._kernel_library().cobra_py_hypot
+    h.restype, h.argtypes = ctypes.c_double, [ctypes.c_double, ctypes.c_double]
+    rng = np.random.default_rng(5)
+    n = 20000
+    xs = rng.standard_normal(n) * 10.0 ** rng.integers(-9, 4, n)
+    ys = rng.standard_normal(n) * 10.0 ** rng.integers(-9, 4, n)
+    xs[:4], ys[:4] = [0.0, 3.0, -0.0, 1e-310], [0.0, 4.0, 2.0, 1e-310]
+    assert all(h(x, y) == math.hypot(x, y) for x, y in zip(xs.tolist(), ys.tolist(), strict=True))
+    assert h(3.0, 4.0) == 5.0
