@@ -24,7 +24,9 @@ NOTES = """\
 corridor/*: same split path and local box (corridor_box_margin_m along and across) for both. Timed: one
   decomposition call each; ours = cobra_cli.planning.corridor.decompose on the exact pieces (built once,
   not timed; start-body handling off), pydecomp = convex_decomposition_2D on obstacle boundaries and map
-  bounds sampled every 1 cm (sampling not timed). time_ratio = ours/pydecomp (target <= 3); area_ratio =
+  bounds sampled every 1 cm (sampling not timed). time_ratio = ours/pydecomp (target <= 3), ours with the
+  tangent stage in C (corridor_kernel.c, the default); ours_numpy / time_ratio_numpy: the numpy fallback
+  (corridor_native: false), the same polygons, timed in the same interleaved run; area_ratio =
   ours/pydecomp total polygon area; intrusions = polygons whose intersection with the true obstacles
   exceeds 1e-9 m^2 (target 0 for ours).
 path/*: wall time of the whole path stage (grid or sampling + shortcut) per planner on each bundled map;
@@ -129,10 +131,12 @@ def bench_corridor(st, repeats: int) -> dict:  # noqa: ANN001
         obs = ObstacleSet.from_world(w)
         pts = sample_points(w)
         box = np.array([[st.corridor_box_margin_m, st.corridor_box_margin_m]])
-        (t_ours, cor), (t_pd, (As, bs)) = _interleaved(
+        st_numpy = replace(st_nobody, corridor_native=False)
+        (t_ours, cor), (t_pd, (As, bs)), (t_np, _) = _interleaved(
             [
                 lambda: decompose(wp, obs, w.bounds, st_nobody),  # noqa: B023
                 lambda: pydecomp.convex_decomposition_2D(pts, wp, box),  # noqa: B023
+                lambda: decompose(wp, obs, w.bounds, st_numpy),  # noqa: B023
             ],
             repeats,
         )
@@ -147,6 +151,8 @@ def bench_corridor(st, repeats: int) -> dict:  # noqa: ANN001
             "ours_ms": t_ours * 1e3,
             "pydecomp_ms": t_pd * 1e3,
             "time_ratio": t_ours / t_pd,
+            "ours_numpy_ms": t_np * 1e3,
+            "time_ratio_numpy": t_np / t_pd,
             "area_ratio": ours_area / pd_area if pd_area > 0 else float("nan"),
             "ours_intrusions": sum(a > 1e-9 for a in ours_intr),
             "pydecomp_intrusions": sum(a > 1e-9 for a in pd_intr),
