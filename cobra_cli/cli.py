@@ -299,7 +299,7 @@ def simulate_cmd(
     if video is not None:
         with atomic_path(video) as tmp:
             try:
-                sim_animation(result, tmp, world=world)
+                sim_animation(result, tmp, world=world, task=task)
             except (ValueError, FileNotFoundError, RuntimeError) as exc:
                 raise InvalidInput(f"--video: cannot write {video}: {exc}") from None
     s = result.summary()

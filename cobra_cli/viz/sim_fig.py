@@ -101,14 +101,16 @@ def sim_figure(result: SimResult, snapshots: int = 6, world=None, title: str | N
     return fig
 
 
-def sim_animation(result: SimResult, path, fps: int = 20, world=None) -> None:
+def sim_animation(result: SimResult, path, fps: int = 20, world=None, task=None) -> None:
     """Top-view animation of the run (body, box, CoM trail) written to ``path`` (.gif with Pillow;
-    .mp4 needs ffmpeg). The caller writes through cobra_cli.io.atomic_path."""
+    .mp4 needs ffmpeg); ``task`` (a plan replay) adds the plan's corridor polygons. The caller writes
+    through cobra_cli.io.atomic_path."""
     if result.links is None:
         raise ValueError("the result has no link positions to animate")
     center = result.box_center if result.box_center is not None else np.zeros((len(result.t), 3))
     body_animation(path, result.t, result.links, result.com, result.heading, result.box_half_extents, center,
-                   contacts=result.contacts, world=world, label=result.engine, fps=fps)
+                   contacts=result.contacts, world=world, label=result.engine, fps=fps,
+                   polygons=None if task is None or not task.corridor else list(task.corridor))
 
 
 def body_animation(path, t, links, com, heading, half, center, contacts=None, world=None, polygons=None,
