@@ -154,6 +154,23 @@ class BodyModel:
         self.codegen_flags = codegen_flags
         self._hard_maps: dict[int, NumpyCall] = {}
 
+    @classmethod
+    def from_settings(cls, desc: RobotDescription, nmpc_settings) -> BodyModel:  # noqa: ANN001
+        """The model as configs/nmpc.yaml sets it up: its ``model`` section, compiled to C when ``codegen``."""
+        s = nmpc_settings
+        return cls(desc, s.model, list(s.codegen_flags) if s.codegen else None)
+
+    def level_shapes(self, q: np.ndarray) -> np.ndarray:
+        """(T, 3, N) levelled link positions relative to the CoM (:func:`level_shape`) of joint samples q (T, nj)."""
+        T = len(q)
+        L = np.asarray(self._level_fun.map(T)(np.asarray(q, float).T))  # (3, T N): one 3 x N block per sample
+        return L.reshape(3, T, -1).transpose(1, 0, 2)
+
+    @cached_property
+    def _level_fun(self) -> ca.Function:
+        q = ca.SX.sym("q", self.desc.n_joints)
+        return ca.Function("level_shape", [q], [level_shape(q, self.desc, self.settings)])
+
     def hard_map(self, n: int) -> NumpyCall:
         """:attr:`hard_fun` mapped over n columns (q (nj, n), qd (nj, n)) on numpy arrays, compiled when
         codegen_flags are given (3.7 ms instead of 14 ms for 601 columns, the same numbers); built once per n."""

@@ -539,7 +539,7 @@ def run_closed_loop(
     goal = np.asarray(world.goal, float)
     tol = float(world.goal_tolerance)
     T_lim = loop_time_limit(s, path) if time_limit_s is None else time_limit_s
-    model = BodyModel(desc, s.model, list(s.codegen_flags) if s.codegen else None)
+    model = BodyModel.from_settings(desc, s)
     mpc = nmpc or NMPC(desc, cpg_settings, s)
     pl = PLANTS[plant](desc, cpg_settings, model, tuple(world.start), **({"world": world} if plant == "mujoco" else {}))
     steps_per_update = max(1, int(round(s.update_s / pl.dt)))

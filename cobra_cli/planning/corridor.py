@@ -607,18 +607,19 @@ def _native_tangent(wp, obs, st, F, RS, r_keep, body, r_body, sel_n, sel_b) -> b
     D = len(obs.discs)
     n_sides = int(st.corridor_circle_sides)
     cap = P + D
-    keep = []  # the arrays must outlive the call
+    alive = []  # the converted arrays must outlive the call
 
-    def ptr(a) -> int:  # noqa: ANN001
+    def ptr(a) -> int | None:  # noqa: ANN001
+        """The address of ``a`` as contiguous float64 (None, a NULL pointer, for an empty array)."""
         a = np.ascontiguousarray(a, dtype=float)
-        keep.append(a)
+        alive.append(a)
         return a.ctypes.data if a.size else None
 
     out_n, out_b, out_cnt = np.zeros((S, cap, 2)), np.zeros((S, cap)), np.zeros(S, dtype=np.intc)
-    rc = fn(S, ptr(wp), ptr(F), ptr(RS), P, W, ptr(PA.packed) if P else None, ptr(PA.box_key) if P else None,
-            D, ptr(obs.discs) if D else None, ptr(obs.disc_box_key) if D else None, n_sides,
+    rc = fn(S, ptr(wp), ptr(F), ptr(RS), P, W, ptr(PA.packed), ptr(PA.box_key),
+            D, ptr(obs.discs), ptr(obs.disc_box_key) if D else None, n_sides,
             ptr(_unit_circumscribed(n_sides)), float(r_keep), 0 if body is None else len(body),
-            ptr(body) if body is not None else None, float(r_body), cap,
+            None if body is None else ptr(body), float(r_body), cap,
             out_n.ctypes.data, out_b.ctypes.data, out_cnt.ctypes.data)
     if rc != 0:
         return False

@@ -16,10 +16,9 @@ from __future__ import annotations
 
 import time
 
-import casadi as ca
 import numpy as np
 
-from cobra_cli.control.body_model import BodyModel, integrate_planar, level_shape
+from cobra_cli.control.body_model import BodyModel, integrate_planar
 from cobra_cli.robot.cpg import JointTrajectory
 from cobra_cli.robot.description import RobotDescription
 from cobra_cli.sim.result import SimResult
@@ -27,10 +26,7 @@ from cobra_cli.sim.result import SimResult
 
 def _links(model: BodyModel, q: np.ndarray, com: np.ndarray, psi: np.ndarray, height: np.ndarray) -> np.ndarray:
     """(T, 3, N) world link positions: the levelled shape (eqs. 1-3) about the CoM, yawed by psi."""
-    nj = model.desc.n_joints
-    qs = ca.SX.sym("q", nj)
-    f = ca.Function("level_shape", [qs], [level_shape(qs, model.desc, model.settings)]).map(len(q))
-    L = np.asarray(f(q.T)).reshape(3, len(q), -1).transpose(1, 0, 2)  # (3, T N) blocks -> (T, 3, N)
+    L = model.level_shapes(q)
     c, s = np.cos(psi)[:, None], np.sin(psi)[:, None]
     x = com[:, 0:1] + c * L[:, 0] - s * L[:, 1]
     y = com[:, 1:2] + s * L[:, 0] + c * L[:, 1]
@@ -53,7 +49,7 @@ def simulate_body(
     from cobra_cli.sim.kinematic import _collisions
 
     s = settings or load_nmpc_settings()
-    model = BodyModel(desc, s.model, list(s.codegen_flags) if s.codegen else None)
+    model = BodyModel.from_settings(desc, s)
     q, qd = np.asarray(joints.q, float), np.asarray(joints.qd, float)
     T = q.shape[0]
     dt = float(joints.t[1] - joints.t[0]) if T > 1 else 0.0
