@@ -18,6 +18,12 @@ clutter:
   goal_clear_radius_m: 0.4             # no obstacle within this distance of the goal
   boundary_margin_m: 0.3               # goal at least this far inside the bounds
   connect_clearance_m: 0.25            # start and goal must be joined by free space of this clearance
+  # Room for the body at the goal (null = not asked, the default: the 50-map benchmark of issue 7 is drawn
+  # without it). When set, m, the straight body with its CoM on the goal keeps this distance from every
+  # obstacle and the map edges at one of goal_body_headings headings at least (obstacles that would take
+  # the last such heading are drawn again); `cobra check-map` reports that room as the goal's body room.
+  goal_body_margin_m: null
+  goal_body_headings: 72
   # count: obstacles drawn; size_m: disc radius / box half side; on_line_fraction: share drawn near the
   # start-goal segment; min_gap_m: free distance between obstacles; goal_bearing_spread_deg: the goal lies
   # within this angle of the start body's sideways axis (the fast sidewinding direction; 90 = anywhere).

@@ -60,6 +60,34 @@ def test_clutter_leaves_the_start_open_and_a_modest_goal_distance():
             assert o.geometry.distance(Point(w.goal)) >= st.goal_clear_radius_m - 2e-3
 
 
+def test_goal_body_margin_leaves_the_body_room_at_the_goal():
+    """With clutter.goal_body_margin_m set, the straight body on the goal has that room at some heading,
+    as `cobra check-map` and plan.json measure it (planning.goal_pose.goal_room); off (the default), the
+    seeds whose goal has less room keep their maps (the benchmark's maps are not redrawn)."""
+    from cobra_cli.planning.geometry import ObstacleSet
+    from cobra_cli.planning.goal_pose import goal_room
+    from cobra_cli.planning.settings import load_planning_settings
+
+    st = load_generate_settings()
+    assert st.clutter.goal_body_margin_m is None
+    margin = 0.3
+    roomy = dataclasses.replace(st, clutter=dataclasses.replace(st.clutter, goal_body_margin_m=margin))
+    ps, ext = load_planning_settings(), body_extent()
+
+    def room(w):
+        return goal_room(w, ObstacleSet.from_world(w), ps, ext.front, ext.back)[0]
+
+    tight = 0
+    for seed in (4, 5, 6, 20, 34, 45):  # seeds whose default map leaves the goal body < 0.3 m
+        default, asked = generate_map("clutter", seed), generate_map("clutter", seed, settings=roomy)
+        tight += room(default.world) < margin
+        assert room(asked.world) >= margin - 2e-3  # shapely's 64-gon circles against exact ones
+        assert asked.text != default.text
+    assert tight == 6
+    with pytest.raises(InvalidInput, match="goal_body_margin_m"):
+        dataclasses.replace(st.clutter, goal_body_margin_m=-0.1)
+
+
 def test_difficulty_adds_clutter():
     def mean_count(level):
         return sum(len(generate_map("clutter", s, difficulty=level).world.obstacles) for s in range(8)) / 8
