@@ -35,6 +35,7 @@ gather per table, the slots of all pairs as one flat list for the ellipse, plain
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -556,50 +557,41 @@ def _tangent_halfplanes(wp, obs, bounds, st, start_body, fr, sides, sel_n, sel_b
             alive &= ~krow & ~(1 << i)
 
 
-_KERNEL: list = []  # [(the loaded library, its cobra_tangent) or None], built on first use
-
-
+@functools.cache
 def _kernel_library():
-    """corridor_kernel.c built once per machine (cbuild) and loaded through ctypes; None when it cannot be
-    built (no compiler) or loaded: the numpy code runs instead."""
-    if not _KERNEL:
-        import ctypes
-        from pathlib import Path
+    """corridor_kernel.c built once per machine (cbuild), loaded through ctypes with ``cobra_tangent``'s
+    signature set, once per process; None when it cannot be built (no compiler) or loaded: the numpy
+    code runs instead."""
+    import ctypes
+    from pathlib import Path
 
-        from cobra_cli.cbuild import build_shared
+    from cobra_cli.cbuild import build_shared
 
-        src = (Path(__file__).with_name("corridor_kernel.c")).read_bytes()
-        lib = build_shared(src, ["-O2", "-ffp-contract=off"], "cobra_corridor", "the corridor kernel", announce=False)
-        entry = None
-        if lib is not None:
-            try:
-                dll = ctypes.CDLL(str(lib))
-                fn = dll.cobra_tangent
-            except (OSError, AttributeError) as exc:  # a library that does not load: the numpy code
-                import logging
+    src = (Path(__file__).with_name("corridor_kernel.c")).read_bytes()
+    lib = build_shared(src, ["-O2", "-ffp-contract=off"], "cobra_corridor", "the corridor kernel", announce=False)
+    if lib is None:
+        return None
+    try:
+        dll = ctypes.CDLL(str(lib))
+        fn = dll.cobra_tangent
+    except (OSError, AttributeError) as exc:  # a library that does not load: the numpy code
+        import logging
 
-                logging.getLogger(__name__).warning("corridor kernel: %s; using the numpy code", exc)
-            else:
-                i, d, p = ctypes.c_int, ctypes.c_double, ctypes.c_void_p
-                fn.argtypes = [i, p, p, p, i, i, p, p, i, p, p, i, p, d, i, p, d, i, p, p, p]
-                fn.restype = i
-                entry = (dll, fn)
-        _KERNEL.append(entry)
-    return None if _KERNEL[0] is None else _KERNEL[0][0]
-
-
-def _kernel():
-    """The kernel's ``cobra_tangent`` (ctypes), or None (see :func:`_kernel_library`)."""
-    _kernel_library()
-    return None if _KERNEL[0] is None else _KERNEL[0][1]
+        logging.getLogger(__name__).warning("corridor kernel: %s; using the numpy code", exc)
+        return None
+    i, d, p = ctypes.c_int, ctypes.c_double, ctypes.c_void_p
+    fn.argtypes = [i, p, p, p, i, i, p, p, i, p, p, i, p, d, i, p, d, i, p, p, p]
+    fn.restype = i
+    return dll
 
 
 def _native_tangent(wp, obs, st, F, RS, r_keep, body, r_body, sel_n, sel_b) -> bool:  # noqa: ANN001
     """_tangent_halfplanes' pairs, ellipses and greedy choice in C (corridor_kernel.c, the same algorithm);
     False if the kernel is unavailable or declined (the caller then runs the numpy code)."""
-    fn = _kernel()
-    if fn is None:
+    lib = _kernel_library()
+    if lib is None:
         return False
+    fn = lib.cobra_tangent
     S = len(wp) - 1
     PA = obs.arrays
     P = len(PA.V)

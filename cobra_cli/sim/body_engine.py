@@ -46,7 +46,7 @@ def simulate_body(
     heading of the CoM frame). ``settings``: NMPCSettings (its ``model`` section and codegen flags;
     default configs/nmpc.yaml)."""
     from cobra_cli.control.nmpc import load_nmpc_settings
-    from cobra_cli.sim.kinematic import _collisions
+    from cobra_cli.sim.kinematic import link_collisions
 
     s = settings or load_nmpc_settings()
     model = BodyModel.from_settings(desc, s)
@@ -77,7 +77,7 @@ def simulate_body(
         links=links,
         box_center=np.column_stack([bc, np.zeros(T)]),
         joints_q=q,
-        collisions=_collisions(world, links, desc.radius) if world is not None else None,
+        collisions=link_collisions(world, links, desc.radius) if world is not None else None,
         source=source,
         start_pose=(float(start_pose[0]), float(start_pose[1]), float(start_pose[2])),
         metrics={"wall_time_s": wall},

@@ -36,7 +36,7 @@ def load_sim_settings(path=None) -> SimSettings:
     return load_settings(SimSettings, "sim", path)
 
 
-def _collisions(world, P: np.ndarray, radius: float) -> np.ndarray:
+def link_collisions(world, P: np.ndarray, radius: float) -> np.ndarray:
     """(T,) number of links whose capsule centre is within ``radius`` of an obstacle."""
     from shapely import points
     from shapely.prepared import prep
@@ -81,7 +81,7 @@ def simulate_kinematic(
     else:
         run = model.run_joints(q, dt, pose0, t0=float(joints.t[0]), heading0=float(start_pose[2]), chunk=s.chunk_steps)
     wall = time.perf_counter() - wall0
-    collisions = _collisions(world, run.P, desc.radius) if world is not None else None
+    collisions = link_collisions(world, run.P, desc.radius) if world is not None else None
     duration = float(run.t[-1] - run.t[0]) if T > 1 else 0.0
     return SimResult(
         engine="kinematic",

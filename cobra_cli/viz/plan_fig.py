@@ -10,6 +10,23 @@ from cobra_cli.planning.planfile import PlanRecord
 from cobra_cli.world.model import World
 
 
+def draw_corridor(ax, polygons) -> None:  # noqa: ANN001
+    """The corridor polygons (each (V, 2) vertices) as light patches on ``ax`` (plan.png and sim.png)."""
+    from matplotlib.patches import Polygon as MplPolygon
+
+    for k, V in enumerate(polygons):
+        ax.add_patch(MplPolygon(np.asarray(V), closed=True, fc=(0.2, 0.5, 1.0, 0.12), ec=(0.1, 0.3, 0.9, 0.7),
+                                lw=0.8, label="corridor" if k == 0 else None))
+
+
+def draw_goal(ax, goal, tolerance: float) -> None:  # noqa: ANN001
+    """The goal (2,) with its tolerance circle on ``ax`` (plan.png and sim.png)."""
+    from matplotlib.patches import Circle
+
+    ax.add_patch(Circle(tuple(goal[:2]), tolerance, fill=False, ec="tab:red", ls="--"))
+    ax.plot(goal[0], goal[1], "*", color="tab:red", ms=10, label="goal")
+
+
 def plan_figure(world: World, record: PlanRecord, body: np.ndarray | None = None):  # noqa: ANN201
     """Matplotlib figure of a plan. body: optional (2, 2) head/tail points of the initial body."""
     import matplotlib
@@ -24,8 +41,7 @@ def plan_figure(world: World, record: PlanRecord, body: np.ndarray | None = None
     scale = 8.0 / max(w, h)
     fig, ax = plt.subplots(figsize=(max(3.0, w * scale) + 1.0, max(3.0, h * scale) + 0.6))
     ax.add_patch(MplPolygon([(xmin, ymin), (xmax, ymin), (xmax, ymax), (xmin, ymax)], fill=False, lw=1.5, ec="k"))
-    for poly in record.corridor or ():
-        ax.add_patch(MplPolygon(poly.vertices, closed=True, fc=(0.2, 0.5, 1.0, 0.12), ec=(0.1, 0.3, 0.9, 0.7), lw=0.8))
+    draw_corridor(ax, [poly.vertices for poly in record.corridor or ()])
     for o in world.obstacles:
         if o.kind == "circle":
             ax.add_patch(Circle(o.params["center"], o.params["radius"], fc="0.35", ec="k", lw=0.5))
@@ -43,9 +59,7 @@ def plan_figure(world: World, record: PlanRecord, body: np.ndarray | None = None
         ax.plot(*body[0], "o", color="darkgreen", ms=5)  # head
     ax.plot(sx, sy, "o", color="tab:green", ms=6, label="start")
     ax.arrow(sx, sy, 0.15 * math.cos(syaw), 0.15 * math.sin(syaw), width=0.01, color="darkgreen")
-    gx, gy = world.goal
-    ax.add_patch(Circle((gx, gy), world.goal_tolerance, fill=False, ec="tab:red", ls="--"))
-    ax.plot(gx, gy, "*", color="tab:red", ms=10, label="goal")
+    draw_goal(ax, world.goal, world.goal_tolerance)
     ax.set_xlim(xmin - 0.05 * w, xmax + 0.05 * w)
     ax.set_ylim(ymin - 0.05 * h, ymax + 0.05 * h)
     ax.set_aspect("equal")

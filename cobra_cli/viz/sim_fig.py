@@ -41,11 +41,10 @@ def sim_figure(result: SimResult, snapshots: int = 6, world=None, title: str | N
             xs, ys = g.exterior.xy
             ax.fill(xs, ys, color="0.6", alpha=0.7, lw=0)
     if task is not None:
-        for k, V in enumerate(task.corridor or []):
-            W = np.vstack([V, V[:1]])
-            ax.plot(W[:, 0], W[:, 1], "-", color="tab:orange", lw=0.8, alpha=0.7, label="corridor" if k == 0 else None)
-        ax.add_patch(plt.Circle(tuple(task.goal), task.goal_tolerance, fill=False, color="tab:red", lw=1.0))
-        ax.plot(*task.goal, "x", color="tab:red", label="goal")
+        from cobra_cli.viz.plan_fig import draw_corridor, draw_goal
+
+        draw_corridor(ax, task.corridor or [])
+        draw_goal(ax, task.goal, task.goal_tolerance)
     com = result.com
     T = len(result.t)
     ax.plot(com[:, 0], com[:, 1], color="tab:blue", lw=1.5, label="CoM path")

@@ -77,7 +77,7 @@ def _assert_same(ref, nat) -> None:
 
 @needs_cc
 def test_the_kernel_builds_and_is_used(monkeypatch):
-    assert cmod._kernel() is not None
+    assert cmod._kernel_library() is not None
     calls = []
     real = cmod._native_tangent
     monkeypatch.setattr(cmod, "_native_tangent", lambda *a: calls.append(1) or real(*a))
@@ -113,11 +113,12 @@ def test_kernel_and_numpy_agree_on_generated_maps(kind):
     assert compared >= 2
 
 
-def test_without_a_compiler_the_numpy_code_runs(monkeypatch, tmp_path):
+def test_without_a_compiler_the_numpy_code_runs(monkeypatch, tmp_path, request):
     monkeypatch.setenv("COBRA_CACHE_DIR", str(tmp_path))
     monkeypatch.setenv("CC", str(tmp_path / "no-such-cc"))
-    monkeypatch.setattr(cmod, "_KERNEL", [])
-    assert cmod._kernel() is None
+    cmod._kernel_library.cache_clear()
+    request.addfinalizer(cmod._kernel_library.cache_clear)  # later tests load the real kernel again
+    assert cmod._kernel_library() is None
     st = load_planning_settings()
     w = load_map(MAPS[-1], clearance=st.clearance_m)
     obs = ObstacleSet.from_world(w)
