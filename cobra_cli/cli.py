@@ -52,6 +52,12 @@ class ExportFormat(StrEnum):
     csv = "csv"
     json = "json"
     ros2 = "ros2"
+    rosbag = "rosbag"
+
+
+class BagStorage(StrEnum):
+    mcap = "mcap"
+    sqlite3 = "sqlite3"
 
 
 class Units(StrEnum):
@@ -356,6 +362,27 @@ def mjcf_cmd(
     )
 
 
+@app.command("urdf")
+def urdf_cmd(
+    output: Annotated[Path, typer.Option("-o", "--output", help="URDF file to write.")] = Path("cobra.urdf"),
+    config: ConfigOpt = None,
+    robot: RobotOpt = None,
+) -> None:
+    """Write the robot's URDF (links, J1..J11 with limits, inertias, geometry as in the MJCF, ros2_control)."""
+    from cobra_cli.export.trajectory import load_export_settings
+    from cobra_cli.io import check_output, write_text
+    from cobra_cli.robot.description import load_description
+    from cobra_cli.sim.mjcf import load_mujoco_settings
+    from cobra_cli.sim.urdf import urdf_xml
+
+    check_output(output, folder=False)
+    desc = load_description(robot)
+    plugin = load_export_settings().ros2_control.hardware_plugin
+    write_text(output, urdf_xml(desc, load_mujoco_settings(config), plugin))
+    typer.echo(f"wrote {output}: {desc.name}, {desc.n_links} links, {desc.n_joints} revolute joints, "
+               f"{desc.total_mass:g} kg, ros2_control {plugin}")
+
+
 @app.command("validate-rom")
 def validate_rom_cmd(
     gait: Annotated[str | None, typer.Option("--gait", help="Gait preset (default: configs/mujoco.yaml).")] = None,
@@ -398,10 +425,11 @@ def export_gait_cmd(
     plan: Annotated[
         Path | None, typer.Argument(help="plan.json (format cobra-plan/1) with the gait's CPG schedule.")
     ] = None,
-    out: Annotated[Path, typer.Option("--out", "-o", help="Output file (written atomically).")] = ...,
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output file, or folder for rosbag (written atomically).")] = ...,
     fmt: Annotated[
         ExportFormat | None,
-        typer.Option("--format", help="csv, json (cobra-gait/1) or ros2 (JointTrajectory YAML); default from -o's suffix."),
+        typer.Option("--format", help="csv, json (cobra-gait/1), ros2 (JointTrajectory YAML) or rosbag (a rosbag2 "
+                     "folder); default from -o's suffix."),
     ] = None,
     rate: Annotated[
         float | None,
@@ -421,6 +449,12 @@ def export_gait_cmd(
     ] = False,
     gait: Annotated[str | None, typer.Option(help="Export a preset gait (see configs/gaits.yaml) instead of a plan.")] = None,
     duration: Annotated[float | None, typer.Option(help="Duration of the preset gait, s (with --gait).")] = None,
+    storage: Annotated[
+        BagStorage | None, typer.Option(help="rosbag storage (default configs/export.yaml rosbag.storage: mcap).")
+    ] = None,
+    start_stamp: Annotated[
+        float | None, typer.Option(help="rosbag: stamp of the plan's t = 0, s (default rosbag.start_stamp_s: 0).")
+    ] = None,
     config: ConfigOpt = None,
 ) -> None:
     """Export the servo joint trajectory of a plan (or of a preset gait, started from rest).
@@ -430,6 +464,9 @@ def export_gait_cmd(
     from cobra_cli.export.gait_export import export_gait, infer_format, load_export_config
     from cobra_cli.io import check_output, write_text
 
+    if fmt is ExportFormat.rosbag:
+        _export_rosbag(plan, out, rate, units, clamp, gait, duration, storage, start_stamp, config)
+        return
     check_output(out, folder=False)
     settings, cpg_settings = load_export_config(config)
     res = export_gait(
@@ -449,6 +486,22 @@ def export_gait_cmd(
     st = res.servo
     typer.echo(f"{out}: {len(st.t)} samples x {len(st.joint_names)} joints, {st.t[-1]:.3f} s at "
                f"{st.metadata['rate_hz']:g} Hz, {st.units}")
+
+
+def _export_rosbag(plan, out, rate, units, clamp, gait, duration, storage, start_stamp, config) -> None:
+    from cobra_cli.export.gait_export import export_rosbag, load_export_config
+    from cobra_cli.export.rosbag import check_bag_output
+
+    check_bag_output(out)
+    settings, cpg_settings = load_export_config(config)
+    res = export_rosbag(out, plan=plan, gait=gait, duration_s=duration, rate_hz=rate, units=units.value,
+                        clamp_limits=clamp, storage=storage.value if storage is not None else None,
+                        start_stamp_s=start_stamp, settings=settings, cpg_settings=cpg_settings)
+    for w in res.warnings:
+        typer.echo(f"warning: {w}", err=True)
+    st = res.export.servo
+    typer.echo(f"{out}: rosbag2 ({res.storage}), {sum(res.counts.values())} messages on {len(res.counts)} topics, "
+               f"{len(st.t)} samples x {len(st.joint_names)} joints, {st.t[-1]:.3f} s at {st.metadata['rate_hz']:g} Hz")
 
 
 # ---- end export commands ---------------------------------------------------------------------------------

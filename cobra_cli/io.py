@@ -56,6 +56,32 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
         raise
 
 
+
+@contextlib.contextmanager
+def atomic_dir(path: str | os.PathLike[str]) -> Iterator[Path]:
+    """Yield a path, not yet existing, inside a temporary folder beside ``path``: the folder the block
+    makes there is renamed onto ``path`` (absent, or an empty folder) only if the block succeeds; on any
+    failure the temporary folder and everything in it are removed. Write errors become one InvalidInput
+    line (``FOLDER: cannot write: ...``), as for :func:`atomic_path`."""
+    import shutil
+
+    target = Path(path)
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
+    except OSError as exc:
+        raise _cannot_write(target, exc) from None
+    inner = tmp / target.name
+    try:
+        yield inner
+        os.replace(inner, target)  # replaces an empty folder; a non-empty one is an error (ENOTEMPTY)
+        tmp.rmdir()
+    except BaseException as exc:
+        shutil.rmtree(tmp, ignore_errors=True)
+        if isinstance(exc, OSError):
+            raise _cannot_write(target, exc) from None
+        raise
+
 def check_output(path: str | os.PathLike[str], folder: bool) -> Path:
     """Refuse, before any work starts, an output that cannot be written (InvalidInput, one line
     ``PATH: cannot write: ...``): an existing path of the wrong kind (a folder where a file goes, or the

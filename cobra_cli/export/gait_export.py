@@ -26,6 +26,8 @@ from cobra_cli.export.trajectory import (
 from cobra_cli.robot.cpg import CPG, CPGSettings, load_cpg_settings
 from cobra_cli.robot.description import RobotDescription, load_description
 
+BAG_FORMAT = "rosbag"
+
 
 @dataclass(frozen=True)
 class ExportResult:
@@ -80,8 +82,8 @@ def export_gait(
     settings = settings or load_export_settings()
     desc = desc or load_description()
     cpg_settings = cpg_settings or load_cpg_settings()
-    if fmt not in FORMATS:
-        raise InvalidInput(f"--format: must be one of {', '.join(FORMATS)}, got '{fmt}'")
+    if fmt not in (*FORMATS, BAG_FORMAT):
+        raise InvalidInput(f"--format: must be one of {', '.join((*FORMATS, BAG_FORMAT))}, got '{fmt}'")
     if units not in UNITS:
         raise InvalidInput(f"--units: must be one of {', '.join(UNITS)}, got '{units}'")
     if (plan is None) == (gait is None):
@@ -195,7 +197,69 @@ def export_gait(
         servo_ids=desc.servo_ids.tolist(),
         metadata=metadata,
     )
-    return ExportResult(text=render(st, fmt), servo=st, warnings=warnings)
+    return ExportResult(text="" if fmt == BAG_FORMAT else render(st, fmt), servo=st, warnings=warnings)
 
 
-__all__ = ["ExportResult", "export_gait", "infer_format", "load_export_config"]
+@dataclass(frozen=True)
+class BagResult:
+    export: ExportResult
+    path: os.PathLike[str]
+    counts: dict[str, int]  # messages per topic
+    storage: str
+    warnings: list[str] = field(default_factory=list)
+
+
+def export_rosbag(
+    out: str | os.PathLike[str],
+    *,
+    plan: str | os.PathLike[str] | None = None,
+    gait: str | None = None,
+    duration_s: float | None = None,
+    rate_hz: float | None = None,
+    units: str = "rad",
+    clamp_limits: bool = False,
+    storage: str | None = None,
+    start_stamp_s: float | None = None,
+    desc: RobotDescription | None = None,
+    cpg_settings: CPGSettings | None = None,
+    settings: ExportSettings | None = None,
+    gaits: dict | None = None,
+) -> BagResult:
+    """``--format rosbag``: the same trajectory as the text formats (limits, --clamp, --rate), written
+    with the plan's scene and the URDF as a rosbag2 folder (:mod:`cobra_cli.export.rosbag`). The output
+    is checked first (a new or empty folder); nothing is left behind on failure."""
+    from dataclasses import replace
+
+    from cobra_cli.export import rosbag
+    from cobra_cli.sim.mjcf import load_mujoco_settings
+    from cobra_cli.sim.urdf import urdf_xml
+
+    settings = settings or load_export_settings()
+    desc = desc or load_description()
+    s = settings.rosbag
+    if start_stamp_s is not None:
+        if not (math.isfinite(start_stamp_s) and 0.0 <= start_stamp_s < 2**31):
+            raise InvalidInput(f"--start-stamp: must be >= 0 s (and below 2^31), got {start_stamp_s:g}")
+        s = replace(s, start_stamp_s=float(start_stamp_s))
+    storage = storage or s.storage
+    if storage not in rosbag.BAG_STORAGES:
+        raise InvalidInput(f"--storage: must be one of {', '.join(rosbag.BAG_STORAGES)}, got '{storage}'")
+    if units != "rad":
+        raise InvalidInput(f"--units: the rosbag holds ROS units (rad), got '{units}'")
+    rosbag.check_bag_output(out)
+    res = export_gait(plan=plan, gait=gait, duration_s=duration_s, fmt=BAG_FORMAT, rate_hz=rate_hz, units="rad",
+                      clamp_limits=clamp_limits, desc=desc, cpg_settings=cpg_settings, settings=settings,
+                      gaits=gaits)
+    scene = rosbag.read_plan_scene(plan) if plan is not None else None
+    ts = rosbag.typestore(s.distro)
+    urdf = urdf_xml(desc, load_mujoco_settings(), settings.ros2_control.hardware_plugin)
+    channels = rosbag.joint_channels(ts, res.servo, urdf, s)
+    if scene is not None:
+        channels += rosbag.plan_channels(ts, scene, s)
+    path = rosbag.write_bag(out, channels, ts, s, storage, metadata=res.servo.metadata)
+    return BagResult(res, path, {c.topic: len(c.messages) for c in channels}, storage,
+                     res.warnings + (scene.warnings if scene is not None else []))
+
+
+__all__ = ["BAG_FORMAT", "BagResult", "ExportResult", "export_gait", "export_rosbag", "infer_format",
+           "load_export_config"]

@@ -223,6 +223,55 @@ def _link_capsule(desc: RobotDescription, i: int) -> tuple[float, float]:
     return float(front), -float(back)
 
 
+@dataclass(frozen=True)
+class LinkBody:
+    """One link as every robot model renders it, in the link's frame (origin at its point mass, x
+    forward): the collision/visual shape spanning joint to joint ([back, front] along x), the mass and
+    the diagonal inertia about the origin, and a colour."""
+
+    shape: str  # "box" (half extents half_size) or "capsule" (radius, axis from front to back)
+    front: float
+    back: float
+    radius: float
+    half_size: tuple[float, float, float]
+    mass: float
+    inertia: tuple[float, float, float]
+    rgba: tuple[float, float, float, float]
+
+    @property
+    def center_x(self) -> float:
+        return (self.front + self.back) / 2.0
+
+
+def link_body(desc: RobotDescription, links: LinkGeometrySettings, i: int) -> LinkBody:
+    """Link ``i``'s shape, mass and inertia (the MJCF and the URDF share it)."""
+    front, back = _link_capsule(desc, i)
+    m = float(desc.mass[i])
+    r = desc.radius
+    length = front - back
+    rgba = (0.85, 0.35, 0.1, 1.0) if i == 0 else ((0.2, 0.45, 0.8, 1.0) if i % 2 else (0.25, 0.6, 0.85, 1.0))
+    if links.shape == "box":
+        # Flat-bottomed link, 2r wide and 2r high, spanning joint to joint less the clearance: its
+        # bottom face gives roll stiffness (a capsule rolls freely about its axis, so a body bent
+        # only in pitch would stand on one line of contacts and topple).
+        box_len = length - links.box_clearance_m
+        if box_len <= 0.0:
+            raise InvalidInput(
+                f"configs/mujoco.yaml: links.box_clearance_m {links.box_clearance_m} is not shorter "
+                f"than link {i + 1} ({length:g} m)"
+            )
+        half = (box_len / 2.0, r, r)
+        # Point mass at the link origin (the ROM's assumption, eq. 2) with a solid-box inertia.
+        ixx = m * (8.0 * r * r) / 12.0
+        iyy = m * (4.0 * r * r + length * length) / 12.0
+    else:
+        half = (length / 2.0, r, r)
+        # Point mass at the link origin (the ROM's assumption, eq. 2) with a capsule-like inertia.
+        ixx = 0.5 * m * r * r
+        iyy = m * (3 * r * r + length * length) / 12.0
+    return LinkBody(links.shape, front, back, r, half, m, (ixx, iyy, iyy), rgba)
+
+
 def _obstacle_geoms(world, walls: WallSettings, worldbody: ET.Element, asset: ET.Element) -> int:
     """Add each map obstacle as static wall geoms; returns the number of geoms added."""
     from shapely.geometry import Polygon
@@ -360,32 +409,15 @@ def mjcf_tree(desc: RobotDescription, settings: MujocoSettings | None = None, wo
                     "range": _f(desc.q_min[i - 1], desc.q_max[i - 1]),
                 },
             )
-        front, back = _link_capsule(desc, i)
-        m = float(desc.mass[i])
-        length = front - back
-        rgba = "0.85 0.35 0.1 1" if i == 0 else ("0.2 0.45 0.8 1" if i % 2 else "0.25 0.6 0.85 1")
-        geom = {"name": f"{names[i]}_geom", "contype": "2", "conaffinity": link_aff, "mass": "0", "rgba": rgba}
-        if s.links.shape == "box":
-            # Flat-bottomed link, 2r wide and 2r high, spanning joint to joint less the clearance: its
-            # bottom face gives roll stiffness (a capsule rolls freely about its axis, so a body bent
-            # only in pitch would stand on one line of contacts and topple).
-            box_len = length - s.links.box_clearance_m
-            if box_len <= 0.0:
-                raise InvalidInput(
-                    f"configs/mujoco.yaml: links.box_clearance_m {s.links.box_clearance_m} is not shorter "
-                    f"than link {i + 1} ({length:g} m)"
-                )
-            geom.update({"type": "box", "pos": _f((front + back) / 2.0, 0.0, 0.0),
-                         "size": _f(box_len / 2.0, r, r)})
-            # Point mass at the link origin (the ROM's assumption, eq. 2) with a solid-box inertia.
-            ixx = m * (8.0 * r * r) / 12.0
-            iyy = m * (4.0 * r * r + length * length) / 12.0
+        lb = link_body(desc, s.links, i)
+        geom = {"name": f"{names[i]}_geom", "contype": "2", "conaffinity": link_aff, "mass": "0",
+                "rgba": _f(*lb.rgba)}
+        if lb.shape == "box":
+            geom.update({"type": "box", "pos": _f(lb.center_x, 0.0, 0.0), "size": _f(*lb.half_size)})
         else:
-            geom.update({"type": "capsule", "fromto": _f(front, 0.0, 0.0, back, 0.0, 0.0), "size": _f(r)})
-            # Point mass at the link origin (the ROM's assumption, eq. 2) with a capsule-like inertia.
-            ixx = 0.5 * m * r * r
-            iyy = m * (3 * r * r + length * length) / 12.0
-        ET.SubElement(body, "inertial", {"pos": "0 0 0", "mass": _f(m), "diaginertia": _f(ixx, iyy, iyy)})
+            geom.update({"type": "capsule", "fromto": _f(lb.front, 0.0, 0.0, lb.back, 0.0, 0.0),
+                         "size": _f(lb.radius)})
+        ET.SubElement(body, "inertial", {"pos": "0 0 0", "mass": _f(lb.mass), "diaginertia": _f(*lb.inertia)})
         ET.SubElement(body, "geom", geom)
         ET.SubElement(body, "site", {"name": f"{names[i]}_origin", "pos": "0 0 0", "size": _f(r / 4)})
         parent = body
