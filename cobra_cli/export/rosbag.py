@@ -195,8 +195,10 @@ def _vec(ts, x: float, y: float, z: float):
 
 
 def to_ns(t: float, start_s: float) -> int:
-    """A time of the plan's time base as bag nanoseconds."""
-    return int(round((start_s + float(t)) * 1e9))
+    """A time of the plan's time base as bag nanoseconds (whole seconds kept apart: a float of an epoch
+    stamp in ns would round to 256 ns)."""
+    whole = math.floor(start_s)
+    return whole * 1_000_000_000 + int(round((start_s - whole) * 1e9)) + int(round(float(t) * 1e9))
 
 
 @dataclass
