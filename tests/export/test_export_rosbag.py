@@ -214,7 +214,7 @@ def check_scene(msgs: dict, plan: dict, start_ns: int = 0) -> None:
     from cobra_cli.world.mapfile import load_map
 
     world = load_map(plan["map"]["file"])
-    assert len(obs.markers) == len(world.obstacles) > 0
+    assert len(obs.markers) == len(world.obstacles)
     kinds = {"circle": 3, "box": 1, "polygon": 11}  # CYLINDER, CUBE, TRIANGLE_LIST
     assert [m.type for m in obs.markers] == [kinds[o.kind] for o in world.obstacles]
     for m, o in zip(obs.markers, world.obstacles, strict=True):
@@ -275,6 +275,8 @@ def test_plan_bag_reads_back_with_both_readers(plan, tmp_path, storage, monkeypa
     qd = np.array(json.loads(js.read_text())["velocities"])
     counts = check_bag(bag, csv_out, data, storage=storage, qd=qd)
     assert counts[rb.JOINT_STATES] == len(data["joints"]["t"]) and counts[rb.TF] == len(data["trajectory"]["t"])
+    _, msgs = read_rosbags(bag)
+    assert {m.type for m in msgs[rb.OBSTACLES][0][1].markers} == {1, 3, 11}  # the map has all three kinds
     assert sorted(x.name for x in bag.iterdir()) == sorted(["metadata.yaml", f"bag.{'mcap' if storage == 'mcap' else 'db3'}"])
     assert [x.name for x in tmp_path.iterdir() if x.name.startswith(".")] == []  # no temporary folder left
 
