@@ -12,10 +12,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-from typer.testing import CliRunner
 
-from cobra_cli.cli import app
-from cobra_cli.errors import CobraError, InvalidInput, LimitViolation
+from cobra_cli.errors import InvalidInput, LimitViolation
 from cobra_cli.export.formats import from_ticks
 from cobra_cli.export.gait_export import export_gait
 from cobra_cli.export.limits import clamp, find_violations
@@ -30,6 +28,9 @@ from cobra_cli.robot.cpg import (
     start_state,
 )
 from cobra_cli.robot.description import load_description
+from tests.export.export_cli import err_line as _err_line
+from tests.export.export_cli import ok as _ok
+from tests.export.export_cli import run_export as _run
 
 DESC = load_description()
 N = DESC.n_joints
@@ -91,40 +92,6 @@ def plan(tmp_path):
     p = tmp_path / "plan.json"
     data = make_plan(p, _schedule(), 4.0)
     return p, data
-
-
-@dataclasses.dataclass
-class _Result:
-    exit_code: int
-    stdout: str
-    stderr: str
-
-    @property
-    def output(self) -> str:
-        return self.stdout + self.stderr
-
-
-def _run(*args):
-    """Invoke the typer app in-process and apply cobra_cli.cli.main()'s error handling (a CobraError
-    becomes one line `error: ...` on stderr and its exit code); see test_real_entry_point for the script."""
-    res = CliRunner().invoke(app, ["export-gait", *map(str, args)])
-    if isinstance(res.exception, CobraError):
-        return _Result(res.exception.exit_code, res.stdout, res.stderr + f"error: {res.exception}\n")
-    if res.exception is not None and not isinstance(res.exception, SystemExit):
-        raise res.exception
-    return _Result(res.exit_code, res.stdout, res.stderr)
-
-
-def _ok(res):
-    assert res.exit_code == 0, (res.exit_code, res.output)
-    return res
-
-
-def _err_line(res, code):
-    assert res.exit_code == code, (res.exit_code, res.output)
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: "), res.stderr
-    return lines[0]
 
 
 def test_plan_schedule_within_limits():

@@ -5,7 +5,6 @@ line, nothing left behind); atomic writes."""
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import math
 from pathlib import Path
@@ -16,12 +15,14 @@ import yaml
 from typer.testing import CliRunner
 
 from cobra_cli.cli import app
-from cobra_cli.errors import CobraError
 from cobra_cli.export import rosbag as rb
 from cobra_cli.robot.cpg import CPG, CPGParams, CPGSchedule, load_cpg_settings, run_schedule
 from cobra_cli.robot.description import load_description
 from cobra_cli.sim.mjcf import load_mujoco_settings
 from cobra_cli.sim.urdf import urdf_xml
+from tests.export.export_cli import err_line as _err_line
+from tests.export.export_cli import ok as _ok
+from tests.export.export_cli import run_export as _run
 
 DESC = load_description()
 N = DESC.n_joints
@@ -89,38 +90,6 @@ def fast_plan(tmp_path, corridor_record):
     p = tmp_path / "fast.json"
     write_gait_plan(p, rec, CPGSchedule(np.array([0.0]), _params(0.9, 1.2, 1.0, 0.6).as_vector()[None, :]), 2.0)
     return p
-
-
-# ---- running the command ---------------------------------------------------------------------------------
-
-
-@dataclasses.dataclass
-class _Result:
-    exit_code: int
-    stdout: str
-    stderr: str
-
-
-def _run(*args) -> _Result:
-    """The typer app in-process with cobra_cli.cli.main()'s handling of CobraError (one line, exit code)."""
-    res = CliRunner().invoke(app, ["export-gait", *map(str, args)])
-    if isinstance(res.exception, CobraError):
-        return _Result(res.exception.exit_code, res.stdout, res.stderr + f"error: {res.exception}\n")
-    if res.exception is not None and not isinstance(res.exception, SystemExit):
-        raise res.exception
-    return _Result(res.exit_code, res.stdout, res.stderr)
-
-
-def _ok(res: _Result) -> _Result:
-    assert res.exit_code == 0, (res.exit_code, res.stdout, res.stderr)
-    return res
-
-
-def _err_line(res: _Result, code: int) -> str:
-    assert res.exit_code == code, (res.exit_code, res.stdout, res.stderr)
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: ") and "Traceback" not in res.stderr, res.stderr
-    return lines[0]
 
 
 def _csv(path: Path) -> tuple[np.ndarray, np.ndarray]:
