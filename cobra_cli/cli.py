@@ -373,12 +373,14 @@ def urdf_cmd(
     from cobra_cli.io import check_output, write_text
     from cobra_cli.robot.description import load_description
     from cobra_cli.sim.mjcf import load_mujoco_settings
-    from cobra_cli.sim.urdf import urdf_xml
+    from cobra_cli.sim.urdf import check_urdf, urdf_xml
 
     check_output(output, folder=False)
     desc = load_description(robot)
     plugin = load_export_settings().ros2_control.hardware_plugin
-    write_text(output, urdf_xml(desc, load_mujoco_settings(config), plugin))
+    xml = urdf_xml(desc, load_mujoco_settings(config), plugin)
+    check_urdf(xml, desc)  # MuJoCo's URDF import: refuses a file it would not load
+    write_text(output, xml)
     typer.echo(f"wrote {output}: {desc.name}, {desc.n_links} links, {desc.n_joints} revolute joints, "
                f"{desc.total_mass:g} kg, ros2_control {plugin}")
 

@@ -58,7 +58,8 @@ def infer_format(out: str | os.PathLike[str]) -> str:
     fmt = {".csv": "csv", ".json": "json", ".yaml": "ros2", ".yml": "ros2"}.get(suffix)
     if fmt is None:
         raise InvalidInput(
-            f"--format: not given and cannot be inferred from '{out}' (use .csv, .json or .yaml)"
+            f"--format: not given and cannot be inferred from '{out}' (use .csv, .json or .yaml, or --format rosbag "
+            "for a bag folder)"
         )
     return fmt
 

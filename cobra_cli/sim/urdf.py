@@ -102,4 +102,16 @@ def urdf_xml(
     return '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
 
 
-__all__ = ["DEFAULT_HARDWARE_PLUGIN", "urdf_tree", "urdf_xml"]
+def check_urdf(xml: str, desc: RobotDescription):
+    """Load ``xml`` with MuJoCo's URDF import (InvalidInput if it fails); returns the ``mujoco.MjModel``."""
+    import mujoco
+
+    from cobra_cli.errors import InvalidInput
+
+    try:
+        return mujoco.MjModel.from_xml_string(xml)
+    except ValueError as exc:
+        raise InvalidInput(f"URDF of {desc.source or desc.name}: {exc}") from None
+
+
+__all__ = ["DEFAULT_HARDWARE_PLUGIN", "check_urdf", "urdf_tree", "urdf_xml"]

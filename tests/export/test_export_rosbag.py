@@ -193,6 +193,11 @@ def check_scene(msgs: dict, plan: dict, start_ns: int = 0) -> None:
             assert len(m.points) % 3 == 0 and all(o.geometry.buffer(1e-9).covers(Point(p.x, p.y)) for p in m.points)
         else:
             np.testing.assert_allclose([m.pose.position.x, m.pose.position.y], o.params["center"], atol=1e-12)
+            size = [2 * o.params["radius"]] * 2 if o.kind == "circle" else list(o.params["size"])
+            np.testing.assert_allclose([m.scale.x, m.scale.y], size, atol=1e-12)
+            if o.kind == "box":
+                yaw = 2 * math.atan2(m.pose.orientation.z, m.pose.orientation.w)
+                assert math.cos(yaw - o.params["yaw"]) == pytest.approx(1.0, abs=1e-12)
     ((_, goal),) = msgs[rb.GOAL]
     np.testing.assert_allclose([goal.pose.position.x, goal.pose.position.y], plan["map"]["goal"], atol=1e-12)
 
