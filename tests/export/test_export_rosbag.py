@@ -121,7 +121,7 @@ def read_mcap(bag: Path) -> tuple[dict[str, str], dict[str, int], dict[str, list
 
     (f,) = bag.glob("*.mcap")
     with open(f, "rb") as fh:
-        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        reader = make_reader(fh, validate_crcs=True, decoder_factories=[DecoderFactory()])
         summary = reader.get_summary()
         types = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
         counts = {c.topic: summary.statistics.channel_message_counts[c.id] for c in summary.channels.values()}
@@ -387,6 +387,21 @@ def test_option_errors(plan, tmp_path, args, needle):
     res = _run(p, "--format", "rosbag", "-o", tmp_path / "bag", *args)
     assert res.exit_code == 2 and needle in res.stderr, res.stderr
     assert not (tmp_path / "bag").exists()
+
+
+def test_real_entry_point_one_line(plan, tmp_path):
+    """`python -m cobra_cli` (main()'s handler): a corrupt plan is one line on stderr, exit 2, no folder."""
+    import subprocess
+    import sys
+
+    bad = tmp_path / "broken.json"
+    bad.write_text('{"format": "cobra-plan/1", "cpg": [}')
+    out = tmp_path / "bag"
+    proc = subprocess.run([sys.executable, "-m", "cobra_cli", "export-gait", str(bad), "--format", "rosbag",
+                           "-o", str(out)], capture_output=True, text=True, timeout=120)
+    lines = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2 and len(lines) == 1 and lines[0].startswith(f"error: {bad}:1: not valid JSON")
+    assert proc.stdout == "" and not out.exists()
 
 
 def test_a_failure_while_writing_leaves_nothing(plan, tmp_path, monkeypatch):
