@@ -37,7 +37,6 @@ import numpy as np
 
 from cobra_cli.errors import InvalidInput
 from cobra_cli.export.formats import ServoTrajectory
-from cobra_cli.export.trajectory import BAG_STORAGES, RosbagSettings
 
 JOINT_STATES = "/joint_states"
 TF = "/tf"
@@ -46,6 +45,41 @@ NOMINAL_PATH = "/plan/nominal_path"
 CORRIDOR = "/plan/corridor"
 OBSTACLES = "/map/obstacles"
 GOAL = "/plan/goal"
+
+
+BAG_STORAGES = ("mcap", "sqlite3")
+BAG_DISTROS = ("humble", "iron", "jazzy", "kilted")
+
+
+@dataclass(frozen=True)
+class RosbagSettings:
+    """The rosbag2 export (``--format rosbag``): storage, bag format version, the ROS 2 distribution
+    whose message definitions are written, the controller's topic, the first stamp and frame names."""
+
+    storage: str = "mcap"
+    version: int = 8
+    distro: str = "humble"
+    trajectory_topic: str = "/joint_trajectory_controller/joint_trajectory"
+    start_stamp_s: float = 0.0
+    map_frame: str = "map"
+    com_frame: str = "com"
+
+
+def check_rosbag_settings(b: RosbagSettings, where: str) -> None:
+    """InvalidInput naming ``where`` (the config file) for a setting the writer cannot use."""
+    if b.storage not in BAG_STORAGES:
+        raise InvalidInput(f"{where}: rosbag.storage: must be one of {', '.join(BAG_STORAGES)}, got '{b.storage}'")
+    if b.version not in (8, 9):
+        raise InvalidInput(f"{where}: rosbag.version: must be 8 or 9, got {b.version}")
+    if b.distro not in BAG_DISTROS:
+        raise InvalidInput(f"{where}: rosbag.distro: must be one of {', '.join(BAG_DISTROS)}, got '{b.distro}'")
+    if not b.trajectory_topic.startswith("/") or " " in b.trajectory_topic:
+        raise InvalidInput(f"{where}: rosbag.trajectory_topic: must be an absolute topic name, got '{b.trajectory_topic}'")
+    if not (math.isfinite(b.start_stamp_s) and 0.0 <= b.start_stamp_s < 2**31):
+        raise InvalidInput(f"{where}: rosbag.start_stamp_s: must be >= 0 s (and below 2^31), got {b.start_stamp_s:g}")
+    for key in ("map_frame", "com_frame"):
+        if not getattr(b, key):
+            raise InvalidInput(f"{where}: rosbag.{key}: must not be empty")
 
 
 @dataclass(frozen=True, eq=False)

@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from cobra_cli.config import load_settings
+from cobra_cli.export.rosbag import RosbagSettings, check_rosbag_settings
 from cobra_cli.planning.planfile import (  # noqa: F401 - the plan-reading half lives with the plan file
     PLAN_FORMAT,
     CPGSamples,
@@ -37,23 +38,6 @@ from cobra_cli.planning.planfile import (  # noqa: F401 - the plan-reading half 
     read_plan_gait,
 )
 from cobra_cli.robot.cpg import CPG, CPGSchedule, JointTrajectory
-
-BAG_STORAGES = ("mcap", "sqlite3")
-BAG_DISTROS = ("humble", "iron", "jazzy", "kilted")
-
-
-@dataclass(frozen=True)
-class RosbagSettings:
-    """The rosbag2 export (``--format rosbag``): storage, bag format version, the ROS 2 distribution
-    whose message definitions are written, the controller's topic, the first stamp and frame names."""
-
-    storage: str = "mcap"
-    version: int = 8
-    distro: str = "humble"
-    trajectory_topic: str = "/joint_trajectory_controller/joint_trajectory"
-    start_stamp_s: float = 0.0
-    map_frame: str = "map"
-    com_frame: str = "com"
 
 
 @dataclass(frozen=True)
@@ -74,24 +58,9 @@ class ExportSettings:
 
 
 def load_export_settings(path: str | os.PathLike[str] | None = None) -> ExportSettings:
-    from cobra_cli.errors import InvalidInput
-
     s = load_settings(ExportSettings, "export", path)
     where = str(path) if path is not None else "configs/export.yaml"
-    b = s.rosbag
-    if b.storage not in BAG_STORAGES:
-        raise InvalidInput(f"{where}: rosbag.storage: must be one of {', '.join(BAG_STORAGES)}, got '{b.storage}'")
-    if b.version not in (8, 9):
-        raise InvalidInput(f"{where}: rosbag.version: must be 8 or 9, got {b.version}")
-    if b.distro not in BAG_DISTROS:
-        raise InvalidInput(f"{where}: rosbag.distro: must be one of {', '.join(BAG_DISTROS)}, got '{b.distro}'")
-    if not b.trajectory_topic.startswith("/") or " " in b.trajectory_topic:
-        raise InvalidInput(f"{where}: rosbag.trajectory_topic: must be an absolute topic name, got '{b.trajectory_topic}'")
-    if not (math.isfinite(b.start_stamp_s) and 0.0 <= b.start_stamp_s < 2**31):
-        raise InvalidInput(f"{where}: rosbag.start_stamp_s: must be >= 0 s (and below 2^31), got {b.start_stamp_s:g}")
-    for key in ("map_frame", "com_frame"):
-        if not getattr(b, key):
-            raise InvalidInput(f"{where}: rosbag.{key}: must not be empty")
+    check_rosbag_settings(s.rosbag, where)
     return s
 
 

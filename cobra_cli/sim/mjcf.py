@@ -6,7 +6,7 @@ child of link i placed ``spacing[i]`` behind it along -x, with hinge ``J{i+1}`` 
 the link's y axis (pitch) or z axis (yaw). Each link is a point mass at its origin (explicit inertial,
 as the ROM assumes) with a collision geom spanning one link (joint to joint), chosen by ``links.shape``:
 a flat-bottomed box 2r wide and 2r high (default; its origin rests at height r) or a capsule of the
-description's radius r.
+description's radius r (:func:`link_body`, which the URDF of :mod:`cobra_cli.sim.urdf` uses too).
 Joints carry the description's limits; position servos apply at most the servo torque limit.
 
 Map obstacles become static walls of ``walls.height_m``: boxes, cylinders for circles and convex
