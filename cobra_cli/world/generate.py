@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 import os
 import re
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -28,17 +29,20 @@ from typing import Any
 import numpy as np
 import yaml
 from shapely import affinity
-from shapely.geometry import LineString, Point, box
+import shapely
+from shapely.geometry import LineString, Point, Polygon, box
+from shapely.geometry.polygon import orient
 from shapely.geometry.base import BaseGeometry
 from shapely.ops import unary_union
 
 from cobra_cli.config import load_settings
 from cobra_cli.errors import InvalidInput
 from cobra_cli.io import write_text
+from cobra_cli.world.feasibility import BodyCheck, BodyCheckSettings, body_path_exists
 from cobra_cli.world.mapfile import BodyExtent, body_extent, parse_map
 from cobra_cli.world.model import World
 
-KINDS = ("clutter", "corridor", "room-turn", "gap")
+KINDS = ("clutter", "corridor", "room-turn", "gap", "gap-wall", "corridor-entry", "l-corridor", "slalom")
 DIFFICULTIES = ("easy", "moderate", "hard")
 Range = tuple[float, float]
 
@@ -61,6 +65,7 @@ class ClutterSettings:
     goal_clear_radius_m: float = 0.4
     boundary_margin_m: float = 0.3
     connect_clearance_m: float = 0.25
+    check_body: bool = False
     # when set, the straight body with its CoM on the goal keeps this distance from every obstacle and
     # the map edges at one of goal_body_headings headings at least (off: None)
     goal_body_margin_m: float | None = None
@@ -85,6 +90,7 @@ class CorridorSettings:
     size_m: float = 0.0
     end_margin_m: float = 0.2
     connect_clearance_m: float = 0.1
+    check_body: bool = False
     levels: dict[str, CorridorLevel] = field(default_factory=dict)
 
 
@@ -100,6 +106,7 @@ class RoomTurnLevel:
 class RoomTurnSettings:
     size_m: float = 0.0
     connect_clearance_m: float = 0.1
+    check_body: bool = False
     tail_margin_m: float = 0.2  # free length behind the tail in the first corridor
     entry_fraction: Range = (0.3, 0.6)  # first corridor's axis above the room bottom, share of the room side
     wall_margin_m: float = 0.2  # corridor mouths at least this far from the room's corners
@@ -120,9 +127,88 @@ class GapLevel:
 class GapSettings:
     size_m: float = 5.0
     connect_clearance_m: float = 0.1
+    check_body: bool = False
     wall_min_m: float = 0.4  # shortest wall piece beside the gap
     edge_margin_m: float = 0.3  # start and goal at least this far inside the bounds
     levels: dict[str, GapLevel] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class GapWallLevel:
+    gap_m: Range  # gap width (narrower than the body: it must pass lengthwise)
+    beyond_m: Range  # goal beyond the wall's far face
+    offset_m: Range  # start CoM beside the gap centre, along the wall
+
+
+@dataclass(frozen=True)
+class GapWallSettings:
+    size_m: float = 5.0
+    connect_clearance_m: float = 0.15
+    check_body: bool = True
+    wall_min_m: float = 0.4
+    start_angle_deg: Range = (30.0, 90.0)  # start body's angle to the wall
+    start_clearance_m: Range = (0.15, 0.5)  # start box's nearest corner from the wall
+    goal_dx_m: float = 0.3  # goal within this of the gap centre, along the wall
+    levels: dict[str, GapWallLevel] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class CorridorEntryLevel:
+    width_m: Range  # narrow corridor's width
+    length_m: Range  # narrow corridor's length
+    turn_deg: Range  # the second leg's angle to the corridor
+    turn_width_m: Range  # the second leg's width
+    goal_depth_m: Range  # goal along the second leg from the corridor's axis
+
+
+@dataclass(frozen=True)
+class CorridorEntrySettings:
+    connect_clearance_m: float = 0.15
+    check_body: bool = True
+    room_fraction: float = 0.5  # share of seeds entering from a room (the others from open ground)
+    room_m: Range = (2.3, 2.7)  # room side
+    entry_fraction: Range = (0.3, 0.7)  # corridor axis above the room bottom, share of the room side
+    open_depth_m: Range = (2.6, 3.2)  # open ground in front of the corridor, along it
+    open_width_m: Range = (3.0, 4.0)  # open ground across the corridor
+    goal_beyond_m: float = 1.2  # second leg beyond the goal
+    start_tries: int = 100
+    levels: dict[str, CorridorEntryLevel] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class LCorridorLevel:
+    width_m: Range
+    first_m: Range  # first leg, closed end to the corner's far wall
+    goal_depth_m: Range  # goal in the second leg beyond the first leg's wall
+    heading_dev_deg: float  # start heading off the first leg's axis
+
+
+@dataclass(frozen=True)
+class LCorridorSettings:
+    connect_clearance_m: float = 0.15
+    check_body: bool = True
+    tail_room_m: Range = (0.05, 0.3)  # free length behind the start box in the first leg
+    goal_beyond_m: float = 1.2  # second leg beyond the goal
+    levels: dict[str, LCorridorLevel] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class SlalomLevel:
+    opening_m: Range
+    width_m: Range  # field width across the walls
+    spacing_m: Range  # wall to wall (centre lines)
+
+
+@dataclass(frozen=True)
+class SlalomSettings:
+    connect_clearance_m: float = 0.15
+    check_body: bool = True
+    walls: int = 3
+    start_m: Range = (1.2, 1.6)  # start CoM before the first wall
+    goal_m: Range = (0.8, 1.2)  # goal after the last wall
+    end_room_m: float = 1.1  # field beyond the start and the goal
+    start_tries: int = 100
+    levels: dict[str, SlalomLevel] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -136,6 +222,11 @@ class GenerateSettings:
     corridor: CorridorSettings = field(default_factory=CorridorSettings)
     room_turn: RoomTurnSettings = field(default_factory=RoomTurnSettings)
     gap: GapSettings = field(default_factory=GapSettings)
+    gap_wall: GapWallSettings = field(default_factory=GapWallSettings)
+    corridor_entry: CorridorEntrySettings = field(default_factory=CorridorEntrySettings)
+    l_corridor: LCorridorSettings = field(default_factory=LCorridorSettings)
+    slalom: SlalomSettings = field(default_factory=SlalomSettings)
+    body_check: BodyCheckSettings = field(default_factory=BodyCheckSettings)
 
 
 def load_generate_settings(path: str | os.PathLike[str] | None = None) -> GenerateSettings:
@@ -154,6 +245,14 @@ class GeneratedMap:
     attempt: int
     text: str
     world: World
+    body_rejects: int = 0  # draws of the attempts refused by the rigid-box check
+    body_check: BodyCheck | None = None  # the accepted map's check (None: the family skips it)
+    seconds: float = 0.0  # wall time of the whole generation
+
+    @property
+    def rejected(self) -> int:
+        """Draws refused before this one (any reason)."""
+        return self.attempt
 
 
 class _Reject(Exception):
@@ -172,6 +271,8 @@ def _geometry(obs: dict[str, Any]) -> BaseGeometry:
     if "circle" in obs:
         c = obs["circle"]
         return Point(c["center"]).buffer(c["radius"], quad_segs=16)
+    if "polygon" in obs:
+        return Polygon(obs["polygon"])
     b = obs["box"]
     (cx, cy), (w, h) = b["center"], b["size"]
     g = box(cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2)
@@ -446,6 +547,219 @@ def _gap(rng, st: GapSettings, level: GapLevel, size: float, ext: BodyExtent, t:
     return _rotate_map(m, int(rng.integers(4)))
 
 
+def _box_polygon(ext: BodyExtent, bc: BodyCheckSettings, pose, grow: float = 0.0) -> BaseGeometry:
+    """The rigid box of the body check at ``pose`` (x, y, yaw), grown by ``grow``."""
+    m = bc.end_margin_m + grow
+    hw = bc.half_width_m + grow
+    local = np.array([[ext.front + m, -hw], [ext.front + m, hw], [-ext.back - m, hw], [-ext.back - m, -hw]])
+    c, s_ = math.cos(pose[2]), math.sin(pose[2])
+    return Polygon(local @ np.array([[c, s_], [-s_, c]]) + (pose[0], pose[1]))
+
+
+def _solid_polygons(bounds, free: BaseGeometry, decimals: int) -> list[dict]:
+    """The bounds minus the free region, as polygon obstacles without holes (a piece with a hole is cut
+    in two through the hole), on the output grid so that the written map is what was built."""
+    solid = shapely.set_precision(box(*bounds).difference(free), 10.0**-decimals)
+    pieces = [g for g in getattr(solid, "geoms", [solid]) if isinstance(g, Polygon)]
+    out: list[Polygon] = []
+    while pieces:
+        g = pieces.pop()
+        if g.is_empty or g.area < 1e-6:
+            continue
+        if not g.interiors:
+            out.append(g)
+            continue
+        hx = Polygon(g.interiors[0]).centroid.x
+        x0, y0, x1, y1 = g.bounds
+        halves = [box(x0 - 1, y0 - 1, hx, y1 + 1), box(hx, y0 - 1, x1 + 1, y1 + 1)]
+        for h in halves:
+            part = shapely.set_precision(g.intersection(h), 10.0**-decimals)
+            pieces.extend(q for q in getattr(part, "geoms", [part]) if isinstance(q, Polygon))
+    obs = []
+    for g in out:
+        g = orient(g.simplify(0.0), 1.0)
+        obs.append({"polygon": [[float(x), float(y)] for x, y in g.exterior.coords[:-1]]})
+    return obs
+
+
+def _rotate_free(geoms: dict[str, Any], points: dict[str, Any], k: int):
+    """Rotate shapely geometries and poses/points about the origin by k quarter turns."""
+    ang = (k % 4) * math.pi / 2
+    g2 = {n: affinity.rotate(g, ang, origin=(0, 0), use_radians=True) for n, g in geoms.items()}
+    c, s_ = round(math.cos(ang)), round(math.sin(ang))
+
+    def rot(p):
+        q = [c * p[0] - s_ * p[1], s_ * p[0] + c * p[1]]
+        return q + [math.atan2(math.sin(p[2] + ang), math.cos(p[2] + ang))] if len(p) == 3 else q
+
+    p2 = {n: ([rot(v) for v in p] if n == "_via" else rot(p)) for n, p in points.items()}
+    return g2, p2
+
+
+def _gap_wall(rng, st: GapWallSettings, level: GapWallLevel, size: float, ext: BodyExtent, bc, t: float):
+    half = size / 2
+    g = _u(rng, level.gap_m)
+    need = g + 2 * st.wall_min_m + 0.2
+    if size < need:
+        raise InvalidInput(f"--size: a gap-wall map must be at least {need:.2f} m wide, got {size:g}")
+    xc = float(rng.uniform(-half + st.wall_min_m + g / 2, half - st.wall_min_m - g / 2))
+    # the start body at an angle to the wall (not parallel), either end toward it
+    alpha = math.radians(_u(rng, st.start_angle_deg)) * (1 if rng.uniform() < 0.5 else -1)
+    yaw = alpha + (0.0 if rng.uniform() < 0.5 else math.pi)
+    sx = xc + _u(rng, level.offset_m) * (1 if rng.uniform() < 0.5 else -1)
+    top = float(np.max(np.asarray(_box_polygon(ext, bc, (0.0, 0.0, yaw)).exterior.coords)[:, 1]))
+    sy = -t / 2 - top - _u(rng, st.start_clearance_m)
+    gx = xc + float(rng.uniform(-st.goal_dx_m, st.goal_dx_m))
+    gy = t / 2 + _u(rng, level.beyond_m)
+    if not (box(-half, -half, half, half).contains(_box_polygon(ext, bc, (sx, sy, yaw), 0.05)) and gy < half - 0.2):
+        raise _Reject("the start box or the goal leaves the bounds")
+    m = {
+        "bounds": [-half, -half, half, half],
+        "start": [sx, sy, yaw],
+        "goal": [gx, gy],
+        "obstacles": [
+            _box((-half + xc - g / 2) / 2, 0.0, xc - g / 2 + half, t),
+            _box((xc + g / 2 + half) / 2, 0.0, half - xc - g / 2, t),
+        ],
+    }
+    return _rotate_map(m, int(rng.integers(4)))
+
+
+def _corridor_entry(rng, st: CorridorEntrySettings, level: CorridorEntryLevel, ext: BodyExtent, bc, t: float, decimals: int):
+    # local frame: the narrow corridor along +x from its mouth at x = 0 to x = n
+    w = _u(rng, level.width_m)
+    n = _u(rng, level.length_m)
+    room = rng.uniform() < st.room_fraction
+    box_front = ext.front + bc.end_margin_m
+    box_back = ext.back + bc.end_margin_m
+    if room:
+        side = _u(rng, st.room_m)
+        y0 = -_u(rng, st.entry_fraction) * side
+        y0 = min(max(y0, w / 2 + 0.2 - side), -w / 2 - 0.2)
+        entry = box(-side, y0, 0.0, y0 + side)
+    else:
+        depth, across = _u(rng, st.open_depth_m), _u(rng, st.open_width_m)
+        y0 = -float(rng.uniform(0.3, 0.7)) * across
+        entry = box(-depth, y0, 0.0, y0 + across)
+    theta = math.radians(_u(rng, level.turn_deg)) * (1 if rng.uniform() < 0.5 else -1)
+    w2 = _u(rng, level.turn_width_m)
+    depth2 = _u(rng, level.goal_depth_m)
+    u = (math.cos(theta), math.sin(theta))
+    leg2_len = depth2 + st.goal_beyond_m
+    # the second leg: its centre line from w2/2 behind the corner point C to leg2_len past it; C is
+    # placed so that the corridor's axis enters the second leg at x = n
+    rect = Polygon([(-w2 / 2, -w2 / 2), (leg2_len, -w2 / 2), (leg2_len, w2 / 2), (-w2 / 2, w2 / 2)])
+    rect = affinity.rotate(rect, theta, origin=(0, 0), use_radians=True)
+    inside = rect.intersection(LineString([(0.0, 0.0), (-10.0, 0.0)]))
+    cx = n + float(inside.length)
+    leg2 = affinity.translate(rect, cx, 0.0)
+    leg1 = box(-0.01, -w / 2, cx, w / 2)
+    goal = (cx + depth2 * u[0], depth2 * u[1])
+    # the start: a random pose whose box (with a margin) lies in the entry region
+    for _ in range(st.start_tries):
+        x0, ey0, x1, ey1 = entry.bounds
+        pose = (float(rng.uniform(x0, x1)), float(rng.uniform(ey0, ey1)), float(rng.uniform(-math.pi, math.pi)))
+        if entry.contains(_box_polygon(ext, bc, pose, 0.05)):
+            break
+    else:
+        raise _Reject("no start pose fits the entry region")
+    via = [(-box_front - 0.03, 0.0, 0.0)]  # head first into the mouth, the box still outside
+    past = (n + box_back + 0.03, 0.0, 0.0)  # the box just past the narrow part
+    free = unary_union([entry, leg1, leg2])
+    if free.contains(_box_polygon(ext, bc, past, 0.03)):
+        via.append(past)
+    k = int(rng.integers(4))
+    geoms, pts = _rotate_free({"free": free, "entry": entry}, {"start": pose, "goal": goal, "_via": via}, k)
+    free, entry = geoms["free"], geoms["entry"]
+    xmin, ymin, xmax, ymax = free.bounds
+    bounds = [xmin - t, ymin - t, xmax + t, ymax + t]
+    if not room:  # open ground: the entry region reaches the map's edges
+        ex0, ey0, ex1, ey1 = entry.bounds
+        grown = box(
+            bounds[0] if math.isclose(ex0, xmin) else ex0,
+            bounds[1] if math.isclose(ey0, ymin) else ey0,
+            bounds[2] if math.isclose(ex1, xmax) else ex1,
+            bounds[3] if math.isclose(ey1, ymax) else ey1,
+        )
+        free = free.union(grown)
+    return {
+        "bounds": bounds,
+        "start": list(pts["start"]),
+        "goal": pts["goal"],
+        "obstacles": _solid_polygons(bounds, free, decimals),
+        "_via": pts["_via"],
+        "_variant": "room" if room else "open ground",
+    }
+
+
+def _l_corridor(rng, st: LCorridorSettings, level: LCorridorLevel, ext: BodyExtent, bc, t: float):
+    w = _u(rng, level.width_m)
+    first = _u(rng, level.first_m)
+    depth = _u(rng, level.goal_depth_m)
+    second = depth + st.goal_beyond_m
+    box_front = ext.front + bc.end_margin_m
+    box_back = ext.back + bc.end_margin_m
+    # first leg along +x (closed end at x = 0), second leg up along +y at its far end
+    free = [(0.0, -w / 2, first, w / 2), (first - w, w / 2 - 0.01, first, w / 2 + second)]
+    head_first = rng.uniform() < 0.5
+    dev = math.radians(float(rng.uniform(-level.heading_dev_deg, level.heading_dev_deg)))
+    yaw = dev if head_first else math.pi + dev
+    behind = box_back if head_first else box_front  # box length behind the CoM, toward the closed end
+    sx = behind * abs(math.cos(dev)) + bc.half_width_m * abs(math.sin(dev)) + _u(rng, st.tail_room_m)
+    start = [sx, float(rng.uniform(-0.1, 0.1)) * w, yaw]
+    goal = [first - w / 2 + float(rng.uniform(-0.15, 0.15)) * w, w / 2 + depth]
+    bounds = [-t, -w / 2 - t, first + t, w / 2 + second + t]
+    if not box(0.0, -w / 2, first, w / 2).contains(_box_polygon(ext, bc, start, 0.03)):
+        raise _Reject("the start box does not fit the first leg")
+    m = {"bounds": bounds, "start": start, "goal": goal, "obstacles": _complement_boxes(bounds, free)}
+    if rng.uniform() < 0.5:  # turn right instead: mirror y
+        m = _mirror_y(m)
+    return _rotate_map(m, int(rng.integers(4)))
+
+
+def _mirror_y(m: dict[str, Any]) -> dict[str, Any]:
+    xmin, ymin, xmax, ymax = m["bounds"]
+    out = dict(m)
+    out["bounds"] = [xmin, -ymax, xmax, -ymin]
+    sx, sy, syaw = m["start"]
+    out["start"] = [sx, -sy, -syaw]
+    out["goal"] = [m["goal"][0], -m["goal"][1]]
+    out["obstacles"] = [
+        _box(o["box"]["center"][0], -o["box"]["center"][1], *o["box"]["size"], -o["box"].get("yaw", 0.0))
+        for o in m["obstacles"]
+    ]
+    return out
+
+
+def _slalom(rng, st: SlalomSettings, level: SlalomLevel, ext: BodyExtent, bc, t: float):
+    width = _u(rng, level.width_m)
+    left = rng.uniform() < 0.5  # the first wall's opening on the left (x = 0) side
+    obstacles = []
+    y = 0.0
+    walls = []
+    for i in range(st.walls):
+        o = _u(rng, level.opening_m)
+        if i:
+            y += _u(rng, level.spacing_m)
+        walls.append(y)
+        on_left = left if i % 2 == 0 else not left
+        x0, x1 = (o, width) if on_left else (0.0, width - o)
+        obstacles.append(_box((x0 + x1) / 2, y, x1 - x0, t))
+    sy = -_u(rng, st.start_m)
+    gy = walls[-1] + _u(rng, st.goal_m)
+    bounds = [0.0, sy - st.end_room_m, width, gy + st.end_room_m]
+    below = box(0.0, bounds[1], width, -t / 2)
+    for _ in range(st.start_tries):
+        pose = (float(rng.uniform(0.0, width)), sy, float(rng.uniform(-math.pi, math.pi)))
+        if below.contains(_box_polygon(ext, bc, pose, 0.05)):
+            break
+    else:
+        raise _Reject("no start pose fits before the first wall")
+    goal = [float(rng.uniform(0.3, width - 0.3)), gy]
+    m = {"bounds": bounds, "start": list(pose), "goal": goal, "obstacles": obstacles}
+    return _rotate_map(m, int(rng.integers(4)))
+
+
 # ------------------------------------------------------------------------------------------------------
 
 
@@ -498,10 +812,13 @@ def generate_map(
 ) -> GeneratedMap:
     """Draw a valid map of family ``kind`` from ``seed`` (same arguments, same text).
 
-    ``size`` overrides the family's characteristic size (clutter and gap: square side; corridor:
-    corridor length; room-turn: room side), m. Raises InvalidInput for bad arguments or when
-    ``max_attempts`` draws were all invalid.
+    ``size`` overrides the family's characteristic size (clutter, gap and gap-wall: square side;
+    corridor: corridor length; room-turn: room side; corridor-entry, l-corridor, slalom: none), m.
+    Families with ``check_body`` keep a draw only when the rigid box of ``body_check`` can make the
+    trip (:func:`cobra_cli.world.feasibility.body_path_exists`). Raises InvalidInput for bad arguments
+    or when ``max_attempts`` draws were all invalid.
     """
+    t_start = time.monotonic()
     st = settings or load_generate_settings()
     if kind not in KINDS:
         raise InvalidInput(f"--kind: unknown family {kind!r}; valid: {', '.join(KINDS)}")
@@ -509,16 +826,29 @@ def generate_map(
         raise InvalidInput(f"--seed: expected an integer >= 0, got {seed!r}")
     if size is not None and (not math.isfinite(size) or size <= 0):
         raise InvalidInput(f"--size: expected a positive number of metres, got {size!r}")
-    fam = {"clutter": st.clutter, "corridor": st.corridor, "room-turn": st.room_turn, "gap": st.gap}[kind]
+    fam = {
+        "clutter": st.clutter,
+        "corridor": st.corridor,
+        "room-turn": st.room_turn,
+        "gap": st.gap,
+        "gap-wall": st.gap_wall,
+        "corridor-entry": st.corridor_entry,
+        "l-corridor": st.l_corridor,
+        "slalom": st.slalom,
+    }[kind]
+    if size is not None and kind in ("corridor-entry", "l-corridor", "slalom"):
+        raise InvalidInput(f"--size: the {kind} family has no size to set")
     if difficulty not in fam.levels:
         raise InvalidInput(
             f"--difficulty: unknown level {difficulty!r} for {kind}; valid: {', '.join(fam.levels) or 'none configured'}"
         )
     level = fam.levels[difficulty]
     ext = body_extent()
+    bc = st.body_check
     name = f"{kind}-{difficulty}-s{int(seed):04d}"
     t = st.wall_thickness_m
     reasons: list[str] = []
+    body_rejects = 0
     for attempt in range(st.max_attempts):
         rng = np.random.default_rng([int(seed), attempt])
         try:
@@ -528,11 +858,21 @@ def generate_map(
                 data = _corridor(rng, st.corridor, level, size or st.corridor.size_m or None, ext, t)
             elif kind == "room-turn":
                 data = _room_turn(rng, st.room_turn, level, size or st.room_turn.size_m or None, ext, t)
-            else:
+            elif kind == "gap":
                 data = _gap(rng, st.gap, level, size or st.gap.size_m, ext, t)
+            elif kind == "gap-wall":
+                data = _gap_wall(rng, st.gap_wall, level, size or st.gap_wall.size_m, ext, bc, t)
+            elif kind == "corridor-entry":
+                data = _corridor_entry(rng, st.corridor_entry, level, ext, bc, t, st.decimals)
+            elif kind == "l-corridor":
+                data = _l_corridor(rng, st.l_corridor, level, ext, bc, t)
+            else:
+                data = _slalom(rng, st.slalom, level, ext, bc, t)
         except _Reject as exc:
             reasons.append(str(exc))
             continue
+        via = data.pop("_via", ())
+        variant = data.pop("_variant", None)
         yaw = data["start"][2]
         data = _round({"name": name, **data}, st.decimals)
         data["start"][2] = round(float(yaw), 6)  # headings finer than positions: a 1.7 m body amplifies them
@@ -541,21 +881,44 @@ def generate_map(
         ):
             reasons.append("goal not reachable with the connectivity clearance")
             continue
+        try:
+            world = parse_map(map_text(data), f"{name}.yaml")
+        except InvalidInput as exc:
+            reasons.append(str(exc))
+            continue
+        check = None
+        if fam.check_body:
+            check = body_path_exists(world, bc, ext, via=via)
+            if not check.found:
+                body_rejects += 1
+                reasons.append(f"rigid-box check: {check.reason}")
+                continue
         comment = (
             f"Generated by `cobra generate-map --kind {kind} --seed {seed} --difficulty {difficulty}"
             f"{f' --size {size:g}' if size else ''}` (attempt {attempt})."
         )
+        if variant:
+            comment += f" Entered from {variant}."
         if kind == "clutter" and st.clutter.goal_body_margin_m is not None:
             comment += f" Settings: clutter.goal_body_margin_m {st.clutter.goal_body_margin_m:g}."
+        if check is not None:
+            box_w = 2 * bc.half_width_m
+            box_l = ext.length + 2 * bc.end_margin_m
+            comment += (
+                f"\nRigid-box check ({box_l:.2f} m x {box_w:.2f} m, OMPL RRTConnect in SE(2)): path found in"
+                f" {check.iterations} iterations; {attempt} rejected draws before this one, {body_rejects} of them"
+                " by the box check."
+            )
         text = map_text(data, comment)
-        try:
-            world = parse_map(text, f"{name}.yaml")
-        except InvalidInput as exc:
-            reasons.append(str(exc))
-            continue
-        return GeneratedMap(name, kind, difficulty, int(seed), attempt, text, world)
+        world = parse_map(text, f"{name}.yaml")
+        return GeneratedMap(
+            name, kind, difficulty, int(seed), attempt, text, world, body_rejects, check, time.monotonic() - t_start
+        )
     last = reasons[-1] if reasons else "no draw"
-    raise InvalidInput(f"{kind} seed {seed}: no valid map in {st.max_attempts} attempts (last: {last})")
+    raise InvalidInput(
+        f"{kind} seed {seed}: no valid map in {st.max_attempts} attempts ({body_rejects} refused by the"
+        f" rigid-box check; last: {last})"
+    )
 
 
 def write_generated(gm: GeneratedMap, path: str | os.PathLike[str]) -> Path:
