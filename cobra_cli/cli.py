@@ -459,6 +459,10 @@ class MapKind(StrEnum):
     corridor = "corridor"
     room_turn = "room-turn"
     gap = "gap"
+    gap_wall = "gap-wall"
+    corridor_entry = "corridor-entry"
+    l_corridor = "l-corridor"
+    slalom = "slalom"
 
 
 class Difficulty(StrEnum):
@@ -474,29 +478,51 @@ def generate_map_cmd(
     output: Annotated[Path, typer.Option("-o", "--output", help="Map file (YAML) to write.", show_default=False)],
     size: Annotated[
         float | None,
-        typer.Option(help="Family size, m: clutter/gap map side, corridor length, room-turn room side."),
+        typer.Option(help="Family size, m: clutter/gap/gap-wall map side, corridor length, room-turn room side."),
     ] = None,
     difficulty: Annotated[Difficulty, typer.Option(help="Difficulty level (configs/generate.yaml).")] = Difficulty.moderate,
     config: ConfigOpt = None,
+    count: Annotated[
+        int,
+        typer.Option(
+            min=1,
+            help="Maps of seeds SEED .. SEED+COUNT-1; with COUNT > 1, -o is a folder (NAME.yaml in it) and a "
+            "summary of the rejected draws and times per family is printed.",
+        ),
+    ] = 1,
 ) -> None:
-    """Generate a valid map of a family (clutter, corridor, room-turn, gap), reproducible by seed.
+    """Generate a valid map of a family (clutter, corridor, room-turn, gap, gap-wall, corridor-entry,
+    l-corridor, slalom), reproducible by seed.
 
     The map is validated with the map loader before it is written (atomically); an invalid draw is
-    retried with derived seeds a bounded number of times. Its name is KIND-DIFFICULTY-sSEED.
+    retried with derived seeds a bounded number of times. The gap-wall, corridor-entry, l-corridor and
+    slalom families keep a draw only when the straight body, as a rigid 1.9 m x 0.3 m box, can make the
+    trip (an SE(2) check with OMPL; configs/generate.yaml body_check). Its name is KIND-DIFFICULTY-sSEED.
     """
     from cobra_cli.io import check_output
     from cobra_cli.world.generate import generate_map, load_generate_settings, write_generated
 
-    check_output(output, folder=False)
-    gm = generate_map(
-        kind.value, seed, size=size, difficulty=difficulty.value, settings=load_generate_settings(config)
-    )
-    write_generated(gm, output)
-    w = gm.world
-    typer.echo(
-        f"{output}: {gm.name}: {len(w.obstacles)} obstacles, start ({w.start[0]:g}, {w.start[1]:g}), "
-        f"goal ({w.goal[0]:g}, {w.goal[1]:g})"
-    )
+    from cobra_cli.world.generate import generation_summary
+
+    check_output(output, folder=count > 1)
+    settings = load_generate_settings(config)
+    made = []
+    for s in range(seed, seed + count):
+        gm = generate_map(kind.value, s, size=size, difficulty=difficulty.value, settings=settings)
+        path = output if count == 1 else output / f"{gm.name}.yaml"
+        write_generated(gm, path)
+        made.append(gm)
+        w = gm.world
+        typer.echo(
+            f"{path}: {gm.name}: {len(w.obstacles)} obstacles, start ({w.start[0]:g}, {w.start[1]:g}), "
+            f"goal ({w.goal[0]:g}, {w.goal[1]:g})"
+        )
+        box = "" if gm.body_check is None else (
+            f" ({gm.body_rejects} by the rigid-box check; box path in {gm.body_check.iterations} iterations)"
+        )
+        typer.echo(f"  accepted after {gm.rejected} rejected draws{box}, {gm.seconds:.2f} s")
+    if count > 1:
+        typer.echo(generation_summary(made))
 
 
 @app.command("batch")

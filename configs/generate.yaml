@@ -148,5 +148,6 @@ body_check:
   max_iterations: 20000
   time_limit_s: 30.0
   seed: 1
+  range_m: 0.5                         # RRTConnect's longest edge (~ box-point motion), m; 0 = OMPL's default (fewest iterations of 0.25-1.0 and 0 on 14 maps)
   goal_positions: 9                    # the goal and a ring of 8 at 0.6 x the goal tolerance
   goal_headings: 72                    # goal headings tried (full turn) when the map gives none

@@ -49,6 +49,7 @@ class BodyCheckSettings:
     max_iterations: int = 20000  # RRTConnect iterations before the check says "no path"
     time_limit_s: float = 10.0  # wall-clock safety net, s
     seed: int = 1  # OMPL's and the goal sampler's seed
+    range_m: float = 0.5  # RRTConnect's longest edge (OMPL's distance, ~ box-point motion), m; 0: OMPL's default
     goal_positions: int = 9  # goal positions: the goal and a ring of goal_positions - 1 at 0.6 x tolerance
     goal_headings: int = 72  # headings tried at each goal position (full turn) when the map gives none
 
@@ -93,6 +94,9 @@ class BoxValidity:
         # box corners in the body frame (x along the heading), counter-clockwise
         self.local = np.array([[front, -half_width], [front, half_width], [-back, half_width], [-back, -half_width]])
         self.reach = float(np.max(np.hypot(self.local[:, 0], self.local[:, 1])))
+        self._lx, self._ly = self.local[:, 0][None, :], self.local[:, 1][None, :]
+        self._lo = np.array(self.bounds[:2])
+        self._hi = np.array(self.bounds[2:])
         self.obstacles = unary_union(list(obstacles)) if obstacles else None
         if self.obstacles is not None:
             shapely.prepare(self.obstacles)
@@ -106,16 +110,18 @@ class BoxValidity:
 
     def many(self, poses: np.ndarray) -> np.ndarray:
         """(N,) validity of the poses (N, 3), in one vectorised pass."""
-        c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
-        lx, ly = self.local[:, 0], self.local[:, 1]
-        px = poses[:, :1] + c[:, None] * lx - s[:, None] * ly
-        py = poses[:, 1:2] + s[:, None] * lx + c[:, None] * ly
-        xmin, ymin, xmax, ymax = self.bounds
-        ok = (px.min(axis=1) >= xmin) & (px.max(axis=1) <= xmax) & (py.min(axis=1) >= ymin) & (py.max(axis=1) <= ymax)
+        c, s = np.cos(poses[:, 2:3]), np.sin(poses[:, 2:3])
+        pts = np.empty((len(poses), 4, 2))
+        pts[:, :, 0] = poses[:, 0:1] + c * self._lx - s * self._ly
+        pts[:, :, 1] = poses[:, 1:2] + s * self._lx + c * self._ly
+        lo, hi = pts.min(axis=1), pts.max(axis=1)
+        ok = np.all(lo >= self._lo, axis=1) & np.all(hi <= self._hi, axis=1)
         if self.obstacles is not None and ok.any():
-            idx = np.flatnonzero(ok)
-            polys = shapely.polygons(np.stack([px[idx], py[idx]], axis=-1))
-            ok[idx] = ~shapely.intersects(self.obstacles, polys)
+            if ok.all():
+                ok = ~shapely.intersects(self.obstacles, shapely.polygons(pts))
+            else:
+                idx = np.flatnonzero(ok)
+                ok[idx] = ~shapely.intersects(self.obstacles, shapely.polygons(pts[idx]))
         return ok
 
     def motion(self, a: Sequence[float], b: Sequence[float], step: float) -> bool:
@@ -123,9 +129,15 @@ class BoxValidity:
         ``step`` apart in the displacement of any box point, are all valid (both ends included)."""
         dyaw = math.atan2(math.sin(b[2] - a[2]), math.cos(b[2] - a[2]))
         move = math.hypot(b[0] - a[0], b[1] - a[1]) + self.reach * abs(dyaw)
-        f = np.linspace(0.0, 1.0, max(2, math.ceil(move / step) + 1))
+        n = max(2, math.ceil(move / step) + 1)
+        # most motions tried by the planner are invalid: the far end and every 8th pose first, then the rest
+        order = np.concatenate([[n - 1], np.arange(0, n - 1, 8), np.setdiff1d(np.arange(n - 1), np.arange(0, n - 1, 8))])
+        f = order / (n - 1)
         poses = np.stack([a[0] + f * (b[0] - a[0]), a[1] + f * (b[1] - a[1]), a[2] + f * dyaw], axis=1)
-        return bool(self.many(poses).all())
+        k = 1 + len(range(0, n - 1, 8))
+        if not self.many(poses[:k]).all():
+            return False
+        return k == n or bool(self.many(poses[k:]).all())
 
 
 def box_validity(world: World, settings: BodyCheckSettings, extent: BodyExtent | None = None, grow: float = 0.0) -> BoxValidity:
@@ -170,8 +182,9 @@ def _goal_poses(world: World, valid: BoxValidity, st: BodyCheckSettings) -> np.n
     else:
         h = float(world.goal_heading)
         heads = np.array([h, h + math.pi])
-    poses = [(x, y, math.atan2(math.sin(h), math.cos(h))) for x, y in pos for h in heads if valid(x, y, h)]
-    return np.array(poses, dtype=float).reshape(-1, 3)
+    heads = np.arctan2(np.sin(heads), np.cos(heads))
+    poses = np.array([(x, y, h) for x, y in pos for h in heads], dtype=float)
+    return poses[valid.many(poses)]
 
 
 def _com_connected(world: World, start: Sequence[float], clearance: float) -> bool:
@@ -259,6 +272,8 @@ def _rrtconnect(
         ss.setStartState(s0)
         ss.setGoal(goal)
         planner = og.RRTConnect(si)
+        if st.range_m > 0:
+            planner.setRange(float(st.range_m))
         ss.setPlanner(planner)
         ss.setup()
 

@@ -921,6 +921,26 @@ def generate_map(
     )
 
 
+def generation_summary(maps: list[GeneratedMap]) -> str:
+    """One line per family: maps, rejected draws (all, by the box check), box-check iterations and the
+    generation time per map."""
+    lines = []
+    fams: dict[str, list[GeneratedMap]] = {}
+    for gm in maps:
+        fams.setdefault(f"{gm.kind}-{gm.difficulty}", []).append(gm)
+    for fam, ms in fams.items():
+        secs = np.array([m.seconds for m in ms])
+        rej = sum(m.rejected for m in ms)
+        box_rej = sum(m.body_rejects for m in ms)
+        checked = [m.body_check.iterations for m in ms if m.body_check is not None]
+        its = f", box path in median {np.median(checked):.0f} / max {max(checked)} iterations" if checked else ""
+        lines.append(
+            f"{fam}: {len(ms)} maps, {rej} rejected draws ({box_rej} by the rigid-box check; most for one map"
+            f" {max(m.rejected for m in ms)}){its}; {np.median(secs):.2f} s median, {secs.max():.2f} s max per map"
+        )
+    return "\n".join(lines)
+
+
 def write_generated(gm: GeneratedMap, path: str | os.PathLike[str]) -> Path:
     """Write the map's YAML atomically."""
     return write_text(path, gm.text)
@@ -933,6 +953,7 @@ __all__ = [
     "GeneratedMap",
     "family_of",
     "generate_map",
+    "generation_summary",
     "load_generate_settings",
     "map_text",
     "write_generated",
