@@ -500,9 +500,12 @@ def generate_map_cmd(
     trip (an SE(2) check with OMPL; configs/generate.yaml body_check). Its name is KIND-DIFFICULTY-sSEED.
     """
     from cobra_cli.io import check_output
-    from cobra_cli.world.generate import generate_map, load_generate_settings, write_generated
-
-    from cobra_cli.world.generate import generation_summary
+    from cobra_cli.world.generate import (
+        generate_map,
+        generation_summary,
+        load_generate_settings,
+        write_generated,
+    )
 
     check_output(output, folder=count > 1)
     settings = load_generate_settings(config)

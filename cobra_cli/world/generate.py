@@ -1,19 +1,30 @@
 """Generated map families for batch evaluation (``cobra generate-map``).
 
-Four families, each drawn from ``numpy.random.default_rng([seed, attempt])`` so that a seed always gives
+Eight families, each drawn from ``numpy.random.default_rng([seed, attempt])`` so that a seed always gives
 the same map:
 
 - ``clutter``: discs and boxes scattered on flat ground (the paper's setting), start-goal 1.5-3 m apart,
   the start left open for the 1.7 m body;
 - ``corridor``: a straight walled corridor with the goal ahead along the body (the paper's experiment);
 - ``room-turn``: a corridor into a room, out through a second corridor at 90 degrees;
-- ``gap``: a wall with one gap a little longer than the body, start body parallel to the wall.
+- ``gap``: a wall with one gap a little longer than the body, start body parallel to the wall;
+
+and four to measure body-aware planning on, kept only when the straight body as a rigid box can make
+the trip (:mod:`cobra_cli.world.feasibility`, an SE(2) check with OMPL; ``check_body``):
+
+- ``gap-wall``: a wall with a gap narrower than the body, the start body at an angle to the wall;
+- ``corridor-entry``: a narrow corridor (0.34-0.5 m) entered from a room or from open ground, then a
+  wide second leg at an angle, the goal in it;
+- ``l-corridor``: an L-shaped corridor 1.0-1.2 m wide;
+- ``slalom``: walls with openings on alternating sides.
 
 The map is returned as the YAML text of the bundled format (issue 2) and validated with the map loader
 (:func:`cobra_cli.world.mapfile.parse_map`) plus a connectivity test (start and goal joined by free space
-of a family-specific clearance); an invalid draw is retried with the next attempt number, at most
-``max_attempts`` times, then :class:`~cobra_cli.errors.InvalidInput` is raised. The name is
-``<kind>-<difficulty>-s<seed:04d>``; the batch reads the family from it (the loader refuses extra keys).
+of a family-specific clearance) and, where the family asks, the rigid-box check; an invalid draw is
+retried with the next attempt number, at most ``max_attempts`` times, then
+:class:`~cobra_cli.errors.InvalidInput` is raised. The rejected draws are counted (``GeneratedMap``,
+the map's comment header). The name is ``<kind>-<difficulty>-s<seed:04d>``; the batch reads the family
+from it (the loader refuses extra keys).
 """
 
 from __future__ import annotations
@@ -27,12 +38,12 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import shapely
 import yaml
 from shapely import affinity
-import shapely
 from shapely.geometry import LineString, Point, Polygon, box
-from shapely.geometry.polygon import orient
 from shapely.geometry.base import BaseGeometry
+from shapely.geometry.polygon import orient
 from shapely.ops import unary_union
 
 from cobra_cli.config import load_settings
@@ -43,6 +54,7 @@ from cobra_cli.world.mapfile import BodyExtent, body_extent, parse_map
 from cobra_cli.world.model import World
 
 KINDS = ("clutter", "corridor", "room-turn", "gap", "gap-wall", "corridor-entry", "l-corridor", "slalom")
+BODY_KINDS = ("gap-wall", "corridor-entry", "l-corridor", "slalom")  # the families made to measure body-aware planning
 DIFFICULTIES = ("easy", "moderate", "hard")
 Range = tuple[float, float]
 
@@ -665,28 +677,21 @@ def _corridor_entry(rng, st: CorridorEntrySettings, level: CorridorEntryLevel, e
         raise _Reject("no start pose fits the entry region")
     via = [(-box_front - 0.03, 0.0, 0.0)]  # head first into the mouth, the box still outside
     past = (n + box_back + 0.03, 0.0, 0.0)  # the box just past the narrow part
-    free = unary_union([entry, leg1, leg2])
-    if free.contains(_box_polygon(ext, bc, past, 0.03)):
+    if unary_union([entry, leg1, leg2]).contains(_box_polygon(ext, bc, past, 0.03)):
         via.append(past)
-    k = int(rng.integers(4))
-    geoms, pts = _rotate_free({"free": free, "entry": entry}, {"start": pose, "goal": goal, "_via": via}, k)
-    free, entry = geoms["free"], geoms["entry"]
+    free = unary_union([entry, leg1, leg2])
     xmin, ymin, xmax, ymax = free.bounds
-    bounds = [xmin - t, ymin - t, xmax + t, ymax + t]
-    if not room:  # open ground: the entry region reaches the map's edges
-        ex0, ey0, ex1, ey1 = entry.bounds
-        grown = box(
-            bounds[0] if math.isclose(ex0, xmin) else ex0,
-            bounds[1] if math.isclose(ey0, ymin) else ey0,
-            bounds[2] if math.isclose(ex1, xmax) else ex1,
-            bounds[3] if math.isclose(ey1, ymax) else ey1,
-        )
-        free = free.union(grown)
+    bounds = box(xmin - t, ymin - t, xmax + t, ymax + t)
+    if not room:  # open ground: all of the map before the wall face, to the map's edges
+        free = free.union(box(xmin - t, ymin - t, 0.0, ymax + t))
+    k = int(rng.integers(4))
+    geoms, pts = _rotate_free({"free": free, "bounds": bounds}, {"start": pose, "goal": goal, "_via": via}, k)
+    bounds = [float(v) for v in geoms["bounds"].bounds]
     return {
         "bounds": bounds,
         "start": list(pts["start"]),
         "goal": pts["goal"],
-        "obstacles": _solid_polygons(bounds, free, decimals),
+        "obstacles": _solid_polygons(bounds, geoms["free"], decimals),
         "_via": pts["_via"],
         "_variant": "room" if room else "open ground",
     }
@@ -947,6 +952,7 @@ def write_generated(gm: GeneratedMap, path: str | os.PathLike[str]) -> Path:
 
 
 __all__ = [
+    "BODY_KINDS",
     "DIFFICULTIES",
     "KINDS",
     "GenerateSettings",

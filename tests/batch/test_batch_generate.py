@@ -14,6 +14,7 @@ from typer.testing import CliRunner
 from cobra_cli.cli import app
 from cobra_cli.errors import InvalidInput
 from cobra_cli.world.generate import (
+    BODY_KINDS,
     DIFFICULTIES,
     KINDS,
     family_of,
@@ -22,8 +23,11 @@ from cobra_cli.world.generate import (
 )
 from cobra_cli.world.mapfile import body_extent, body_footprint, load_map
 
+# the families with the rigid-box check are tested (faster, on fewer seeds) in tests/world/test_feasibility.py
+PLAIN = tuple(k for k in KINDS if k not in BODY_KINDS)
 
-@pytest.mark.parametrize("kind", KINDS)
+
+@pytest.mark.parametrize("kind", PLAIN)
 @pytest.mark.parametrize("difficulty", DIFFICULTIES)
 def test_each_family_writes_maps_the_loader_accepts(tmp_path, kind, difficulty):
     for seed in range(4):
@@ -37,7 +41,7 @@ def test_each_family_writes_maps_the_loader_accepts(tmp_path, kind, difficulty):
         assert world.start == gm.world.start and world.goal == gm.world.goal
 
 
-@pytest.mark.parametrize("kind", KINDS)
+@pytest.mark.parametrize("kind", PLAIN)
 def test_same_seed_same_map_other_seed_other_map(kind):
     a = generate_map(kind, 11)
     b = generate_map(kind, 11)

@@ -14,10 +14,17 @@ from typer.testing import CliRunner
 from cobra_cli.cli import app
 from cobra_cli.errors import InvalidInput
 from cobra_cli.world.feasibility import BodyCheckSettings, body_path_exists, box_validity, path_valid
-from cobra_cli.world.generate import family_of, generate_map, generation_summary, load_generate_settings
+from cobra_cli.world.generate import (
+    BODY_KINDS,
+    DIFFICULTIES,
+    family_of,
+    generate_map,
+    generation_summary,
+    load_generate_settings,
+)
 from cobra_cli.world.mapfile import body_extent, parse_map
 
-NEW = ("gap-wall", "corridor-entry", "l-corridor", "slalom")
+NEW = BODY_KINDS
 FAST = BodyCheckSettings(max_iterations=4000, time_limit_s=20.0)
 
 
@@ -76,7 +83,7 @@ def test_box_validity_is_the_box_of_the_settings():
     assert v(0.0, -1.0, 0.0) and not v(0.0, -0.2, 0.0)  # 0.15 - 0.075 from the wall's face: touches
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _gen(kind: str, seed: int, difficulty: str = "moderate"):
     return generate_map(kind, seed, difficulty=difficulty)
 
@@ -156,3 +163,13 @@ def test_generate_map_command_reports_rejections_and_writes_many(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == ["l-corridor-moderate-s0001.yaml", "l-corridor-moderate-s0002.yaml"]
     assert "l-corridor-moderate: 2 maps" in r.output
     assert (out / "l-corridor-moderate-s0002.yaml").read_text() == _gen("l-corridor", 2).text
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", BODY_KINDS)
+@pytest.mark.parametrize("difficulty", DIFFICULTIES)
+def test_every_level_gives_box_feasible_maps(kind, difficulty):
+    st = load_generate_settings()
+    for seed in (3, 4):
+        gm = _gen(kind, seed, difficulty)
+        assert gm.body_check.found and path_valid(gm.world, gm.body_check.path, st.body_check)
