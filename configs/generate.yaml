@@ -94,7 +94,8 @@ gap_wall:
     hard:     {gap_m: [0.45, 0.55], beyond_m: [1.0, 1.6], offset_m: [0.4, 1.0]}
 
 # A narrow corridor entered from a room or from open ground (room_fraction of the seeds from a room), then
-# a second, wide leg at turn_deg to it where the body can turn; the goal in the second leg. The walls are
+# a second, wide leg at turn_deg to it where the body can turn (a draw where the box cannot leave the
+# corridor straight into it is drawn again); the goal in the second leg. The walls are
 # the map minus the free region, as polygons. The box check is told two passage poses (the box on the
 # corridor's axis just before its mouth, and just past its narrow part), as random sampling alone rarely
 # threads a box 0.3 m wide into a corridor a few cm wider.
@@ -111,7 +112,7 @@ corridor_entry:
   levels:
     easy:     {width_m: [0.45, 0.50], length_m: [1.0, 1.4], turn_deg: [30, 60], turn_width_m: [2.2, 2.4], goal_depth_m: [1.0, 1.3]}
     moderate: {width_m: [0.38, 0.48], length_m: [1.2, 1.8], turn_deg: [30, 90], turn_width_m: [2.0, 2.3], goal_depth_m: [1.0, 1.5]}
-    hard:     {width_m: [0.34, 0.40], length_m: [1.5, 2.2], turn_deg: [60, 90], turn_width_m: [1.9, 2.1], goal_depth_m: [1.2, 1.6]}
+    hard:     {width_m: [0.34, 0.40], length_m: [1.5, 2.2], turn_deg: [60, 90], turn_width_m: [2.0, 2.2], goal_depth_m: [1.2, 1.6]}
 
 # An L-shaped corridor: the start in the first leg near its closed end, along it (either end first), the
 # goal in the second leg after a 90-degree corner the box must turn in.

@@ -3,20 +3,26 @@
 The box is the straight body with margins: along its axis from ``back + end_margin_m`` behind the CoM to
 ``front + end_margin_m`` ahead of it (the body extent of :func:`~cobra_cli.world.mapfile.body_extent`),
 ``2 * half_width_m`` wide. A pose is valid when the box lies inside the bounds and touches no obstacle.
-OMPL checks an edge at states ``step_m`` apart in the displacement of any box point, so each state is
-checked with the box grown by ``step_m / 2``: a path whose checked states are valid is valid for the exact
-box everywhere along it. The goal region is the goal position within the map's tolerance, at any
-heading (or at the map's goal heading h or h + pi, either end leading): goal poses are taken from a
-fixed set of positions and headings in that region where the grown box is valid.
+A motion (x, y and heading linear, the heading the short way round) is checked at poses at most
+``step_m`` apart in the displacement of any box point, each with the box grown by ``step_m / 2``: every
+point of the exact box between two checked poses is within ``step_m / 2`` of where it was at one of
+them, so a path whose checked poses are valid is valid for the exact box all along. The checks of one
+motion are vectorised (one shapely call for many poses) through a Python motion validator. The goal
+region is the goal position within the map's tolerance, at any heading (or at the map's goal heading h
+or h + pi, either end leading): goal poses are taken from a fixed set of positions and headings in that
+region where the grown box is valid.
 
-The search is deterministic: OMPL's random generator is reseeded before every check (OMPL logs an
-error when reseeded after its first use, but new generators are still derived from the new seed; that
-message is silenced here), the goal poses are drawn from a numpy generator with the same seed, and the
-search stops after ``max_iterations`` planner iterations. ``time_limit_s`` is a safety net only; a check
-that hits it says so (``timed_out``), since its answer then depends on the machine's speed.
+The search is deterministic: OMPL's random generator is reseeded before every query (OMPL logs an
+error when reseeded after its first use, but the generators it makes afterwards still derive from the
+new seed, so the same query gives the same answer in any process; that message is silenced here), the
+goal poses are offered in an order drawn from a numpy generator with the same seed, and the search stops
+after ``max_iterations`` planner iterations. ``time_limit_s`` is a safety net only; a check that hits
+it says so (``timed_out``), since its answer then depends on the machine's speed.
 
 This module uses only OMPL, shapely and numpy (the world stage may not import the planning stage): it
 is the generator's test that a map is solvable by the body, independent of any planner of the project.
+A path found is a proof; "no path" may be a miss of the sampling, so a generator that keeps only maps
+with a path found errs on the safe side.
 """
 
 from __future__ import annotations
@@ -47,7 +53,7 @@ class BodyCheckSettings:
     half_width_m: float = 0.15  # half the box's width, m
     step_m: float = 0.02  # largest displacement of a box point between checked states of an edge, m
     max_iterations: int = 20000  # RRTConnect iterations before the check says "no path"
-    time_limit_s: float = 10.0  # wall-clock safety net, s
+    time_limit_s: float = 30.0  # wall-clock safety net, s
     seed: int = 1  # OMPL's and the goal sampler's seed
     range_m: float = 0.5  # RRTConnect's longest edge (OMPL's distance, ~ box-point motion), m; 0: OMPL's default
     goal_positions: int = 9  # goal positions: the goal and a ring of goal_positions - 1 at 0.6 x tolerance
@@ -58,6 +64,8 @@ class BodyCheckSettings:
             v = getattr(self, key)
             if not (math.isfinite(v) and v >= 0) or (key in ("step_m", "time_limit_s", "half_width_m") and v == 0):
                 raise InvalidInput(f"generate settings: body_check.{key}: must be a positive number, got {v!r}")
+        if not (math.isfinite(self.range_m) and self.range_m >= 0):
+            raise InvalidInput(f"generate settings: body_check.range_m: must be >= 0, got {self.range_m!r}")
         for key in ("max_iterations", "goal_positions", "goal_headings"):
             if getattr(self, key) < 1:
                 raise InvalidInput(f"generate settings: body_check.{key}: must be >= 1, got {getattr(self, key)!r}")
@@ -303,10 +311,9 @@ def body_path_exists(
     """Whether the rigid box can move from ``world.start`` to the goal region (module doc).
 
     ``via``: poses (x, y, heading) the path is to pass in order, each leg searched on its own (a leg
-    that is a valid straight SE(2) motion is taken as it is); a map generator names them at its
-    passages (a corridor's mouth), where random sampling alone rarely lands. A path found is a proof
-    that the box can make the trip; "no path" may be wrong (sampling), so a generator that keeps only
-    maps with a path found errs on the safe side.
+    that is a valid straight motion is taken as it is); a map generator names them at its passages (a
+    corridor's mouth), where random sampling alone rarely lands (RRTConnect did not thread a 0.4-0.45 m
+    corridor 1.5 m long in 20000 iterations without them).
     """
     st = settings or BodyCheckSettings()
     ext = extent or body_extent()

@@ -676,9 +676,21 @@ def _corridor_entry(rng, st: CorridorEntrySettings, level: CorridorEntryLevel, e
     else:
         raise _Reject("no start pose fits the entry region")
     via = [(-box_front - 0.03, 0.0, 0.0)]  # head first into the mouth, the box still outside
-    past = (n + box_back + 0.03, 0.0, 0.0)  # the box just past the narrow part
-    if unary_union([entry, leg1, leg2]).contains(_box_polygon(ext, bc, past, 0.03)):
-        via.append(past)
+    # the box on the axis just past the narrow part (the second leg's edge may cross the corridor aslant)
+    grow = 0.5 * bc.step_m + 0.005
+    region = unary_union([entry, leg1, leg2])
+    past = next(
+        (
+            (float(x), 0.0, 0.0)
+            for x in n + box_back + np.arange(0.0, 0.8, 0.02)
+            if region.contains(_box_polygon(ext, bc, (float(x), 0.0, 0.0), grow))
+        ),
+        None,
+    )
+    if past is None:
+        # it would have to turn with its tail still in the corridor, which leaves it a few cm
+        raise _Reject("the box cannot leave the corridor straight into the second leg")
+    via.append(past)
     free = unary_union([entry, leg1, leg2])
     xmin, ymin, xmax, ymax = free.bounds
     bounds = box(xmin - t, ymin - t, xmax + t, ymax + t)
