@@ -312,8 +312,9 @@ def body_path_exists(
 
     ``via``: poses (x, y, heading) the path is to pass in order, each leg searched on its own (a leg
     that is a valid straight motion is taken as it is); a map generator names them at its passages (a
-    corridor's mouth), where random sampling alone rarely lands (RRTConnect did not thread a 0.4-0.45 m
-    corridor 1.5 m long in 20000 iterations without them).
+    corridor's mouth), where random sampling alone rarely lands (without them, RRTConnect threaded a corridor
+    1.5 m long from open ground in 4600-8100 iterations at 0.5-0.4 m wide, and not in 40000 at 0.36
+    or 0.34 m).
     """
     st = settings or BodyCheckSettings()
     ext = extent or body_extent()
