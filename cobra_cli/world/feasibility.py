@@ -214,9 +214,9 @@ def _rrtconnect(
     st: BodyCheckSettings,
     max_iterations: int,
     deadline: float,
-) -> tuple[np.ndarray | None, int]:
+) -> tuple[np.ndarray | None, int, str]:
     """One RRTConnect query from the pose ``start`` to any of the valid poses ``goals`` (K, 3): the path
-    (M, 3) or None, and the iterations used."""
+    (M, 3) or None, the iterations used, and OMPL's status."""
     from ompl import base as ob
     from ompl import geometric as og
     from ompl import util as ou
@@ -276,7 +276,7 @@ def _rrtconnect(
         s0 = space.allocState()
         s0.setX(float(start[0]))
         s0.setY(float(start[1]))
-        s0.setYaw(float(start[2]))
+        s0.setYaw(math.atan2(math.sin(start[2]), math.cos(start[2])))  # OMPL refuses headings outside [-pi, pi]
         ss.setStartState(s0)
         ss.setGoal(goal)
         planner = og.RRTConnect(si)
@@ -290,7 +290,7 @@ def _rrtconnect(
             return count[0] > max_iterations or time.monotonic() > deadline
 
         ptc = ob.PlannerTerminationCondition(stop)
-        ss.solve(ptc)
+        status = str(ss.solve(ptc))
         if ss.haveExactSolutionPath():
             p = ss.getSolutionPath()
             found = np.array(
@@ -299,7 +299,7 @@ def _rrtconnect(
             del p
         del ptc, stop, planner, ss, si, goal, _Goal, motion, _Motion, s0, space, b, is_valid
         ou.setLogLevel(ou.LogLevel.LOG_WARN)
-    return found, min(count[0], max_iterations)
+    return found, min(count[0], max_iterations), status
 
 
 def body_path_exists(
@@ -331,7 +331,7 @@ def body_path_exists(
         return BodyCheck(False, "no CoM path keeps the box's half width from the walls", 0, time.monotonic() - t0)
     if math.dist(start[:2], world.goal) <= world.goal_tolerance:
         return BodyCheck(True, "the start is in the goal region", 0, time.monotonic() - t0, path=np.array([start]))
-    legs = [np.array([v], dtype=float) for v in via] + [goals]
+    legs = [np.array([(v[0], v[1], math.atan2(math.sin(v[2]), math.cos(v[2])))], dtype=float) for v in via] + [goals]
     for k, leg in enumerate(legs[:-1]):
         if not valid(*leg[0]):
             return BodyCheck(False, f"the box does not fit at via pose {k}", 0, time.monotonic() - t0)
@@ -343,11 +343,13 @@ def body_path_exists(
         if straight is not None:
             path.append(np.array([straight]))
             continue
-        found, n = _rrtconnect(valid, world.bounds, here, leg, st, st.max_iterations - used, deadline)
+        found, n, status = _rrtconnect(valid, world.bounds, here, leg, st, st.max_iterations - used, deadline)
         used += n
         if found is None:
             seconds = time.monotonic() - t0
             what = "to the goal" if k == len(legs) - 1 else f"to via pose {k}"
+            if status not in ("Timeout", "Approximate solution"):  # the query never ran: a bug here
+                raise RuntimeError(f"rigid-box check: OMPL refused the query {what}: {status}")
             if time.monotonic() > deadline:
                 return BodyCheck(False, f"no path {what} in {st.time_limit_s:g} s (time limit)", used, seconds, True)
             return BodyCheck(False, f"no path {what} in {st.max_iterations} iterations", used, seconds)

@@ -59,10 +59,14 @@ def test_box_check_refuses_a_gap_just_wider_than_the_box():
     assert not r.found and r.iterations == 300
 
 
-def test_box_check_is_deterministic():
+def test_box_check_is_deterministic_and_takes_any_heading():
     w = parse_map(_gap_map(0.8, yaw=1.5, x=1.2), "g.yaml")
     a, b = body_path_exists(w, FAST), body_path_exists(w, FAST)
-    assert a.found and a.iterations == b.iterations and np.array_equal(a.path, b.path)
+    assert a.found and a.iterations > 0 and a.iterations == b.iterations and np.array_equal(a.path, b.path)
+    # the same start heading written a turn further on (OMPL's SE(2) takes only [-pi, pi])
+    turned = parse_map(_gap_map(0.8, yaw=1.5 + 2 * math.pi, x=1.2), "t.yaml")
+    c = body_path_exists(turned, FAST)
+    assert c.found and c.iterations == a.iterations and np.allclose(c.path[1:], a.path[1:])
 
 
 def test_box_check_refuses_a_start_where_the_box_does_not_fit():
