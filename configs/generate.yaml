@@ -144,8 +144,9 @@ slalom:
 # The rigid-box check (cobra_cli/world/feasibility.py): the straight body with end_margin_m beyond head and
 # tail and half_width_m to each side (1.7 m body -> 1.9 m x 0.3 m), planned in SE(2) with OMPL's RRTConnect
 # (seeded: the same map, the same answer). An edge is checked at states step_m apart in the motion of any
-# box point, each with the box grown by step_m / 2. The search stops after max_iterations (summed over the
-# legs); time_limit_s is a safety net only.
+# box point, each with the box grown by step_m / 2. The search stops after max_iterations steps (OMPL
+# termination-condition evaluations, about one per tree extension; summed over the legs); time_limit_s is
+# a safety net only.
 body_check:
   end_margin_m: 0.1
   half_width_m: 0.15

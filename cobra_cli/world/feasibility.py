@@ -52,7 +52,9 @@ class BodyCheckSettings:
     end_margin_m: float = 0.1  # box beyond the head and the tail, m (1.7 m body -> 1.9 m box)
     half_width_m: float = 0.15  # half the box's width, m
     step_m: float = 0.02  # largest displacement of a box point between checked states of an edge, m
-    max_iterations: int = 20000  # RRTConnect iterations before the check says "no path"
+    # RRTConnect steps before the check says "no path" (evaluations of its termination condition, about
+    # one per tree extension; "iterations" in the reports)
+    max_iterations: int = 20000
     time_limit_s: float = 30.0  # wall-clock safety net, s
     seed: int = 1  # OMPL's and the goal sampler's seed
     range_m: float = 0.5  # RRTConnect's longest edge (OMPL's distance, ~ box-point motion), m; 0: OMPL's default
