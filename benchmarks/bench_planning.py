@@ -32,11 +32,16 @@ corridor/*: same split path and local box (corridor_box_margin_m along and acros
 path/*: wall time of the whole path stage (grid or sampling + shortcut) per planner on each bundled map;
   where straight_line_free is True every planner returns the straight segment without searching.
   OMPL runs in this process after the first are not seeded (OMPL's RNG takes a seed only once).
-astar_vs_pyastar2d: 10 m x 10 m at 2 cm (500 x 500), 40 random discs, corner to corner; both get the
-  same occupancy grid; timed = the grid search only (our graph build + search included, rasterisation
-  excluded). pyastar2d's diagonal moves cost 1 (Chebyshev), ours sqrt(2) (octile), so its path is longer
-  in metres; cost_m columns are the true lengths. ours_two_level is the default (astar_coarse_factor),
-  ours_exact the optimal full-grid search. target: ours/pyastar2d <= 3.
+astar_vs_pyastar2d/exact (the headline): 10 m x 10 m at 2 cm (500 x 500), 40 random discs, corner to corner;
+  both get the same occupancy grid, start and goal, and both run optimal A* over the whole grid with
+  the heuristic that is the exact free-grid distance of their own move costs (consistent, the tightest
+  of its kind): pyastar2d's diagonal moves cost 1, its heuristic is the Chebyshev distance; ours cost
+  sqrt(2), the octile distance (pyastar2d cannot weight a diagonal move, and ours always uses octile
+  costs), so its path is longer in metres (cost_m = true lengths). Timed: the search call only (our
+  graph build + search included, rasterisation excluded), the calls interleaved, median of the repeats.
+  astar_vs_pyastar2d/two-level: the same with our default search (astar_coarse_factor: a coarse A*,
+  then A* within a band around its path; optimal only within the band), timed in the same run.
+  target: ours/pyastar2d <= 3.
 """
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -201,14 +206,15 @@ def bench_astar_vs_pyastar2d(st, repeats: int) -> dict:  # noqa: ANN001
     res = 0.02
     occ, s, g = random_disc_grid(res=res)
     weights = np.where(occ, np.inf, 1.0).astype(np.float32)
-    (t_py, p_py), (t_band, p_band) = _interleaved(
+    factor = max(st.astar_coarse_factor, 2)
+    (t_py, p_py), (t_exact, p_exact), (t_band, p_band) = _interleaved(
         [
             lambda: pyastar2d.astar_path(weights, s, g, allow_diagonal=True),
-            lambda: band_astar(occ, s, g, max(st.astar_coarse_factor, 2), st.astar_band_cells),
+            lambda: grid_astar(occ, s, g),
+            lambda: band_astar(occ, s, g, factor, st.astar_band_cells),
         ],
         repeats,
     )
-    t_exact, p_exact = _median_time(lambda: grid_astar(occ, s, g), max(1, repeats // 3))
     # the whole A* stage on the same world (rasterise at 2 cm with the clearance, search, shortcut)
     from cobra_cli.world.model import Obstacle, World
 
@@ -224,20 +230,32 @@ def bench_astar_vs_pyastar2d(st, repeats: int) -> dict:  # noqa: ANN001
         lambda: plan_astar(free, np.array(world.start[:2]), np.array(world.goal), res, st.astar_coarse_factor, st.astar_band_cells),
         max(1, repeats // 2),
     )
+    grid = f"{occ.shape[0]}x{occ.shape[1]}"
+    py_cost = _cells_len_m(p_py, res)
     return {
-        "astar_vs_pyastar2d": {
-            "grid": f"{occ.shape[0]}x{occ.shape[1]}",
+        # headline: both optimal A* on the whole grid
+        "astar_vs_pyastar2d/exact (headline)": {
+            "grid": grid,
+            "ours": "exact A*, full grid",
+            "ours_ms": t_exact * 1e3,
             "pyastar2d_ms": t_py * 1e3,
-            "ours_two_level_ms": t_band * 1e3,
-            "ours_exact_ms": t_exact * 1e3,
-            "ratio_two_level": t_band / t_py,
-            "ratio_exact": t_exact / t_py,
-            "pyastar2d_cost_m": _cells_len_m(p_py, res),
-            "ours_two_level_cost_m": _cells_len_m(p_band, res),
-            "ours_exact_cost_m": _cells_len_m(p_exact, res),
+            "ratio": t_exact / t_py,
+            "ours_cost_m": _cells_len_m(p_exact, res),
+            "pyastar2d_cost_m": py_cost,
             "target": "ratio <= 3",
-            "met_two_level": t_band / t_py <= 3.0,
-            "met_exact": t_exact / t_py <= 3.0,
+            "met": t_exact / t_py <= 3.0,
+        },
+        # second row: the default search, optimal only within its band
+        "astar_vs_pyastar2d/two-level (default search)": {
+            "grid": grid,
+            "ours": f"two-level (coarse x{factor}, band {st.astar_band_cells}), not optimal",
+            "ours_ms": t_band * 1e3,
+            "pyastar2d_ms": t_py * 1e3,
+            "ratio": t_band / t_py,
+            "ours_cost_m": _cells_len_m(p_band, res),
+            "pyastar2d_cost_m": py_cost,
+            "target": "ratio <= 3",
+            "met": t_band / t_py <= 3.0,
         },
         "astar_stage_10m_40discs": {
             "ms": t_full * 1e3,
