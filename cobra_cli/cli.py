@@ -383,7 +383,9 @@ def validate_rom_cmd(
     typer.echo(
         f"mujoco: {gait or v.gait}, {sim['duration_s']:.1f} s, CoM moved {sim['displacement_m']:.3f} m "
         f"({sim['realtime_factor']:.0f}x real time)\n"
-        f"contact_agreement {j['contact_agreement']:.3f}; com_prediction ({cp['horizon_s']:g} s, {cp['joints']} joints) "
+        f"contact_agreement {j['contact_agreement']:.3f} ({j['contact_agreement_form']}); on MuJoCo's states "
+        + ", ".join(f"{k.replace('_', ' ')} {a:.3f}" for k, a in j["contact_agreement_mujoco_states"].items())
+        + f"\ncom_prediction ({cp['horizon_s']:g} s, {cp['joints']} joints) "
         f"median {1000 * cp['median_error_m']:.1f} mm, p95 {1000 * cp['p95_error_m']:.1f} mm, "
         f"median relative {cp['median_relative_error']:.3f}; open_loop final {ol['final_error_m']:.3f} m, "
         f"relative {ol['relative_error']:.3f}\nwrote " + ", ".join(str(p) for p in paths)

@@ -1,12 +1,16 @@
 """Validation of the reduced-order model against the MuJoCo simulation (the paper's evaluation).
 
-(1) Contact: the ROM's contact estimate computed from the simulated state against MuJoCo's
-    link-ground contacts (normal force with hysteresis), per link and overall (paper Fig.
-    "contact-signal"). configs/rom.yaml ``contact_estimate``: "origin" is eq. 7 as the paper writes
-    it (link origins, epsilon_m); "low_point" (default here) applies eq. 7's threshold rule to each
-    link's lowest surface point (box corner or capsule end) from the link orientations (FK of the
-    simulated X_b) and the simulated link geometry (configs/mujoco.yaml ``links``), which is not the
-    paper's form; the origin form's agreement is always reported too (diagnostics).
+(1) Contact against MuJoCo's link-ground contacts (normal force with hysteresis), per link and
+    overall (paper Fig. "contact-signal"). The headline (``contact_agreement``): eq. 7 as the NMPC's
+    model uses it (control/body_model.py, exact threshold, configs/nmpc.yaml ``model.contact_epsilon_m``
+    on the levelled link origins) on the model's own states: the commanded joints, no MuJoCo state
+    (that model's contacts are a function of the joint angles alone, so the commanded joints through
+    the motion model fix them). Beside it, on MuJoCo's states: the ROM's estimate
+    (configs/rom.yaml ``contact_estimate``: "low_point", the default here, applies eq. 7's threshold
+    rule to each link's lowest surface point, box corner or capsule end, from the link orientations,
+    FK of the simulated X_b, and the simulated link geometry, configs/mujoco.yaml ``links``, which is
+    not the paper's form; "origin" is eq. 7 as the paper writes it, link origins, epsilon_m), and the
+    origin form always.
 (2) Prediction: every ``reset_period_s`` the motion model (eq. 9, cobra_cli.robot.motion) starts from
     the simulated base state X_b and predicts ``horizon_s`` at the joint rate (200 Hz) along the
     simulated (or commanded) joints; the horizon-end CoM error, absolute and relative to the distance
@@ -113,21 +117,38 @@ class OpenLoop:
         }
 
 
+#: what the headline contact agreement measures (validation.json ``contact_agreement_form``)
+MODEL_CONTACT_FORM = "eq. 7 as the NMPC's model uses it (levelled link origins), commanded joints, no MuJoCo state"
+
+
 @dataclass(frozen=True, eq=False)
 class ValidationReport:
+    """contact_model: the headline (eq. 7 of the NMPC's model on the model's states); contact: the ROM's
+    estimate on MuJoCo's states (configs/rom.yaml contact_estimate); contact_origin: eq. 7 on MuJoCo's
+    link origins (the paper's form)."""
+
     run: MujocoRun
     sim_heading: np.ndarray
     contact: ContactValidation
     prediction: ComPrediction
     open_loop: OpenLoop
+    contact_model: ContactValidation
+    contact_origin: ContactValidation
     diagnostics: dict = field(default_factory=dict)
 
     def to_json(self) -> dict:
         r = self.run
         disp = r.com[-1, :2] - r.com[0, :2]
+        est = self.diagnostics.get("contact_estimate", {})
         return {
-            "contact_agreement": self.contact.agreement,
-            "contact": self.contact.summary(),
+            "contact_agreement": self.contact_model.agreement,
+            "contact_agreement_form": MODEL_CONTACT_FORM,
+            "contact_agreement_mujoco_states": {
+                "low_points" if est.get("form") == "low_point" else "rom_estimate": self.contact.agreement,
+                "link_origins": self.contact_origin.agreement,
+            },
+            "contact": self.contact_model.summary(),
+            "contact_mujoco_states": self.contact.summary(),
             "com_prediction": self.prediction.summary(),
             "open_loop": self.open_loop.summary(),
             "simulation": {
@@ -186,6 +207,30 @@ def contact_validation_low_points(run: MujocoRun, desc: RobotDescription, settin
 
     z = rom_low_points(run, desc, settings) if low is None else low
     return contact_agreement(contact_signal_low_points(z, epsilon), run.contacts)
+
+
+def model_contacts(q: np.ndarray, desc: RobotDescription, model_settings=None) -> np.ndarray:
+    """(T, N) bool: eq. (7) as the NMPC's model evaluates it in the plant (control/body_model.py,
+    ``BodyModel.hard_fun``: levelled link origins within ``contact_epsilon_m`` of the lowest) for joint
+    samples q (T, n_joints). model_settings: configs/nmpc.yaml ``model`` (default: that file's)."""
+    from cobra_cli.control.body_model import BodyModel
+
+    if model_settings is None:
+        from cobra_cli.control.nmpc import load_nmpc_settings
+
+        model_settings = load_nmpc_settings().model
+    q = np.asarray(q, float)
+    # the contacts do not depend on the joint rates: zero rates
+    C = BodyModel(desc, model_settings).hard_map(len(q))(q.T, np.zeros_like(q.T))[3]
+    return np.asarray(C).T > 0.5
+
+
+def contact_validation_model(run: MujocoRun, desc: RobotDescription, model_settings=None,
+                             joints: str = "commanded") -> ContactValidation:
+    """(1), the headline: :func:`model_contacts` on the commanded joints (``joints="simulated"``: on
+    MuJoCo's joints, a diagnostic) against the physics contacts."""
+    q = run.q_cmd if joints == "commanded" else run.X_b[:, 6:]
+    return contact_agreement(model_contacts(q, desc, model_settings), run.contacts)
 
 
 def _horizon_joints(run: MujocoRun, k: int, n: int, source: str) -> np.ndarray:
@@ -413,8 +458,10 @@ def validate_run(
     settings: MujocoSettings,
     rom_settings=None,
     diagnostics: bool = True,
+    model_settings=None,
 ) -> ValidationReport:
-    """The three evaluations (module docstring) of one simulated run."""
+    """The three evaluations (module docstring) of one simulated run. model_settings: the NMPC's model
+    (configs/nmpc.yaml ``model``; default: that file's)."""
     from cobra_cli.robot.motion import MotionModel
     from cobra_cli.robot.rom import load_rom_settings, rom_batch
 
@@ -423,6 +470,7 @@ def validate_run(
     model = MotionModel(desc, rs)
     sim_rom = rom_batch(run.P_links, run.mass, rs.epsilon_m, float(run.X_b[0, 5]), rs.heading_hold_ratio)
     contact_origin = contact_validation(run, rs.epsilon_m, float(run.X_b[0, 5]))
+    contact_model = contact_validation_model(run, desc, model_settings)
     low = rom_low_points(run, desc, settings)
     if rs.contact_estimate == "low_point":
         contact = contact_validation_low_points(run, desc, settings, rs.low_point_epsilon_m, low)
@@ -437,6 +485,9 @@ def validate_run(
         "contact_agreement_eq7_origins_paper": contact_origin.agreement,  # eq. 7 as written, epsilon_m
     }
     if diagnostics:
+        # the NMPC's model on MuJoCo's joints: how much of the headline's shortfall is the servos'
+        diag["contact_agreement_model_simulated_joints"] = contact_validation_model(
+            run, desc, model_settings, "simulated").agreement
         diag["contact_agreement_vs_epsilon"] = {
             f"{eps:g}": contact_validation(run, eps).agreement for eps in (0.001, 0.002, 0.005, 0.01, 0.015, 0.02)
         }
@@ -511,7 +562,8 @@ def validate_run(
         raw = hysteresis(run.grf, settings.ground_contact.force_on_n, settings.ground_contact.force_off_n, 1)
         diag["contact_agreement_without_debounce"] = float(np.mean(np.equal(contact.C_rom, raw)))
     return ValidationReport(run=run, sim_heading=sim_rom.heading, contact=contact, prediction=pred,
-                            open_loop=ol, diagnostics=diag)
+                            open_loop=ol, contact_model=contact_model, contact_origin=contact_origin,
+                            diagnostics=diag)
 
 
 def load_validation_settings(path=None):
@@ -568,7 +620,9 @@ def write_validation(report: ValidationReport, out_dir, settings: MujocoSettings
     if est.get("form") == "low_point":
         label = f"ROM estimate (eq. 7 on link low points, {1000 * est['epsilon_m']:g} mm)"
     paths.append(save_figure(vf.contact_signal_figure(r.t, report.contact.C_rom, report.contact.C_phys, links,
-                                                      label), out / "contact_signal.png"))
+                                                      label, report.contact_model.C_rom,
+                                                      "NMPC model (eq. 7, commanded joints)"),
+                             out / "contact_signal.png"))
     p = report.prediction
     paths.append(save_figure(vf.com_prediction_figure(r.t, r.com, p.start, p.com, report.open_loop.com,
                                                       p.summary()), out / "com_pred.png"))

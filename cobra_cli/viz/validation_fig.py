@@ -17,10 +17,11 @@ def _plt():
 
 
 def contact_signal_figure(t: np.ndarray, C_rom: np.ndarray, C_phys: np.ndarray, links: list[int],
-                          label: str = "ROM estimate (eq. 7)"):
+                          label: str = "ROM estimate (eq. 7)", C_model: np.ndarray | None = None,
+                          model_label: str = "model"):
     """Paper Fig. "contact-signal": the ROM estimate (eq. 7, or its form named by ``label``) against the
     simulation's contact for the given links (1-based); binary signals drawn with a small offset.
-    t (T,), C_* (T, N) bool."""
+    t (T,), C_* (T, N) bool; C_model: a second estimate (``model_label``), drawn and scored too."""
     plt = _plt()
     fig, axes = plt.subplots(len(links), 1, figsize=(8, 1.8 * len(links) + 0.6), sharex=True, squeeze=False)
     for ax, link in zip(axes[:, 0], links, strict=True):
@@ -29,11 +30,17 @@ def contact_signal_figure(t: np.ndarray, C_rom: np.ndarray, C_phys: np.ndarray, 
         ax.step(t, C_phys[:, i].astype(float), where="post", color="k", lw=1.4, label="MuJoCo contact")
         ax.step(t, C_rom[:, i].astype(float) * 0.94 + 0.03, where="post", color="tab:orange", lw=1.1,
                 label=label)
+        title = f"link {link}: agreement {agree:.2f}"
+        if C_model is not None:
+            ax.step(t, C_model[:, i].astype(float) * 0.88 + 0.06, where="post", color="tab:blue", lw=1.0,
+                    label=model_label)
+            m_agree = float(np.mean(C_model[:, i] == C_phys[:, i]))
+            title = f"link {link}: agreement {m_agree:.2f} (blue), {agree:.2f} (orange)"
         ax.set_yticks([0, 1], ["off", "on"])
         ax.set_ylim(-0.15, 1.2)
         ax.set_ylabel(f"link {link}")
-        ax.set_title(f"link {link}: agreement {agree:.2f}", fontsize=9, loc="right")
-    axes[0, 0].legend(loc="upper left", fontsize=8, ncol=2)
+        ax.set_title(title, fontsize=9, loc="right")
+    axes[0, 0].legend(loc="upper left", fontsize=8, ncol=3 if C_model is not None else 2)
     axes[-1, 0].set_xlabel("time (s)")
     fig.tight_layout()
     return fig

@@ -1,7 +1,9 @@
 """ROM validation against MuJoCo (issue 4): one 10 s sidewind-left run, validated once (module scope).
 
-The issue's targets are asserted as written. Those the model misses are marked xfail(strict) with the
-measured numbers; see the report in validation.json's diagnostics for why."""
+The issue's targets are asserted as written. Those the model misses are marked xfail(strict,
+raises=AssertionError) with the measured numbers, and each has a plain regression bound beside it (the
+measured value plus a small margin), so a worse model fails the suite; see the report in
+validation.json's diagnostics for why."""
 
 from __future__ import annotations
 
@@ -58,13 +60,46 @@ def test_simulation_moves(report):
     assert report[1]["simulation"]["displacement_m"] >= 1.0
 
 
-# Measured with configs/mujoco.yaml (flat-bottomed box links; `cobra validate-rom --out DIR`); capsule
-# links (a --config file with `mujoco: {links: {shape: capsule}}`) in brackets.
-# Contact: configs/rom.yaml contact_estimate low_point (eq. 7's rule on each link's lowest surface
-# point, 0.1 mm) gives 0.939 (0.946); eq. 7 as the paper writes it, on link origins with 15 mm,
-# gives 0.762 (0.817) and at best 0.884 (1 mm) (validation.json diagnostics).
+# Measured with configs/mujoco.yaml (flat-bottomed box links; `cobra validate-rom --out DIR`).
+# The headline: eq. 7 as the NMPC's model uses it (control/body_model.py, levelled link origins, 15 mm)
+# on the commanded joints, no MuJoCo state: 0.820 (on MuJoCo's joints 0.778: not the servos' lag).
+# On MuJoCo's states: configs/rom.yaml contact_estimate low_point (eq. 7's rule on each link's lowest
+# surface point, 0.1 mm) 0.948; eq. 7 as the paper writes it, on link origins with 15 mm, 0.790.
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="measured 0.820: the NMPC's model (eq. 7 on levelled link origins, 15 mm) holds "
+                   "3.7 links in contact per sample against MuJoCo's 2.5 (false contacts)")
 def test_contact_agreement_target(report):
     assert report[1]["contact_agreement"] >= 0.90
+
+
+def test_contact_agreement_regression_bound(report):
+    j = report[1]
+    assert "NMPC's model" in j["contact_agreement_form"]
+    assert j["contact_agreement"] >= 0.80
+
+
+def test_contact_agreement_on_mujoco_states_target(report):
+    """The ROM's low-point estimate on MuJoCo's states (the validated ROM, not the NMPC's model)."""
+    j = report[1]
+    assert j["contact_agreement_mujoco_states"]["low_points"] >= 0.90
+    assert j["contact_agreement_mujoco_states"]["link_origins"] == pytest.approx(
+        j["diagnostics"]["contact_agreement_eq7_origins_paper"])
+
+
+def test_model_contacts_are_the_nmpc_models(report):
+    """The headline's contacts are the plant's eq. 7 of the NMPC's model on the commanded joints."""
+    from cobra_cli.control.body_model import BodyModel
+    from cobra_cli.control.nmpc import load_nmpc_settings
+    from cobra_cli.sim.validation import model_contacts
+
+    rep = report[0]
+    desc = load_description()
+    bm = BodyModel(desc, load_nmpc_settings().model)
+    for k in (0, 137, 1500):
+        C = bm.evaluate(rep.run.q_cmd[k], np.zeros(desc.n_joints))[3] > 0.5
+        np.testing.assert_array_equal(rep.contact_model.C_rom[k], C)
+    np.testing.assert_array_equal(model_contacts(rep.run.q_cmd[:5], desc), rep.contact_model.C_rom[:5])
+    assert rep.contact_model.agreement == pytest.approx(float(np.mean(rep.contact_model.C_rom == rep.run.contacts)))
 
 
 def test_contact_estimate_diagnostics(report):
@@ -83,7 +118,7 @@ def test_contact_estimate_diagnostics(report):
     assert set(d["com_prediction_physics_contacts"]) == {"commanded", "simulated"}
 
 
-@pytest.mark.xfail(strict=True, reason="measured median relative error 0.305 (target 0.15; capsule links 0.282). "
+@pytest.mark.xfail(strict=True, raises=AssertionError, reason="measured median relative error 0.305 (target 0.15; capsule links 0.282). "
                    "Measured causes (validation.json diagnostics): the servos reach 78-83 % of the commanded "
                    "amplitude on the loaded pitch joints, the 0.1 s joint increments are 28 % off the commanded "
                    "(joint_tracking; with the simulated joints 0.263); eq. 9 holds link origins still but box links "
@@ -93,6 +128,11 @@ def test_contact_estimate_diagnostics(report):
                    "ground_points option reached 0.31")
 def test_com_prediction_target(report):
     assert report[1]["com_prediction"]["median_relative_error"] <= 0.15
+
+
+def test_com_prediction_regression_bound(report):
+    """Measured 0.305 (commanded joints): a model that predicts worse fails here."""
+    assert report[1]["com_prediction"]["median_relative_error"] <= 0.33
 
 
 # With the former servo (kp 30, kv 0.3) this measured 0.255 (capsule links 0.165; final heading error 28
@@ -111,7 +151,7 @@ def test_validate_rom_command(tmp_path):
     assert res.exit_code == 0, res.output
     j = json.loads((tmp_path / "validation.json").read_text())
     assert j["com_prediction"]["n_horizons"] == 10  # starts 0, 0.1, ..., 0.9 s
-    assert "contact_agreement" in res.output
+    assert "contact_agreement" in res.output and "on MuJoCo's states low points" in res.output
     bad = CliRunner().invoke(app, ["validate-rom", "--gait", "nope", "--out", str(tmp_path / "bad")])
     assert isinstance(bad.exception, InvalidInput) and bad.exception.exit_code == 2
     assert "unknown gait" in str(bad.exception) and not (tmp_path / "bad").exists()
