@@ -35,7 +35,10 @@ NOTES = (
     "step's prediction depends on and whose rows come as all gaps then all inequalities (CasADi: "
     "'Constraint found depending on a state of the previous interval'); exploiting fatrop's structure "
     "needs the gait numbers carried as stage states (g_k+1 = g_k) and the rows ordered per stage, a "
-    "formulation nmpc.py does not have. multistart: the median over the 6 problems of a solve from 1 + "
+    "formulation nmpc.py does not have; fatrop evaluates the exact Hessian of the Lagrangian (IPOPT: "
+    "L-BFGS, configs/nmpc.yaml ipopt_hessian). functions_median_ms: of a solve, the time in the NLP's "
+    "function evaluations (nlpsol stats t_wall_nlp_*; the rest is the solver's own work and the "
+    "Python around it). multistart: the median over the 6 problems of a solve from 1 + "
     "the presets of configs/nmpc.yaml as the closed loop does on its first solve (Gauss-Newton: the "
     "multistart_keep of lowest merit, in solve_threads threads; multistart_1thread: the same in one "
     "thread; the nlpsol solvers: every start in turn). sqpmethod (only with COBRA_BENCH_SQPMETHOD=1: "
@@ -198,6 +201,7 @@ def run() -> dict:
     rounds = 1 if quick else 3
     times: dict[str, list[float]] = {k: [] for k in built}
     quality: dict[str, list[tuple[float, float, bool]]] = {k: [] for k in built}
+    fn_ms: dict[str, list[float]] = {k: [] for k in built}
     slow = {k for k in built if "sqpmethod" in k}
     for rnd in range(rounds):  # the solvers take turns on each problem: load changes hit them alike
         for i, prob in enumerate(probs[:n_probs]):
@@ -207,6 +211,9 @@ def run() -> dict:
                 x, c0, psi0, goal, A, b, g = prob
                 sol = mpc.solve(x, c0, psi0, goal, A, b, g, [g])
                 times[label].append(sol.solve_ms)
+                if mpc.solver is not None:  # nlpsol: the time its function evaluations took (one start)
+                    st = mpc.solver.stats()
+                    fn_ms[label].append(1e3 * sum(v for k, v in st.items() if k.startswith("t_wall_nlp_")))
                 if rnd == 0:
                     quality[label].append((*_quality(ref, desc, prob, sol.g), bool(sol.ok)))
     results: dict = {}
@@ -226,6 +233,7 @@ def run() -> dict:
             "median_ms": float(np.median(ms)),
             "p95_ms": float(np.percentile(ms, 95)),
             "max_ms": float(np.max(ms)),
+            "functions_median_ms": float(np.median(fn_ms[label])) if fn_ms[label] else float("nan"),
             "solves": len(ms),
             "end_dist_m": float(np.median([d for d, _, _ in q])),
             "infeasible": sum(v > 1e-4 for _, v, _ in q),

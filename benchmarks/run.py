@@ -30,6 +30,7 @@ import importlib
 import os
 import platform
 import sys
+import textwrap
 import time
 import traceback
 from pathlib import Path
@@ -85,6 +86,15 @@ def format_report(title: str, results: dict) -> str:
     return "\n".join(format_table(f"{title}: {g}", rows) for g, rows in groups.items())
 
 
+def wrap_notes(notes: str, width: int = 110) -> str:
+    """Notes with each line longer than ``width`` wrapped (continuation lines keep its indent + 2)."""
+    out: list[str] = []
+    for line in notes.rstrip().splitlines():
+        ind = line[: len(line) - len(line.lstrip())]
+        out += textwrap.wrap(line, width, subsequent_indent=ind + "  ", break_on_hyphens=False) or [""]
+    return "\n".join(out)
+
+
 def _md_cell(v: object) -> str:
     return _fmt(v).replace("|", "\\|").replace("\n", " ")
 
@@ -130,7 +140,7 @@ def format_markdown(report: dict, command: str) -> str:
             for g, rows in groups.items():
                 lines += [f"### {g}", "", markdown_table(rows), ""]
         if b.get("notes"):
-            lines += ["", "```text", b["notes"].rstrip(), "```"]
+            lines += ["", "```text", wrap_notes(b["notes"]), "```"]
     return "\n".join(lines).rstrip() + "\n"
 
 
@@ -180,7 +190,7 @@ def main(argv: list[str] | None = None) -> int:
         report["benchmarks"][name] = {"title": title, "notes": notes, "wall_s": wall, "results": results}
         print(format_report(title, results))
         if notes:
-            print(notes.rstrip())
+            print(wrap_notes(notes))
         print(f"({name}: {wall:.1f} s)\n", flush=True)
     write_json(args.out, report)
     print(f"wrote {args.out}")

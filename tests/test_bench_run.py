@@ -89,3 +89,11 @@ def test_main_writes_results_and_page(tmp_path, monkeypatch) -> None:
     assert "RuntimeError: no solver" in page
     assert f"--md {md}" in page
     assert run.main(["--out", str(out), "--md", ""]) == 1 and not (tmp_path / "BENCHMARKS.md").exists()
+
+
+def test_notes_are_wrapped_keeping_the_indent() -> None:
+    text = run.wrap_notes("short\n  " + "word " * 60, width=40)
+    lines = text.splitlines()
+    assert lines[0] == "short" and all(len(line) <= 40 for line in lines)
+    assert lines[1].startswith("  word") and all(line.startswith("    word") for line in lines[2:])
+    assert text.split() == ("short\n  " + "word " * 60).split()
