@@ -27,6 +27,8 @@ test-fast: $(STAMP)
 
 # The batch benchmark runs the full pipeline on COBRA_BENCH_BATCH_MAPS generated maps (4 here, minutes);
 # `make bench-batch` runs the issue's 50 maps with 1 and 2 workers and Dask (hours at today's plan times).
+# `make bench` writes bench-results.json and the tables to docs/BENCHMARKS.md; `--only` runs (bench-batch)
+# write a sibling page, docs/BENCHMARKS-<names>.md (benchmarks/run.py).
 bench: $(STAMP)
 	COBRA_BENCH_BATCH_MAPS=$${COBRA_BENCH_BATCH_MAPS:-4} $(BIN)/python -m benchmarks.run
 
