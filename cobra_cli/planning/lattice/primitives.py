@@ -1,0 +1,310 @@
+"""The primitive table: what each gait does over one cycle and half a cycle, and what a gait change costs.
+
+A primitive takes the CoM frame (CoM x, y and the ROM heading of eq. 4) from a start pose to an end pose;
+``delta`` = (dx, dy, dpsi) is the end pose in the start pose's frame, ``footprint`` the swept footprint
+(footprint.py) in that frame, ``duration`` its time. Kinds:
+
+- "cycle": one cycle of a gait from its steady state (the cycle starting at CPG phase 0, after
+  ``warmup_cycles`` cycles from a settled CPG state, as robot/gaits.py measure_gait does);
+- "half": half a cycle. The two halves of a cycle differ (sidewind-left: 0.20 and 0.30 m), so the
+  half primitive is their mean (two halves compose to about one cycle) and its footprint the union of
+  both halves' sweeps, so that it holds from either phase;
+- "switch": gait A -> gait B in place, lasting the rate-limited ramp of robot/cpg.py CPGSchedule.then
+  plus ``switch_settle_s`` for the CPG to follow, with the union of both gaits' cycle footprints
+  (:func:`switch_primitives` says why in place);
+- "start": from the straight body at rest (the map's start) into gait B: CPGSchedule.ramped_start.
+
+Reduced amplitudes (settings.reduced_amplitudes, for the gaits of settings.reduced_gaits) are gaits of
+their own, named "<gait>@<fraction>", whose CPG parameters are the preset's with the amplitudes scaled
+(:attr:`PrimitiveTable.params`).
+
+The table is computed once per robot + gait + CPG + ROM + table settings and cached on disk (pickle in
+cbuild.cache_dir(), keyed by a hash of all of them, written atomically). ``engine="mujoco"`` measures
+the same primitives in the MuJoCo simulation instead (mujoco_table.py).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import logging
+import os
+import pickle
+from dataclasses import dataclass, field
+
+import numpy as np
+from shapely.geometry import Polygon
+
+from cobra_cli.cbuild import cache_dir
+from cobra_cli.errors import InvalidInput
+from cobra_cli.io import to_jsonable
+from cobra_cli.planning.lattice.footprint import link_segments, swept_footprint, to_frame
+from cobra_cli.planning.lattice.settings import LatticeSettings
+from cobra_cli.robot.cpg import CPGParams, CPGSchedule, CPGSettings, start_state
+from cobra_cli.robot.description import RobotDescription
+from cobra_cli.robot.rom import ROMSettings
+
+log = logging.getLogger("cobra.lattice")
+
+TABLE_VERSION = 1  # bump when the measurement changes: it is part of the cache key
+REST = ""  # the gait name of the straight body at rest (the map's start)
+
+
+@dataclass(frozen=True)
+class Primitive:
+    """One motion primitive (module docstring). ``gait``: the gait in force at its end (the gait run
+    during it for cycle/half); ``from_gait``: the gait at its start (== gait for cycle/half, REST for start)."""
+
+    name: str
+    kind: str
+    gait: str
+    from_gait: str
+    delta: np.ndarray
+    duration: float
+    footprint: Polygon
+
+    @property
+    def distance(self) -> float:
+        return float(np.hypot(self.delta[0], self.delta[1]))
+
+
+@dataclass(frozen=True)
+class PrimitiveTable:
+    """All primitives, the gait names (presets and reduced-amplitude variants), their CPG parameters,
+    the engine that measured them and the cache key."""
+
+    primitives: tuple[Primitive, ...]
+    gaits: tuple[str, ...]
+    params: dict[str, CPGParams]
+    engine: str
+    key: str
+    info: dict = field(default_factory=dict)
+
+    def by_name(self, name: str) -> Primitive:
+        for p in self.primitives:
+            if p.name == name:
+                return p
+        raise KeyError(name)
+
+    def successors(self, gait: str) -> tuple[int, ...]:
+        """Indices of the primitives that can follow a state whose gait is ``gait`` (REST at the start)."""
+        cache = self.__dict__.setdefault("_succ", {})
+        if gait not in cache:
+            cache[gait] = tuple(i for i, p in enumerate(self.primitives) if p.from_gait == gait)
+        return cache[gait]
+
+    @property
+    def max_speed(self) -> float:
+        """Fastest translation speed of any cycle primitive, m/s (the heuristic's divisor)."""
+        return max(p.distance / p.duration for p in self.primitives if p.kind in ("cycle", "half"))
+
+    def rows(self) -> list[dict]:
+        """One JSON-ready row per primitive (no footprint geometry; its area and extent)."""
+        out = []
+        for p in self.primitives:
+            b = p.footprint.bounds
+            out.append({"name": p.name, "kind": p.kind, "from": p.from_gait, "gait": p.gait,
+                        "dx_m": float(p.delta[0]), "dy_m": float(p.delta[1]), "dpsi_rad": float(p.delta[2]),
+                        "duration_s": p.duration, "footprint_area_m2": p.footprint.area,
+                        "footprint_bounds_m": list(b)})
+        return out
+
+
+# ---- gaits of the table ------------------------------------------------------------------------------
+
+def table_gaits(gaits: dict, settings: LatticeSettings) -> dict[str, CPGParams]:
+    """{name: CPGParams}: the presets in settings.gaits, then their reduced-amplitude variants."""
+    out: dict[str, CPGParams] = {}
+    for name in settings.gaits:
+        if name not in gaits:
+            raise InvalidInput(f"lattice settings: gaits: unknown gait preset {name!r}; presets: {', '.join(gaits)}")
+        out[name] = gaits[name].params
+    for name in settings.reduced_gaits:
+        if name not in out:
+            raise InvalidInput(f"lattice settings: reduced_gaits: {name!r} is not in gaits")
+        for a in settings.reduced_amplitudes:
+            p = gaits[name].params
+            out[f"{name}@{a:g}"] = dataclasses.replace(p, amplitude=p.amplitude * a)
+    return out
+
+
+def _period_steps(params: CPGParams, dt: float) -> int:
+    f = float(np.mean(params.frequency)) / (2 * np.pi)
+    return int(round(1.0 / f / dt))
+
+
+def ramp_duration(u_from: np.ndarray, u_to: np.ndarray, cpg_settings: CPGSettings) -> float:
+    """Time the rate-limited ramp from u_from to u_to takes (robot/cpg.py ramp_rows), s."""
+    sched = CPGSchedule(np.array([0.0]), u_from[None, :]).then(0.0, u_to, cpg_settings)
+    steps = max(1, int(round(cpg_settings.ramp.row_period_s / cpg_settings.dt)))
+    return float(sched.t[-1]) + steps * cpg_settings.dt
+
+
+# ---- measurement with the kinematic motion model ----------------------------------------------------
+
+def _rel(c: np.ndarray, h: np.ndarray, a: int, b: int) -> np.ndarray:
+    d = to_frame(c[b, :2][None, :], (c[a, 0], c[a, 1], h[a]))[0]
+    return np.array([d[0], d[1], h[b] - h[a]])
+
+
+def _sweep(desc, kin, X: np.ndarray, c, h, a: int, b: int, max_step: float) -> np.ndarray:
+    """Capsule axes (S, N, 2, 2) of base states X[a..b] in the CoM frame at a, thinned to the samples where
+    some capsule end has moved more than ``max_step`` since the last kept one (and the last sample)."""
+    P, R = kin.fk_frames_batch(X[a : b + 1])
+    seg = to_frame(link_segments(desc, P, R), (c[a, 0], c[a, 1], h[a]))
+    keep, last = [0], seg[0]
+    for k in range(1, len(seg)):
+        if np.max(np.abs(seg[k] - last)) > max_step or k == len(seg) - 1:
+            keep.append(k)
+            last = seg[k]
+    return seg[keep]
+
+
+def measure_model_table(desc: RobotDescription, params: dict[str, CPGParams], cpg_settings: CPGSettings,
+                        rom_settings: ROMSettings, settings: LatticeSettings) -> list[Primitive]:
+    """The primitives of module docstring measured with the kinematic motion model (robot/motion.py)."""
+    from cobra_cli.robot.motion import MotionModel
+
+    mm = MotionModel(desc, rom_settings, cpg_settings)
+    kin, dt, r = mm.kin, mm.cpg.dt, float(desc.radius)
+    S, simp, W = settings.footprint_sample_step_m, settings.footprint_simplify_m, settings.warmup_cycles
+    prims: list[Primitive] = []
+    steady: dict[str, tuple] = {}
+    for name, p in params.items():
+        n = _period_steps(p, dt)
+        x0 = mm.cpg.initial_state(p, settled=True)
+        U = np.broadcast_to(p.as_vector(), ((W + 1) * n, 3 * desc.n_joints - 1))
+        Xc, q, _ = mm.cpg.rollout(x0, U)
+        run = mm.run_joints(q, dt, (0.0, 0.0, 0.0))
+        c, h = run.rom.P_com, run.rom.heading
+        k0, kh, k1 = W * n, W * n + n // 2, (W + 1) * n
+        steady[name] = (Xc[k0], run, k0)
+        full = _rel(c, h, k0, k1)
+        half = 0.5 * (_rel(c, h, k0, kh) + _rel(c, h, kh, k1))
+        fp_full = swept_footprint(_sweep(desc, kin, run.X_b, c, h, k0, k1, S), r, simp)
+        halves = [_sweep(desc, kin, run.X_b, c, h, a, b, S) for a, b in ((k0, kh), (kh, k1))]
+        fp_half = swept_footprint(np.concatenate(halves), r, simp)
+        prims.append(Primitive(f"{name}", "cycle", name, name, full, n * dt, fp_full))
+        prims.append(Primitive(f"{name}/2", "half", name, name, half, 0.5 * n * dt, fp_half))
+    # starts: the ramp from the straight body at rest into B (CPGSchedule.ramped_start), on the motion model
+    for b_name, pb in params.items():
+        sched = CPGSchedule.ramped_start(pb, cpg_settings)
+        T = ramp_duration(np.asarray(sched.U)[0], pb.as_vector(), cpg_settings) + settings.switch_settle_s
+        ns = int(round(T / dt))
+        _, q, _ = mm.cpg.rollout(start_state(mm.cpg, sched), sched.step_inputs(ns, dt))
+        run = mm.run_joints(q, dt, (0.0, 0.0, 0.0))
+        c, h = run.rom.P_com, run.rom.heading
+        seg = _sweep(desc, kin, run.X_b, c, h, 0, ns, S)
+        prims.append(Primitive(f"rest->{b_name}", "start", b_name, REST, _rel(c, h, 0, ns), ns * dt,
+                               swept_footprint(seg, r, simp)))
+    prims.extend(switch_primitives(prims, params, cpg_settings, settings))
+    return prims
+
+
+def switch_primitives(prims: list[Primitive], params: dict[str, CPGParams], cpg_settings: CPGSettings,
+                      settings: LatticeSettings) -> list[Primitive]:
+    """Gait changes A -> B: in place (delta 0; the motion model's prediction along a changing phase wave
+    is not trustworthy: a pitch-wave reversal has its level frame jump by a metre), lasting the ramp time
+    plus settings.switch_settle_s, with the union of both gaits' cycle footprints."""
+    cycle = {p.gait: p for p in prims if p.kind == "cycle"}
+    out = []
+    for b_name, pb in params.items():
+        for a_name, pa in params.items():
+            if a_name == b_name:
+                continue
+            T = ramp_duration(pa.as_vector(), pb.as_vector(), cpg_settings) + settings.switch_settle_s
+            fp = cycle[a_name].footprint.union(cycle[b_name].footprint)
+            fp = Polygon(fp.exterior) if fp.geom_type == "Polygon" else fp.convex_hull
+            out.append(Primitive(f"{a_name}->{b_name}", "switch", b_name, a_name, np.zeros(3), T, fp))
+    return out
+
+
+# ---- cache ------------------------------------------------------------------------------------------
+
+def table_key(desc: RobotDescription, params: dict[str, CPGParams], cpg_settings: CPGSettings,
+              rom_settings: ROMSettings, settings: LatticeSettings, engine: str, extra=None) -> str:
+    """Hash of everything the table depends on (robot, gait parameters, CPG, ROM, table settings, engine)."""
+    table_fields = ("gaits", "reduced_gaits", "reduced_amplitudes", "warmup_cycles", "footprint_sample_step_m",
+                    "footprint_simplify_m", "switch_settle_s")
+    blob = {
+        "version": TABLE_VERSION,
+        "engine": engine,
+        "robot": to_jsonable(dataclasses.replace(desc, source="")),
+        "gaits": {k: to_jsonable(v) for k, v in params.items()},
+        "cpg": to_jsonable(cpg_settings),
+        "rom": to_jsonable(rom_settings),
+        "table": {k: to_jsonable(getattr(settings, k)) for k in table_fields},
+        "extra": to_jsonable(extra),
+    }
+    return hashlib.sha256(json.dumps(blob, sort_keys=True).encode()).hexdigest()[:20]
+
+
+def _read_cache(path) -> PrimitiveTable | None:
+    try:
+        with open(path, "rb") as fh:
+            t = pickle.load(fh)
+        return t if isinstance(t, PrimitiveTable) else None
+    except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError, TypeError, ValueError):
+        return None
+
+
+def _write_cache(path, table: PrimitiveTable) -> None:
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        part = path.with_name(f".{path.name}.{os.getpid()}.part")
+        with open(part, "wb") as fh:
+            pickle.dump(table, fh, protocol=pickle.HIGHEST_PROTOCOL)
+        os.replace(part, path)
+    except OSError as exc:  # a read-only cache is not an error: the table is recomputed next time
+        log.warning("lattice primitive table: cannot write the cache %s (%s)", path, exc)
+
+
+def load_primitive_table(desc: RobotDescription, gaits: dict, cpg_settings: CPGSettings, rom_settings: ROMSettings,
+                         settings: LatticeSettings, engine: str = "model", mujoco_settings=None) -> PrimitiveTable:
+    """The primitive table (module docstring), from the disk cache when it holds this configuration.
+
+    ``gaits``: {name: Gait} (robot/gaits.py load_gaits); engine "model" (kinematic motion model) or
+    "mujoco" (the MuJoCo simulation; ``mujoco_settings`` default configs/mujoco.yaml)."""
+    if engine not in ("model", "mujoco"):
+        raise InvalidInput(f"lattice: engine: 'model' or 'mujoco', got {engine!r}")
+    params = table_gaits(gaits, settings)
+    extra = None
+    if engine == "mujoco":
+        from cobra_cli.sim.mjcf import load_mujoco_settings
+
+        mujoco_settings = mujoco_settings or load_mujoco_settings()
+        extra = mujoco_settings
+    key = table_key(desc, params, cpg_settings, rom_settings, settings, engine, extra)
+    path = cache_dir() / f"lattice-{engine}-{key}.pkl"
+    cached = _read_cache(path) if path.exists() else None
+    if cached is not None and cached.key == key:
+        return cached
+    if engine == "model":
+        prims = measure_model_table(desc, params, cpg_settings, rom_settings, settings)
+    else:
+        from cobra_cli.planning.lattice.mujoco_table import measure_mujoco_table
+
+        prims = measure_mujoco_table(desc, params, cpg_settings, rom_settings, settings, mujoco_settings)
+    table = PrimitiveTable(tuple(prims), tuple(params), dict(params), engine, key)
+    _write_cache(path, table)
+    return table
+
+
+def compare_tables(a: PrimitiveTable, b: PrimitiveTable) -> list[dict]:
+    """Per primitive present in both: the two deltas and durations and their differences (b - a):
+    translation difference |d(dx, dy)| m, heading difference rad, and the footprints' symmetric
+    difference area over a's area."""
+    rows = []
+    for pa in a.primitives:
+        try:
+            pb = b.by_name(pa.name)
+        except KeyError:
+            continue
+        d = pb.delta - pa.delta
+        sym = pa.footprint.symmetric_difference(pb.footprint).area / max(pa.footprint.area, 1e-12)
+        rows.append({"name": pa.name, "kind": pa.kind, "a": [float(v) for v in pa.delta],
+                     "b": [float(v) for v in pb.delta], "translation_diff_m": float(np.hypot(d[0], d[1])),
+                     "heading_diff_rad": float(d[2]), "duration_a_s": pa.duration, "duration_b_s": pb.duration,
+                     "footprint_sym_diff": float(sym)})
+    return rows

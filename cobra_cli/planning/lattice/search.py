@@ -1,0 +1,180 @@
+"""Hybrid-A* search over the primitive lattice: continuous CoM-frame poses (x, y, heading) and the gait in
+force, cost = time, closed set over (x, y, heading) bins and the gait.
+
+Each node expands into the primitives that may follow its gait (the table's ``successors``: one cycle and
+half a cycle of the current gait, a change to any other gait; from the map's start, at rest, the ramped
+starts into each gait); a successor is kept when its swept footprint placed at the node's pose is free
+(collision.py). A bin keeps the cheapest node that reached it. The heuristic (heuristics.py) is admissible
+with heuristic_weight 1. The goal test (on expansion, so the first plan found is the cheapest one the bins
+allow): the CoM within the map's goal tolerance of the goal and, where the map gives a goal heading, the
+heading within goal_heading_tolerance_rad of it. Ties are broken by insertion order: deterministic for a
+map. The search stops with a reason when the open list runs empty or the node or time budget runs out.
+"""
+
+from __future__ import annotations
+
+import heapq
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from shapely.geometry import Polygon
+
+from cobra_cli.planning.lattice.collision import make_checker
+from cobra_cli.planning.lattice.footprint import from_frame
+from cobra_cli.planning.lattice.heuristics import CostToGo, com_clearance
+from cobra_cli.planning.lattice.primitives import REST, PrimitiveTable
+from cobra_cli.planning.lattice.settings import LatticeSettings
+from cobra_cli.world.model import World
+
+
+@dataclass(frozen=True)
+class LatticePlan:
+    """A plan of K primitives. poses (K+1, 3): CoM-frame pose (x, y, heading) at each primitive boundary
+    (world); gaits (K,): the gait in force during primitive k (the target gait of a change); durations (K,) s;
+    t (K+1,) s cumulative; footprints (K,): each primitive's swept footprint placed in the world;
+    primitives (K,): the primitive names (e.g. "sidewind-left", "sidewind-left/2", "forward->turn-left",
+    "rest->forward"); kinds (K,): "cycle", "half", "switch" or "start"."""
+
+    poses: np.ndarray
+    gaits: tuple[str, ...]
+    durations: np.ndarray
+    t: np.ndarray
+    footprints: tuple
+    predicted_time_s: float
+    expansions: int
+    search_s: float
+    primitives: tuple[str, ...] = ()
+    kinds: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class SearchOutcome:
+    """plan, or None with ``reason`` (one sentence); the search's effort either way."""
+
+    plan: LatticePlan | None
+    reason: str
+    expansions: int
+    search_s: float
+
+
+def _wrap(a):
+    return (a + np.pi) % (2 * np.pi) - np.pi
+
+
+def search_lattice(world: World, table: PrimitiveTable, settings: LatticeSettings, start=None, goal=None,
+                   start_gait: str | None = None, checker=None) -> SearchOutcome:
+    """Search (module docstring). ``start`` (x, y, heading), default world.start, with ``start_gait`` in force
+    (default: at rest, as at the map's start); ``goal`` (x, y[, heading]), default the map's goal and
+    goal heading. ``checker``: a collision checker for this map and table (built if None)."""
+    t0 = time.perf_counter()
+    s0 = np.asarray(world.start if start is None else start, float)
+    if goal is None:
+        g_xy, g_h = np.asarray(world.goal[:2], float), world.goal_heading
+    else:
+        g_xy = np.asarray(goal[:2], float)
+        g_h = float(goal[2]) if len(goal) > 2 and goal[2] is not None else None
+    gait0 = REST if start_gait is None else start_gait
+    if gait0 != REST and gait0 not in table.gaits:
+        raise ValueError(f"start_gait {gait0!r} is not a gait of the primitive table")
+    prims = table.primitives
+    checker = checker or make_checker(world, [p.footprint for p in prims], settings)
+    h = CostToGo(world, g_xy, world.goal_tolerance, table.max_speed, settings.heuristic_resolution_m,
+                 com_clearance([p.footprint for p in prims]) + settings.margin_m, settings.heuristic_weight)
+
+    def done(reason: str, n: int) -> SearchOutcome:
+        return SearchOutcome(None, reason, n, time.perf_counter() - t0)
+
+    if not np.isfinite(h(s0[None, :2])[0]):
+        return done("no path for the body: the goal cannot be reached from the start by the CoM with the body's "
+                    "clearance (obstacle-aware distance field)", 0)
+    deltas = np.array([p.delta for p in prims])
+    durs = np.array([p.duration for p in prims])
+    gait_ids = {g: i for i, g in enumerate((REST, *table.gaits))}
+    prim_gait = np.array([gait_ids[p.gait] for p in prims])
+    bin_xy, n_h = settings.xy_bin_m, settings.heading_bins
+    tol2 = world.goal_tolerance ** 2
+
+    def key(pose, gi):
+        return (int(np.floor(pose[0] / bin_xy)), int(np.floor(pose[1] / bin_xy)),
+                int(np.floor(_wrap(pose[2]) / (2 * np.pi) * n_h)) % n_h, gi)
+
+    # node arrays: pose, g, parent, primitive, gait id
+    poses, gs, parents, via, gaits = [s0], [0.0], [-1], [-1], [gait_ids[gait0]]
+    best = {key(s0, gaits[0]): 0.0}
+    closed: set = set()
+    heap = [(float(h(s0[None, :2])[0]), 0, 0)]
+    counter = 1
+    n_exp = 0
+    budget_t = settings.time_budget_s
+    while heap:
+        _, _, ni = heapq.heappop(heap)
+        pose, gi = poses[ni], gaits[ni]
+        k = key(pose, gi)
+        if k in closed:
+            continue
+        closed.add(k)
+        d = pose[:2] - g_xy
+        if d @ d <= tol2 and (g_h is None or abs(_wrap(pose[2] - g_h)) <= settings.goal_heading_tolerance_rad):
+            return SearchOutcome(_extract(ni, poses, parents, via, gs, table, n_exp, time.perf_counter() - t0),
+                                 "", n_exp, time.perf_counter() - t0)
+        n_exp += 1
+        if n_exp > settings.max_expansions:
+            return done(f"search budget exhausted: {settings.max_expansions} expansions (lattice max_expansions)",
+                        n_exp - 1)
+        if (n_exp & 63) == 0 and time.perf_counter() - t0 > budget_t:
+            return done(f"search budget exhausted: {budget_t:g} s (lattice time_budget_s)", n_exp)
+        succ = table.successors(table.gaits[gi - 1] if gi else REST)
+        if not succ:
+            continue
+        idx = np.asarray(succ)
+        ok = checker.free(succ, pose)
+        if not ok.any():
+            continue
+        idx = idx[ok]
+        c, s = np.cos(pose[2]), np.sin(pose[2])
+        dl = deltas[idx]
+        new = np.column_stack([pose[0] + c * dl[:, 0] - s * dl[:, 1], pose[1] + s * dl[:, 0] + c * dl[:, 1],
+                               pose[2] + dl[:, 2]])
+        g_new = gs[ni] + durs[idx]
+        h_new = h(new[:, :2])
+        for j in range(len(idx)):
+            if not np.isfinite(h_new[j]):
+                continue
+            gj = int(prim_gait[idx[j]])
+            kj = key(new[j], gj)
+            if kj in closed or best.get(kj, np.inf) <= g_new[j]:
+                continue
+            best[kj] = float(g_new[j])
+            poses.append(new[j])
+            gs.append(float(g_new[j]))
+            parents.append(ni)
+            via.append(int(idx[j]))
+            gaits.append(gj)
+            heapq.heappush(heap, (float(g_new[j] + h_new[j]), counter, counter))
+            counter += 1
+    return done("no path for the body: every footprint path from the start is blocked (search space exhausted)",
+                n_exp)
+
+
+def _extract(ni, poses, parents, via, gs, table: PrimitiveTable, n_exp: int, search_s: float) -> LatticePlan:
+    chain = []
+    while ni >= 0:
+        chain.append(ni)
+        ni = parents[ni]
+    chain.reverse()
+    P = np.array([poses[i] for i in chain])
+    prims = [table.primitives[via[i]] for i in chain[1:]]
+    durs = np.array([p.duration for p in prims])
+    fps = tuple(Polygon(from_frame(np.asarray(p.footprint.exterior.coords), P[k])) for k, p in enumerate(prims))
+    t = np.concatenate([[0.0], np.cumsum(durs)])
+    return LatticePlan(poses=P, gaits=tuple(p.gait for p in prims), durations=durs, t=t, footprints=fps,
+                       predicted_time_s=float(t[-1]), expansions=n_exp, search_s=search_s,
+                       primitives=tuple(p.name for p in prims), kinds=tuple(p.kind for p in prims))
+
+
+def plan_lattice(world: World, table: PrimitiveTable, settings: LatticeSettings, start=None, goal=None,
+                 start_gait: str | None = None) -> LatticePlan | None:
+    """The lattice plan from ``start`` (default world.start, at rest) to ``goal`` (default the map's), or None
+    (:func:`search_lattice` gives the reason)."""
+    return search_lattice(world, table, settings, start, goal, start_gait).plan

@@ -1,0 +1,30 @@
+# Body-aware planning: a lattice of gait primitives in (x, y, heading) (cobra_cli/planning/lattice/).
+# ---- primitive table (primitives.py) ----
+# Gait presets of configs/gaits.yaml used as primitives (each over one cycle and half a cycle).
+gaits: [forward, backward, sidewind-left, sidewind-right, turn-left, turn-right, compact, roll]
+# These gaits also at these amplitude fractions (finer steps: turn-left@0.5 turns 0.39 rad per cycle,
+# sidewind-left@0.5 moves 0.24 m): gaits of their own named "<gait>@<fraction>", all amplitudes scaled.
+reduced_gaits: [turn-left, turn-right, sidewind-left, sidewind-right]
+reduced_amplitudes: [0.5]
+# A gait change is the rate-limited CPG ramp (configs/cpg.yaml ramp) plus this time for the CPG to follow, s.
+switch_settle_s: 0.5
+warmup_cycles: 3                   # cycles run before the measured one, from a settled CPG state
+# Body shapes for the swept footprint: a new sample wherever a capsule end has moved this far since the
+# last one, m (the motion between samples is covered: footprint.py).
+footprint_sample_step_m: 0.03
+footprint_simplify_m: 0.01         # footprint polygon simplification (after an equal outward buffer)
+# ---- collision (collision.py) ----
+# Margin between the swept footprint (links with their capsule radius) and obstacles / map edges, m.
+margin_m: 0.02
+# "shapely" (exact: STRtree of the inflated obstacles, bulk intersects) or "sdf" (signed distance grid
+# sampled at the footprints' boundary and cover points; conservative by about one cell)
+collision: shapely
+sdf_resolution_m: 0.02
+# ---- search (search.py) ----
+xy_bin_m: 0.05
+heading_bins: 32
+goal_heading_tolerance_rad: 0.3    # used only when the map gives goal_heading
+heuristic_resolution_m: 0.05       # grid of the obstacle-aware 2-D cost-to-go field
+heuristic_weight: 1.0              # 1 = admissible A*; > 1 = weighted A* (faster, up to that factor longer)
+max_expansions: 60000
+time_budget_s: 5.0
