@@ -1,7 +1,7 @@
 # Body-aware planning: a lattice of gait primitives in (x, y, heading) (cobra_cli/planning/lattice/).
 # ---- primitive table (primitives.py) ----
 # Gait presets of configs/gaits.yaml used as primitives (each over one cycle and half a cycle).
-gaits: [forward, backward, sidewind-left, sidewind-right, turn-left, turn-right, compact, roll]
+gaits: [forward, backward, sidewind-left, sidewind-right, turn-left, turn-right, compact]
 # These gaits also at these amplitude fractions (finer steps: turn-left@0.5 turns 0.39 rad per cycle,
 # sidewind-left@0.5 moves 0.24 m): gaits of their own named "<gait>@<fraction>", all amplitudes scaled.
 reduced_gaits: [turn-left, turn-right, sidewind-left, sidewind-right]
@@ -18,13 +18,13 @@ footprint_simplify_m: 0.01         # footprint polygon simplification (after an 
 margin_m: 0.02
 # "shapely" (exact: STRtree of the inflated obstacles, bulk intersects) or "sdf" (signed distance grid
 # sampled at the footprints' boundary and cover points; conservative by about one cell)
-collision: shapely
+collision: hybrid
 sdf_resolution_m: 0.02
 # ---- search (search.py) ----
 xy_bin_m: 0.05
 heading_bins: 32
 goal_heading_tolerance_rad: 0.3    # used only when the map gives goal_heading
 heuristic_resolution_m: 0.05       # grid of the obstacle-aware 2-D cost-to-go field
-heuristic_weight: 1.0              # 1 = admissible A*; > 1 = weighted A* (faster, up to that factor longer)
+heuristic_weight: 1.5              # 1 = admissible A*; > 1 = weighted A* (faster, up to that factor longer)
 max_expansions: 60000
 time_budget_s: 5.0

@@ -1,21 +1,28 @@
-"""Admissible cost-to-go (time) for the lattice search, as Nav2's Smac planners combine them:
+"""Admissible cost-to-go (time) for the lattice search, after Nav2's Smac planners:
 
-    h(p) = max(obstacle-aware 2-D distance from p to the goal region, obstacle-free distance) / v_max
+    h(p) = weight * max(obstacle- and room-aware time from p to the goal region, distance to it / v_max)
 
-v_max is the fastest translation speed of any cycle primitive (the table's ``max_speed``). The goal region
-is the disc of the goal tolerance, so both distances are to that disc. The obstacle-aware distance is a
-multi-source Dijkstra (scipy.sparse.csgraph) on an 8-connected grid from the free cells in the goal disc.
-A cell is free when its centre keeps ``com_clearance`` from the obstacles and the map edges: every
-footprint of the table contains a disc of radius d0 about its start CoM (:func:`com_clearance`), so no
-valid pose has its CoM closer than d0 + margin to an obstacle. Admissible: the grid distance is divided
-by 1.0824 (an 8-connected path is at most that much longer than the straight segment it stands for) and
-lowered by one cell (the pose is not at its cell's centre), and the clearance by a half cell diagonal.
+v_max is the fastest mean translation speed of any primitive (the table's ``max_speed``); the goal region
+is the disc of the goal tolerance. The first term is a multi-source Dijkstra (scipy.sparse.csgraph) on an
+8-connected grid from the free cells in the goal disc, each move costing its length over the cell's speed
+bound: the fastest primitive that fits the cell's room. A primitive's start CoM keeps at least d_P +
+margin from the obstacles (d_P: its distance to the footprint's boundary, :func:`speed_classes`), so
+where the room is smaller only slower primitives (forward crawling in a corridor) can start;
+and a primitive whose footprint's largest inscribed disc (radius r_P, centre L_P from the start CoM) finds
+no room of r_P + margin within L_P of the cell cannot start there (a sidewinding sweep is 0.9 m wide, so
+it cannot start deep inside a 0.5 m corridor); a cell where no primitive can start is blocked. (That the moves between
+cells of enough room do not cross cells of less room is an approximation: a primitive's CoM path between
+its ends is not bounded this way.) Admissible up to the grid: the room is an upper bound (cell centre distance plus a half
+diagonal), the grid time is divided by 1.0824 (an 8-connected path is at most that much longer than the
+segment it stands for) and lowered by one cell's time (the pose is not at its cell's centre); the
+planned poses are primitive boundaries, so mean speeds bound the time between them.
 """
 
 from __future__ import annotations
 
 import numpy as np
 import shapely
+from scipy.ndimage import grey_dilation
 from scipy.sparse import csr_array
 from scipy.sparse.csgraph import dijkstra
 
@@ -23,6 +30,25 @@ from cobra_cli.world.model import World
 
 _OCTILE = 1.0824  # max ratio of the octile distance to the Euclidean distance (22.5 degree direction)
 _OFFS = ((-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1))
+
+
+def speed_classes(prims) -> list[tuple[float, float]]:
+    """[(d_P, v_P, r_P, L_P)] per moving primitive: d_P the distance from its start CoM to its footprint's
+    boundary (its start pose keeps at least d_P + margin from any obstacle; the end CoM of a sidewinding
+    cycle lies off the swept links, so only the start bounds the room), v_P its mean speed
+    |delta (x, y)| / duration (the planned poses are its boundaries), r_P the radius of the footprint's
+    largest inscribed disc and L_P the distance of its centre from the start CoM (somewhere within L_P of
+    the start pose the room is at least r_P + margin)."""
+    origin = shapely.Point(0.0, 0.0)
+    out = []
+    for p in prims:
+        if p.distance <= 0:
+            continue
+        d0 = p.footprint.exterior.distance(origin) if p.footprint.contains(origin) else 0.0
+        line = shapely.maximum_inscribed_circle(p.footprint, 0.005)  # centre -> a boundary point
+        q = np.asarray(line.coords[0])
+        out.append((d0, p.distance / p.duration, float(line.length), float(np.hypot(q[0], q[1]))))
+    return out
 
 
 def com_clearance(footprints) -> float:
@@ -37,7 +63,7 @@ class CostToGo:
     """The heuristic of the module docstring for one map and goal."""
 
     def __init__(self, world: World, goal_xy, tolerance: float, v_max: float, resolution: float,
-                 com_clearance: float = 0.0, weight: float = 1.0):
+                 com_clearance: float = 0.0, weight: float = 1.0, speeds=None, margin: float = 0.0):
         self.goal = np.asarray(goal_xy, float)
         self.tol, self.v, self.res, self.w = float(tolerance), float(v_max), float(resolution), float(weight)
         x0, y0, x1, y1 = world.bounds
@@ -54,6 +80,27 @@ class CostToGo:
             free &= ~shapely.dwithin(u, shapely.points(X.ravel(), Y.ravel()), need).reshape(X.shape) if need > 0 \
                 else ~shapely.contains_xy(u, X, Y)
         self.shape = (H, W)
+        # speed bound per cell: the fastest primitive whose CoM clearance fits the cell's room (an upper
+        # bound of the cell's clearance: its centre's distance plus a half diagonal)
+        vcell = np.full((H, W), self.v)
+        if speeds:
+            room = np.minimum(edge, np.inf)
+            if world.obstacles:
+                room = np.minimum(room, shapely.distance(u, shapely.points(X.ravel(), Y.ravel())).reshape(X.shape))
+            half = 0.5 * np.sqrt(2) * self.res
+            room = room + half - margin
+            vcell = np.zeros((H, W))
+            near: dict[int, np.ndarray] = {}
+            for d, v, r_in, L in speeds:
+                k = int(np.ceil((L + half) / self.res))  # the largest room within L of each cell
+                if k not in near:
+                    ii, jj = np.mgrid[-k : k + 1, -k : k + 1]
+                    near[k] = grey_dilation(room, footprint=ii * ii + jj * jj <= k * k, mode="constant", cval=0.0)
+                ok = (room >= d) & (near[k] >= r_in)
+                vcell = np.where(ok, np.maximum(vcell, v), vcell)
+            vcell = np.minimum(vcell, self.v)
+            free &= vcell > 0
+        self.vcell = np.maximum(vcell, 1e-9)
         n_free = int(free.sum())
         idmap = np.full((H + 2, W + 2), -1, dtype=np.int64)
         idmap[1:-1, 1:-1][free] = np.arange(n_free)
@@ -64,7 +111,8 @@ class CostToGo:
             ok = nb >= 0
             rows.append(idmap[ai[ok] + 1, aj[ok] + 1])
             cols.append(nb[ok])
-            data.append(np.full(int(ok.sum()), self.res * (np.sqrt(2) if a and b else 1.0)))
+            vmax = np.maximum(vcell[ai[ok], aj[ok]], vcell[ai[ok] + a, aj[ok] + b])
+            data.append(self.res * (np.sqrt(2) if a and b else 1.0) / vmax)
         G = csr_array((np.concatenate(data), (np.concatenate(rows), np.concatenate(cols))), shape=(n_free, n_free))
         dg = np.hypot(xs[ai] - self.goal[0], ys[aj] - self.goal[1])
         src = np.flatnonzero(dg <= self.tol + 0.5 * np.sqrt(2) * self.res)
@@ -75,15 +123,17 @@ class CostToGo:
         self.D = D
         self.reachable = bool(np.isfinite(D).any())
 
-    def grid_distance(self, xy: np.ndarray) -> np.ndarray:
-        """Admissible obstacle-aware distance (m) from points (M, 2) to the goal disc (inf: no way there)."""
+    def grid_time(self, xy: np.ndarray) -> np.ndarray:
+        """Obstacle- and room-aware time (s) from points (M, 2) to the goal disc (inf: no way there)."""
         xy = np.atleast_2d(xy)
-        i = np.clip(((xy[:, 0] - self.x0) / self.res).astype(int), 0, self.shape[0] - 1)
-        j = np.clip(((xy[:, 1] - self.y0) / self.res).astype(int), 0, self.shape[1] - 1)
-        return np.maximum(self.D[i, j] / _OCTILE - self.res, 0.0)
+        i = ((xy[:, 0] - self.x0) / self.res).astype(np.intp)
+        j = ((xy[:, 1] - self.y0) / self.res).astype(np.intp)
+        np.clip(i, 0, self.shape[0] - 1, out=i)
+        np.clip(j, 0, self.shape[1] - 1, out=j)
+        return np.maximum(self.D[i, j] / _OCTILE - self.res / self.vcell[i, j], 0.0)
 
     def __call__(self, xy: np.ndarray) -> np.ndarray:
         """Cost-to-go (s, times the weight) at points (M, 2)."""
         xy = np.atleast_2d(xy)
         e = np.maximum(np.hypot(xy[:, 0] - self.goal[0], xy[:, 1] - self.goal[1]) - self.tol, 0.0)
-        return self.w * np.maximum(self.grid_distance(xy), e) / self.v
+        return self.w * np.maximum(self.grid_time(xy), e / self.v)

@@ -47,8 +47,9 @@ from cobra_cli.robot.rom import ROMSettings
 
 log = logging.getLogger("cobra.lattice")
 
-TABLE_VERSION = 1  # bump when the measurement changes: it is part of the cache key
-REST = ""  # the gait name of the straight body at rest (the map's start)
+TABLE_VERSION = 3  # bump when the measurement changes: it is part of the cache key
+REST = ""
+COVER_CELL_M = 0.3  # cell of the footprints' disc covers (collision.py HybridChecker)  # the gait name of the straight body at rest (the map's start)
 
 
 @dataclass(frozen=True)
@@ -63,6 +64,7 @@ class Primitive:
     delta: np.ndarray
     duration: float
     footprint: Polygon
+    com_path: np.ndarray | None = None  # (M, 2) the CoM along the primitive, start frame (half: both halves)
 
     @property
     def distance(self) -> float:
@@ -80,6 +82,7 @@ class PrimitiveTable:
     engine: str
     key: str
     info: dict = field(default_factory=dict)
+    covers: tuple = ()  # per primitive: collision.disc_cover of its footprint (centres, radii, inside)
 
     def by_name(self, name: str) -> Primitive:
         for p in self.primitives:
@@ -143,6 +146,10 @@ def ramp_duration(u_from: np.ndarray, u_to: np.ndarray, cpg_settings: CPGSetting
 
 # ---- measurement with the kinematic motion model ----------------------------------------------------
 
+def _com_path(c: np.ndarray, h: np.ndarray, a: int, b: int) -> np.ndarray:
+    return to_frame(c[a : b + 1, :2], (c[a, 0], c[a, 1], h[a]))
+
+
 def _rel(c: np.ndarray, h: np.ndarray, a: int, b: int) -> np.ndarray:
     d = to_frame(c[b, :2][None, :], (c[a, 0], c[a, 1], h[a]))[0]
     return np.array([d[0], d[1], h[b] - h[a]])
@@ -185,8 +192,9 @@ def measure_model_table(desc: RobotDescription, params: dict[str, CPGParams], cp
         fp_full = swept_footprint(_sweep(desc, kin, run.X_b, c, h, k0, k1, S), r, simp)
         halves = [_sweep(desc, kin, run.X_b, c, h, a, b, S) for a, b in ((k0, kh), (kh, k1))]
         fp_half = swept_footprint(np.concatenate(halves), r, simp)
-        prims.append(Primitive(f"{name}", "cycle", name, name, full, n * dt, fp_full))
-        prims.append(Primitive(f"{name}/2", "half", name, name, half, 0.5 * n * dt, fp_half))
+        cp_half = np.vstack([_com_path(c, h, k0, kh), _com_path(c, h, kh, k1)])
+        prims.append(Primitive(f"{name}", "cycle", name, name, full, n * dt, fp_full, _com_path(c, h, k0, k1)))
+        prims.append(Primitive(f"{name}/2", "half", name, name, half, 0.5 * n * dt, fp_half, cp_half))
     # starts: the ramp from the straight body at rest into B (CPGSchedule.ramped_start), on the motion model
     for b_name, pb in params.items():
         sched = CPGSchedule.ramped_start(pb, cpg_settings)
@@ -197,7 +205,7 @@ def measure_model_table(desc: RobotDescription, params: dict[str, CPGParams], cp
         c, h = run.rom.P_com, run.rom.heading
         seg = _sweep(desc, kin, run.X_b, c, h, 0, ns, S)
         prims.append(Primitive(f"rest->{b_name}", "start", b_name, REST, _rel(c, h, 0, ns), ns * dt,
-                               swept_footprint(seg, r, simp)))
+                               swept_footprint(seg, r, simp), _com_path(c, h, 0, ns)))
     prims.extend(switch_primitives(prims, params, cpg_settings, settings))
     return prims
 
@@ -216,7 +224,7 @@ def switch_primitives(prims: list[Primitive], params: dict[str, CPGParams], cpg_
             T = ramp_duration(pa.as_vector(), pb.as_vector(), cpg_settings) + settings.switch_settle_s
             fp = cycle[a_name].footprint.union(cycle[b_name].footprint)
             fp = Polygon(fp.exterior) if fp.geom_type == "Polygon" else fp.convex_hull
-            out.append(Primitive(f"{a_name}->{b_name}", "switch", b_name, a_name, np.zeros(3), T, fp))
+            out.append(Primitive(f"{a_name}->{b_name}", "switch", b_name, a_name, np.zeros(3), T, fp, np.zeros((1, 2))))
     return out
 
 
@@ -286,7 +294,10 @@ def load_primitive_table(desc: RobotDescription, gaits: dict, cpg_settings: CPGS
         from cobra_cli.planning.lattice.mujoco_table import measure_mujoco_table
 
         prims = measure_mujoco_table(desc, params, cpg_settings, rom_settings, settings, mujoco_settings)
-    table = PrimitiveTable(tuple(prims), tuple(params), dict(params), engine, key)
+    from cobra_cli.planning.lattice.collision import disc_cover
+
+    covers = tuple(disc_cover(p.footprint, COVER_CELL_M) for p in prims)
+    table = PrimitiveTable(tuple(prims), tuple(params), dict(params), engine, key, covers=covers)
     _write_cache(path, table)
     return table
 

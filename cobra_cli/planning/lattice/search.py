@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import heapq
 import time
+from math import cos, sin
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,7 +23,7 @@ from shapely.geometry import Polygon
 
 from cobra_cli.planning.lattice.collision import make_checker
 from cobra_cli.planning.lattice.footprint import from_frame
-from cobra_cli.planning.lattice.heuristics import CostToGo, com_clearance
+from cobra_cli.planning.lattice.heuristics import CostToGo, com_clearance, speed_classes
 from cobra_cli.planning.lattice.primitives import REST, PrimitiveTable
 from cobra_cli.planning.lattice.settings import LatticeSettings
 from cobra_cli.world.model import World
@@ -78,9 +79,10 @@ def search_lattice(world: World, table: PrimitiveTable, settings: LatticeSetting
     if gait0 != REST and gait0 not in table.gaits:
         raise ValueError(f"start_gait {gait0!r} is not a gait of the primitive table")
     prims = table.primitives
-    checker = checker or make_checker(world, [p.footprint for p in prims], settings)
+    checker = checker or make_checker(world, [p.footprint for p in prims], settings, table.covers or None)
     h = CostToGo(world, g_xy, world.goal_tolerance, table.max_speed, settings.heuristic_resolution_m,
-                 com_clearance([p.footprint for p in prims]) + settings.margin_m, settings.heuristic_weight)
+                 com_clearance([p.footprint for p in prims]) + settings.margin_m, settings.heuristic_weight,
+                 speed_classes(prims), settings.margin_m)
 
     def done(reason: str, n: int) -> SearchOutcome:
         return SearchOutcome(None, reason, n, time.perf_counter() - t0)
@@ -99,11 +101,19 @@ def search_lattice(world: World, table: PrimitiveTable, settings: LatticeSetting
         return (int(np.floor(pose[0] / bin_xy)), int(np.floor(pose[1] / bin_xy)),
                 int(np.floor(_wrap(pose[2]) / (2 * np.pi) * n_h)) % n_h, gi)
 
+    def keys(P, G):
+        ix = np.floor(P[:, 0] / bin_xy).astype(np.int64)
+        iy = np.floor(P[:, 1] / bin_xy).astype(np.int64)
+        ih = np.floor(_wrap(P[:, 2]) / (2 * np.pi) * n_h).astype(np.int64) % n_h
+        return list(zip(ix.tolist(), iy.tolist(), ih.tolist(), G.tolist(), strict=True))
+
     # node arrays: pose, g, parent, primitive, gait id
     poses, gs, parents, via, gaits = [s0], [0.0], [-1], [-1], [gait_ids[gait0]]
     best = {key(s0, gaits[0]): 0.0}
     closed: set = set()
     heap = [(float(h(s0[None, :2])[0]), 0, 0)]
+    inf = float("inf")
+    succ_arr = [np.asarray(table.successors(g), dtype=np.intp) for g in (REST, *table.gaits)]
     counter = 1
     n_exp = 0
     budget_t = settings.time_budget_s
@@ -127,31 +137,35 @@ def search_lattice(world: World, table: PrimitiveTable, settings: LatticeSetting
         succ = table.successors(table.gaits[gi - 1] if gi else REST)
         if not succ:
             continue
-        idx = np.asarray(succ)
-        ok = checker.free(succ, pose)
-        if not ok.any():
-            continue
-        idx = idx[ok]
-        c, s = np.cos(pose[2]), np.sin(pose[2])
+        idx = succ_arr[gi]
+        c, s = cos(pose[2]), sin(pose[2])
         dl = deltas[idx]
-        new = np.column_stack([pose[0] + c * dl[:, 0] - s * dl[:, 1], pose[1] + s * dl[:, 0] + c * dl[:, 1],
-                               pose[2] + dl[:, 2]])
-        g_new = gs[ni] + durs[idx]
-        h_new = h(new[:, :2])
-        for j in range(len(idx)):
-            if not np.isfinite(h_new[j]):
+        new = np.empty((len(idx), 3))
+        new[:, 0] = pose[0] + c * dl[:, 0] - s * dl[:, 1]
+        new[:, 1] = pose[1] + s * dl[:, 0] + c * dl[:, 1]
+        new[:, 2] = pose[2] + dl[:, 2]
+        g_new = (gs[ni] + durs[idx]).tolist()
+        ks = keys(new, prim_gait[idx])
+        # only successors that would enter the open list are collision checked
+        cand = [j for j, kj in enumerate(ks) if kj not in closed and best.get(kj, inf) > g_new[j]]
+        if not cand:
+            continue
+        ok = checker.free([succ[j] for j in cand], pose)
+        cand = [j for j, o in zip(cand, ok, strict=True) if o]
+        if not cand:
+            continue
+        f_new = h(new[cand, :2]).tolist()
+        for j, fj in zip(cand, f_new, strict=True):
+            if fj == inf:
                 continue
-            gj = int(prim_gait[idx[j]])
-            kj = key(new[j], gj)
-            if kj in closed or best.get(kj, np.inf) <= g_new[j]:
-                continue
-            best[kj] = float(g_new[j])
+            kj, gj = ks[j], g_new[j]
+            best[kj] = gj
             poses.append(new[j])
-            gs.append(float(g_new[j]))
+            gs.append(gj)
             parents.append(ni)
             via.append(int(idx[j]))
-            gaits.append(gj)
-            heapq.heappush(heap, (float(g_new[j] + h_new[j]), counter, counter))
+            gaits.append(kj[3])
+            heapq.heappush(heap, (gj + fj, counter, len(poses) - 1))
             counter += 1
     return done("no path for the body: every footprint path from the start is blocked (search space exhausted)",
                 n_exp)

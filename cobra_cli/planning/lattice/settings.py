@@ -15,7 +15,7 @@ class LatticeSettings:
     configs/lattice.yaml."""
 
     gaits: tuple[str, ...] = ("forward", "backward", "sidewind-left", "sidewind-right", "turn-left", "turn-right",
-                              "compact", "roll")
+                              "compact")
     reduced_gaits: tuple[str, ...] = ("turn-left", "turn-right", "sidewind-left", "sidewind-right")
     reduced_amplitudes: tuple[float, ...] = (0.5,)
     switch_settle_s: float = 0.5
@@ -23,7 +23,7 @@ class LatticeSettings:
     footprint_sample_step_m: float = 0.03
     footprint_simplify_m: float = 0.01
     margin_m: float = 0.02
-    collision: str = "shapely"
+    collision: str = "hybrid"
     sdf_resolution_m: float = 0.02
     xy_bin_m: float = 0.05
     heading_bins: int = 32
@@ -46,8 +46,8 @@ class LatticeSettings:
             raise InvalidInput("lattice settings: gaits: at least one gait is needed")
         if any(not 0 < a < 1 for a in self.reduced_amplitudes):
             raise InvalidInput("lattice settings: reduced_amplitudes: each must be in (0, 1)")
-        if self.collision not in ("shapely", "sdf"):
-            raise InvalidInput(f"lattice settings: collision: 'shapely' or 'sdf', got {self.collision!r}")
+        if self.collision not in ("shapely", "sdf", "hybrid"):
+            raise InvalidInput(f"lattice settings: collision: 'shapely', 'sdf' or 'hybrid', got {self.collision!r}")
         if self.heading_bins < 4 or self.max_expansions < 1 or self.warmup_cycles < 1:
             raise InvalidInput("lattice settings: heading_bins must be >= 4, max_expansions and warmup_cycles >= 1")
         if self.heuristic_weight < 1:
