@@ -34,6 +34,7 @@ class Planner(StrEnum):
     informedrrtstar = "informedrrtstar"
     bitstar = "bitstar"
     prmstar = "prmstar"
+    lattice = "lattice"  # body-aware: a lattice of gait primitives (planning/lattice/)
 
 
 class Until(StrEnum):
@@ -154,7 +155,9 @@ def plan(
         check_output(gif, folder=False)
     settings = load_planning_settings(config)
     world = load_map(map_file, clearance=settings.clearance_m)
-    record = plan_path(world, settings, planner.value, seed, time_limit)
+    record = plan_path(world, settings, planner.value, seed, time_limit,
+                       **({"config": config, "engine": "mujoco" if plant == "mujoco" else "model"}
+                          if planner is Planner.lattice else {}))
     if until is not Until.path:
         record = plan_corridor(world, record, settings)
     if until is Until.gait and record.status == "corridor":
@@ -174,7 +177,7 @@ def plan(
             except (ValueError, FileNotFoundError, RuntimeError) as exc:
                 raise InvalidInput(f"--gif: cannot write {gif}: {exc}") from None
     if record.status == "no_path":
-        raise PlanningFailed(f"{map_file}: {NO_PATH_MESSAGE} (plan.json written with status no_path)")
+        raise PlanningFailed(f"{map_file}: {record.message or NO_PATH_MESSAGE} (plan.json written with status no_path)")
     if record.status == "failed":  # nmpc: gait stage did not reach the goal
         m = record.sections.get("metrics", {})
         reason = record.sections.get("gait_plan", {}).get("reason", "")

@@ -70,8 +70,12 @@ def plan_path(
     planner: str = "astar",
     seed: int | None = None,
     time_limit: float | None = None,
+    config=None,
+    engine: str = "model",
 ) -> PlanRecord:
-    """Record with status "path" (nominal_path set) or "no_path"; a prescribed corridor gives its chain."""
+    """Record with status "path" (nominal_path set) or "no_path"; a prescribed corridor gives its chain.
+    planner "lattice": the body-aware lattice of gait primitives (planning/lattice/stage.py; ``config``
+    overrides configs/lattice.yaml, ``engine`` "model" or "mujoco" picks the primitive table)."""
     t0 = time.perf_counter()
     if world.corridor is not None:
         cor = prescribed_corridor(world.corridor, np.asarray(world.start[:2]), np.asarray(world.goal), world.file)
@@ -83,6 +87,10 @@ def plan_path(
             {"path_s": time.perf_counter() - t0, "corridor_s": 0.0},
             planner="prescribed",
         )
+    if planner == "lattice":
+        from cobra_cli.planning.lattice.stage import lattice_path_record
+
+        return lattice_path_record(world, settings, engine=engine, config=config)
     path = find_path(world, settings, planner, seed, time_limit)
     dt = time.perf_counter() - t0
     if path is None:
@@ -94,6 +102,10 @@ def plan_corridor(world: World, record: PlanRecord, settings: PlanningSettings) 
     """Add the safety corridor to a record of status "path" (others are returned unchanged)."""
     if record.status != "path":
         return record
+    if record.planner == "lattice" and "lattice" in record.sections:
+        from cobra_cli.planning.lattice.stage import lattice_corridor_record
+
+        return lattice_corridor_record(world, record, settings)
     from cobra_cli.world.mapfile import body_extent
 
     t0 = time.perf_counter()

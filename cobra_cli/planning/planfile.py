@@ -1,10 +1,14 @@
-"""plan.json, format "cobra-plan/1": the record every stage reads and extends.
+"""plan.json, format "cobra-plan/2" (readers accept "cobra-plan/1" too): the record every stage reads and extends.
 
 Fields (issue 2): ``format``, ``status`` ("path", "corridor", "no_path"; later stages add "reached",
 "failed"), ``map`` {name, file, bounds, start, goal, goal_tolerance, goal_heading; from the corridor stage on
 also goal_body_room_m, the room the straight body has at the goal (planning.goal_pose.body_room)},
 ``nominal_path`` [[x, y], ...],
 ``corridor`` [{"A", "b", "vertices", "segment"}, ...] in path order, ``timings`` {path_s, corridor_s, ...}.
+Format 2 adds, for a body-aware (lattice) plan, ``nominal_heading`` [heading per waypoint, rad] and
+``nominal_gait`` [the gait run from each waypoint to the next; null at the last], both as long as
+``nominal_path``, and a ``lattice`` section (primitives, durations, footprints, search effort). A version 1
+file is a version 2 file without them.
 Later stages add their own top-level sections (``trajectory``, ``cpg``, ``joints``, ``metrics``, ...)
 through :meth:`PlanRecord.with_section`; :func:`read_plan` keeps unknown sections as they are.
 """
@@ -27,10 +31,11 @@ from cobra_cli.robot.cpg import CPG, CPGSchedule, JointTrajectory, run_schedule
 from cobra_cli.robot.description import RobotDescription
 from cobra_cli.world.model import World
 
-FORMAT = "cobra-plan/1"
+FORMAT = "cobra-plan/2"
 PLAN_FORMAT = FORMAT
+READ_FORMATS = ("cobra-plan/1", FORMAT)
 STATUSES = ("path", "corridor", "no_path", "reached", "failed")
-_CORE = ("format", "status", "map", "nominal_path", "corridor", "timings")
+_CORE = ("format", "status", "map", "nominal_path", "corridor", "timings", "nominal_heading", "nominal_gait")
 
 
 @dataclass(frozen=True)
@@ -46,10 +51,17 @@ class PlanRecord:
     sections: dict = field(default_factory=dict)
     planner: str | None = None
     message: str | None = None
+    nominal_heading: np.ndarray | None = None  # (M,) rad, with a body-aware path
+    nominal_gait: tuple | None = None  # (M,) gait from each waypoint to the next (None at the last)
 
     def __post_init__(self) -> None:
         if self.status not in STATUSES:
             raise ValueError(f"unknown plan status {self.status!r}")
+        n = None if self.nominal_path is None else len(self.nominal_path)
+        for name in ("nominal_heading", "nominal_gait"):
+            v = getattr(self, name)
+            if v is not None and len(v) != n:
+                raise ValueError(f"{name}: {len(v)} values for {n} waypoints")
 
     def with_section(self, name: str, value: Any) -> PlanRecord:
         """A copy with one extra top-level section (e.g. "trajectory", "cpg", "joints", "metrics")."""
@@ -84,6 +96,10 @@ class PlanRecord:
             ],
             "timings": to_jsonable(self.timings),
         }
+        if self.nominal_heading is not None:
+            d["nominal_heading"] = to_jsonable(np.asarray(self.nominal_heading, float))
+        if self.nominal_gait is not None:
+            d["nominal_gait"] = list(self.nominal_gait)
         if self.planner is not None:
             d["planner"] = self.planner
         if self.message is not None:
@@ -137,8 +153,8 @@ def _load_plan_object(p: Path) -> dict:
     if not isinstance(plan, dict):
         raise InvalidInput(f"{f}: expected a JSON object of format '{FORMAT}' (not a plan file)")
     fmt = plan.get("format")
-    if fmt != FORMAT:
-        raise InvalidInput(f"{f}: format: expected '{FORMAT}', got {json.dumps(fmt)}")
+    if fmt not in READ_FORMATS:
+        raise InvalidInput(f"{f}: format: expected one of {', '.join(map(repr, READ_FORMATS))}, got {json.dumps(fmt)}")
     return plan
 
 
@@ -196,6 +212,18 @@ def read_plan(path: str | os.PathLike[str]) -> PlanRecord:
     timings = d.get("timings") or {}
     if not isinstance(timings, dict):
         raise InvalidInput(f"{p}: timings: expected an object")
+    heading = gait = None
+    if d.get("nominal_heading") is not None:
+        heading = np.asarray(_array([[v] for v in d["nominal_heading"]] if isinstance(d["nominal_heading"], list)
+                                    else d["nominal_heading"], (1,), f"{p}: nominal_heading")[:, 0])
+        if path is None or len(heading) != len(path):
+            raise InvalidInput(f"{p}: nominal_heading: expected one value per nominal_path waypoint")
+    if d.get("nominal_gait") is not None:
+        gait = d["nominal_gait"]
+        if (not isinstance(gait, list) or path is None or len(gait) != len(path)
+                or not all(g is None or isinstance(g, str) for g in gait)):
+            raise InvalidInput(f"{p}: nominal_gait: expected one gait name (or null) per nominal_path waypoint")
+        gait = tuple(gait)
     known = {*_CORE, "planner", "message"}
     sections = {k: v for k, v in d.items() if k not in known}
     return PlanRecord(
@@ -207,6 +235,8 @@ def read_plan(path: str | os.PathLike[str]) -> PlanRecord:
         sections=sections,
         planner=d.get("planner"),
         message=d.get("message"),
+        nominal_heading=heading,
+        nominal_gait=gait,
     )
 
 

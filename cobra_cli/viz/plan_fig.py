@@ -47,6 +47,9 @@ def plan_figure(world: World, record: PlanRecord, body: np.ndarray | None = None
             ax.add_patch(Circle(o.params["center"], o.params["radius"], fc="0.35", ec="k", lw=0.5))
         else:
             ax.add_patch(MplPolygon(np.asarray(o.geometry.exterior.coords), closed=True, fc="0.35", ec="k", lw=0.5))
+    lat = (record.sections or {}).get("lattice")
+    if isinstance(lat, dict) and lat.get("footprints"):
+        draw_lattice(ax, lat)
     if record.nominal_path is not None:
         p = np.asarray(record.nominal_path)
         ax.plot(p[:, 0], p[:, 1], "-o", color="tab:orange", ms=2.5, lw=1.5, label="nominal CoM path")
@@ -74,6 +77,44 @@ def plan_figure(world: World, record: PlanRecord, body: np.ndarray | None = None
                  + (f" (gait attempt {kept + 1} of {len(att)}: fallback path)" if kept else ""))
     ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
     return fig
+
+
+def draw_lattice(ax, lat: dict) -> None:  # noqa: ANN001
+    """A lattice plan (plan.json ``lattice`` section): each primitive's swept footprint coloured by its gait,
+    the heading at each primitive boundary, and the gait sequence (with durations) as text."""
+    from matplotlib.patches import Polygon as MplPolygon
+
+    gaits = list(lat.get("gaits") or [])
+    names = list(dict.fromkeys(gaits))
+    cmap = __import__("matplotlib").colormaps["tab10"]
+    colour = {g: cmap((i + 1) % 10) for i, g in enumerate(names)}  # blue (0) is the corridor's
+    for k, V in enumerate(lat["footprints"]):
+        g = gaits[k] if k < len(gaits) else "?"
+        first = gaits.index(g) == k if g in gaits else False
+        c = colour.get(g, (0.5, 0.5, 0.5, 1.0))
+        ax.add_patch(MplPolygon(np.asarray(V), closed=True, fc=(*c[:3], 0.10), ec=(*c[:3], 0.8), lw=0.7,
+                                label=f"footprint: {g}" if first else None))
+    P = np.asarray(lat.get("poses") or [], float)
+    if P.ndim == 2 and len(P):
+        ax.quiver(P[:, 0], P[:, 1], np.cos(P[:, 2]), np.sin(P[:, 2]), color="tab:brown", scale=25, width=0.004,
+                  zorder=5)
+    durs = list(lat.get("durations") or [])
+    seq, last = [], None
+    for g, d in zip(gaits, durs, strict=False):  # runs of one gait: "gait x N (T s)"
+        if seq and g == last:
+            seq[-1][1] += 1
+            seq[-1][2] += d
+        else:
+            seq.append([g, 1, d])
+        last = g
+    text = " -> ".join(f"{g} x{n} ({t:.1f}s)" for g, n, t in seq)
+    pt = lat.get("predicted_time_s")
+    if pt is not None:
+        text += f"; predicted {pt:.1f} s, {lat.get('expansions', '?')} expansions in {lat.get('search_s', 0.0):.2f} s"
+    import textwrap
+
+    ax.text(0.01, 0.01, "\n".join(textwrap.wrap(text, 110)), transform=ax.transAxes, fontsize=6, va="bottom",
+            ha="left", bbox={"fc": "white", "alpha": 0.8, "lw": 0})
 
 
 def _draw_trajectory(ax, traj: dict, n_boxes: int = 8) -> None:  # noqa: ANN001

@@ -25,7 +25,7 @@ def test_plan_writes_json_and_png(tmp_path: Path) -> None:
     assert r.returncode == 0, r.stderr
     assert "corridor" in r.stdout and "plan.json" in r.stdout
     d = json.loads((tmp_path / "plan.json").read_text())
-    assert d["format"] == "cobra-plan/1" and d["status"] == "corridor"
+    assert d["format"] == "cobra-plan/2" and d["status"] == "corridor"
     assert d["map"]["name"] == "narrow-corridor" and d["map"]["file"].endswith("narrow_corridor.yaml")
     assert d["nominal_path"][0] == [0.0, 0.0] and d["nominal_path"][-1] == [0.6, 0.0]
     assert len(d["corridor"]) >= 1 and d["timings"]["corridor_s"] >= 0

@@ -78,7 +78,7 @@ def test_no_path_record(tmp_path: Path) -> None:
         (None, "not found"),
         ("{not json", "not valid JSON"),
         ("[1, 2]", "not a plan file"),
-        ('{"format": "cobra-plan/2", "status": "path"}', "format"),
+        ('{"format": "cobra-plan/9", "status": "path"}', "format"),
         ('{"format": "cobra-plan/1", "status": "flying"}', "status"),
         ('{"format": "cobra-plan/1", "status": "path"}', "map"),
     ],
@@ -109,3 +109,32 @@ def test_read_plan_refuses_bad_fields(tmp_path: Path) -> None:
     p.write_bytes(b"\xff\xfe\x00")
     with pytest.raises(InvalidInput):
         read_plan(p)
+
+
+def test_plan_format_2_heading_and_gait_round_trip_and_version_1_still_read(tmp_path: Path) -> None:
+    """Format 2 carries a heading and a gait per waypoint; a version 1 file (without them) still reads."""
+    import json
+
+    rec = _record()
+    n = len(rec.nominal_path)
+    heading = np.linspace(0.0, 1.0, n)
+    gaits = tuple(["forward"] * (n - 1) + [None])
+    rec2 = PlanRecord(rec.status, rec.map, rec.nominal_path, rec.corridor, rec.timings, planner="lattice",
+                      nominal_heading=heading, nominal_gait=gaits)
+    write_plan(tmp_path / "plan.json", rec2)
+    d = json.loads((tmp_path / "plan.json").read_text())
+    assert d["format"] == "cobra-plan/2" and d["nominal_gait"][-1] is None
+    back = read_plan(tmp_path / "plan.json")
+    np.testing.assert_allclose(back.nominal_heading, heading)
+    assert back.nominal_gait == gaits
+    d["format"] = "cobra-plan/1"
+    for k in ("nominal_heading", "nominal_gait"):
+        d.pop(k)
+    (tmp_path / "v1.json").write_text(json.dumps(d))
+    old = read_plan(tmp_path / "v1.json")
+    assert old.nominal_heading is None and old.nominal_gait is None
+    np.testing.assert_allclose(old.nominal_path, rec.nominal_path)
+    d["nominal_gait"] = ["forward"]  # one per waypoint, or refused
+    (tmp_path / "bad.json").write_text(json.dumps(d))
+    with pytest.raises(InvalidInput, match="nominal_gait"):
+        read_plan(tmp_path / "bad.json")

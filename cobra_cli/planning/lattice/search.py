@@ -15,8 +15,8 @@ from __future__ import annotations
 
 import heapq
 import time
-from math import cos, sin
 from dataclasses import dataclass
+from math import cos, sin
 
 import numpy as np
 from shapely.geometry import Polygon
