@@ -106,9 +106,23 @@ def check_map(
             bad += 1
             continue
         rooms = room_summary(world, planning, ext.front, ext.back)
-        typer.echo(("\n" if i else "") + summary(world, clearance_m=c) + "\n" + rooms)
+        typer.echo(("\n" if i else "") + summary(world, clearance_m=c) + "\n" + rooms + "\n" + _body_path_line(world))
     if bad:
         raise typer.Exit(2)
+
+
+def _body_path_line(world) -> str:  # noqa: ANN001
+    """check-map's line: whether the lattice planner finds a path for the body's footprint."""
+    from cobra_cli.planning.lattice.search import search_lattice
+    from cobra_cli.planning.lattice.settings import load_lattice_settings
+    from cobra_cli.planning.lattice.stage import default_table
+
+    ls = load_lattice_settings()
+    out = search_lattice(world, default_table(ls), ls)
+    if out.plan is not None:
+        return (f"  body path  yes (lattice of gait primitives: {len(out.plan.gaits)} primitives, predicted "
+                f"{out.plan.predicted_time_s:.1f} s; {out.expansions} expansions in {out.search_s:.2f} s)")
+    return f"  body path  not found ({out.reason})"
 
 
 # ---- end world commands ------------------------------------------------------------------------------
@@ -203,6 +217,51 @@ def _failed_solves(metrics: dict) -> str:
 
 
 # ---- end planning commands -------------------------------------------------------------------------------
+
+# ---- lattice primitive table (lattice-table) ---------------------------------------------------------
+@app.command("lattice-table")
+def lattice_table_cmd(
+    engine: Annotated[str, typer.Option(help="model (kinematic motion model) or mujoco (MuJoCo on flat ground).")] = "model",
+    compare: Annotated[bool, typer.Option("--compare", help="Print the model and MuJoCo tables side by side with their differences.")] = False,
+    switches: Annotated[bool, typer.Option("--switches", help="Also list the gait changes.")] = False,
+    json_out: Annotated[bool, typer.Option("--json", help="Print JSON instead of a table.")] = False,
+    config: ConfigOpt = None,
+) -> None:
+    """The lattice planner's primitive table (configs/lattice.yaml): per primitive its body-frame motion
+    (dx, dy, dpsi) over one cycle, half a cycle, a start from rest or a gait change, its duration and its
+    swept footprint's area; cached on disk per robot, gait, CPG and ROM configuration."""
+    import json
+
+    from cobra_cli.errors import InvalidInput
+    from cobra_cli.planning.lattice.primitives import compare_tables
+    from cobra_cli.planning.lattice.stage import default_table
+
+    if engine not in ("model", "mujoco"):
+        raise InvalidInput(f"--engine: 'model' or 'mujoco', got {engine!r}")
+    if compare:
+        rows = compare_tables(default_table(engine="model", config=config), default_table(engine="mujoco", config=config))
+        rows = [r for r in rows if switches or r["kind"] != "switch"]
+        if json_out:
+            typer.echo(json.dumps(rows, indent=1))
+            return
+        typer.echo(f"{'primitive':<26} {'model dx dy dpsi':>22} {'mujoco dx dy dpsi':>22} {'|d xy| m':>8} {'d psi':>7} {'fp diff':>7}")
+        for r in rows:
+            a, b = r["a"], r["b"]
+            typer.echo(f"{r['name']:<26} {a[0]:7.3f}{a[1]:7.3f}{a[2]:8.3f} {b[0]:7.3f}{b[1]:7.3f}{b[2]:8.3f} "
+                       f"{r['translation_diff_m']:8.3f} {r['heading_diff_rad']:+7.3f} {r['footprint_sym_diff']:7.2f}")
+        d = [r["translation_diff_m"] for r in rows]
+        typer.echo(f"median |d xy| {sorted(d)[len(d) // 2]:.3f} m, max {max(d):.3f} m; fp diff = symmetric difference "
+                   "of the footprints over the model's area")
+        return
+    rows = [r for r in default_table(engine=engine, config=config).rows() if switches or r["kind"] != "switch"]
+    if json_out:
+        typer.echo(json.dumps(rows, indent=1))
+        return
+    typer.echo(f"{'primitive':<30} {'kind':<6} {'dx m':>7} {'dy m':>7} {'dpsi':>7} {'T s':>6} {'area m2':>7}")
+    for r in rows:
+        typer.echo(f"{r['name']:<30} {r['kind']:<6} {r['dx_m']:7.3f} {r['dy_m']:7.3f} {r['dpsi_rad']:7.3f} "
+                   f"{r['duration_s']:6.2f} {r['footprint_area_m2']:7.3f}")
+
 
 # ---- robot-model commands (gaits, simulate) ------------------------------------------------------------
 @app.command("gaits")
