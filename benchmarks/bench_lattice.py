@@ -1,0 +1,72 @@
+"""Lattice planner benchmark: search time per map on the bundled maps and a few generated ones, beside the
+A* CoM path on the same maps."""
+
+from __future__ import annotations
+
+import os
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+
+from cobra_cli.planning.lattice.search import search_lattice
+from cobra_cli.planning.lattice.settings import load_lattice_settings
+from cobra_cli.planning.lattice.stage import default_table
+from cobra_cli.planning.pipeline import find_path
+from cobra_cli.planning.settings import load_planning_settings
+from cobra_cli.world.generate import generate_map
+from cobra_cli.world.mapfile import load_map
+
+TITLE = "lattice planner (body-aware, gait primitives)"
+NOTES = """\
+map/*: one lattice search per map (cobra_cli.planning.lattice.search_lattice with configs/lattice.yaml),
+  timed from the call to its return: the collision checker and the cost-to-go field for the map are built
+  inside it and included; the primitive table (cached on disk) is loaded once before and not timed.
+  found / reason: the plan or why none; expansions; predicted_s: the plan's predicted traverse time;
+  astar_s: the A* CoM path (find_path, configs/planning.yaml) on the same map, timed the same way.
+  Maps: the bundled maps and generated ones (cobra generate-map, moderate, seeds 0-2 of clutter,
+  corridor, room-turn, gap).
+summary: median and p95 of the search times over all maps; target median <= 0.5 s, p95 <= 2 s.
+"""
+
+ROOT = Path(__file__).resolve().parents[1]
+QUICK = os.environ.get("BENCH_QUICK") == "1"
+
+
+def _maps():
+    out = [(p.stem, load_map(p)) for p in sorted((ROOT / "maps").glob("*.yaml"))]
+    seeds = (0,) if QUICK else (0, 1, 2)
+    for kind in ("clutter", "corridor", "room-turn", "gap"):
+        for s in seeds:
+            gm = generate_map(kind, s)
+            out.append((gm.name, gm.world))
+    return out[:3] if QUICK else out
+
+
+def run() -> dict:
+    ls, ps = load_lattice_settings(), load_planning_settings()
+    table = default_table(ls)
+    res: dict = {}
+    times = []
+    for name, world in _maps():
+        out = search_lattice(world, table, ls)
+        t0 = time.perf_counter()
+        com = find_path(world, ps, "astar")
+        t_astar = time.perf_counter() - t0
+        times.append(out.search_s)
+        res[f"map/{name}"] = {
+            "search_s": round(out.search_s, 3),
+            "expansions": out.expansions,
+            "found": out.plan is not None,
+            "predicted_s": round(out.plan.predicted_time_s, 1) if out.plan is not None else None,
+            "primitives": len(out.plan.gaits) if out.plan is not None else None,
+            "astar_s": round(t_astar, 3),
+            "com_path": com is not None,
+            "reason": out.reason or "",
+        }
+    med, p95 = statistics.median(times), float(np.percentile(times, 95))
+    found = sum(r["found"] for r in res.values())
+    res["summary/search"] = {"maps": len(times), "found": found, "median_s": round(med, 3), "p95_s": round(p95, 3),
+                             "target": "median <= 0.5, p95 <= 2", "met": bool(med <= 0.5 and p95 <= 2.0)}
+    return res
