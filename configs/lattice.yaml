@@ -23,6 +23,10 @@ sdf_resolution_m: 0.02
 # ---- search (search.py) ----
 xy_bin_m: 0.05
 heading_bins: 32
+# true: the closed set also tells the gaits apart (complete over the bins, but up to one bin per gait, and
+# measured 1.5-3x more expansions on the bundled and generated maps); false: one bin per (x, y, heading),
+# the first gait to reach it (the cheapest) keeps it, the start at rest apart.
+closed_set_gait: false
 goal_heading_tolerance_rad: 0.3    # used only when the map gives goal_heading
 heuristic_resolution_m: 0.05       # grid of the obstacle-aware 2-D cost-to-go field
 heuristic_weight: 1.5              # 1 = admissible A*; > 1 = weighted A* (faster, up to that factor longer)

@@ -112,7 +112,10 @@ class DistanceGrid:
         X, Y = np.meshgrid(xs, ys, indexing="ij")
         occ = (x0 >= X) | (x1 <= X) | (y0 >= Y) | (y1 <= Y)
         for o in world.obstacles:
-            occ |= shapely.contains_xy(o.geometry, X, Y)
+            bx0, by0, bx1, by1 = o.geometry.bounds
+            i0, i1 = np.searchsorted(xs, bx0 - self.res), np.searchsorted(xs, bx1 + self.res) + 1
+            j0, j1 = np.searchsorted(ys, by0 - self.res), np.searchsorted(ys, by1 + self.res) + 1
+            occ[i0:i1, j0:j1] |= shapely.contains_xy(o.geometry, X[i0:i1, j0:j1], Y[i0:i1, j0:j1])
             b = shapely.get_coordinates(o.geometry.boundary.segmentize(0.5 * self.res))
             ij = np.round((b - self.origin) / self.res).astype(int)
             ok = (ij[:, 0] >= 0) & (ij[:, 0] < nx) & (ij[:, 1] >= 0) & (ij[:, 1] < ny)

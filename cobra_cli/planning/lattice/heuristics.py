@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 import shapely
-from scipy.ndimage import grey_dilation
+from scipy.ndimage import maximum_filter
 from scipy.sparse import csr_array
 from scipy.sparse.csgraph import dijkstra
 
@@ -63,7 +63,8 @@ class CostToGo:
     """The heuristic of the module docstring for one map and goal."""
 
     def __init__(self, world: World, goal_xy, tolerance: float, v_max: float, resolution: float,
-                 com_clearance: float = 0.0, weight: float = 1.0, speeds=None, margin: float = 0.0):
+                 com_clearance: float = 0.0, weight: float = 1.0, speeds=None, margin: float = 0.0,
+                 distance=None):
         self.goal = np.asarray(goal_xy, float)
         self.tol, self.v, self.res, self.w = float(tolerance), float(v_max), float(resolution), float(weight)
         x0, y0, x1, y1 = world.bounds
@@ -73,29 +74,32 @@ class CostToGo:
         X, Y = np.meshgrid(xs, ys, indexing="ij")
         need = max(0.0, com_clearance - 0.5 * np.sqrt(2) * self.res)
         edge = np.minimum(np.minimum(X - x0, x1 - X), np.minimum(Y - y0, y1 - Y))
-        free = edge >= need
-        if world.obstacles:
-            u = world.obstacle_union
-            shapely.prepare(u)
-            free &= ~shapely.dwithin(u, shapely.points(X.ravel(), Y.ravel()), need).reshape(X.shape) if need > 0 \
-                else ~shapely.contains_xy(u, X, Y)
+        # an upper bound of each cell centre's distance to the obstacles and edges: a collision.DistanceGrid
+        # when given (the checker's), else the exact distance
+        if distance is not None:
+            dist = distance.upper(np.column_stack([X.ravel(), Y.ravel()])).reshape(X.shape)
+        elif world.obstacles:
+            dist = np.minimum(edge, shapely.distance(world.obstacle_union, shapely.points(X.ravel(), Y.ravel()))
+                              .reshape(X.shape))
+        else:
+            dist = edge
+        free = dist >= need
         self.shape = (H, W)
         # speed bound per cell: the fastest primitive whose CoM clearance fits the cell's room (an upper
         # bound of the cell's clearance: its centre's distance plus a half diagonal)
         vcell = np.full((H, W), self.v)
         if speeds:
-            room = np.minimum(edge, np.inf)
-            if world.obstacles:
-                room = np.minimum(room, shapely.distance(u, shapely.points(X.ravel(), Y.ravel())).reshape(X.shape))
+            room = dist
             half = 0.5 * np.sqrt(2) * self.res
             room = room + half - margin
             vcell = np.zeros((H, W))
             near: dict[int, np.ndarray] = {}
             for d, v, r_in, L in speeds:
-                k = int(np.ceil((L + half) / self.res))  # the largest room within L of each cell
+                # the largest room within L of each cell (a square window holding the disc: an upper bound;
+                # L rounded up to 2 cells, so that few windows are needed)
+                k = 2 * int(np.ceil((L + half) / (2 * self.res)))
                 if k not in near:
-                    ii, jj = np.mgrid[-k : k + 1, -k : k + 1]
-                    near[k] = grey_dilation(room, footprint=ii * ii + jj * jj <= k * k, mode="constant", cval=0.0)
+                    near[k] = maximum_filter(room, size=2 * k + 1, mode="constant", cval=0.0)
                 ok = (room >= d) & (near[k] >= r_in)
                 vcell = np.where(ok, np.maximum(vcell, v), vcell)
             vcell = np.minimum(vcell, self.v)

@@ -9,9 +9,9 @@ A primitive takes the CoM frame (CoM x, y and the ROM heading of eq. 4) from a s
 - "half": half a cycle. The two halves of a cycle differ (sidewind-left: 0.20 and 0.30 m), so the
   half primitive is their mean (two halves compose to about one cycle) and its footprint the union of
   both halves' sweeps, so that it holds from either phase;
-- "switch": gait A -> gait B in place, lasting the rate-limited ramp of robot/cpg.py CPGSchedule.then
-  plus ``switch_settle_s`` for the CPG to follow, with the union of both gaits' cycle footprints
-  (:func:`switch_primitives` says why in place);
+- "switch": gait A -> gait B: in place for the rate-limited ramp of robot/cpg.py CPGSchedule.then plus
+  ``switch_settle_s`` for the CPG to follow, then half a cycle of B (its delta); footprint: both gaits'
+  cycle footprints and B's half cycle (:func:`switch_primitives` says why);
 - "start": from the straight body at rest (the map's start) into gait B: CPGSchedule.ramped_start.
 
 Reduced amplitudes (settings.reduced_amplitudes, for the gaits of settings.reduced_gaits) are gaits of
@@ -34,6 +34,7 @@ import pickle
 from dataclasses import dataclass, field
 
 import numpy as np
+import shapely
 from shapely.geometry import Polygon
 
 from cobra_cli.cbuild import cache_dir
@@ -47,7 +48,7 @@ from cobra_cli.robot.rom import ROMSettings
 
 log = logging.getLogger("cobra.lattice")
 
-TABLE_VERSION = 3  # bump when the measurement changes: it is part of the cache key
+TABLE_VERSION = 4  # bump when the measurement changes: it is part of the cache key
 REST = ""
 COVER_CELL_M = 0.3  # cell of the footprints' disc covers (collision.py HybridChecker)  # the gait name of the straight body at rest (the map's start)
 
@@ -212,19 +213,24 @@ def measure_model_table(desc: RobotDescription, params: dict[str, CPGParams], cp
 
 def switch_primitives(prims: list[Primitive], params: dict[str, CPGParams], cpg_settings: CPGSettings,
                       settings: LatticeSettings) -> list[Primitive]:
-    """Gait changes A -> B: in place (delta 0; the motion model's prediction along a changing phase wave
+    """Gait changes A -> B: the ramp in place (the motion model's prediction along a changing phase wave
     is not trustworthy: a pitch-wave reversal has its level frame jump by a metre), lasting the ramp time
-    plus settings.switch_settle_s, with the union of both gaits' cycle footprints."""
+    plus settings.switch_settle_s, followed by half a cycle of B, so that every primitive moves (a change
+    that stayed in place would land in its own search bin); footprint: the union of both gaits' cycle
+    footprints and B's half cycle."""
     cycle = {p.gait: p for p in prims if p.kind == "cycle"}
+    half = {p.gait: p for p in prims if p.kind == "half"}
     out = []
     for b_name, pb in params.items():
         for a_name, pa in params.items():
             if a_name == b_name:
                 continue
             T = ramp_duration(pa.as_vector(), pb.as_vector(), cpg_settings) + settings.switch_settle_s
-            fp = cycle[a_name].footprint.union(cycle[b_name].footprint)
+            fp = shapely.union_all([cycle[a_name].footprint, cycle[b_name].footprint, half[b_name].footprint])
             fp = Polygon(fp.exterior) if fp.geom_type == "Polygon" else fp.convex_hull
-            out.append(Primitive(f"{a_name}->{b_name}", "switch", b_name, a_name, np.zeros(3), T, fp, np.zeros((1, 2))))
+            h = half[b_name]
+            out.append(Primitive(f"{a_name}->{b_name}", "switch", b_name, a_name, h.delta.copy(), T + h.duration, fp,
+                                 h.com_path))
     return out
 
 

@@ -64,7 +64,7 @@ def _wrap(a):
 
 
 def search_lattice(world: World, table: PrimitiveTable, settings: LatticeSettings, start=None, goal=None,
-                   start_gait: str | None = None, checker=None) -> SearchOutcome:
+                   start_gait: str | None = None, checker=None, trace: list | None = None) -> SearchOutcome:
     """Search (module docstring). ``start`` (x, y, heading), default world.start, with ``start_gait`` in force
     (default: at rest, as at the map's start); ``goal`` (x, y[, heading]), default the map's goal and
     goal heading. ``checker``: a collision checker for this map and table (built if None)."""
@@ -82,7 +82,7 @@ def search_lattice(world: World, table: PrimitiveTable, settings: LatticeSetting
     checker = checker or make_checker(world, [p.footprint for p in prims], settings, table.covers or None)
     h = CostToGo(world, g_xy, world.goal_tolerance, table.max_speed, settings.heuristic_resolution_m,
                  com_clearance([p.footprint for p in prims]) + settings.margin_m, settings.heuristic_weight,
-                 speed_classes(prims), settings.margin_m)
+                 _speed_classes(table), settings.margin_m, getattr(checker, "grid", None))
 
     def done(reason: str, n: int) -> SearchOutcome:
         return SearchOutcome(None, reason, n, time.perf_counter() - t0)
@@ -101,7 +101,15 @@ def search_lattice(world: World, table: PrimitiveTable, settings: LatticeSetting
         return (int(np.floor(pose[0] / bin_xy)), int(np.floor(pose[1] / bin_xy)),
                 int(np.floor(_wrap(pose[2]) / (2 * np.pi) * n_h)) % n_h, gi)
 
+    if not settings.closed_set_gait:
+        key0 = key
+
+        def key(pose, gi):  # the gait is not part of the bin, except rest (the start)
+            return (*key0(pose, gi)[:3], int(gi == 0))
+
     def keys(P, G):
+        if not settings.closed_set_gait:
+            G = (G == 0).astype(np.int64)
         ix = np.floor(P[:, 0] / bin_xy).astype(np.int64)
         iy = np.floor(P[:, 1] / bin_xy).astype(np.int64)
         ih = np.floor(_wrap(P[:, 2]) / (2 * np.pi) * n_h).astype(np.int64) % n_h
@@ -129,6 +137,8 @@ def search_lattice(world: World, table: PrimitiveTable, settings: LatticeSetting
             return SearchOutcome(_extract(ni, poses, parents, via, gs, table, n_exp, time.perf_counter() - t0),
                                  "", n_exp, time.perf_counter() - t0)
         n_exp += 1
+        if trace is not None:
+            trace.append((pose, gi))
         if n_exp > settings.max_expansions:
             return done(f"search budget exhausted: {settings.max_expansions} expansions (lattice max_expansions)",
                         n_exp - 1)
@@ -164,11 +174,18 @@ def search_lattice(world: World, table: PrimitiveTable, settings: LatticeSetting
             gs.append(gj)
             parents.append(ni)
             via.append(int(idx[j]))
-            gaits.append(kj[3])
+            gaits.append(int(prim_gait[idx[j]]))
             heapq.heappush(heap, (gj + fj, counter, len(poses) - 1))
             counter += 1
     return done("no path for the body: every footprint path from the start is blocked (search space exhausted)",
                 n_exp)
+
+
+def _speed_classes(table: PrimitiveTable):
+    cache = table.__dict__.setdefault("_speed_classes", [])
+    if not cache:
+        cache.append(speed_classes(table.primitives))
+    return cache[0]
 
 
 def _extract(ni, poses, parents, via, gs, table: PrimitiveTable, n_exp: int, search_s: float) -> LatticePlan:

@@ -45,14 +45,16 @@ def test_footprints_are_the_body_swept(table) -> None:
 
 
 def test_gait_changes_cost_their_ramp(table) -> None:
-    """A gait change stays in place, lasts at least the CPG ramp, and covers both gaits' footprints."""
+    """A gait change is the CPG ramp in place and then half a cycle of the new gait: it lasts the ramp plus
+    that half cycle, moves as the half cycle does, and covers both gaits' footprints."""
     cs = load_cpg_settings()
     for name in ("forward->sidewind-left", "sidewind-left->turn-right"):
         p = table.by_name(name)
         a, b = p.from_gait, p.gait
         ramp = ramp_duration(table.params[a].as_vector(), table.params[b].as_vector(), cs)
-        assert p.kind == "switch" and np.allclose(p.delta, 0.0)
-        assert p.duration >= ramp > 0.5
+        half = table.by_name(f"{b}/2")
+        assert p.kind == "switch" and np.allclose(p.delta, half.delta)
+        assert p.duration >= ramp + half.duration and ramp > 0.5
         for g in (a, b):
             assert p.footprint.buffer(1e-6).covers(table.by_name(g).footprint)
     assert set(table.successors("")) == {i for i, p in enumerate(table.primitives) if p.kind == "start"}
