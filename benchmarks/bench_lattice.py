@@ -27,6 +27,10 @@ map/*: one lattice search per map (cobra_cli.planning.lattice.search_lattice wit
   astar_s: the A* CoM path (find_path, configs/planning.yaml) on the same map, timed the same way.
   Maps: the bundled maps and generated ones (cobra generate-map, moderate, seeds 0-2 of clutter,
   corridor, room-turn, gap).
+collision/*: one node's successors checked at 200 random poses (the 12 primitives that may follow
+  sidewind-left), per checker, on scattered and corridor_room_turn: build_s (per map, once) and per_node_ms
+  (median of the calls); agree = the fraction of footprints with the exact (shapely) answer; sdf is
+  conservative (never free where the exact check collides), so its disagreements are false collisions.
 summary: median and p95 of the search times over all maps; target median <= 0.5 s, p95 <= 2 s.
 """
 
@@ -42,6 +46,37 @@ def _maps():
             gm = generate_map(kind, s)
             out.append((gm.name, gm.world))
     return out[:3] if QUICK else out
+
+
+def _collision_rows(table, ls) -> dict:
+    import dataclasses
+
+    from cobra_cli.planning.lattice.collision import make_checker
+
+    out = {}
+    prims = list(table.successors("sidewind-left"))
+    fps = [p.footprint for p in table.primitives]
+    for mname in ("scattered", "corridor_room_turn"):
+        world = load_map(ROOT / f"maps/{mname}.yaml")
+        rng = np.random.default_rng(0)
+        x0, y0, x1, y1 = world.bounds
+        poses = np.column_stack([rng.uniform(x0, x1, 200), rng.uniform(y0, y1, 200), rng.uniform(-np.pi, np.pi, 200)])
+        ref = None
+        for kind in ("shapely", "hybrid", "sdf"):
+            t0 = time.perf_counter()
+            ch = make_checker(world, fps, dataclasses.replace(ls, collision=kind), table.covers)
+            build = time.perf_counter() - t0
+            ts, res = [], []
+            for p in poses[: 50 if QUICK else 200]:
+                t0 = time.perf_counter()
+                res.append(ch.free(prims, p))
+                ts.append(time.perf_counter() - t0)
+            res = np.array(res)
+            ref = res if ref is None else ref
+            out[f"collision/{mname}/{kind}"] = {"build_s": round(build, 4), "per_node_ms": round(1e3 * statistics.median(ts), 3),
+                                                "agree": round(float(np.mean(res == ref)), 4),
+                                                "free_frac": round(float(res.mean()), 3)}
+    return out
 
 
 def run() -> dict:
@@ -67,6 +102,7 @@ def run() -> dict:
         }
     med, p95 = statistics.median(times), float(np.percentile(times, 95))
     found = sum(r["found"] for r in res.values())
+    res.update(_collision_rows(table, ls))
     res["summary/search"] = {"maps": len(times), "found": found, "median_s": round(med, 3), "p95_s": round(p95, 3),
                              "target": "median <= 0.5, p95 <= 2", "met": bool(med <= 0.5 and p95 <= 2.0)}
     return res
