@@ -27,6 +27,10 @@ heading_bins: 32
 # measured 1.5-3x more expansions on the bundled and generated maps); false: one bin per (x, y, heading),
 # the first gait to reach it (the cheapest) keeps it, the start at rest apart.
 closed_set_gait: false
+# Shots: from nodes this close to the goal, try "change gait, then repeat its cycle" straight to the goal
+# (search.py), m; 0 = off. Measured at 3.0 on the maps of benchmarks/bench_lattice.py: no map more solved,
+# about half the expansions per second (scattered 0.65 -> 1.25 s), so off.
+shot_range_m: 0.0
 goal_heading_tolerance_rad: 0.3    # used only when the map gives goal_heading
 heuristic_resolution_m: 0.05       # grid of the obstacle-aware 2-D cost-to-go field
 heuristic_weight: 1.5              # 1 = admissible A*; > 1 = weighted A* (faster, up to that factor longer)

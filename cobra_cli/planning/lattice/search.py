@@ -6,9 +6,14 @@ half a cycle of the current gait, a change to any other gait; from the map's sta
 starts into each gait); a successor is kept when its swept footprint placed at the node's pose is free
 (collision.py). A bin keeps the cheapest node that reached it. The heuristic (heuristics.py) is admissible
 with heuristic_weight 1. The goal test (on expansion, so the first plan found is the cheapest one the bins
-allow): the CoM within the map's goal tolerance of the goal and, where the map gives a goal heading, the
+allow; with a shot, see below): the CoM within the map's goal tolerance of the goal and, where the map gives a goal heading, the
 heading within goal_heading_tolerance_rad of it. Ties are broken by insertion order: deterministic for a
-map. The search stops with a reason when the open list runs empty or the node or time budget runs out.
+map. Shots (as Hybrid A*'s analytic expansion): from each node within ``shot_range_m`` of the goal, the
+chains "change into gait b, then k cycles of b (and half a cycle)" that end in the goal region are tried
+(all footprints checked) and the cheapest enters the open list as a goal node with its full cost, so a
+plan still comes out in cost order; this finds the long straight crawl into a corridor that the
+heuristic, which knows the room but not the heading, would reach only after expanding the whole room.
+The search stops with a reason when the open list runs empty or the node or time budget runs out.
 """
 
 from __future__ import annotations
@@ -125,6 +130,8 @@ def search_lattice(world: World, table: PrimitiveTable, settings: LatticeSetting
     counter = 1
     n_exp = 0
     budget_t = settings.time_budget_s
+    shots = _shot_tables(table, settings.shot_range_m) if settings.shot_range_m > 0 else None
+    best_shot = inf
     while heap:
         _, _, ni = heapq.heappop(heap)
         pose, gi = poses[ni], gaits[ni]
@@ -144,6 +151,18 @@ def search_lattice(world: World, table: PrimitiveTable, settings: LatticeSetting
                         n_exp - 1)
         if (n_exp & 63) == 0 and time.perf_counter() - t0 > budget_t:
             return done(f"search budget exhausted: {budget_t:g} s (lattice time_budget_s)", n_exp)
+        if shots is not None and d @ d <= settings.shot_range_m ** 2:
+            shot = _try_shot(shots[gi], pose, gs[ni], g_xy, g_h, world.goal_tolerance,
+                             settings.goal_heading_tolerance_rad, best_shot, checker)
+            if shot is not None:
+                best_shot = shot[0]
+                poses.append(shot[2])
+                gs.append(shot[0])
+                parents.append(ni)
+                via.append(shot[1])
+                gaits.append(int(prim_gait[shot[1][-1][0]]))
+                heapq.heappush(heap, (shot[0], counter, len(poses) - 1))
+                counter += 1
         succ = table.successors(table.gaits[gi - 1] if gi else REST)
         if not succ:
             continue
@@ -181,6 +200,83 @@ def search_lattice(world: World, table: PrimitiveTable, settings: LatticeSetting
                 n_exp)
 
 
+def _compose(pose, rel: np.ndarray) -> np.ndarray:
+    """World poses (M, 3) of relative poses rel (M, 3) from pose."""
+    c, s = cos(pose[2]), sin(pose[2])
+    out = np.empty_like(rel)
+    out[:, 0] = pose[0] + c * rel[:, 0] - s * rel[:, 1]
+    out[:, 1] = pose[1] + s * rel[:, 0] + c * rel[:, 1]
+    out[:, 2] = pose[2] + rel[:, 2]
+    return out
+
+
+def _shot_tables(table: PrimitiveTable, reach: float):
+    """Per state gait (REST first): for each target gait b the chain [change into b (if another gait),
+    cycle of b x k (, half of b)] as (prim indices (M,), start poses of each element relative to the
+    node (M, 3), end poses (M, 3), cumulative time (M,)), up to ``reach`` metres of cycles."""
+    cache = table.__dict__.setdefault("_shots", {})
+    if reach in cache:
+        return cache[reach]
+    idx = {p.name: i for i, p in enumerate(table.primitives)}
+    prims = table.primitives
+    out = []
+    for a in (REST, *table.gaits):
+        per = []
+        for b in table.gaits:
+            cyc, half = idx[b], idx[f"{b}/2"]
+            first = [] if a == b else [idx[f"rest->{b}" if a == REST else f"{a}->{b}"]]
+            k = int(min(60, np.ceil(reach / max(prims[cyc].distance, 1e-3))))
+            chain = first + [cyc] * k
+            starts, ends, T = [], [], []
+            pose, t = np.zeros(3), 0.0
+            for i in chain:
+                starts.append(pose)
+                pose = _compose(pose, prims[i].delta[None, :])[0]
+                t += prims[i].duration
+                ends.append(pose)
+                T.append(t)
+            # each prefix, also followed by half a cycle: element j of the half list ends the chain[: j + 1]
+            half_end = _compose_many(np.array(ends), prims[half].delta)
+            per.append((np.array(chain), np.array(starts), np.array(ends), np.array(T), half, half_end,
+                        prims[half].duration))
+        out.append(per)
+    cache[reach] = out
+    return out
+
+
+def _compose_many(poses: np.ndarray, delta: np.ndarray) -> np.ndarray:
+    c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
+    return np.column_stack([poses[:, 0] + c * delta[0] - s * delta[1], poses[:, 1] + s * delta[0] + c * delta[1],
+                            poses[:, 2] + delta[2]])
+
+
+def _try_shot(per_gait, pose, g0: float, goal, goal_h, tol: float, tol_h: float, best: float, checker):
+    """The cheapest chain of :func:`_shot_tables` from ``pose`` that ends within the goal tolerance (and
+    heading) with every footprint free and costs less than ``best``: (g, [(prim, start pose), ...],
+    end pose) or None."""
+    cands = []
+    for chain, starts, ends, T, half, half_end, t_half in per_gait:
+        for E, extra in ((ends, None), (half_end, half)):
+            W = _compose(pose, E)
+            ok = np.hypot(W[:, 0] - goal[0], W[:, 1] - goal[1]) <= tol
+            if goal_h is not None:
+                ok &= np.abs(_wrap(W[:, 2] - goal_h)) <= tol_h
+            hit = np.flatnonzero(ok)
+            if len(hit):
+                m = int(hit[0])
+                g = g0 + T[m] + (t_half if extra is not None else 0.0)
+                if g < best:
+                    cands.append((g, chain[: m + 1], starts[: m + 1], extra, ends[m], W[m]))
+    for g, chain, starts, extra, last_end, end in sorted(cands, key=lambda c: c[0])[:3]:
+        P = _compose(pose, starts)
+        steps = [(int(i), P[j]) for j, i in enumerate(chain)]
+        if extra is not None:
+            steps.append((int(extra), _compose(pose, last_end[None, :])[0]))
+        if all(bool(checker.free([i], q)[0]) for i, q in steps):
+            return g, steps, end
+    return None
+
+
 def _speed_classes(table: PrimitiveTable):
     cache = table.__dict__.setdefault("_speed_classes", [])
     if not cache:
@@ -194,8 +290,16 @@ def _extract(ni, poses, parents, via, gs, table: PrimitiveTable, n_exp: int, sea
         chain.append(ni)
         ni = parents[ni]
     chain.reverse()
-    P = np.array([poses[i] for i in chain])
-    prims = [table.primitives[via[i]] for i in chain[1:]]
+    P_list, prims = [poses[chain[0]]], []
+    for i in chain[1:]:
+        if isinstance(via[i], list):  # a shot: several primitives on one edge
+            for j, (pi, _start) in enumerate(via[i]):
+                prims.append(table.primitives[pi])
+                P_list.append(via[i][j + 1][1] if j + 1 < len(via[i]) else poses[i])
+        else:
+            prims.append(table.primitives[via[i]])
+            P_list.append(poses[i])
+    P = np.array(P_list)
     durs = np.array([p.duration for p in prims])
     fps = tuple(Polygon(from_frame(np.asarray(p.footprint.exterior.coords), P[k])) for k, p in enumerate(prims))
     t = np.concatenate([[0.0], np.cumsum(durs)])

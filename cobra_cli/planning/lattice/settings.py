@@ -28,6 +28,7 @@ class LatticeSettings:
     xy_bin_m: float = 0.05
     heading_bins: int = 32
     closed_set_gait: bool = False
+    shot_range_m: float = 0.0
     goal_heading_tolerance_rad: float = 0.3
     heuristic_resolution_m: float = 0.05
     heuristic_weight: float = 1.0

@@ -159,3 +159,14 @@ def test_contain_footprints_adds_a_hull_polygon_when_none_covers(table) -> None:
     out, report = contain_footprints(cor, [fp], world)
     assert report["hull_polygons_added"] == [0] and len(out.polygons) == 2
     assert any(shapely.buffer(p.shape, 1e-6).covers(fp) for p in out.polygons)
+
+
+def test_shot_reaches_the_goal_along_a_crawl(table, lattice_settings) -> None:
+    """With shots on, a start lined up with a goal straight ahead is solved by one crawl chain whose
+    footprints are all free, and the plan is still well formed."""
+    world = load_map(ROOT / "maps/narrow_corridor.yaml")
+    st = dataclasses.replace(lattice_settings, shot_range_m=3.0)
+    out = search_lattice(world, table, st)
+    assert out.plan is not None
+    _check_plan(world, out.plan, st.margin_m)
+    assert set(out.plan.gaits) <= {"forward", "backward"}
