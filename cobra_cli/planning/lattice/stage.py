@@ -79,7 +79,10 @@ def lattice_path_record(world: World, settings: PlanningSettings, lattice: Latti
         com = find_path(world, settings, "astar")
         timings["com_path_s"] = time.perf_counter() - t1
         timings["path_s"] = time.perf_counter() - t0
-        if com is not None:
+        if com is not None and "budget" in out.reason:
+            msg = f"the lattice search found no path for the body's footprint within its budget, though a CoM path " \
+                  f"exists ({out.reason})"
+        elif com is not None:
             msg = f"no collision-free path for the body's footprint, though a CoM path exists ({out.reason})"
         else:
             msg = f"no collision-free path exists from the start to the goal, not even for the CoM ({out.reason})"
