@@ -8,6 +8,9 @@ reduced_gaits: [turn-left, turn-right, sidewind-left, sidewind-right]
 reduced_amplitudes: [0.5]
 # A gait change is the rate-limited CPG ramp (configs/cpg.yaml ramp) plus this time for the CPG to follow, s.
 switch_settle_s: 0.5
+# A gait whose cycle moves less than this (the crawl: 6 cm) also gets a primitive of that many cycles in a
+# row (at most 4), so that search bins larger than one crawl step do not swallow it, m; 0 = none.
+multi_cycle_min_m: 0.15
 warmup_cycles: 3                   # cycles run before the measured one, from a settled CPG state
 # Body shapes for the swept footprint: a new sample wherever a capsule end has moved this far since the
 # last one, m (the motion between samples is covered: footprint.py).
@@ -21,11 +24,12 @@ margin_m: 0.02
 collision: hybrid
 sdf_resolution_m: 0.02
 # ---- search (search.py) ----
-xy_bin_m: 0.05
-heading_bins: 32
-# true: the closed set also tells the gaits apart (complete over the bins, but up to one bin per gait, and
-# measured 1.5-3x more expansions on the bundled and generated maps); false: one bin per (x, y, heading),
-# the first gait to reach it (the cheapest) keeps it, the start at rest apart.
+xy_bin_m: 0.1
+heading_bins: 16
+# true: the closed set tells all gaits apart (up to one bin per gait: measured 1.5-3x more expansions on
+# the bundled and generated maps); false: it tells apart only the narrow crawl (forward, backward) from the
+# wide gaits, and the start at rest: the cheapest of the wide gaits keeps a bin. (Not telling the crawl
+# apart loses paths: a wide sidewind start closes the bin of the crawl start in a corridor and dead-ends.)
 closed_set_gait: false
 # Shots: from nodes this close to the goal, try "change gait, then repeat its cycle" straight to the goal
 # (search.py), m; 0 = off. Measured at 3.0 on the maps of benchmarks/bench_lattice.py: no map more solved,

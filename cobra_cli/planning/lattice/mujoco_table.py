@@ -20,6 +20,7 @@ from cobra_cli.planning.lattice.primitives import (
     _com_path,
     _rel,
     _sweep,
+    multi_cycle_primitives,
     ramp_duration,
     switch_primitives,
 )
@@ -60,4 +61,5 @@ def measure_mujoco_table(desc, params, cpg_settings, rom_settings, settings, muj
                                _com_path(c, h, 0, ks)))
     # same order as the kinematic table: cycles and halves, then starts, then switches
     order = [q for q in prims if q.kind != "start"] + [q for q in prims if q.kind == "start"]
+    order += multi_cycle_primitives(order, settings.multi_cycle_min_m)
     return order + switch_primitives(order, params, cpg_settings, settings)

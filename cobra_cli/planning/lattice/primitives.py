@@ -14,6 +14,8 @@ A primitive takes the CoM frame (CoM x, y and the ROM heading of eq. 4) from a s
   cycle footprints and B's half cycle (:func:`switch_primitives` says why);
 - "start": from the straight body at rest (the map's start) into gait B: CPGSchedule.ramped_start.
 
+Slow gaits also get a multi-cycle primitive "<gait>x<n>" (:func:`multi_cycle_primitives`).
+
 Reduced amplitudes (settings.reduced_amplitudes, for the gaits of settings.reduced_gaits) are gaits of
 their own, named "<gait>@<fraction>", whose CPG parameters are the preset's with the amplitudes scaled
 (:attr:`PrimitiveTable.params`).
@@ -48,7 +50,7 @@ from cobra_cli.robot.rom import ROMSettings
 
 log = logging.getLogger("cobra.lattice")
 
-TABLE_VERSION = 4  # bump when the measurement changes: it is part of the cache key
+TABLE_VERSION = 5  # bump when the measurement changes: it is part of the cache key
 REST = ""
 COVER_CELL_M = 0.3  # cell of the footprints' disc covers (collision.py HybridChecker)  # the gait name of the straight body at rest (the map's start)
 
@@ -207,8 +209,38 @@ def measure_model_table(desc: RobotDescription, params: dict[str, CPGParams], cp
         seg = _sweep(desc, kin, run.X_b, c, h, 0, ns, S)
         prims.append(Primitive(f"rest->{b_name}", "start", b_name, REST, _rel(c, h, 0, ns), ns * dt,
                                swept_footprint(seg, r, simp), _com_path(c, h, 0, ns)))
+    prims.extend(multi_cycle_primitives(prims, settings.multi_cycle_min_m))
     prims.extend(switch_primitives(prims, params, cpg_settings, settings))
     return prims
+
+
+def multi_cycle_primitives(prims: list[Primitive], min_m: float, max_cycles: int = 4) -> list[Primitive]:
+    """For each gait whose cycle moves less than ``min_m`` (the crawl: 6 cm), its cycle repeated n times
+    (n = ceil(min_m / distance), at most ``max_cycles``), named "<gait>x<n>": a search bin larger than
+    one cycle's step would otherwise swallow it. Footprint: the union of the cycles' footprints placed
+    along it."""
+    from cobra_cli.planning.lattice.footprint import from_frame
+
+    out = []
+    for p in prims:
+        if p.kind != "cycle" or p.distance >= min_m or p.distance <= 1e-3 or abs(p.delta[2]) > 0.1:
+            continue
+        n = int(min(max_cycles, np.ceil(min_m / p.distance)))
+        if n < 2:
+            continue
+        pose, parts, paths = np.zeros(3), [], []
+        ring = np.asarray(p.footprint.exterior.coords)
+        for _ in range(n):
+            parts.append(Polygon(from_frame(ring, pose)))
+            if p.com_path is not None:
+                paths.append(from_frame(np.asarray(p.com_path), pose))
+            c, s_ = np.cos(pose[2]), np.sin(pose[2])
+            pose = pose + np.array([c * p.delta[0] - s_ * p.delta[1], s_ * p.delta[0] + c * p.delta[1], p.delta[2]])
+        fp = shapely.union_all(parts)
+        fp = Polygon(fp.exterior) if fp.geom_type == "Polygon" else fp.convex_hull
+        out.append(Primitive(f"{p.gait}x{n}", "cycle", p.gait, p.gait, pose, n * p.duration, fp,
+                             np.vstack(paths) if paths else None))
+    return out
 
 
 def switch_primitives(prims: list[Primitive], params: dict[str, CPGParams], cpg_settings: CPGSettings,
@@ -218,7 +250,7 @@ def switch_primitives(prims: list[Primitive], params: dict[str, CPGParams], cpg_
     plus settings.switch_settle_s, followed by half a cycle of B, so that every primitive moves (a change
     that stayed in place would land in its own search bin); footprint: the union of both gaits' cycle
     footprints and B's half cycle."""
-    cycle = {p.gait: p for p in prims if p.kind == "cycle"}
+    cycle = {p.gait: p for p in prims if p.kind == "cycle" and p.name == p.gait}
     half = {p.gait: p for p in prims if p.kind == "half"}
     out = []
     for b_name, pb in params.items():
@@ -240,7 +272,7 @@ def table_key(desc: RobotDescription, params: dict[str, CPGParams], cpg_settings
               rom_settings: ROMSettings, settings: LatticeSettings, engine: str, extra=None) -> str:
     """Hash of everything the table depends on (robot, gait parameters, CPG, ROM, table settings, engine)."""
     table_fields = ("gaits", "reduced_gaits", "reduced_amplitudes", "warmup_cycles", "footprint_sample_step_m",
-                    "footprint_simplify_m", "switch_settle_s")
+                    "footprint_simplify_m", "switch_settle_s", "multi_cycle_min_m")
     blob = {
         "version": TABLE_VERSION,
         "engine": engine,

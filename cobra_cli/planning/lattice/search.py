@@ -64,6 +64,9 @@ class SearchOutcome:
     search_s: float
 
 
+NARROW_M = 0.2  # a gait whose cycle footprint is narrower than this (the crawl) keeps bins of its own
+
+
 def _wrap(a):
     return (a + np.pi) % (2 * np.pi) - np.pi
 
@@ -106,15 +109,20 @@ def search_lattice(world: World, table: PrimitiveTable, settings: LatticeSetting
         return (int(np.floor(pose[0] / bin_xy)), int(np.floor(pose[1] / bin_xy)),
                 int(np.floor(_wrap(pose[2]) / (2 * np.pi) * n_h)) % n_h, gi)
 
-    if not settings.closed_set_gait:
-        key0 = key
+    # the bin's gait part: the gait, or (closed_set_gait false) only whether its footprint is narrow (the
+    # crawl) or wide, and the start at rest apart
+    if settings.closed_set_gait:
+        bin_gait = np.arange(len(gait_ids))
+    else:
+        width = {p.gait: p.footprint.bounds[3] - p.footprint.bounds[1] for p in prims if p.kind == "cycle"}
+        bin_gait = np.array([2] + [int(width.get(g, 1.0) > NARROW_M) for g in table.gaits])
+    key0 = key
 
-        def key(pose, gi):  # the gait is not part of the bin, except rest (the start)
-            return (*key0(pose, gi)[:3], int(gi == 0))
+    def key(pose, gi):
+        return (*key0(pose, gi)[:3], int(bin_gait[gi]))
 
     def keys(P, G):
-        if not settings.closed_set_gait:
-            G = (G == 0).astype(np.int64)
+        G = bin_gait[G]
         ix = np.floor(P[:, 0] / bin_xy).astype(np.int64)
         iy = np.floor(P[:, 1] / bin_xy).astype(np.int64)
         ih = np.floor(_wrap(P[:, 2]) / (2 * np.pi) * n_h).astype(np.int64) % n_h

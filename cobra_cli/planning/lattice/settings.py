@@ -19,14 +19,15 @@ class LatticeSettings:
     reduced_gaits: tuple[str, ...] = ("turn-left", "turn-right", "sidewind-left", "sidewind-right")
     reduced_amplitudes: tuple[float, ...] = (0.5,)
     switch_settle_s: float = 0.5
+    multi_cycle_min_m: float = 0.15
     warmup_cycles: int = 3
     footprint_sample_step_m: float = 0.03
     footprint_simplify_m: float = 0.01
     margin_m: float = 0.02
     collision: str = "hybrid"
     sdf_resolution_m: float = 0.02
-    xy_bin_m: float = 0.05
-    heading_bins: int = 32
+    xy_bin_m: float = 0.1
+    heading_bins: int = 16
     closed_set_gait: bool = False
     shot_range_m: float = 0.0
     goal_heading_tolerance_rad: float = 0.3
