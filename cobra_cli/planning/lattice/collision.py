@@ -61,6 +61,10 @@ class ShapelyChecker:
         pts, idx = self._batch(prims)
         return shapely.polygons(shapely.linearrings(_place_points(pts, pose), indices=idx))
 
+    def free_subset(self, prims, subset, pose) -> np.ndarray:
+        """free() of the primitives prims[j] for j in ``subset``."""
+        return self.free([prims[j] for j in subset], pose)
+
     def free(self, prims, pose) -> np.ndarray:
         polys = self.place(prims, pose)
         b = shapely.bounds(polys)
@@ -157,6 +161,9 @@ class SdfChecker:
         self.pts = [c[0] for c in covers]
         self.rad = [c[1] + self.margin for c in covers]
 
+    def free_subset(self, prims, subset, pose) -> np.ndarray:
+        return self.free([prims[j] for j in subset], pose)
+
     def free(self, prims, pose) -> np.ndarray:
         pts = np.concatenate([self.pts[i] for i in prims])
         rad = np.concatenate([self.rad[i] for i in prims])
@@ -208,6 +215,23 @@ class HybridChecker:
             cache[k] = (np.concatenate([self.pts[i] for i in k]), np.concatenate([self.rad[i] for i in k]),
                         np.concatenate([self.inside[i] for i in k]), np.concatenate([[0], np.cumsum(sizes)[:-1]]))
         return cache[k]
+
+    def free_subset(self, prims, subset, pose) -> np.ndarray:
+        """free() of prims[j] for j in ``subset``: the prefilter runs on all of ``prims`` (one cached batch
+        per successor set), the exact check only on the undecided ones of the subset."""
+        pts, rad, ins, starts = self._batch(prims)
+        ij = self.grid._ij(_place_points(pts, pose))
+        lo, hi = self.grid._lo[ij], self.grid._hi[ij]
+        sure_free = (np.add.reduceat(lo <= rad, starts) == 0)[subset]
+        sure_hit = (np.add.reduceat(ins & (hi < self.margin), starts) > 0)[subset]
+        out = sure_free.copy()
+        rest = np.flatnonzero(~sure_free & ~sure_hit)
+        self.stats["grid_free"] += int(sure_free.sum())
+        self.stats["grid_hit"] += int(sure_hit.sum())
+        self.stats["exact"] += len(rest)
+        if len(rest):
+            out[rest] = self.exact.free([prims[subset[i]] for i in rest], pose)
+        return out
 
     def free(self, prims, pose) -> np.ndarray:
         prims = list(prims)

@@ -187,7 +187,8 @@ def search_lattice(world: World, table: PrimitiveTable, settings: LatticeSetting
         cand = [j for j, kj in enumerate(ks) if kj not in closed and best.get(kj, inf) > g_new[j]]
         if not cand:
             continue
-        ok = checker.free([succ[j] for j in cand], pose)
+        ok = checker.free_subset(succ, cand, pose) if hasattr(checker, "free_subset") else \
+            checker.free([succ[j] for j in cand], pose)
         cand = [j for j, o in zip(cand, ok, strict=True) if o]
         if not cand:
             continue
