@@ -19,8 +19,11 @@ footprint_simplify_m: 0.01         # footprint polygon simplification (after an 
 # ---- collision (collision.py) ----
 # Margin between the swept footprint (links with their capsule radius) and obstacles / map edges, m.
 margin_m: 0.02
-# "shapely" (exact: STRtree of the inflated obstacles, bulk intersects) or "sdf" (signed distance grid
-# sampled at the footprints' boundary and cover points; conservative by about one cell)
+# "shapely" (exact: STRtree of the inflated obstacles, bulk intersects), "sdf" (distance grid read at the
+# footprints' boundary and cover points; conservative by a few cm) or "hybrid" (exact: the distance grid
+# decides the clear cases, shapely the rest). benchmarks/bench_lattice.py, 12 successors at 200 random
+# poses on scattered: shapely 0.16 ms per node, hybrid 0.09 ms (0.02 s to build), sdf 0.48 ms (0.4 s to
+# build; 4 % of the footprints falsely colliding), so hybrid.
 collision: hybrid
 sdf_resolution_m: 0.02
 # ---- search (search.py) ----
