@@ -1,18 +1,18 @@
 """Hybrid-A* search over the primitive lattice: continuous CoM-frame poses (x, y, heading) and the gait in
-force, cost = time, closed set over (x, y, heading) bins and the gait.
+force, cost = time, closed set over (x, y, heading) bins (xy_bin_m, heading_bins) and a gait part
+(closed_set_gait: every gait, or only crawl / wide gait / at rest).
 
-Each node expands into the primitives that may follow its gait (the table's ``successors``: one cycle and
-half a cycle of the current gait, a change to any other gait; from the map's start, at rest, the ramped
-starts into each gait); a successor is kept when its swept footprint placed at the node's pose is free
-(collision.py). A bin keeps the cheapest node that reached it. The heuristic (heuristics.py) is admissible
-with heuristic_weight 1. The goal test (on expansion, so the first plan found is the cheapest one the bins
-allow; with a shot, see below): the CoM within the map's goal tolerance of the goal and, where the map gives a goal heading, the
-heading within goal_heading_tolerance_rad of it. Ties are broken by insertion order: deterministic for a
-map. Shots (as Hybrid A*'s analytic expansion): from each node within ``shot_range_m`` of the goal, the
-chains "change into gait b, then k cycles of b (and half a cycle)" that end in the goal region are tried
-(all footprints checked) and the cheapest enters the open list as a goal node with its full cost, so a
-plan still comes out in cost order; this finds the long straight crawl into a corridor that the
-heuristic, which knows the room but not the heading, would reach only after expanding the whole room.
+Each node expands into the primitives that may follow its gait (the table's ``successors``: one cycle,
+half a cycle and, for the crawl, several cycles of the current gait, and a change to any other gait; from
+the map's start, at rest, the ramped starts into each gait); a successor that would enter the open list
+is kept when its swept footprint placed at the node's pose is free (collision.py). A bin keeps the
+cheapest node that reached it. The heuristic (heuristics.py) is the 2-D field, times heuristic_weight.
+The goal test (on expansion, so the first plan found is the cheapest one the bins and the weight allow):
+the CoM within the map's goal tolerance of the goal and, where the map gives a goal heading, the heading
+within goal_heading_tolerance_rad of it. Ties are broken by insertion order: deterministic for a map.
+Optional shots (shot_range_m, as Hybrid A*'s analytic expansion): from each node that close to the goal,
+the chains "change into gait b, then k cycles of b (and half a cycle)" that end in the goal region are
+tried (all footprints checked) and the cheapest enters the open list as a goal node with its full cost.
 The search stops with a reason when the open list runs empty or the node or time budget runs out.
 """
 
