@@ -170,3 +170,25 @@ def test_shot_reaches_the_goal_along_a_crawl(table, lattice_settings) -> None:
     assert out.plan is not None
     _check_plan(world, out.plan, st.margin_m)
     assert set(out.plan.gaits) <= {"forward", "backward"}
+
+
+def _cli(*args: str) -> subprocess.CompletedProcess:
+    env = {**os.environ, "MPLBACKEND": "Agg", "PYTHONPATH": str(ROOT)}
+    return subprocess.run([sys.executable, "-m", "cobra_cli", *args], capture_output=True, text=True, env=env,
+                          cwd=ROOT, timeout=180)
+
+
+def test_check_map_says_whether_a_body_path_exists(tmp_path) -> None:
+    (tmp_path / "l.yaml").write_text(L_MAP)
+    r = _cli("check-map", "maps/narrow_corridor.yaml", str(tmp_path / "l.yaml"))
+    assert r.returncode == 0, r.stderr
+    lines = [ln for ln in r.stdout.splitlines() if "body path" in ln]
+    assert len(lines) == 2 and "yes" in lines[0] and "not found" in lines[1]
+
+
+def test_lattice_table_cli_prints_the_primitives(table) -> None:
+    r = _cli("lattice-table", "--json")
+    assert r.returncode == 0, r.stderr
+    rows = {row["name"]: row for row in json.loads(r.stdout)}
+    assert rows["sidewind-left"]["dy_m"] == pytest.approx(table.by_name("sidewind-left").delta[1])
+    assert not any(row["kind"] == "switch" for row in rows.values())  # changes only with --switches
