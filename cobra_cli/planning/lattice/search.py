@@ -40,7 +40,9 @@ class LatticePlan:
     (world); gaits (K,): the gait in force during primitive k (the target gait of a change); durations (K,) s;
     t (K+1,) s cumulative; footprints (K,): each primitive's swept footprint placed in the world;
     primitives (K,): the primitive names (e.g. "sidewind-left", "sidewind-left/2", "forward->turn-left",
-    "rest->forward"); kinds (K,): "cycle", "half", "switch" or "start"."""
+    "rest->forward"); kinds (K,): "cycle", "half", "switch" or "start" (a switch: the CPG ramp into the gait
+    in place, then half a cycle of it; a start: the ramped start from the straight body at rest); params (K,):
+    the CPG parameters of each primitive's gait."""
 
     poses: np.ndarray
     gaits: tuple[str, ...]
@@ -52,6 +54,7 @@ class LatticePlan:
     search_s: float
     primitives: tuple[str, ...] = ()
     kinds: tuple[str, ...] = ()
+    params: tuple = ()  # (K,) CPGParams of each primitive's gait (a reduced-amplitude gait is not a preset)
 
 
 @dataclass(frozen=True)
@@ -314,7 +317,8 @@ def _extract(ni, poses, parents, via, gs, table: PrimitiveTable, n_exp: int, sea
     t = np.concatenate([[0.0], np.cumsum(durs)])
     return LatticePlan(poses=P, gaits=tuple(p.gait for p in prims), durations=durs, t=t, footprints=fps,
                        predicted_time_s=float(t[-1]), expansions=n_exp, search_s=search_s,
-                       primitives=tuple(p.name for p in prims), kinds=tuple(p.kind for p in prims))
+                       primitives=tuple(p.name for p in prims), kinds=tuple(p.kind for p in prims),
+                       params=tuple(table.params[p.gait] for p in prims))
 
 
 def plan_lattice(world: World, table: PrimitiveTable, settings: LatticeSettings, start=None, goal=None,

@@ -81,6 +81,8 @@ def test_search_finds_a_collision_free_body_path(name, table, lattice_settings) 
     out = search_lattice(world, table, lattice_settings)
     assert out.plan is not None, out.reason
     _check_plan(world, out.plan, lattice_settings.margin_m)
+    assert all(np.array_equal(c.amplitude, table.params[g].amplitude) for c, g in zip(out.plan.params, out.plan.gaits,
+                                                                                     strict=True))
     if name == "narrow_corridor":  # 0.3 m wide: only the narrow crawl fits
         assert set(out.plan.gaits) <= {"forward", "backward"}
     # deterministic: the same plan again
