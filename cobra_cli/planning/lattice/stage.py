@@ -60,6 +60,9 @@ def plan_section(plan: LatticePlan, engine: str) -> dict:
         "predicted_time_s": plan.predicted_time_s,
         "expansions": plan.expansions,
         "search_s": plan.search_s,
+        # the CPG parameters of the gaits used (a reduced-amplitude gait such as turn-left@0.5 is no preset)
+        "gait_params": {g: {"amplitude": c.amplitude, "frequency": c.frequency, "phase": c.phase}
+                        for g, c in zip(plan.gaits, plan.params, strict=True)},
     })
 
 
