@@ -51,8 +51,8 @@ from cobra_cli.robot.rom import ROMSettings
 log = logging.getLogger("cobra.lattice")
 
 TABLE_VERSION = 5  # bump when the measurement changes: it is part of the cache key
-REST = ""
-COVER_CELL_M = 0.3  # cell of the footprints' disc covers (collision.py HybridChecker)  # the gait name of the straight body at rest (the map's start)
+REST = ""  # the gait name of the straight body at rest (the map's start)
+COVER_CELL_M = 0.3  # cell of the footprints' disc covers (collision.py HybridChecker); 0.15 measured no faster
 
 
 @dataclass(frozen=True)
