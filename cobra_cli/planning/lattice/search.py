@@ -208,8 +208,8 @@ def search_lattice(world: World, table: PrimitiveTable, settings: LatticeSetting
             gaits.append(int(prim_gait[idx[j]]))
             heapq.heappush(heap, (gj + fj, counter, len(poses) - 1))
             counter += 1
-    return done("no path for the body: every footprint path from the start is blocked (search space exhausted)",
-                n_exp)
+    return done("no path for the body: every footprint path from the start is blocked at the lattice's resolution "
+                "(search space exhausted; its bins can merge paths, so not a proof)", n_exp)
 
 
 def _compose(pose, rel: np.ndarray) -> np.ndarray:
