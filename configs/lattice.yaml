@@ -27,7 +27,7 @@ margin_m: 0.02
 collision: hybrid
 sdf_resolution_m: 0.02
 # ---- search (search.py) ----
-# Bins, measured on the 18 maps of benchmarks/bench_lattice.py: 0.05 m x 32 headings, 12 found, median
+# Bins, measured on the 18 maps of benchmarks/bench_lattice.py: 0.05 m x 32 headings (no crawl primitives), 12 found, median
 # 0.53 s; 0.1 m x 16: 16 found, median 0.27 s; 0.15 m x 16 (crawl primitives of 0.22 m): 16 found, median
 # 0.19 s, but one room-turn map wrongly exhausted (its bins merge paths), so 0.1.
 xy_bin_m: 0.1
