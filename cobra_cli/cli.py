@@ -519,6 +519,10 @@ def batch_cmd(
         typer.Option(help="Also replay each gait plan on this engine (`cobra simulate`); rows then report the simulated outcome."),
     ] = None,
     timeout: Annotated[float | None, typer.Option(help="Wall-clock limit per map, s (default: configs/batch.yaml).")] = None,
+    repeats: Annotated[
+        int,
+        typer.Option(min=1, help="Runs per map: run 0 as written, the others from a jittered start (configs/batch.yaml)."),
+    ] = 1,
     until: Annotated[Until | None, typer.Option(help="Last stage of each plan, passed to `cobra plan`.")] = None,
     planner: Annotated[Planner | None, typer.Option(help="Path planner, passed to `cobra plan`.")] = None,
     seed: Annotated[int | None, typer.Option(min=0, max=2**32 - 1, help="Planner seed, passed to `cobra plan`.")] = None,
@@ -532,9 +536,10 @@ def batch_cmd(
 ) -> None:
     """Run `cobra plan` on every map (one subprocess each), locally or on a Dask cluster.
 
-    Writes OUT/results.csv (one row per map, sorted by map), OUT/summary.json (counts, success rate,
-    medians, per family) and OUT/batch.png; each map's plan goes to OUT/runs/NAME. A map that crashes or
-    times out is a row with its error; the exit code is 0 whenever the batch ran.
+    Writes OUT/results.csv (one row per run, sorted by map and run), OUT/summary.json (counts, success
+    rate with a 95 % interval over maps, medians, per family) and OUT/batch.png; each map's plan goes to
+    OUT/runs/NAME (repeat k: OUT/runs/NAME.runk, with the jittered map). A map that crashes or times out
+    is a row with its error; the exit code is 0 whenever the batch ran.
     """
     from cobra_cli.batch.evaluate import plan_args as make_plan_args
     from cobra_cli.batch.evaluate import run_batch
@@ -562,11 +567,15 @@ def batch_cmd(
         timeout_s=timeout,
         settings=settings,
         engine=engine.value if engine else None,
+        repeats=repeats,
     )
     s = result.summary
     counts = ", ".join(f"{k} {v}" for k, v in s["counts"].items())
+    runs = f" x {s['repeats']} runs" if s["repeats"] > 1 else ""
+    ci = s["success_rate_ci95"]
+    ci_text = f" [{ci[0]:.2f}, {ci[1]:.2f}]" if ci else ""
     typer.echo(
-        f"{result.results_csv}: {s['maps']} maps ({counts}); success rate {s['success_rate']:.2f} "
+        f"{result.results_csv}: {s['maps']} maps{runs} ({counts}); success rate {s['success_rate']:.2f}{ci_text} "
         f"(status {'/'.join(s['success_statuses'])}); {s['batch']['wall_s']:.1f} s"
     )
 

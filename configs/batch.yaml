@@ -11,3 +11,10 @@ threads_per_job: 1
 max_error_chars: 300
 # Seconds to wait for a Dask scheduler given with --scheduler ADDRESS.
 dask_connect_timeout_s: 10.0
+# --repeats K: runs 1..K-1 of a map start from its start pose moved by a uniform offset within these
+# amplitudes (x and y, m; yaw, degrees), seeded by the map's run name and the run index.
+start_jitter_xy_m: 0.01
+start_jitter_yaw_deg: 1.0
+# The 95 % interval of a success rate: cluster bootstrap over maps with this many resamples, fixed seed.
+bootstrap_resamples: 2000
+bootstrap_seed: 0

@@ -69,3 +69,8 @@ gap:
     easy:     {gap_extra_m: [0.7, 0.9], approach_m: [0.6, 0.8], beyond_m: [0.5, 0.7], offset_m: [0.0, 0.1]}
     moderate: {gap_extra_m: [0.45, 0.6], approach_m: [0.6, 1.0], beyond_m: [0.6, 1.0], offset_m: [0.0, 0.2]}
     hard:     {gap_extra_m: [0.3, 0.4], approach_m: [0.8, 1.2], beyond_m: [0.8, 1.2], offset_m: [0.1, 0.3]}
+
+# Seeds of the benchmark maps (`cobra generate-map --seed`, inclusive ranges; the sets are disjoint).
+seeds:
+  tuning: [0, 49]          # the maps settings are chosen on
+  held_out: [1000, 1049]   # used only to report results (make bench, make bench-batch), never to tune

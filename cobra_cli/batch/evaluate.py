@@ -80,17 +80,19 @@ def run_batch(
     progress: bool = True,
     program: tuple[str, ...] | None = None,
     engine: str | None = None,
+    repeats: int = 1,
 ) -> BatchResult:
     """Run the batch and write its outputs. ``scheduler`` is ``"local"``, a Dask scheduler address, or a
     ``dask.distributed.Client``; ``until`` only decides which status counts as success (pass the same
     value inside ``args`` to make the plans stop there); ``program`` replaces ``python -m cobra_cli plan``
     (tests use it for a job that sleeps or crashes). With ``engine``, every gait plan (one with a ``cpg``
     schedule) is replayed with ``cobra simulate --engine ENGINE`` and its row reports the simulated
-    outcome (reached, final distance, traverse time, corridor violation of the body's box)."""
+    outcome (reached, final distance, traverse time, corridor violation of the body's box). With
+    ``repeats`` K > 1 every map runs K times, runs 1..K-1 from a jittered start (runner.start_jitter)."""
     st = settings or load_batch_settings()
     paths = expand_maps(list(maps))
     out = Path(out_dir)
-    jobs = make_jobs(paths, out, args, st, timeout_s, program, engine)
+    jobs = make_jobs(paths, out, args, st, timeout_s, program, engine, repeats)
     n_workers = workers if workers is not None else (st.workers or os.cpu_count() or 1)
     if n_workers < 1:
         raise InvalidInput(f"--workers: expected at least 1, got {n_workers}")
@@ -124,7 +126,11 @@ def run_batch(
     summary = summarize(
         rows,
         until,
+        resamples=st.bootstrap_resamples,
+        seed=st.bootstrap_seed,
         executor=executor,
+        repeats=repeats,
+        start_jitter={"xy_m": st.start_jitter_xy_m, "yaw_deg": st.start_jitter_yaw_deg},
         engine=engine,
         workers=n_workers if client is None else None,
         plan_args=list(args),
@@ -136,12 +142,12 @@ def run_batch(
     json_path = write_json(out / "summary.json", summary)
     from cobra_cli.viz.batch_fig import batch_figure
 
-    fig_path = save_figure(batch_figure(rows, until), out / "batch.png")
+    fig_path = save_figure(batch_figure(rows, until, summary), out / "batch.png")
     return BatchResult(tuple(rows), summary, csv_path, json_path, fig_path)
 
 
 class _progress:
-    """A rich progress bar over maps on stderr (no-op when disabled); yields a per-row callback."""
+    """A rich progress bar over runs on stderr (no-op when disabled); yields a per-row callback."""
 
     def __init__(self, total: int, enabled: bool):
         self.total, self.enabled, self.bar = total, enabled, None
@@ -162,10 +168,11 @@ class _progress:
             transient=False,
         )
         self.bar.start()
-        task = self.bar.add_task("maps", total=self.total, last="")
+        task = self.bar.add_task("runs", total=self.total, last="")
 
         def advance(row: Row) -> None:
-            self.bar.update(task, advance=1, last=f"{row.map}: {row.status}")
+            run = f" (run {row.run})" if row.run else ""
+            self.bar.update(task, advance=1, last=f"{row.map}{run}: {row.status}")
 
         return advance
 

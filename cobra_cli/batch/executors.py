@@ -5,7 +5,7 @@ map; the local executor therefore uses a thread pool of ``workers`` threads, eac
 subprocess (``workers`` plan processes run at once). The Dask executor submits the jobs to a
 ``dask.distributed.Client`` (an address, or a Client passed in by the caller, e.g. on a LocalCluster);
 its workers must have cobra installed and see the map and output paths (shared file system). Rows come
-back sorted by map, so results do not depend on the executor or on completion order.
+back sorted by (map, run), so results do not depend on the executor or on completion order.
 """
 
 from __future__ import annotations
@@ -15,14 +15,14 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from typing import Any
 
-from cobra_cli.batch.runner import STATUS_ERROR, Job, Row, allow_jobs, kill_running, run_job
+from cobra_cli.batch.runner import STATUS_ERROR, Job, Row, allow_jobs, kill_running, run_job, tag_row
 from cobra_cli.errors import InvalidInput
 
 OnDone = Callable[[Row], None]
 
 
 def _sorted(rows: list[Row]) -> list[Row]:
-    return sorted(rows, key=lambda r: r.map)
+    return sorted(rows, key=lambda r: (r.map, r.run))
 
 
 def run_local(jobs: Sequence[Job], workers: int, on_done: OnDone | None = None) -> list[Row]:
@@ -84,12 +84,12 @@ def _collect(futures: list, by_key: dict, rows: list[Row], on_done: OnDone | Non
         try:
             row = fut.result()
         except Exception as exc:  # a worker died or the task could not run: still one row
-            row = Row(
+            row = tag_row(Row(
                 map=job.name,
                 status=STATUS_ERROR,
                 error=f"dask task failed: {type(exc).__name__}: {exc}"[: job.max_error_chars],
                 map_name=job.name,
-            )
+            ), job)
         rows.append(row)
         if on_done is not None:
             on_done(row)

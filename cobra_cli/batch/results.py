@@ -1,4 +1,5 @@
-"""results.csv: one row per map (columns :data:`~cobra_cli.batch.runner.COLUMNS`), sorted by map.
+"""results.csv: one row per run of a map (columns :data:`~cobra_cli.batch.runner.COLUMNS`), sorted by
+(map, run).
 
 Empty cells are metrics the plan did not produce; ``reached`` is ``true``/``false``; numbers keep 10
 significant digits, so equal plans give byte-identical deterministic columns.
@@ -27,11 +28,11 @@ def _cell(v: object) -> str:
 
 
 def results_csv(rows: Sequence[Row]) -> str:
-    """The CSV text of the rows (sorted by map)."""
+    """The CSV text of the rows (sorted by map, then run)."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(COLUMNS)
-    for r in sorted(rows, key=lambda r: r.map):
+    for r in sorted(rows, key=lambda r: (r.map, r.run)):
         vals = r.csv_values()
         w.writerow([_cell(vals[c]) for c in COLUMNS])
     return buf.getvalue()

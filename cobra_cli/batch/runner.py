@@ -1,5 +1,11 @@
 """One batch job = one ``cobra plan MAP --out DIR/runs/<name>`` in its own subprocess, read back as a row.
 
+With ``--repeats K`` every map is K jobs: run 0 plans the map as written, run k > 0 a copy of it whose
+start pose is moved by a small uniform jitter (:func:`start_jitter`, amplitudes in ``configs/batch.yaml``)
+drawn from a seed derived from the map's run name and k, so that a batch repeats exactly. The copy keeps
+the map's file name and ``name`` and is written into the run's own folder (``runs/<name>.run<k>``);
+``cobra plan`` itself is unchanged. A jitter that makes the map invalid is that run's row (``invalid``).
+
 Running the plan in a subprocess isolates crashes and timeouts (the whole process group is killed at the
 deadline) and makes the job function trivially serialisable, so the local executor and a Dask cluster
 run exactly the same :func:`run_job`. The row is built from the plan file the job wrote
@@ -19,6 +25,7 @@ import subprocess
 import sys
 import threading
 import time
+import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -29,6 +36,7 @@ from cobra_cli.errors import InvalidInput
 #: results.csv columns, in order (issue 7).
 COLUMNS = (
     "map",
+    "run",
     "status",
     "reached",
     "final_distance_m",
@@ -38,6 +46,9 @@ COLUMNS = (
     "nmpc_solve_ms_median",
     "gait_attempts",
     "goal_body_room_m",
+    "start_dx_m",
+    "start_dy_m",
+    "start_dyaw_deg",
     "error",
 )
 #: Columns that depend on the machine's speed, not on the plan: excluded when comparing executors.
@@ -58,6 +69,10 @@ class BatchSettings:
     threads_per_job: int = 1
     max_error_chars: int = 300
     dask_connect_timeout_s: float = 10.0
+    start_jitter_xy_m: float = 0.01
+    start_jitter_yaw_deg: float = 1.0
+    bootstrap_resamples: int = 2000
+    bootstrap_seed: int = 0
 
 
 def load_batch_settings(path: str | os.PathLike[str] | None = None) -> BatchSettings:
@@ -79,6 +94,9 @@ class Job:
     program: tuple[str, ...] | None = None
     # Engine to replay the gait plan on (``cobra simulate plan.json --engine E``); None: no simulation.
     engine: str | None = None
+    # Repeat index of this map (0 = the map as written) and the start pose offset (dx m, dy m, dyaw deg).
+    run: int = 0
+    start_jitter: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -89,6 +107,7 @@ class Row:
 
     map: str
     status: str
+    run: int = 0
     reached: bool | None = None
     final_distance_m: float | None = None
     corridor_violation_max_m: float | None = None
@@ -97,6 +116,9 @@ class Row:
     nmpc_solve_ms_median: float | None = None
     gait_attempts: int | None = None
     goal_body_room_m: float | None = None
+    start_dx_m: float | None = None
+    start_dy_m: float | None = None
+    start_dyaw_deg: float | None = None
     error: str = ""
     map_name: str = ""
     exit_code: int | None = None
@@ -148,6 +170,18 @@ def expand_maps(patterns: list[str]) -> list[Path]:
     return sorted(unique.values(), key=lambda p: (p.stem, str(p)))
 
 
+def start_jitter(name: str, run: int, xy_m: float, yaw_deg: float) -> tuple[float, float, float]:
+    """Start pose offset (dx m, dy m, dyaw deg) of repeat ``run`` of map ``name``: zero for run 0, else
+    uniform in [-xy_m, xy_m]^2 x [-yaw_deg, yaw_deg] from the seed crc32("name:run") (a stable hash, not
+    Python's salted ``hash``), rounded to 1e-6 (the offsets are written to results.csv as applied)."""
+    if run == 0:
+        return (0.0, 0.0, 0.0)
+    import numpy as np
+
+    u = np.random.default_rng(zlib.crc32(f"{name}:{run}".encode())).uniform(-1.0, 1.0, size=3)
+    return (round(float(u[0]) * xy_m, 6), round(float(u[1]) * xy_m, 6), round(float(u[2]) * yaw_deg, 6))
+
+
 def make_jobs(
     maps: list[Path],
     out_dir: str | os.PathLike[str],
@@ -156,33 +190,86 @@ def make_jobs(
     timeout_s: float | None = None,
     program: tuple[str, ...] | None = None,
     engine: str | None = None,
+    repeats: int = 1,
 ) -> list[Job]:
-    """One job per map, sorted by run name; run names are file stems, suffixed ``-2``, ``-3`` on clashes."""
+    """``repeats`` jobs per map, sorted by (run name, run); run names are file stems, suffixed ``-2``,
+    ``-3`` on clashes; run 0 plans into ``runs/<name>``, run k > 0 into ``runs/<name>.run<k>``."""
     st = settings or load_batch_settings()
     timeout = st.timeout_s if timeout_s is None else float(timeout_s)
     if not (timeout > 0 and math.isfinite(timeout)):
         raise InvalidInput(f"--timeout: expected a positive number of seconds, got {timeout_s!r}")
+    if isinstance(repeats, bool) or not isinstance(repeats, int) or repeats < 1:
+        raise InvalidInput(f"--repeats: expected a whole number >= 1, got {repeats!r}")
     out = Path(out_dir).resolve()
     seen: dict[str, int] = {}
-    jobs = []
+    names = []
     for p in maps:
         stem = p.stem
         seen[stem] = seen.get(stem, 0) + 1
-        name = stem if seen[stem] == 1 else f"{stem}-{seen[stem]}"
-        jobs.append(
-            Job(
-                name=name,
-                map_path=str(p.resolve()),
-                run_dir=str(out / "runs" / name),
-                plan_args=tuple(plan_args),
-                timeout_s=timeout,
-                threads=st.threads_per_job,
-                max_error_chars=st.max_error_chars,
-                program=program,
-                engine=engine,
+        names.append((stem if seen[stem] == 1 else f"{stem}-{seen[stem]}", p))
+    dirs = {n for n, _ in names}
+    jobs = []
+    for name, p in names:
+        for run in range(repeats):
+            folder = name if run == 0 else f"{name}.run{run}"
+            if run and folder in dirs:  # a map whose stem looks like a repeat's folder
+                raise InvalidInput(f"{p}: its name clashes with the folder of a repeat of map {name!r}")
+            jobs.append(
+                Job(
+                    name=name,
+                    map_path=str(p.resolve()),
+                    run_dir=str(out / "runs" / folder),
+                    plan_args=tuple(plan_args),
+                    timeout_s=timeout,
+                    threads=st.threads_per_job,
+                    max_error_chars=st.max_error_chars,
+                    program=program,
+                    engine=engine,
+                    run=run,
+                    start_jitter=start_jitter(name, run, st.start_jitter_xy_m, st.start_jitter_yaw_deg),
+                )
             )
-        )
-    return sorted(jobs, key=lambda j: j.name)
+    return sorted(jobs, key=lambda j: (j.name, j.run))
+
+
+def jittered_map(job: Job) -> str:
+    """The map file the job plans: the map itself for run 0, else a copy with the start pose moved by
+    ``job.start_jitter`` (same file name, same ``name``) in the run folder. A map whose start cannot be
+    read (not YAML, no ``[x, y, yaw]`` numbers) is planned as it is: ``cobra plan`` refuses it the same way."""
+    dx, dy, dyaw = job.start_jitter
+    if job.run == 0 and dx == dy == dyaw == 0.0:
+        return job.map_path
+    import yaml
+
+    from cobra_cli.io import write_text
+
+    src = Path(job.map_path)
+    try:
+        data = yaml.safe_load(src.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, yaml.YAMLError):
+        return job.map_path
+    start = data.get("start") if isinstance(data, dict) else None
+    if not (
+        isinstance(start, list)
+        and len(start) == 3
+        and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in start)
+    ):
+        return job.map_path
+    data["start"] = [float(start[0]) + dx, float(start[1]) + dy, float(start[2]) + math.radians(dyaw)]
+    data.setdefault("name", src.stem)
+    note = (
+        f"# {src.name} with the start moved by dx {dx:g} m, dy {dy:g} m, dyaw {dyaw:g} deg "
+        f"(cobra batch, repeat {job.run})\n"
+    )
+    dest = Path(job.run_dir) / src.name
+    write_text(dest, note + yaml.safe_dump(data, sort_keys=False, default_flow_style=None))
+    return str(dest)
+
+
+def tag_row(row: Row, job: Job) -> Row:
+    """The row with the job's repeat index and start offset."""
+    dx, dy, dyaw = job.start_jitter
+    return _replace(row, run=job.run, start_dx_m=dx, start_dy_m=dy, start_dyaw_deg=dyaw)
 
 
 # ------------------------------------------------------------------------------------------------------
@@ -262,10 +349,11 @@ def _map_name(map_path: str, fallback: str) -> str:
     return fallback
 
 
-def plan_command(job: Job) -> list[str]:
-    """``python -m cobra_cli plan MAP --out DIR ARGS...`` (the worker's own interpreter)."""
+def plan_command(job: Job, map_path: str | None = None) -> list[str]:
+    """``python -m cobra_cli plan MAP --out DIR ARGS...`` (the worker's own interpreter); MAP is
+    ``map_path`` (the jittered copy) or the job's map."""
     program = list(job.program) if job.program else [sys.executable, "-m", "cobra_cli", "plan"]
-    return [*program, job.map_path, "--out", job.run_dir, *job.plan_args]
+    return [*program, map_path or job.map_path, "--out", job.run_dir, *job.plan_args]
 
 
 def run_job(job: Job) -> Row:
@@ -273,15 +361,15 @@ def run_job(job: Job) -> Row:
     timeout or an unreadable plan file is a row with status error/timeout/invalid and its message."""
     t0 = time.perf_counter()
     try:
-        return _run_job(job, t0)
+        return tag_row(_run_job(job, t0), job)
     except Exception as exc:  # the job must always come back as a row
-        return Row(
+        return tag_row(Row(
             map=job.name,
             status=STATUS_ERROR,
             error=f"batch job failed: {type(exc).__name__}: {exc}"[: job.max_error_chars],
             map_name=_map_name(job.map_path, job.name),
             wall_s=time.perf_counter() - t0,
-        )
+        ), job)
 
 
 def _run_job(job: Job, t0: float) -> Row:
@@ -290,7 +378,8 @@ def _run_job(job: Job, t0: float) -> Row:
     with contextlib.suppress(FileNotFoundError):
         plan_file.unlink()  # never read a previous batch's plan
     run_dir.mkdir(parents=True, exist_ok=True)
-    rc, err = _call(plan_command(job), job, job.timeout_s)
+    map_path = jittered_map(job)
+    rc, err = _call(plan_command(job, map_path), job, job.timeout_s)
     if rc is None:
         return Row(
             map=job.name,
@@ -301,7 +390,7 @@ def _run_job(job: Job, t0: float) -> Row:
             wall_s=time.perf_counter() - t0,
         )
     wall = time.perf_counter() - t0
-    msg = _error_line(err, job.max_error_chars, job.map_path) if rc != 0 else ""
+    msg = _error_line(err, job.max_error_chars, map_path) if rc != 0 else ""
     if rc in (0, 1) and plan_file.is_file():
         try:
             plan = json.loads(plan_file.read_text(encoding="utf-8"))
@@ -475,4 +564,6 @@ __all__ = [
     "plan_command",
     "row_from_plan",
     "run_job",
+    "start_jitter",
+    "tag_row",
 ]

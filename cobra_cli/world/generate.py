@@ -126,6 +126,19 @@ class GapSettings:
 
 
 @dataclass(frozen=True)
+class SeedSettings:
+    """Seed ranges of the generated benchmark maps (inclusive): ``tuning`` for choosing settings,
+    ``held_out`` only for reporting them."""
+
+    tuning: tuple[int, int] = (0, 49)
+    held_out: tuple[int, int] = (1000, 1049)
+
+    def seeds(self, which: str) -> range:
+        lo, hi = getattr(self, which)
+        return range(lo, hi + 1)
+
+
+@dataclass(frozen=True)
 class GenerateSettings:
     """Tunables of the map families (``configs/generate.yaml``)."""
 
@@ -136,6 +149,7 @@ class GenerateSettings:
     corridor: CorridorSettings = field(default_factory=CorridorSettings)
     room_turn: RoomTurnSettings = field(default_factory=RoomTurnSettings)
     gap: GapSettings = field(default_factory=GapSettings)
+    seeds: SeedSettings = field(default_factory=SeedSettings)
 
 
 def load_generate_settings(path: str | os.PathLike[str] | None = None) -> GenerateSettings:
