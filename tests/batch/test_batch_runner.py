@@ -145,7 +145,8 @@ def test_success_within_the_corridor_needs_zero_violation():
 
 
 def test_batch_benchmark_counts_a_success_only_inside_the_corridor():
-    """make bench's success row is issue 7's criterion (reached, violation 0), not the status alone."""
+    """make bench's success row is issue 7's criterion (reached, violation 0), not the status alone, and
+    its target is met only when the interval's lower end reaches it."""
     from benchmarks import bench_batch
 
     def plan(status, viol):
@@ -153,16 +154,36 @@ def test_batch_benchmark_counts_a_success_only_inside_the_corridor():
 
     rows = [row_from_plan(f"clutter-moderate-s000{i}", p) for i, p in enumerate(
         [plan("reached", 0.0), plan("reached", 0.02), plan("reached", 0.0), plan("failed", 0.0)])]
-    table = bench_batch.rows(summarize(rows, None), 4, None, 10.0, 6.0, True, None, False)
+    s = summarize(rows, None)
+    table = bench_batch.rows(s, None, {1: [10.0, 12.0], 2: [6.0, 5.0]}, True, None, False)
     row = table["batch/success_rate"]
-    assert row["value"] == pytest.approx(0.5) and row["status_only_rate"] == pytest.approx(0.75)
+    assert row["value"] == pytest.approx(0.5)
+    assert table["batch/success_status_only"]["value"] == pytest.approx(0.75)
+    lo, hi = s["success_rate_within_corridor_ci95"]
+    assert row["ci95"] == f"[{lo:.3f}, {hi:.3f}]" and lo < 0.5 < hi
     assert not row["met"] and row["success_status"] == "reached with violation 0"
-    assert table["batch/corridor_violations"] == {"value": 1, "target": "0", "met": False, "maps_reporting": 4}
-    assert table["batch/scaling"]["value"] == pytest.approx(0.6) and table["batch/scaling"]["met"]
+    assert table["batch/corridor_violations"]["value"] == 1 and not table["batch/corridor_violations"]["met"]
+    scaling = table["batch/scaling"]
+    assert (scaling["ratio_1_then_2"], scaling["ratio_2_then_1"]) == pytest.approx((0.6, 5.0 / 12.0))
+    assert scaling["value"] == pytest.approx((0.6 + 5.0 / 12.0) / 2) and scaling["met"]
+    # all of many maps reached inside: the interval's lower end passes the target
+    good = [row_from_plan(f"clutter-moderate-s{i:04d}", plan("reached", 0.0)) for i in range(40)]
+    assert bench_batch.rows(summarize(good, None), None, {}, True, None, False)["batch/success_rate"]["met"]
     # a path-only batch has no corridor to leave: the status is the success
     paths = [row_from_plan(f"clutter-moderate-s000{i}", {"status": "path"}) for i in range(2)]
-    assert bench_batch.rows(summarize(paths, "path"), 2, "path", 1.0, 1.0, True, None, False)[
+    assert bench_batch.rows(summarize(paths, "path"), "path", {}, True, None, False)[
         "batch/success_rate"]["value"] == 1.0
+
+
+def test_batch_benchmark_uses_the_held_out_seeds():
+    from benchmarks import bench_batch
+    from cobra_cli.world.generate import load_generate_settings
+
+    seeds = load_generate_settings().seeds
+    assert set(seeds.seeds("tuning")).isdisjoint(seeds.seeds("held_out"))
+    assert bench_batch.held_out_seeds(4) == list(seeds.seeds("held_out"))[:4]
+    with pytest.raises(ValueError, match="held-out seeds"):
+        bench_batch.held_out_seeds(len(seeds.seeds("held_out")) + 1)
 
 
 def test_plan_args_refuse_options_plan_does_not_have():
