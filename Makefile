@@ -25,8 +25,9 @@ test: $(STAMP)
 test-fast: $(STAMP)
 	$(BIN)/python -m pytest -n 2 -q -m "not slow"
 
-# The batch benchmark runs the full pipeline on COBRA_BENCH_BATCH_MAPS generated maps (4 here, minutes);
-# `make bench-batch` runs the issue's 50 maps with 1 and 2 workers and Dask (hours at today's plan times).
+# The batch benchmark runs the full pipeline on COBRA_BENCH_BATCH_MAPS held-out generated maps (4 here,
+# 2 runs each, minutes); `make bench-batch` runs 50 x 3 runs, then the scaling batches with 1, 2, 2, 1
+# workers and Dask (hours at today's plan times). Knobs: benchmarks/bench_batch.py.
 bench: $(STAMP)
 	COBRA_BENCH_BATCH_MAPS=$${COBRA_BENCH_BATCH_MAPS:-4} $(BIN)/python -m benchmarks.run
 
