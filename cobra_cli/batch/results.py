@@ -49,10 +49,36 @@ def read_results(path: str | os.PathLike[str]) -> list[dict[str, str]]:
         return list(csv.DictReader(f))
 
 
+def rows_from_results(path: str | os.PathLike[str]) -> list[Row]:
+    """results.csv read back into rows (``map_name`` = ``map``; the bookkeeping fields left at their
+    defaults), e.g. to summarise a finished batch again."""
+    import dataclasses
+
+    types = {f.name: f.type for f in dataclasses.fields(Row)}
+    out = []
+    for rec in read_results(path):
+        kw: dict[str, object] = {}
+        for c in COLUMNS:
+            v = rec.get(c, "")
+            t = str(types[c])
+            if c in ("map", "status", "error"):
+                kw[c] = v
+            elif v == "":
+                kw[c] = 0 if c == "run" else None
+            elif "bool" in t:
+                kw[c] = v == "true"
+            elif "int" in t:
+                kw[c] = int(v)
+            else:
+                kw[c] = float(v)
+        out.append(Row(**kw, map_name=str(kw["map"])))
+    return out
+
+
 def deterministic_columns(rows: list[dict[str, str]]) -> list[tuple[str, ...]]:
     """The cells that must not depend on the executor (all but the timing columns), row by row."""
     keep = [c for c in COLUMNS if c not in TIMING_COLUMNS]
     return [tuple(r[c] for c in keep) for r in rows]
 
 
-__all__ = ["deterministic_columns", "read_results", "results_csv", "write_results"]
+__all__ = ["deterministic_columns", "read_results", "results_csv", "rows_from_results", "write_results"]

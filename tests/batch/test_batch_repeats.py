@@ -270,3 +270,17 @@ def test_figure_draws_the_intervals():
     lo, hi = s["by_family"]["clutter-moderate"]["success_rate_ci95"]
     segs = bars[0].lines[2][0].get_segments()
     assert segs[0][:, 1] == pytest.approx([lo, hi])
+
+
+def test_results_csv_reads_back_into_the_same_summary(tmp_path):
+    from cobra_cli.batch.results import rows_from_results, write_results
+
+    rows = _rows({"clutter-moderate-s0001": [("reached", 0.0), ("reached", 0.01), ("failed", 0.0)],
+                  "clutter-moderate-s0002": [("reached", 0.0), ("failed", None), ("reached", 0.0)]})
+    back = rows_from_results(write_results(tmp_path / "results.csv", rows))
+    assert [(r.map, r.run, r.status, r.reached, r.corridor_violation_max_m, r.start_dx_m) for r in back] == [
+        (r.map, r.run, r.status, r.reached, r.corridor_violation_max_m, r.start_dx_m) for r in rows
+    ]
+    a, b = summarize(rows, None), summarize(back, None)
+    for key in ("success_rate", "success_rate_ci95", "success_rate_within_corridor_ci95", "by_family"):
+        assert a[key] == b[key]
