@@ -284,3 +284,18 @@ def test_results_csv_reads_back_into_the_same_summary(tmp_path):
     a, b = summarize(rows, None), summarize(back, None)
     for key in ("success_rate", "success_rate_ci95", "success_rate_within_corridor_ci95", "by_family"):
         assert a[key] == b[key]
+
+
+def test_jittered_bundled_maps_stay_valid(tmp_path):
+    """The jitter (1 cm, 1 degree) is far inside the loader's margins on every bundled map."""
+    from cobra_cli.world.mapfile import parse_map
+
+    maps = sorted((ROOT / "maps").glob("*.yaml"))
+    assert maps
+    for job in make_jobs(maps, tmp_path, repeats=3):
+        Path(job.run_dir).mkdir(parents=True, exist_ok=True)
+        path = jittered_map(job)
+        assert (path != job.map_path) == (job.run > 0)
+        world = parse_map(Path(path).read_text(), path)
+        assert world.start[0] == pytest.approx(
+            parse_map(Path(job.map_path).read_text(), job.map_path).start[0] + job.start_jitter[0], abs=1e-9)
