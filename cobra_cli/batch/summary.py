@@ -137,6 +137,8 @@ def _group(rows: Sequence[Row], ok: tuple[str, ...], resamples: int, seed: int) 
         "corridor_violations": sum(v > 0 for v in viol),
         "corridor_violation_reported": len(viol),
         "medians": {f: _median([getattr(r, f) for r in rows]) for f in MEDIAN_FIELDS},
+        # over the successful runs only (a failed run's traverse time is the loop's time limit)
+        "medians_success": {f: _median([getattr(r, f) for r in rows if r.status in ok]) for f in MEDIAN_FIELDS},
     }
 
 
@@ -163,9 +165,7 @@ def summarize(
     out["by_family"] = {f: _group(rs, ok, resamples, seed) for f, rs in sorted(fams.items())}
     if out["repeats"] > 1:  # the maps as written alone (what a batch without --repeats reports)
         first = _group([r for r in rows if r.run == 0], ok, resamples, seed)
-        out["run0"] = {k: v for k, v in first.items() if k not in ("repeats", "medians")} | {
-            "medians": first["medians"]
-        }
+        out["run0"] = {k: v for k, v in first.items() if k != "repeats"}
     out["interval"] = {"method": "cluster bootstrap over maps (one map: Wilson over its runs)",
                        "level": 0.95, "resamples": resamples, "seed": seed}
     out["batch"] = dict(info)

@@ -299,3 +299,14 @@ def test_jittered_bundled_maps_stay_valid(tmp_path):
         world = parse_map(Path(path).read_text(), path)
         assert world.start[0] == pytest.approx(
             parse_map(Path(job.map_path).read_text(), job.map_path).start[0] + job.start_jitter[0], abs=1e-9)
+
+
+def test_medians_over_the_successful_runs():
+    def plan(status, t):
+        return {"status": status, "metrics": {"traverse_time_s": t, "corridor_violation_max_m": 0.0}}
+
+    rows = [row_from_plan(f"clutter-moderate-s000{i}", p) for i, p in enumerate(
+        [plan("reached", 10.0), plan("reached", 20.0), plan("failed", 150.0), plan("failed", 150.0)])]
+    s = summarize(rows, None)
+    assert s["medians"]["traverse_time_s"] == pytest.approx(85.0)
+    assert s["medians_success"]["traverse_time_s"] == pytest.approx(15.0)
