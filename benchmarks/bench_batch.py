@@ -126,6 +126,10 @@ def run() -> dict[str, Any]:
     return rows(stats.summary, until, times, same, t_dask, with_dask, t_stats, n_scaling)
 
 
+def _blank(v: Any) -> Any:
+    return "" if v is None else v
+
+
 def _ci(ci: list[float] | None) -> str:
     return f"[{ci[0]:.3f}, {ci[1]:.3f}]" if ci else ""
 
@@ -207,6 +211,7 @@ def rows(
         "batch/medians": {
             "plan_wall_s": med["plan_wall_s"] if med["plan_wall_s"] is not None else "",
             "traverse_time_s": med["traverse_time_s"] if med["traverse_time_s"] is not None else "",
+            "traverse_time_s_success": _blank(s.get("medians_success", {}).get("traverse_time_s")),
             "nmpc_solve_ms": med["nmpc_solve_ms_median"] if med["nmpc_solve_ms_median"] is not None else "",
             "final_distance_m": med["final_distance_m"] if med["final_distance_m"] is not None else "",
             "until": until or "(plan default)",
