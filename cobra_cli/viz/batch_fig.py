@@ -45,7 +45,8 @@ def batch_figure(rows: Sequence[Row], until: str | None = None, summary: dict[st
         k = sum(r.status in ok for r in fams[f])
         ci = by_fam[f].get("success_rate_ci95")
         ax1.errorbar(i + 0.3, rates[i], yerr=_yerr(rates[i], ci), fmt="none", ecolor="k", capsize=3, lw=1)
-        ax1.annotate(f"{k}/{len(fams[f])}", (i, rates[i]), ha="center", va="bottom", fontsize=8)
+        top = max(rates[i], ci[1]) if ci else rates[i]
+        ax1.annotate(f"{k}/{len(fams[f])}", (i + 0.3, top), ha="center", va="bottom", fontsize=8)
     if has_corridor_criterion(ok):
         inside = [sum(within_corridor(r, ok) for r in fams[f]) for f in names]
         ax1.bar(x, [k / len(fams[f]) for k, f in zip(inside, names, strict=True)], width=0.5,
@@ -54,11 +55,13 @@ def batch_figure(rows: Sequence[Row], until: str | None = None, summary: dict[st
             rate_in = inside[i] / len(fams[f])
             ci = by_fam[f].get("success_rate_within_corridor_ci95")
             ax1.errorbar(i, rate_in, yerr=_yerr(rate_in, ci), fmt="none", ecolor="0.6", capsize=3, lw=1)
-            ax1.annotate(f"{inside[i]}/{len(fams[f])}", (i, rate_in), ha="center", va="bottom",
-                         fontsize=8, color="white" if inside[i] else "k")
+            low = rate_in > 0.1  # the count inside its bar, else just above the axis
+            ax1.annotate(f"{inside[i]}/{len(fams[f])}", (i - 0.1, rate_in if low else 0.0), ha="center",
+                         va="top" if low else "bottom", fontsize=8, color="white" if low else "k")
     ax1.plot([], [], color="k", lw=1, label="95 % interval (bootstrap over maps)")
-    ax1.legend(fontsize=7, loc="upper right")
-    ax1.set_ylim(0, 1.1)
+    ax1.legend(fontsize=7, loc="upper left")
+    ax1.set_ylim(0, 1.45)
+    ax1.set_yticks([0, 0.2, 0.4, 0.6, 0.8, 1.0])
     ax1.set_ylabel(f"success rate (status {' or '.join(ok)})")
     runs = max((len(v) for v in fams.values()), default=0)
     maps = max((len({r.map for r in v}) for v in fams.values()), default=0)
