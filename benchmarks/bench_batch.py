@@ -8,15 +8,18 @@ reaches it. Targets: success rate (reached with the box inside the corridor thro
 deterministic results.csv columns identical between --workers 1, --workers 2 (and a Dask LocalCluster
 in the full run); 2 workers take <= 0.65 x the wall time of 1 worker on this 2-core machine.
 
-Scaling is timed on a separate set of batches (run 0 of the first ``scaling maps`` maps, no repeats) in
-the order 1, 2, 2, 1 workers, so that neither worker count always runs first on a machine whose load
+Scaling is timed on a separate set of batches (run 0 of the maps, no repeats; in the quick run only up to
+the corridor stage, see COBRA_BENCH_BATCH_SCALING_UNTIL) in the order 1, 2, 2, 1 workers, so that neither worker count always runs first on a machine whose load
 drifts; both ratios (the 2-worker batch after / before its 1-worker partner) and their median are
 reported.
 
 Environment knobs: COBRA_BENCH_BATCH_MAPS (default 50; `make bench` 4, `make bench-batch` 50),
 COBRA_BENCH_BATCH_REPEATS (default 3 from 20 maps on, else 2), COBRA_BENCH_BATCH_WORKERS (workers of the
-statistics batch, default 2), COBRA_BENCH_BATCH_SCALING_MAPS (default: all maps from 20 maps on, else 2;
-0 skips the scaling runs), COBRA_BENCH_BATCH_UNTIL (passed to `cobra plan --until`; default the full
+statistics batch, default 2), COBRA_BENCH_BATCH_SCALING_MAPS (default: all maps; 0 skips the scaling
+runs), COBRA_BENCH_BATCH_SCALING_UNTIL (`--until` of the scaling batches, "full" for the whole pipeline;
+default: the statistics batch's from 20 maps on, else "corridor", so that the quick `make bench` stays
+within minutes: its scaling then times the path and corridor stages and the interpreter starts, not the
+closed loop), COBRA_BENCH_BATCH_UNTIL (passed to `cobra plan --until`; default the full
 pipeline), COBRA_BENCH_BATCH_DASK=0/1 (default: on from 20 maps on), COBRA_BENCH_BATCH_TIMEOUT (s per
 map), COBRA_BENCH_BATCH_OUT (keep the outputs there); BENCH_QUICK=1: 4 maps, --until path, no Dask run.
 """
@@ -35,8 +38,9 @@ NOTES = (
     "Rates are successes / runs with their 95 % interval (cluster bootstrap over maps: the runs of one map\n"
     "are related); `met` needs the interval's lower end at the target. Wall time of each whole batch (one\n"
     "`cobra plan` subprocess per run, interpreter start included; map generation excluded), scaling batches\n"
-    "in the order 1, 2, 2, 1 workers; ratio = 2-worker time / 1-worker time of each pair, on a machine\n"
-    "shared with other work. identical_results compares results.csv without its timing columns."
+    "in the order 1, 2, 2, 1 workers (quick run: up to the corridor stage, column until); ratio = 2-worker\n"
+    "time / 1-worker time of each pair, on a machine shared with other work. identical_results compares\n"
+    "results.csv without its timing columns."
 )
 TARGET_SUCCESS = 0.9
 TARGET_RATIO = 0.65
@@ -85,8 +89,11 @@ def run() -> dict[str, Any]:
     big = n >= 20
     repeats = _env_int("COBRA_BENCH_BATCH_REPEATS", 3 if big else 2)
     workers = _env_int("COBRA_BENCH_BATCH_WORKERS", 2)
-    n_scaling = min(n, _env_int("COBRA_BENCH_BATCH_SCALING_MAPS", n if big else 2))
+    n_scaling = min(n, _env_int("COBRA_BENCH_BATCH_SCALING_MAPS", n))
     until = os.environ.get("COBRA_BENCH_BATCH_UNTIL") or ("path" if quick else None)
+    scaling_until = os.environ.get("COBRA_BENCH_BATCH_SCALING_UNTIL") or (until if big or quick else "corridor")
+    if scaling_until == "full":
+        scaling_until = None
     with_dask = os.environ.get("COBRA_BENCH_BATCH_DASK", "1" if big and not quick else "0") != "0"
     keep = os.environ.get("COBRA_BENCH_BATCH_OUT")
     timeout = float(os.environ["COBRA_BENCH_BATCH_TIMEOUT"]) if os.environ.get("COBRA_BENCH_BATCH_TIMEOUT") else None
@@ -105,7 +112,7 @@ def run() -> dict[str, Any]:
             _generate(scale_maps, seeds[:n_scaling])
             first = None
             for i, w in enumerate(SCALING_ORDER):
-                t, res = _batch(scale_maps, root / f"scaling-{i}-w{w}", until, timeout, workers=w)
+                t, res = _batch(scale_maps, root / f"scaling-{i}-w{w}", scaling_until, timeout, workers=w)
                 times[w].append(t)
                 cols = deterministic_columns(read_results(res.results_csv))
                 first = cols if first is None else first
@@ -113,7 +120,8 @@ def run() -> dict[str, Any]:
             # run 0 of the statistics batch is the same plan as the scaling batches' rows
             names = {r["map"] for r in read_results(res.results_csv)}
             run0 = [r for r in stats_rows if r["run"] == "0" and r["map"] in names]
-            same = same and deterministic_columns(run0) == first
+            if scaling_until == until:
+                same = same and deterministic_columns(run0) == first
             if with_dask:
                 from dask.distributed import Client, LocalCluster
 
@@ -121,9 +129,10 @@ def run() -> dict[str, Any]:
                     LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cl,
                     Client(cl) as client,
                 ):
-                    t_dask, rd = _batch(scale_maps, root / "dask", until, timeout, scheduler=client)
+                    t_dask, rd = _batch(scale_maps, root / "dask", scaling_until, timeout, scheduler=client)
                 same = same and deterministic_columns(read_results(rd.results_csv)) == first
-    return rows(stats.summary, until, times, same, t_dask, with_dask, t_stats, n_scaling)
+    return rows(stats.summary, until, times, same, t_dask, with_dask, t_stats, n_scaling, scaling_until,
+                scaling_until == until)
 
 
 def _blank(v: Any) -> Any:
@@ -150,6 +159,8 @@ def rows(
     with_dask: bool,
     t_stats: float | None = None,
     n_scaling: int = 0,
+    scaling_until: str | None = None,
+    compared_run0: bool = True,
 ) -> dict[str, Any]:
     """The benchmark's table from the statistics batch's summary ``s`` (cobra_cli.batch.summary) and the
     wall times of the scaling batches (``times[workers]``, in the order they ran)."""
@@ -201,10 +212,12 @@ def rows(
             "target": f"<= {TARGET_RATIO}",
             "met": ratio is not None and ratio <= TARGET_RATIO,
             "maps": n_scaling,
+            "until": scaling_until or "(plan default)",
         },
         "batch/identical_results": {
             "value": same,
-            "target": "True (workers 1 = workers 2 = run 0 of --repeats" + (" = dask)" if with_dask else ")"),
+            "target": "True (workers 1 = workers 2" + (" = run 0 of --repeats" if compared_run0 else "")
+            + (" = dask)" if with_dask else ")"),
             "met": same,
             "dask2_s": t_dask if t_dask is not None else "",
         },
