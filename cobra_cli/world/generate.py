@@ -223,6 +223,7 @@ class SlalomSettings:
     levels: dict[str, SlalomLevel] = field(default_factory=dict)
 
 
+@dataclass(frozen=True)
 class SeedSettings:
     """Seed ranges of the generated benchmark maps (inclusive): ``tuning`` for choosing settings,
     ``held_out`` only for reporting them."""
