@@ -131,9 +131,9 @@ def plan(
     plant: Annotated[str, typer.Option(help="Gait-stage plant: kinematic (optimiser's model, exact contacts), motion (robot/motion.py) or mujoco (the physics simulation).")] = "kinematic",  # nmpc
     gif: Annotated[Path | None, typer.Option("--gif", help="Also write an animation of the gait plan (body, box, corridor): .gif, or .mp4 with ffmpeg.")] = None,  # nmpc
 ) -> None:
-    """Plan the nominal CoM path and the safety corridor for MAP; write OUT/plan.json and OUT/plan.png.
+    """Plan MAP end to end: the nominal CoM path, the safety corridor around it, then the gait (CPG schedule and joint trajectory) that the NMPC closed loop finds to follow the path inside the corridor; write OUT/plan.json and OUT/plan.png.
 
-    With --until gait (the default) the NMPC closed loop follows the path; if it fails along the shortest A* path, it is run again along paths that keep more clearance (configs/planning.yaml gait_fallback_paths) and the best attempt is kept (plan.json gait_attempts).
+    --until path or --until corridor stops after that stage. With --until gait (the default) the NMPC closed loop follows the path on the --plant model; if it fails along the shortest A* path, it is run again along paths that keep more clearance (configs/planning.yaml gait_fallback_paths) and the best attempt is kept (plan.json gait_attempts). plan.json then holds the trajectory, the CPG schedule, the joints and the metrics (reached, final_distance_m, corridor_violation_max_m); `cobra simulate` replays it and `cobra export-gait` writes its servo trajectory.
 
     Exit 2 for an invalid map or config, 1 (after writing plan.json with status "no_path") when no collision-free path exists.
     """

@@ -411,7 +411,8 @@ class GaitPlanResult:
 
     t (T,), com (T, 3), heading (T,), box_half_extents (T, 3), box_center (T, 2) (the box's centre in
     CoM-frame coordinates: the box is not centred on the CoM), corridor_index (T,) at the plant rate
-    decimated by ``traj_decimation``; schedule: the CPG inputs actually sent; joints_t (J,), joints_q (J, n)
+    decimated by ``traj_decimation`` (:func:`decimation_index`: the last sample, the state scored by
+    the metrics, is always kept); schedule: the CPG inputs actually sent; joints_t (J,), joints_q (J, n)
     at the CPG rate; solve_ms (S,) per NMPC solve; gait_numbers (S, 6) chosen (nmpc.GAIT_NAMES); metrics dict."""
 
     status: str
@@ -429,6 +430,12 @@ class GaitPlanResult:
     solve_ms: np.ndarray
     gait_numbers: np.ndarray
     metrics: dict = field(default_factory=dict)
+
+
+def decimation_index(n: int, k: int) -> np.ndarray:
+    """Indices of every k-th of n samples and of the last one (the state the metrics score)."""
+    idx = np.arange(0, n, max(1, int(k)))
+    return idx if idx.size and idx[-1] == n - 1 else np.append(idx, n - 1)
 
 
 def _violation(corners: np.ndarray, polys: list[Polygon]) -> float:
@@ -724,7 +731,7 @@ def run_closed_loop(
         "traverse_time_s": float(T[-1]),
         **(pl.metrics() if hasattr(pl, "metrics") else {}),  # plant-specific (MuJoCo: wall contacts)
     }
-    sl = slice(None, None, traj_decimation)
+    sl = decimation_index(len(T), traj_decimation)
     return GaitPlanResult(
         status=status,
         reason=reason,

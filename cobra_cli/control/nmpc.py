@@ -20,9 +20,10 @@ tightening from 0 to the margin, relaxed at first by the box's present excess; w
 the steps from :meth:`NMPC.switch_step` on use the next polygon instead); the CoM height stays
 below ``max_com_height_m`` (the smooth ground rule can otherwise stand a folded body on its end).
 
-Solvers (``solver`` in configs/nmpc.yaml): ipopt (default; L-BFGS Hessian by default, exact selectable)
-and sqpmethod + qrqp on either formulation; gauss-newton (condensed only): a Gauss-Newton SQP with AD
-forward Jacobians (6 directions) and one 7-variable elastic QP (qpOASES) per iteration, the fast option.
+Solvers (``solver`` in configs/nmpc.yaml): gauss-newton (the default, with ``formulation: condensed``,
+which it needs): a Gauss-Newton SQP with AD forward Jacobians (6 directions) and one 7-variable elastic
+QP (qpOASES) per iteration; ipopt (L-BFGS Hessian by default, exact selectable) and sqpmethod + qrqp on
+either formulation, slower.
 The model is one SX function per step (``_stage_function``: CPG step, eq. 8, the body model, eq. 9,
 the box rows), called N times from an MX graph; the functions the solve evaluates (Gauss-Newton
 residuals and forward Jacobian, rollout, violation) are compiled to C once and cached
@@ -73,8 +74,8 @@ N_GAIT = 6
 _BUILD_LOCK = threading.Lock()
 #: b of the padding rows (A = 0) that fill a polygon up to max_polygon_sides: never active
 PAD_B = 1e3
-#: ipopt: interior point on the lifted NLP (default); sqpmethod: CasADi SQP with the qrqp QP solver;
-#: gauss-newton: condensed Gauss-Newton SQP (qrqp on a 6-variable elastic QP per iteration).
+#: gauss-newton (default): condensed Gauss-Newton SQP (qpOASES on a small elastic QP per iteration);
+#: ipopt: interior point on either formulation; sqpmethod: CasADi SQP with the qrqp QP solver.
 SOLVERS = ("ipopt", "sqpmethod", "gauss-newton")
 GAIT_NAMES = ("pitch_amplitude", "yaw_amplitude", "phase_per_joint", "yaw_offset", "frequency_hz", "offset_gradient")
 

@@ -223,9 +223,11 @@ class PlanTask:
     corridor: list[np.ndarray]
 
 
-def _plan_task(m: Any, corridor: Any) -> PlanTask | None:
+def _plan_task(f: str, m: Any, corridor: Any) -> PlanTask | None:
     """The PlanTask of a plan's ``map`` and ``corridor`` sections, or None where the goal or its
-    tolerance is missing or not finite (a replay is then not scored)."""
+    tolerance is missing or not finite (a replay is then not scored). A corridor that is not a list of
+    polygons, each with ``vertices`` of at least 3 finite [x, y] points enclosing an area, is refused
+    (InvalidInput naming file ``f`` and the polygon): scoring without it would under-report the violation."""
     if not isinstance(m, dict):
         return None
     try:
@@ -235,14 +237,20 @@ def _plan_task(m: Any, corridor: Any) -> PlanTask | None:
         return None
     if goal.shape != (2,) or not np.all(np.isfinite(goal)) or not (math.isfinite(tol) and tol > 0):
         return None
+    if corridor is not None and not isinstance(corridor, list):
+        raise InvalidInput(f"{f}: corridor: expected a list of polygons, got {type(corridor).__name__}")
     polys = []
-    for p in corridor if isinstance(corridor, list) else []:
+    for i, p in enumerate(corridor or []):
         try:
             v = np.asarray(p.get("vertices"), float) if isinstance(p, dict) else None
         except (TypeError, ValueError):
             v = None
-        if v is not None and v.ndim == 2 and v.shape[0] >= 3 and v.shape[1] == 2 and np.all(np.isfinite(v)):
-            polys.append(v)
+        if v is None or v.ndim != 2 or v.shape[0] < 3 or v.shape[1] != 2 or not np.all(np.isfinite(v)):
+            raise InvalidInput(f"{f}: corridor[{i}].vertices: expected 3 or more [x, y] points (finite numbers)")
+        x, y = v[:, 0], v[:, 1]
+        if not abs(float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))) > 1e-12:
+            raise InvalidInput(f"{f}: corridor[{i}].vertices: the polygon encloses no area")
+        polys.append(v)
     return PlanTask(goal, tol, polys)
 
 
@@ -338,7 +346,7 @@ def read_plan_gait(
     schedule = CPGSchedule(t=t, U=np.hstack([a, w, ph]))
     start = _start_pose(m)
     map_file = m.get("file") if isinstance(m, dict) and isinstance(m.get("file"), str) else None
-    task = _plan_task(m, plan.get("corridor"))
+    task = _plan_task(f, m, plan.get("corridor"))
     if joints is None:
         d = cpg["duration_s"]
         if isinstance(d, bool) or not isinstance(d, (int, float)) or not math.isfinite(d) or d <= 0:

@@ -369,6 +369,10 @@ def test_cobra_plan_gait_stage(tmp_path):
     assert set(m["nmpc_solve_ms"]) == {"median", "p95", "max"}
     n_t = len(d["trajectory"]["t"])
     assert np.asarray(d["trajectory"]["com"]).shape == (n_t, 3)
+    # the trajectory ends at the scored state: an independent check of plan.json agrees with the metrics
+    last = np.asarray(d["trajectory"]["com"][-1][:2])
+    assert np.linalg.norm(last - np.asarray(d["map"]["goal"])) == pytest.approx(m["final_distance_m"], abs=1e-12)
+    assert d["trajectory"]["t"][-1] == pytest.approx(m["traverse_time_s"], abs=1e-12)
     assert np.asarray(d["cpg"]["amplitude"]).shape[1] == 11 and np.asarray(d["cpg"]["phase"]).shape[1] == 10
     assert d["joints"]["rate_hz"] == 200 and d["joints"]["names"][0] == "J1"
     assert np.asarray(d["joints"]["q"]).shape == (len(d["joints"]["t"]), 11)
@@ -565,3 +569,22 @@ def test_goal_heading_is_reached_as_an_axis(tmp_path):
     psi = d["trajectory"]["heading"][-1]
     # measured -0.05 rad; without the goal heading the same map ends at -0.37 rad
     assert abs(np.sin(psi - 0.0)) < np.sin(0.15), f"arrived at heading {psi:.2f} rad, goal axis 0"
+
+
+@pytest.mark.parametrize("decimation", [7, 10])
+def test_trajectory_ends_at_the_scored_state(gn, fast_settings, decimation):
+    """The decimated trajectory (plan.json `trajectory`) ends at the state the metrics score: its last CoM
+    is metrics.final_distance_m from the goal and its last time is traverse_time_s, whatever the number of
+    plant samples (1.025 s at 200 Hz: 206 samples, not a multiple of the decimation plus one)."""
+    from types import SimpleNamespace
+
+    world = SimpleNamespace(start=(0.0, 0.0, 0.0), goal=(0.6, 0.0), goal_tolerance=0.15)
+    res = run_closed_loop(world, np.array([[0, 0], [0.6, 0]]), CORRIDOR, fast_settings, DESC, CS, progress=False,
+                          time_limit_s=1.025, nmpc=gn, traj_decimation=decimation)
+    assert len(res.joints_t) == 206
+    d = float(np.linalg.norm(res.com[-1, :2] - np.asarray(world.goal)))
+    assert d == res.metrics["final_distance_m"]
+    assert res.t[-1] == res.metrics["traverse_time_s"] == res.joints_t[-1]
+    assert np.all(np.diff(res.t) > 0) and res.t[0] == 0.0
+    assert len(res.t) == len(res.com) == len(res.heading) == len(res.box_center) == len(res.corridor_index)
+    assert np.diff(res.t)[:-1] == pytest.approx(decimation / 200.0)  # every k-th sample, then the last

@@ -9,6 +9,7 @@ import sys
 import numpy as np
 import pytest
 
+from cobra_cli.errors import InvalidInput
 from cobra_cli.planning.planfile import PlanTask, _plan_task
 from cobra_cli.sim.outcome import replay_outcome
 from cobra_cli.sim.result import SimResult, read_sim_json
@@ -47,16 +48,43 @@ def test_a_replay_that_falls_short_and_a_plan_without_corridor():
     assert o["traverse_time_s"] is None and o["corridor_violation_max_m"] is None
 
 
-def test_plan_task_needs_a_goal_and_tolerance_and_skips_bad_polygons():
+def test_plan_task_needs_a_goal_and_tolerance_and_refuses_bad_polygons():
     m = {"goal": [1.0, 2.0], "goal_tolerance": 0.1}
     good = {"vertices": [[0, 0], [1, 0], [0, 1]]}
-    t = _plan_task(m, [good, {"vertices": [[0, 0], [1, 0]]}, {"vertices": "x"}, 3])
+    t = _plan_task("p.json", m, [good])
     assert t is not None and t.goal.tolist() == [1.0, 2.0] and t.goal_tolerance == 0.1
     assert len(t.corridor) == 1 and t.corridor[0].shape == (3, 2)
-    assert _plan_task({"goal": [1.0, 2.0]}, None) is None  # no tolerance
-    assert _plan_task({"goal": "far", "goal_tolerance": 0.1}, None) is None
-    assert _plan_task({"goal": [np.nan, 0.0], "goal_tolerance": 0.1}, None) is None
-    assert _plan_task(None, None) is None
+    for i, bad in ((1, {"vertices": [[0, 0], [1, 0]]}), (1, {"vertices": "x"}), (1, 3),
+                   (1, {"vertices": [[0, 0], [1, 0], [np.inf, 1]]}), (1, {"vertices": [[0, 0], [1, 0], [2, 0]]})):
+        with pytest.raises(InvalidInput, match=rf"^p\.json: corridor\[{i}\]\.vertices: "):
+            _plan_task("p.json", m, [good, bad])
+    with pytest.raises(InvalidInput, match=r"^p\.json: corridor: expected a list"):
+        _plan_task("p.json", m, {"vertices": good["vertices"]})
+    assert _plan_task("p.json", {"goal": [1.0, 2.0]}, None) is None  # no tolerance
+    assert _plan_task("p.json", {"goal": "far", "goal_tolerance": 0.1}, None) is None
+    assert _plan_task("p.json", {"goal": [np.nan, 0.0], "goal_tolerance": 0.1}, None) is None
+    assert _plan_task("p.json", None, None) is None
+
+
+def test_cli_simulate_refuses_a_plan_with_a_malformed_corridor_polygon(tmp_path):
+    """`cobra simulate PLAN.json` with a corridor polygon of two points: exit 2, one line naming the file
+    and the polygon (no replay scored against the rest of the corridor)."""
+    plan = {
+        "format": "cobra-plan/1",
+        "status": "reached",
+        "map": {"start": [0.0, 0.0, 0.0], "goal": [0.0, 3.0], "goal_tolerance": 0.15},
+        "corridor": [{"vertices": [[-3, -3], [3, -3], [3, 3], [-3, 3]]}, {"vertices": [[0, 0], [1, 0]]}],
+        "cpg": {"t": [0.0], "amplitude": [[0.0] * 11], "frequency": [[3.0] * 11], "phase": [[0.0] * 10],
+                "duration_s": 1.0},
+    }
+    f = tmp_path / "plan.json"
+    f.write_text(json.dumps(plan))
+    r = subprocess.run([sys.executable, "-m", "cobra_cli", "simulate", str(f), "--out", str(tmp_path / "o")],
+                       capture_output=True, text=True)
+    assert r.returncode == 2, r.stderr
+    assert r.stderr.strip().splitlines() == [f"error: {f}: corridor[1].vertices: expected 3 or more [x, y] points "
+                                             "(finite numbers)"]
+    assert not (tmp_path / "o" / "sim.json").exists()
 
 
 def test_cli_simulate_scores_a_plan_replay(tmp_path):
