@@ -89,13 +89,7 @@ def occupancy_grid(free: FreeSpace, res: float, max_cells: int = 4_000_000) -> G
     ixmin, iymin, ixmax, iymax = free.inner_bounds()
     occ = (xs[:, None] < ixmin) | (xs[:, None] > ixmax) | (ys[None, :] < iymin) | (ys[None, :] > iymax)
     thr = free.clearance + 0.5 * _S2 * res
-    for cx, cy, r in free.obstacles.discs:
-        i0, i1 = _window(xs, cx - r - thr, cx + r + thr)
-        j0, j1 = _window(ys, cy - r - thr, cy + r + thr)
-        if i0 < i1 and j0 < j1:
-            dx = xs[i0:i1, None] - cx
-            dy = ys[None, j0:j1] - cy
-            occ[i0:i1, j0:j1] |= dx * dx + dy * dy <= (r + thr) ** 2
+    _stamp_discs(occ, xs, ys, free.obstacles.discs, thr)
     for V, shape in zip(free.obstacles.polys, free.obstacles.shapes, strict=True):
         lo, hi = V.min(axis=0) - thr, V.max(axis=0) + thr
         i0, i1 = _window(xs, lo[0], hi[0])
@@ -104,6 +98,39 @@ def occupancy_grid(free: FreeSpace, res: float, max_cells: int = 4_000_000) -> G
             X, Y = np.meshgrid(xs[i0:i1], ys[j0:j1], indexing="ij")
             occ[i0:i1, j0:j1] |= shapely.dwithin(shape, shapely.points(X.ravel(), Y.ravel()), thr).reshape(X.shape)
     return Grid(occ, float(xmin), float(ymin), float(res))
+
+
+def _stamp_discs(occ: np.ndarray, xs: np.ndarray, ys: np.ndarray, discs: np.ndarray, thr: float,
+                 chunk_cells: int = 2_000_000) -> None:
+    """Block the cells (centres xs (H,) x ys (W,)) within r + thr of each disc (D, 3) in ``occ``: each disc's
+    window of cells, all discs at once (in chunks of about ``chunk_cells`` window cells)."""
+    if not len(discs):
+        return
+    cx, cy, r = discs[:, 0], discs[:, 1], discs[:, 2]
+    i0, i1 = np.searchsorted(xs, cx - r - thr, "left"), np.searchsorted(xs, cx + r + thr, "right")
+    j0, j1 = np.searchsorted(ys, cy - r - thr, "left"), np.searchsorted(ys, cy + r + thr, "right")
+    ni, nj = i1 - i0, j1 - j0
+    todo = np.flatnonzero((ni > 0) & (nj > 0))
+    # discs of similar window size together, so that the padded windows stay small
+    todo = todo[np.argsort(np.maximum(ni, nj)[todo], kind="stable")]
+    k = 0
+    while k < len(todo):
+        KI, KJ = int(ni[todo[k]]), int(nj[todo[k]])
+        m = k + 1
+        while m < len(todo) and (m - k + 1) * max(KI, int(ni[todo[m]])) * max(KJ, int(nj[todo[m]])) <= chunk_cells:
+            KI, KJ = max(KI, int(ni[todo[m]])), max(KJ, int(nj[todo[m]]))
+            m += 1
+        d = todo[k:m]
+        di, dj = np.arange(KI)[None, :, None], np.arange(KJ)[None, None, :]
+        I = np.minimum(i0[d][:, None, None] + di, len(xs) - 1)
+        J = np.minimum(j0[d][:, None, None] + dj, len(ys) - 1)
+        dx = xs[I] - cx[d][:, None, None]
+        dy = ys[J] - cy[d][:, None, None]
+        hit = ((di < ni[d][:, None, None]) & (dj < nj[d][:, None, None])
+               & (dx * dx + dy * dy <= ((r[d] + thr) ** 2)[:, None, None]))
+        I, J = np.broadcast_arrays(I, J)
+        occ[I[hit], J[hit]] = True
+        k = m
 
 
 def _window(xs: np.ndarray, lo: float, hi: float) -> tuple[int, int]:

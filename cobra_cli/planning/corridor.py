@@ -638,7 +638,8 @@ def _hull_clear(pts: np.ndarray, obs: ObstacleSet, bounds: tuple[float, float, f
         return False
     if obs.shapes and float(shapely.distance(hull, np.asarray(obs.shapes, dtype=object)).min()) <= gap:
         return False
-    return all(hull.distance(Point(cx, cy)) > r + gap for cx, cy, r in obs.discs)
+    D = obs.discs
+    return not len(D) or bool(np.all(shapely.distance(hull, shapely.points(D[:, :2])) > D[:, 2] + gap))
 
 
 def _fit_first_segment(wp: np.ndarray, obs: ObstacleSet, bounds, body: np.ndarray, gap: float = _BODY_GAP) -> np.ndarray:

@@ -9,7 +9,7 @@ bounds act as walls.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import shapely
@@ -205,22 +205,188 @@ class ObstacleSet:
             d = np.minimum(d, dp.min(axis=1))
         return d
 
-    def distance_segment(self, p: np.ndarray, q: np.ndarray) -> float:
-        """Exact distance from the segment p-q to the nearest obstacle, m."""
+    def _index(self) -> tuple:
+        """Spatial index (built once): the discs bucketed in square cells (sorted by cell, CSR starts),
+        an STRtree of the polygon pieces, and the largest disc radius."""
+        t = self.__dict__.get("_index_cache")
+        if t is None:
+            D = self.discs
+            rmax = float(D[:, 2].max()) if len(D) else 0.0
+            grid = None
+            if len(D):
+                lo = D[:, :2].min(axis=0)
+                span = float(np.max(D[:, :2].max(axis=0) - lo))
+                h = max(4.0 * rmax, span / 4096.0, 1e-3)  # cell side: a few discs across, at most 4096 cells a side
+                ij = np.floor((D[:, :2] - lo) / h).astype(np.int64)
+                ny = int(ij[:, 1].max()) + 1
+                key = ij[:, 0] * ny + ij[:, 1]
+                order = np.argsort(key, kind="stable")
+                grid = ((float(lo[0]), float(lo[1])), h, int(ij[:, 0].max()) + 1, ny, key[order], order)
+            tree = shapely.STRtree(np.asarray(self._shapes, dtype=object)) if self._shapes else None
+            t = (grid, tree, rmax)
+            object.__setattr__(self, "_index_cache", t)
+        return t
+
+    def _discs_near(self, p: np.ndarray, q: np.ndarray, R: float) -> np.ndarray:
+        """Indices (sorted) of the discs whose centre may lie within R of the segment p-q (all of those do):
+        the discs of the cells that meet the segment's band, column by column."""
+        (cx, cy), h, nx, ny, keys, order = self._index()[0]
+        px, py, qx, qy = float(p[0]), float(p[1]), float(q[0]), float(q[1])
+        i0 = max(int((min(px, qx) - R - cx) // h), 0)
+        i1 = min(int((max(px, qx) + R - cx) // h), nx - 1)
+        if i1 < i0:
+            return order[:0]
+        if i1 - i0 < 6:  # a few columns: scalar arithmetic (the same cells) is cheaper than numpy calls
+            xl, xh = min(px, qx), max(px, qx)
+            slope = None if i1 == i0 or px == qx else (qy - py) / (qx - px)
+            ss, parts = keys.searchsorted, []
+            for i in range(i0, i1 + 1):
+                if slope is None:
+                    ylo, yhi = min(py, qy), max(py, qy)
+                else:
+                    xa = min(max(cx + i * h - R, xl), xh)
+                    xb = min(max(cx + (i + 1) * h + R, xl), xh)
+                    ya, yb = py + slope * (xa - px), py + slope * (xb - px)
+                    ylo, yhi = min(ya, yb), max(ya, yb)
+                j0 = max(int((ylo - R - cy) // h), 0)
+                j1 = min(int((yhi + R - cy) // h), ny - 1)
+                if j1 >= j0:
+                    parts.append(order[ss(i * ny + j0, "left"):ss(i * ny + j1, "right")])
+            if not parts:
+                return order[:0]
+            return np.sort(parts[0] if len(parts) == 1 else np.concatenate(parts))
+        cols = np.arange(i0, i1 + 1)
+        if px == qx:
+            ylo = np.full(len(cols), min(py, qy))
+            yhi = np.full(len(cols), max(py, qy))
+        else:  # the segment's y over each column's x range grown by R (clipped to the segment)
+            xa = np.clip(cx + cols * h - R, min(px, qx), max(px, qx))
+            xb = np.clip(cx + (cols + 1) * h + R, min(px, qx), max(px, qx))
+            slope = (qy - py) / (qx - px)
+            ya, yb = py + slope * (xa - px), py + slope * (xb - px)
+            ylo, yhi = np.minimum(ya, yb), np.maximum(ya, yb)
+        j0 = np.maximum(((ylo - R - cy) // h).astype(np.int64), 0)
+        j1 = np.minimum(((yhi + R - cy) // h).astype(np.int64), ny - 1)
+        a = keys.searchsorted(cols * ny + j0, "left")
+        b = keys.searchsorted(cols * ny + j1, "right")
+        b = np.maximum(a, b)
+        n = b - a
+        if len(n) == 1:
+            return np.sort(order[a[0]:b[0]])
+        tot = int(n.sum())
+        if not tot:
+            return order[:0]
+        # the slices order[a_k:b_k] concatenated without a Python loop
+        off = np.repeat(a - np.concatenate([[0], np.cumsum(n)[:-1]]), n)
+        return np.sort(order[np.arange(tot) + off])
+
+    def near_indices(self, p: np.ndarray, q: np.ndarray, radius: float) -> tuple[np.ndarray, np.ndarray]:
+        """(disc indices, polygon-piece indices), sorted, of the obstacles that come within ``radius`` of the
+        segment p-q (possibly a few more discs)."""
+        _, tree, rmax = self._index()
+        p, q = np.asarray(p, float), np.asarray(q, float)
+        d = self._discs_near(p, q, radius + rmax) if len(self.discs) else np.zeros(0, dtype=np.int64)
+        k = (np.sort(tree.query(LineString([p, q]) if np.any(p != q) else Point(p), predicate="dwithin",
+                                distance=radius)) if tree is not None else np.zeros(0, dtype=np.int64))
+        return d, k
+
+    def near(self, segments: list[tuple[np.ndarray, np.ndarray]], radius: float,
+             cache: dict | None = None) -> ObstacleSet:
+        """The obstacles that come within ``radius`` of any of the segments [(p, q), ...] (possibly a few
+        more), as an ObstacleSet for distance queries (:meth:`distance_segment`) near them; small sets are
+        returned whole. ``cache``: a dict keeping each segment's indices for later calls."""
+        if len(self) <= 64:
+            return self
+        di, pi = [], []
+        for p, q in segments:
+            key = (float(p[0]), float(p[1]), float(q[0]), float(q[1]), float(radius))
+            got = cache.get(key) if cache is not None else None
+            if got is None:
+                got = self.near_indices(p, q, radius)
+                if cache is not None:
+                    cache[key] = got
+            di.append(got[0])
+            pi.append(got[1])
+        d = np.unique(np.concatenate(di)) if len(di) > 1 else di[0]
+        k = np.unique(np.concatenate(pi)) if len(pi) > 1 else pi[0]
+        return ObstacleSet(tuple(self.polys[i] for i in k), self.poly_owner[k], self.discs[d], self.disc_owner[d],
+                           tuple(self._shapes[i] for i in k))
+
+    def _disc_segment_distance(self, idx: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """Signed distances (m) from the segment p-q to the discs ``idx``; elementwise arithmetic, so that
+        :meth:`distance_segments` gives the same bits."""
+        D = self.discs[idx]
+        vx, vy = float(q[0] - p[0]), float(q[1] - p[1])
+        vv = vx * vx + vy * vy
+        cx, cy = D[:, 0] - p[0], D[:, 1] - p[1]
+        t = np.minimum(np.maximum((cx * vx + cy * vy) / vv, 0.0), 1.0) if vv > 0 else 0.0
+        ex, ey = cx - t * vx, cy - t * vy
+        return np.sqrt(ex * ex + ey * ey) - D[:, 2]
+
+    def distance_segments(self, P: np.ndarray, Q: np.ndarray) -> np.ndarray:
+        """:meth:`distance_segment` of each segment P[k]-Q[k] ((K, 2) each), (K,), measuring every obstacle
+        at once (for small sets: :meth:`near`)."""
+        P, Q = np.asarray(P, float).reshape(-1, 2), np.asarray(Q, float).reshape(-1, 2)
+        d = np.full(len(P), math.inf)
+        if len(self.discs):
+            D = self.discs
+            vx, vy = (Q[:, 0] - P[:, 0])[:, None], (Q[:, 1] - P[:, 1])[:, None]
+            vv = vx * vx + vy * vy
+            cx, cy = D[None, :, 0] - P[:, 0:1], D[None, :, 1] - P[:, 1:2]
+            with np.errstate(invalid="ignore", divide="ignore"):
+                t = np.where(vv > 0, np.minimum(np.maximum((cx * vx + cy * vy) / vv, 0.0), 1.0), 0.0)
+            ex, ey = cx - t * vx, cy - t * vy
+            d = np.minimum(d, (np.sqrt(ex * ex + ey * ey) - D[None, :, 2]).min(axis=1))
+        if self.polys:
+            same = np.all(P == Q, axis=1)
+            geo = np.where(same, shapely.points(P), shapely.linestrings(np.stack([P, Q], axis=1)))
+            d = np.minimum(d, shapely.distance(geo[:, None], np.asarray(self._shapes, dtype=object)[None, :]).min(axis=1))
+        return np.maximum(d, 0.0)
+
+    def distance_segment(self, p: np.ndarray, q: np.ndarray, upto: float | None = None) -> float:
+        """Exact distance from the segment p-q to the nearest obstacle, m; with ``upto``: the exact distance
+        when it is below ``upto``, else some value >= ``upto`` (enough for a validity test).
+
+        Only the obstacles near the segment are measured (the discs by their cells, the polygon pieces by an
+        STRtree), the search radius grown until the nearest found is provably the nearest of all: the same
+        value as measuring every obstacle (a 20,000-disc map made the path stage take minutes)."""
         p = np.asarray(p, dtype=float)
         q = np.asarray(q, dtype=float)
-        d = math.inf
-        if len(self.discs):
-            v = q - p
-            vv = float(v @ v)
-            C = self.discs[:, :2] - p
-            t = np.minimum(np.maximum(C @ v / vv, 0.0), 1.0) if vv > 0 else np.zeros(len(C))
-            E = C - t[:, None] * v
-            d = min(d, float((np.sqrt(np.einsum("ij,ij->i", E, E)) - self.discs[:, 2]).min()))
-        if self.polys:
-            line = LineString([p, q]) if np.any(p != q) else Point(p)
-            d = min(d, float(shapely.distance(line, np.asarray(self._shapes, dtype=object)).min()))
-        return max(d, 0.0)
+        n_d, n_p = len(self.discs), len(self.polys)
+        if n_d + n_p == 0:
+            return math.inf
+        line = None
+        if n_d + n_p <= 64:  # small maps: measure everything
+            d = math.inf
+            if n_d:
+                d = float(self._disc_segment_distance(np.arange(n_d), p, q).min())
+            if n_p:
+                line = LineString([p, q]) if np.any(p != q) else Point(p)
+                d = min(d, float(shapely.distance(line, np.asarray(self._shapes, dtype=object)).min()))
+            return max(d, 0.0)
+        _, tree, rmax = self._index()
+        R = (0.5 if upto is None else max(float(upto), 1e-6)) + rmax
+        while True:
+            d = math.inf
+            n_found = 0
+            if n_d:
+                idx = self._discs_near(p, q, R)
+                if idx.size:
+                    d = float(self._disc_segment_distance(idx, p, q).min())
+                    n_found += idx.size
+            if tree is not None:
+                line = line or (LineString([p, q]) if np.any(p != q) else Point(p))
+                idx = tree.query(line, predicate="dwithin", distance=R)
+                if idx.size:
+                    d = min(d, float(shapely.distance(line, np.asarray(self._shapes, dtype=object)[np.sort(idx)]).min()))
+                    n_found += idx.size
+            # an obstacle not found lies more than R - rmax from the segment (a disc's centre is outside the
+            # box grown by R, a piece is farther than R)
+            if d <= (R - rmax) * (1.0 - 1e-9) or n_found == n_d + n_p:
+                return max(d, 0.0)
+            if upto is not None and R - rmax >= upto:
+                return max(d, R - rmax)
+            R = 4.0 * R
 
 
 def point_segment_distance(pts: np.ndarray, p: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -292,10 +458,36 @@ class FreeSpace:
         for x, y in (p, q):
             if not (xmin - 1e-12 <= x <= xmax + 1e-12 and ymin - 1e-12 <= y <= ymax + 1e-12):
                 return False
-        d = self.obstacles.distance_segment(p, q)
+        d = self.obstacles.distance_segment(p, q, upto=max(self.clearance, required))
         if not (d > 0.0 and d >= self.clearance * (1.0 - 1e-9)):
             return False
         return required <= self.clearance or min(d, _edge_distance(self, p, q)) >= required * (1.0 - 1e-9)
+
+    def segments_valid(self, P: np.ndarray, Q: np.ndarray, required: float = 0.0) -> np.ndarray:
+        """:meth:`segment_valid` of each segment P[k]-Q[k] ((K, 2) each) -> (K,) bool, vectorised over the
+        segments when the obstacle set is small (:meth:`near`), else one test at a time."""
+        P, Q = np.asarray(P, float).reshape(-1, 2), np.asarray(Q, float).reshape(-1, 2)
+        if len(self.obstacles) > 64:
+            return np.array([self.segment_valid(p, q, required) for p, q in zip(P, Q, strict=True)], dtype=bool)
+        xmin, ymin, xmax, ymax = self.inner_bounds()
+        inside = np.ones(len(P), dtype=bool)
+        for X in (P, Q):
+            inside &= ((xmin - 1e-12 <= X[:, 0]) & (X[:, 0] <= xmax + 1e-12)
+                       & (ymin - 1e-12 <= X[:, 1]) & (X[:, 1] <= ymax + 1e-12))
+        d = self.obstacles.distance_segments(P, Q)
+        ok = inside & (d > 0.0) & (d >= self.clearance * (1.0 - 1e-9))
+        if required > self.clearance:
+            x0, y0, x1, y1 = self.bounds
+            edge = np.maximum(np.minimum.reduce([X[:, k] - lo for X in (P, Q) for k, lo in ((0, x0), (1, y0))]
+                                                + [hi - X[:, k] for X in (P, Q) for k, hi in ((0, x1), (1, y1))]), 0.0)
+            ok &= np.minimum(d, edge) >= required * (1.0 - 1e-9)
+        return ok
+
+    def near(self, segments: list[tuple[np.ndarray, np.ndarray]], radius: float, cache: dict | None = None) -> FreeSpace:
+        """This free space with only the obstacles within ``radius`` of the segments (:meth:`ObstacleSet.near`):
+        the same answers for every segment within ``radius`` - max(clearance, required) of them."""
+        obs = self.obstacles.near(segments, radius, cache)
+        return self if obs is self.obstacles else replace(self, obstacles=obs)
 
     def path_valid(self, path: np.ndarray) -> bool:
         return all(self.segment_valid(path[i], path[i + 1]) for i in range(len(path) - 1))
@@ -386,11 +578,15 @@ def _pull(path: np.ndarray, req: np.ndarray, free: FreeSpace, delta: float = 0.0
     when no move helps. It slides waypoints along obstacle boundaries (where moving straight to the chord
     is blocked)."""
     path = path.copy()
+    cache: dict = {}  # obstacles near each segment tried (most segments stay put from one sweep to the next)
     while delta >= delta_min and len(path) > 2:
         moved = False
         for i in range(1, len(path) - 1):
             a, w, b = path[i - 1], path[i], path[i + 1]
             best = float(np.hypot(*(a - w)) + np.hypot(*(w - b)))
+            # every segment tried below lies within delta of a-w or w-b: only the obstacles near those matter
+            loc = free.near([(a, w), (w, b)], delta + max(free.clearance, float(req[i - 1]), float(req[i])) + 1e-6,
+                            cache)
             dirs = [_DIRS]
             for t in (a, b, 0.5 * (a + b)):  # towards either neighbour (along a tangent) or the chord
                 v = t - w
@@ -399,13 +595,16 @@ def _pull(path: np.ndarray, req: np.ndarray, free: FreeSpace, delta: float = 0.0
                     dirs.append((v / nv)[None])
             cands = w + delta * np.vstack(dirs)
             lens = np.hypot(*(cands - a).T) + np.hypot(*(cands - b).T)
-            for k in np.argsort(lens):
-                if lens[k] >= best - 1e-12:
-                    break
-                if free.segment_valid(a, cands[k], float(req[i - 1])) and free.segment_valid(cands[k], b, float(req[i])):
-                    path[i] = cands[k]
+            order = np.argsort(lens)
+            order = order[lens[order] < best - 1e-12]  # the shorter moves, shortest first
+            if order.size:
+                c = cands[order]
+                ok = loc.segments_valid(np.broadcast_to(a, c.shape), c, float(req[i - 1]))
+                ok &= loc.segments_valid(c, np.broadcast_to(b, c.shape), float(req[i]))
+                first = np.flatnonzero(ok)
+                if first.size:
+                    path[i] = c[first[0]]
                     moved = True
-                    break
         if not moved:
             delta *= 0.5
     return path

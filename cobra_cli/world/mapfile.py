@@ -14,7 +14,7 @@ Format (see issue 2 and ``maps/*.yaml``)::
     corridor:                        # optional prescribed safety corridor: convex polygons
       - [[x, y], [x, y], [x, y], ...]
 
-The file is parsed with ``yaml.SafeLoader`` only (safe_load semantics); the composed node tree is kept
+The file is parsed with safe_load semantics only (libyaml's parser where PyYAML has it); the composed node tree is kept
 so that every message names the line of the offending key or list item:
 ``FILE:LINE: field: what is wrong`` (:class:`~cobra_cli.errors.InvalidInput`, exit code 2).
 
@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
@@ -36,6 +37,7 @@ from pathlib import Path
 from typing import Any, NoReturn
 
 import numpy as np
+import shapely
 import yaml
 from shapely import affinity
 from shapely.geometry import LineString, Point, Polygon, box
@@ -131,17 +133,57 @@ def signed_distance(obstacle: Obstacle, x: float, y: float) -> float:
     return geom.distance(p)
 
 
+def signed_distances(obstacles: Sequence[Obstacle], x: float, y: float) -> np.ndarray:
+    """:func:`signed_distance` from (x, y) to every obstacle, (O,) m, vectorised (circles analytically,
+    the others by GEOS on the whole array at once)."""
+    d = np.empty(len(obstacles))
+    circ = np.array([o.kind == "circle" for o in obstacles], dtype=bool)
+    if circ.any():
+        c = np.array([o.params["center"] for o, k in zip(obstacles, circ, strict=True) if k], float).reshape(-1, 2)
+        r = np.array([o.params["radius"] for o, k in zip(obstacles, circ, strict=True) if k], float)
+        d[circ] = np.hypot(x - c[:, 0], y - c[:, 1]) - r
+    if not circ.all():
+        geoms = np.array([o.geometry for o, k in zip(obstacles, circ, strict=True) if not k], dtype=object)
+        p = Point(x, y)
+        dist = shapely.distance(geoms, p)
+        inside = np.flatnonzero(shapely.contains(geoms, p))
+        if inside.size:
+            dist[inside] = -shapely.distance(shapely.get_exterior_ring(geoms[inside]), p)
+        d[~circ] = dist
+    return d
+
+
 def clearance(world: World, x: float, y: float) -> float:
     """Smallest exact signed distance from (x, y) to any obstacle of ``world`` (inf without obstacles)."""
-    return min((signed_distance(o, x, y) for o in world.obstacles), default=math.inf)
+    return float(signed_distances(world.obstacles, x, y).min()) if world.obstacles else math.inf
 
 
 def free_area(world: World) -> float:
-    """Area of the bounds not covered by obstacles, m^2."""
+    """Area of the bounds not covered by obstacles, m^2. Only obstacles that overlap another or the bounds'
+    edge are unioned or clipped (a union of 20,000 discs took 6 s); the others add their own area."""
     b = box(*world.bounds)
     if not world.obstacles:
         return float(b.area)
-    return float(b.area - world.obstacle_union.intersection(b).area)
+    geoms = np.array([o.geometry for o in world.obstacles], dtype=object)
+    n = len(geoms)
+    i, j = shapely.STRtree(geoms).query(geoms, predicate="intersects")
+    keep = i < j
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    _, label = connected_components(coo_matrix((np.ones(int(keep.sum())), (i[keep], j[keep])), shape=(n, n)),
+                                    directed=False)
+    inside = shapely.within(geoms, b)
+    covered = 0.0
+    order = np.argsort(label, kind="stable")
+    cuts = np.flatnonzero(np.diff(label[order])) + 1
+    for group in np.split(order, cuts):
+        if len(group) == 1 and inside[group[0]]:
+            covered += float(shapely.area(geoms[group[0]]))
+        else:
+            u = shapely.union_all(geoms[group])
+            covered += float((u if inside[group].all() else u.intersection(b)).area)
+    return float(b.area - covered)
 
 
 # ------------------------------------------------------------------------------------------------------
@@ -283,9 +325,9 @@ def _polygon(ctx: _Ctx, value: Any, path: Sequence[Any], what: str = "polygon") 
     return poly
 
 
-def _obstacle(ctx: _Ctx, item: Any, i: int) -> Obstacle:
+def _obstacle(ctx: _Ctx, item: Any, i: int, line: int | None) -> Obstacle:
+    """Obstacle i (map line ``line``); a circle's geometry is left None (:func:`_circle_geometries`)."""
     path: list[Any] = ["obstacles", i]
-    line = ctx.line(path)
     if not isinstance(item, dict) or len(item) != 1:
         if isinstance(item, dict) and len(item) > 1:
             ctx.fail(
@@ -312,10 +354,7 @@ def _obstacle(ctx: _Ctx, item: Any, i: int) -> Obstacle:
         r = _number(ctx, spec["radius"], [*path, "radius"])
         if r <= 0:
             ctx.fail([*path, "radius"], f"must be > 0, got {r:g}")
-        q = ctx.settings.circle_quad_segs
-        # polygon circumscribing the circle (its edges' midpoints lie on the circle): conservative
-        geom = Point(c).buffer(r / math.cos(math.pi / (4 * q)), quad_segs=q)
-        return Obstacle("circle", {"center": c, "radius": r}, geom, line)
+        return Obstacle("circle", {"center": c, "radius": r}, None, line)
     _mapping(
         ctx, spec, path, BOX_KEYS, ("center", "size"), "a mapping {center: [x, y], size: [w, h], yaw: rad}"
     )
@@ -330,14 +369,79 @@ def _obstacle(ctx: _Ctx, item: Any, i: int) -> Obstacle:
     return Obstacle("box", {"center": c, "size": (w, h), "yaw": yaw}, orient(geom, 1.0), line)
 
 
+_Y = "tag:yaml.org,2002:"
+_FLOAT, _INT, _STR, _MAP, _SEQ = _Y + "float", _Y + "int", _Y + "str", _Y + "map", _Y + "seq"
+_CLoader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)  # libyaml when PyYAML has it
+_DECIMAL_INT = re.compile(r"[-+]?(?:0|[1-9][0-9_]*)\Z")  # int() reads these as the int resolver means them
+
+
+def _construct(loader: yaml.SafeLoader, root: yaml.Node, file: str) -> Any:
+    """The Python value of the composed ``root`` as ``loader.construct_document`` would build it, with plain
+    floats, ints, strings, lists and mappings built directly (the SafeLoader's constructor costs ~5 us a
+    node) and anything else (null, bool, timestamps, merge keys, .inf, 0x..) by the constructor. A mapping
+    with two equal keys is refused (yaml.safe_load silently keeps the last)."""
+    memo: dict[int, Any] = {}
+
+    def conv(node: yaml.Node) -> Any:
+        key = id(node)
+        if key in memo:  # an alias: the same object, as the constructor gives it
+            return memo[key]
+        tag = node.tag
+        if tag == _MAP and not any(k.tag == _Y + "merge" for k, _ in node.value):
+            out: dict = {}
+            memo[key] = out
+            for k, v in node.value:
+                kk = conv(k)
+                if kk in out:
+                    raise InvalidInput(f"{file}:{k.start_mark.line + 1}: {k.value}: duplicate key")
+                out[kk] = conv(v)
+            return out
+        if tag == _SEQ:
+            lst: list = []
+            memo[key] = lst
+            lst.extend(conv(v) for v in node.value)
+            return lst
+        if tag == _STR and isinstance(node, yaml.ScalarNode):
+            val: Any = node.value
+        else:
+            try:
+                val = (float(node.value) if tag == _FLOAT else
+                       int(node.value) if tag == _INT and _DECIMAL_INT.match(node.value) else None)
+            except ValueError:  # YAML 1.1 forms Python does not read (.inf, 0x1f, 1:30): the constructor's value
+                val = None
+            if val is None:
+                if tag == _MAP:
+                    _refuse_duplicate_keys(node, file)
+                val = loader.construct_object(node, deep=True)
+        memo[key] = val
+        return val
+
+    return conv(root)
+
+
+def _circle_geometries(obstacles: list[Obstacle], quad_segs: int) -> tuple[Obstacle, ...]:
+    """The obstacles with every circle's geometry: the polygon circumscribing it (its edges' midpoints lie
+    on the circle: conservative), built for all circles in one shapely call."""
+    k = [i for i, o in enumerate(obstacles) if o.kind == "circle"]
+    if k:
+        c = np.array([obstacles[i].params["center"] for i in k], float)
+        r = np.array([obstacles[i].params["radius"] for i in k], float) / math.cos(math.pi / (4 * quad_segs))
+        for i, g in zip(k, shapely.buffer(shapely.points(c), r, quad_segs=quad_segs), strict=True):
+            o = obstacles[i]
+            obstacles[i] = Obstacle(o.kind, o.params, g, o.line)
+    return tuple(obstacles)
+
+
 def _compose(text: str, file: str) -> tuple[yaml.Node | None, Any]:
     try:
-        loader = yaml.SafeLoader(text)
+        loader = _CLoader(text)
         try:
             node = loader.get_single_node()
-            data = loader.construct_document(node) if node is not None else None
+            data = _construct(loader, node, file) if node is not None else None
         finally:
             loader.dispose()
+    except InvalidInput:
+        raise
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line = f":{mark.line + 1}" if mark is not None else ""
@@ -353,7 +457,6 @@ def _compose(text: str, file: str) -> tuple[yaml.Node | None, Any]:
         # PyYAML's constructors raise plain exceptions: a date 2001-02-30 (ValueError), "!!float ''" (IndexError)
         detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise InvalidInput(f"{file}: not valid YAML: {detail}") from None
-    _refuse_duplicate_keys(node, file)
     return node, data
 
 
@@ -436,7 +539,11 @@ def parse_map(
         obstacles_raw = []
     if not isinstance(obstacles_raw, list):
         ctx.fail(["obstacles"], f"expected a list of obstacles, got {_describe(obstacles_raw)}")
-    obstacles = tuple(_obstacle(ctx, item, i) for i, item in enumerate(obstacles_raw))
+    seq = ctx._node(["obstacles"], key=False)
+    lines = ([n.start_mark.line + 1 for n in seq.value] if isinstance(seq, yaml.SequenceNode)
+             and len(seq.value) == len(obstacles_raw) else [ctx.line(["obstacles", i]) for i in range(len(obstacles_raw))])
+    obstacles = _circle_geometries([_obstacle(ctx, item, i, lines[i]) for i, item in enumerate(obstacles_raw)],
+                                   settings.circle_quad_segs)
 
     for key, (x, y) in (("start", start[:2]), ("goal", goal)):
         if not (xmin < x < xmax and ymin < y < ymax):
@@ -446,28 +553,25 @@ def parse_map(
             ctx.fail(
                 [key], f"({x:g}, {y:g}) is {edge:.3f} m from the map bounds, closer than the clearance {clearance:g} m"
             )
-        for i, o in enumerate(obstacles):
-            d = signed_distance(o, x, y)
+        d = signed_distances(obstacles, x, y)
+        bad = np.flatnonzero((d <= 0) | (d < clearance))
+        if bad.size:
+            i = int(bad[0])
+            o, di = obstacles[i], float(d[i])
             ref = f"obstacle {i} ({o.kind}{f', line {o.line}' if o.line else ''})"
-            if d <= 0:
+            if di <= 0:
                 ctx.fail([key], f"({x:g}, {y:g}) is inside {ref}")
-            if d < clearance:
-                ctx.fail(
-                    [key],
-                    f"({x:g}, {y:g}) is {d:.3f} m from {ref}, closer than the clearance {clearance:g} m",
-                )
+            ctx.fail([key], f"({x:g}, {y:g}) is {di:.3f} m from {ref}, closer than the clearance {clearance:g} m")
 
     extent = body_extent(robot)
     body = body_footprint(start, extent, settings.body_margin_m)
     what_body = f"the straight {extent.length:.2f} m body at yaw {start[2]:g} rad"
     if not bounds_poly.contains(body):
         ctx.fail(["start"], f"{what_body} leaves the bounds")
-    for i, o in enumerate(obstacles):
-        if body.intersects(o.geometry):
-            ctx.fail(
-                ["start"],
-                f"{what_body} collides with obstacle {i} ({o.kind}{f', line {o.line}' if o.line else ''})",
-            )
+    geoms = np.array([o.geometry for o in obstacles], dtype=object)
+    for i in np.flatnonzero(shapely.intersects(geoms, body))[:1]:
+        o = obstacles[i]
+        ctx.fail(["start"], f"{what_body} collides with obstacle {i} ({o.kind}{f', line {o.line}' if o.line else ''})")
 
     corridor = None
     corridor_raw = data.get("corridor")
@@ -482,10 +586,10 @@ def parse_map(
             hull = poly.convex_hull
             if hull.area - poly.area > 1e-9 * max(1.0, hull.area):
                 ctx.fail(["corridor", j], "corridor polygon is not convex")
-            for i, o in enumerate(obstacles):
-                overlap = poly.intersection(o.geometry).area
-                if overlap > 1e-9:
-                    ctx.fail(["corridor", j], f"overlaps obstacle {i} ({o.kind}) by {overlap:.3g} m^2")
+            near = np.flatnonzero(shapely.intersects(geoms, poly))
+            overlap = shapely.area(shapely.intersection(geoms[near], poly))
+            for i, a in zip(near[overlap > 1e-9][:1], overlap[overlap > 1e-9][:1], strict=True):
+                ctx.fail(["corridor", j], f"overlaps obstacle {i} ({obstacles[i].kind}) by {a:.3g} m^2")
             polys.append(poly)
         for key, (x, y) in (("start", start[:2]), ("goal", goal)):
             if not any(p.buffer(1e-9).contains(Point(x, y)) for p in polys):
@@ -511,6 +615,9 @@ def read_map_text(path: str | os.PathLike[str]) -> str:
     return decode_map_bytes(read_input_bytes(p, "map file", "a YAML map file"), str(p))
 
 
+_CONTROL = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f]")  # control characters but tab, newline, return
+
+
 def decode_map_bytes(raw: bytes, file: str = "<map>") -> str:
     """Text of a map file's bytes; binary data (NUL or control characters) and non-UTF-8 are refused."""
     if b"\x00" in raw:
@@ -519,7 +626,7 @@ def decode_map_bytes(raw: bytes, file: str = "<map>") -> str:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:
         raise InvalidInput(f"{file}: not UTF-8 text, expected a YAML map file") from None
-    if any(ord(ch) < 32 and ch not in "\t\n\r" for ch in text):
+    if _CONTROL.search(text):
         raise InvalidInput(f"{file}: binary data (control characters), expected a YAML map file")
     return text
 
@@ -579,5 +686,6 @@ __all__ = [
     "planning_clearance",
     "read_map_text",
     "signed_distance",
+    "signed_distances",
     "summary",
 ]
