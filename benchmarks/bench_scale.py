@@ -19,7 +19,9 @@ load_validate: `cobra check-map`'s work: read + parse + validate the file (load_
   (free area, clearances, body room at start and goal). target < 2 s.
 path_corridor: `cobra plan --until corridor`'s stages on the loaded map (plan_path with A*, then
   plan_corridor: decomposition, goal room, goal polygon), map loading excluded. target < 10 s.
-Medians over 3 runs (1 with BENCH_QUICK=1)."""
+s: wall time, the target's measure; cpu_s: this process's CPU time (the same on an idle machine; on a
+  shared one the wall time is larger by the other processes' share). Medians over 3 runs (1 with
+  BENCH_QUICK=1)."""
 
 QUICK = os.environ.get("BENCH_QUICK") == "1"
 SIZE_M, N_CIRCLES, RADIUS_M = 100.0, 20_000, 0.05
@@ -48,13 +50,15 @@ def scale_map_text(seed: int = 0, size: float = SIZE_M, n: int = N_CIRCLES, radi
     return "\n".join(lines) + "\n"
 
 
-def _median(fn, repeats: int) -> tuple[float, object]:  # noqa: ANN001
-    ts, out = [], None
+def _median(fn, repeats: int) -> tuple[float, float, object]:  # noqa: ANN001
+    """Median wall and CPU (process) time over ``repeats`` calls, and the last result."""
+    ts, cs, out = [], [], None
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         out = fn()
         ts.append(time.perf_counter() - t0)
-    return statistics.median(ts), out
+        cs.append(time.process_time() - c0)
+    return statistics.median(ts), statistics.median(cs), out
 
 
 def run() -> dict:
@@ -74,16 +78,16 @@ def run() -> dict:
             w = load_map(f, clearance=st.clearance_m)
             return w, summary(w, clearance_m=st.clearance_m) + room_summary(w, st, ext.front, ext.back)
 
-        t_load, (world, _) = _median(check_map, repeats)
+        t_load, c_load, (world, _) = _median(check_map, repeats)
 
     def path_corridor():
         return plan_corridor(world, plan_path(world, st, "astar"), st)
 
-    t_plan, rec = _median(path_corridor, repeats)
+    t_plan, c_plan, rec = _median(path_corridor, repeats)
     return {
-        "scale/load_validate": {"s": t_load, "obstacles": len(world.obstacles), "target_s": "< 2",
+        "scale/load_validate": {"s": t_load, "cpu_s": c_load, "obstacles": len(world.obstacles), "target_s": "< 2",
                                 "met": t_load < 2.0},
-        "scale/path_corridor": {"s": t_plan, "status": rec.status, "path_s": rec.timings.get("path_s"),
+        "scale/path_corridor": {"s": t_plan, "cpu_s": c_plan, "status": rec.status, "path_s": rec.timings.get("path_s"),
                                 "corridor_s": rec.timings.get("corridor_s"),
                                 "polygons": len(rec.corridor or ()), "target_s": "< 10", "met": t_plan < 10.0},
     }
