@@ -75,7 +75,7 @@ corridor_circle_sides: 64
 corridor_contain_start_body: true
 # Run the tangent half-plane stage in C (planning/corridor_kernel.c, built once per machine with the C
 # compiler, 0.6 s, and cached, as the NMPC's functions are); false, or no compiler: the numpy code, the
-# same algorithm and the same polygons to the bit (tests/planning/test_corridor_kernel.py), 2-4x slower
+# same algorithm and the same polygons to 1e-9 m (tests/planning/test_corridor_kernel.py), 2-4x slower
 # on the maps with obstacles (scattered 0.95 against 0.25 ms per decomposition, 2026-12-22).
 corridor_native: true
 # Goal-pose polygon (cobra_cli/planning/goal_pose.py): when no polygon holds the straight body (buffered by

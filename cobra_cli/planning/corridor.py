@@ -568,7 +568,7 @@ def _kernel_library():
     from cobra_cli.cbuild import build_shared
 
     src = (Path(__file__).with_name("corridor_kernel.c")).read_bytes()
-    lib = build_shared(src, ["-O2", "-ffp-contract=off"], "cobra_corridor", "the corridor kernel", announce=False)
+    lib = build_shared(src, ["-O2"], "cobra_corridor", "the corridor kernel", announce=False)
     if lib is None:
         return None
     try:

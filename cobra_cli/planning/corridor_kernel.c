@@ -13,64 +13,16 @@
  * Outputs: out_n (S, cap, 2), out_b (S, cap), out_cnt (S): the chosen half-planes n x <= b per segment.
  * Returns 0, or -1 if memory ran out or cap was too small (the caller then uses the numpy code).
  */
-#include <float.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
-/* a0 b0 + a1 b1 rounded as the numpy code's products with @ are on this kind of machine (numpy's matmul
- * on OpenBLAS, x86-64 with FMA), measured site by site against the numpy code on the bundled, generated
- * and random maps (2026-12-22; every element agreed with one form): a matrix times a matrix (BLAS gemm)
- * gives MM1 = fma(a1, b1, a0 b0), a matrix times a vector (gemv) MM2 = fma(a0, b0, a1 b1), and a 1 x 2
- * times 2 x 1 product (dot) rounds each term; which one a product of the numpy code is depends on its
- * shapes (the f_* forms below). Everywhere else the C, like numpy's elementwise operations, rounds each
- * product and sum (built with -ffp-contract=off). So the kernel's half-planes equal the numpy code's to
- * the bit on such a machine (tests/planning/test_corridor_kernel.py), and the closed loop, which turns an
- * ulp into a different run, gives the runs measured with the numpy code; and on any machine the kernel
- * gives these same numbers. */
-#define MM1(a0, a1, b0, b1) fma((a1), (b1), (a0) * (b0))
-#define MM2(a0, a1, b0, b1) fma((a0), (b0), (a1) * (b1))
+/* Plain double arithmetic and libm's hypot: the half-planes agree with the numpy code's to rounding
+ * (1e-9 m and better, tests/planning/test_corridor_kernel.py), not to the bit (numpy's matmul may round a
+ * two-term product differently, for example with an FMA inside BLAS). */
 #define EPS_OFFSET 1e-9
 #define T_EMPTY 1e-12
 #define PAR_TOL 1e-9
-
-/* math.hypot(x, y) as CPython (3.8 on) computes it for finite x, y (the numpy code's _keep_separating
- * normalises with it; glibc's hypot differs from it in the last bit now and then): the algorithm of
- * CPython's vector_norm, exact squares and sums in double-length arithmetic, then one correction. */
-typedef struct { double hi, lo; } dlen;
-static dlen dl_fast_sum(double a, double b) { double x = a + b; dlen r = {x, (a - x) + b}; return r; }
-static dlen dl_mul(double x, double y) { double z = x * y; dlen r = {z, fma(x, y, -z)}; return r; }
-
-static double py_norm2(double a, double b, double max) {
-    if (max == 0.0) return max;
-    int max_e;
-    frexp(max, &max_e);
-    if (max_e < -1023) return DBL_MIN * py_norm2(a / DBL_MIN, b / DBL_MIN, max / DBL_MIN);
-    double scale = ldexp(1.0, -max_e), csum = 1.0, frac1 = 0.0, frac2 = 0.0, v[2] = {a, b}, x, h;
-    dlen pr, sm;
-    for (int i = 0; i < 2; i++) {
-        x = v[i] * scale;
-        pr = dl_mul(x, x);
-        sm = dl_fast_sum(csum, pr.hi);
-        csum = sm.hi;
-        frac1 += pr.lo;
-        frac2 += sm.lo;
-    }
-    h = sqrt(csum - 1.0 + (frac1 + frac2));
-    pr = dl_mul(-h, h);
-    sm = dl_fast_sum(csum, pr.hi);
-    csum = sm.hi;
-    frac1 += pr.lo;
-    frac2 += sm.lo;
-    x = csum - 1.0 + (frac1 + frac2);
-    h += x / (2.0 * h);
-    return h / scale;
-}
-
-double cobra_py_hypot(double x, double y) {
-    double a = fabs(x), b = fabs(y);
-    return py_norm2(a, b, a > b ? a : b);
-}
 
 typedef struct {
     int seg, disc, first, nslot; /* disc: -1 for a polygon piece, else the disc's index */
@@ -98,18 +50,13 @@ static double shrink_b2(double x0, double y0, double x1, double y1, double a) {
     return vb < e ? vb : e;
 }
 
-/* a0 b0 + a1 b1 in the given form: 0 rounded term by term, 1 MM1, 2 MM2 */
-static double dot2(double a0, double a1, double b0, double b1, int form) {
-    return form == 2 ? MM2(a0, a1, b0, b1) : form == 1 ? MM1(a0, a1, b0, b1) : a0 * b0 + a1 * b1;
-}
-
-/* support of pair j along n: min over its points of n.x (products in ``form``), minus its radius */
-static double support(const Pair *pj, const double *SE, double nx, double ny, int form) {
-    if (pj->disc >= 0) return dot2(pj->cx, pj->cy, nx, ny, form) - pj->r;
+/* support of pair j along n: min over its points of n.x, minus its radius */
+static double support(const Pair *pj, const double *SE, double nx, double ny) {
+    if (pj->disc >= 0) return pj->cx * nx + pj->cy * ny - pj->r;
     double m = INFINITY;
     for (int v = pj->first; v < pj->first + pj->nslot; v++) {
         const double *q = SE + 4 * v;
-        double a = dot2(q[0], q[1], nx, ny, form), b = dot2(q[2], q[3], nx, ny, form);
+        double a = q[0] * nx + q[1] * ny, b = q[2] * nx + q[3] * ny;
         if (a < m) m = a;
         if (b < m) m = b;
     }
@@ -155,14 +102,14 @@ static int keep_separating(const double *keep, int k, const Pair *pr, const doub
         if (d1 <= d2) { kx = k1x; ky = k1y; ox = c1x; oy = c1y; }
         else { kx = c2x; ky = c2y; ox = p2x; oy = p2y; }
     }
-    double dx = ox - kx, dy = oy - ky, dist = cobra_py_hypot(dx, dy);
+    double dx = ox - kx, dy = oy - ky, dist = hypot(dx, dy);
     if (dist <= 1e-12) return 0;
     double nx = dx / dist, ny = dy / dist, off;
     if (pr->disc >= 0) off = nx * pr->cx + ny * pr->cy - pr->r;
-    else off = support(pr, SE, nx, ny, 2);
+    else off = support(pr, SE, nx, ny);
     double mk = -INFINITY;
     for (int a = 0; a < k; a++) {
-        double v = MM2(keep[2 * a], keep[2 * a + 1], nx, ny);
+        double v = keep[2 * a] * nx + keep[2 * a + 1] * ny;
         if (v > mk) mk = v;
     }
     if (off - mk <= 1e-12) return 0;
@@ -176,8 +123,8 @@ static int clip_t(double xs, double ys, double xd, double yd, const double *cons
     int par_ok = 1;
     for (int k = 0; k < nz; k++) {
         const double *z = Z[k];
-        double num = z[6] - MM1(xs, ys, z[4], z[5]);
-        double den = MM1(xd, yd, z[4], z[5]);
+        double num = z[6] - (xs * z[4] + ys * z[5]);
+        double den = xd * z[4] + yd * z[5];
         double r = num / den;
         if (den > 1e-13) { if (r < t1) t1 = r; }
         else if (den < -1e-13) { if (r > t0) t0 = r; }
@@ -214,7 +161,7 @@ int cobra_tangent(int S, const double *wp, const double *F, const double *RS, in
             for (int w = 0; w < W && all_inside; w++) {
                 const double *K = packed + 8 * (W * j + w);
                 for (int q = 0; q < 8; q++)
-                    if (!(MM1(K[0], K[1], R[8 * q + 4], R[8 * q + 5]) <= R[8 * q + 6])) { all_inside = 0; break; }
+                    if (!(K[0] * R[8 * q + 4] + K[1] * R[8 * q + 5] <= R[8 * q + 6])) { all_inside = 0; break; }
             }
         }
     }
@@ -328,21 +275,6 @@ int cobra_tangent(int S, const double *wp, const double *F, const double *RS, in
     }
     free(bm);
 
-    /* the forms of the numpy code's products (see MM1): numpy takes a matrix times a vector to BLAS's gemv
-     * (MM2), a 1 x 2 times 2 x 1 product to its dot (term by term) and a matrix times a matrix to gemm (MM1).
-     * Which one a product is depends on gm (the most pairs of any segment) and on whether any polygon
-     * pair exists (Ws: the numpy code's support points per pair, 1 when all pairs are discs). */
-    int Gp = 0, gm = 0;
-    for (int g = 0; g < G; g++) Gp += pairs[g].disc < 0;
-    for (int s = 0; s < S; s++) {
-        int c = 0;
-        for (int g = 0; g < G; g++) c += pairs[g].seg == s;
-        if (c > gm) gm = c;
-    }
-    int f_sup = (Gp == 0 && gm == 1) ? 0 : 2; /* (gm Ws x 2) (2 x 1) per segment and pair */
-    int f_cut = Gp == 0 ? 0 : 2;              /* (Ws x 2) (2) per pair */
-    int f_need = gm == 1 ? 0 : 2;             /* (gm x 2) (2 x 1) */
-    int f_body = gm == 1 ? 2 : 1;             /* (nbody x 2) (2 x gm) */
     /* Liu's order per segment (nearest first, ties by pair order), then the greedy choice */
     for (int s = 0; s < S; s++) {
         int gs = 0;
@@ -363,18 +295,17 @@ int cobra_tangent(int S, const double *wp, const double *F, const double *RS, in
             if (!alive[i]) continue;
             const Pair *pi = pairs + order[i];
             double nx = pi->nx, ny = pi->ny;
-            double oi = support(pi, SE, nx, ny, f_sup);
-            double reach = fmax(dot2(keep[0], keep[1], nx, ny, f_need), dot2(keep[2], keep[3], nx, ny, f_need)) + r_keep;
+            double oi = support(pi, SE, nx, ny);
+            double reach = fmax(keep[0] * nx + keep[1] * ny, keep[2] * nx + keep[3] * ny) + r_keep;
             int need = reach > oi;
             if (s == 0 && nbody > 0) {
                 double mb = -INFINITY;
-                for (int a = 0; a < nbody; a++) mb = fmax(mb, dot2(body[2 * a], body[2 * a + 1], nx, ny, f_body));
+                for (int a = 0; a < nbody; a++) mb = fmax(mb, body[2 * a] * nx + body[2 * a + 1] * ny);
                 need |= mb + r_body > oi;
             }
-            int f_kill = f_sup; /* the tangent plane kills by its supports, a separating one by the cut */
             if (need) { /* the tangent half-plane cuts into the keep set: the separating one instead */
                 double n2[2], o2;
-                if (keep_separating(keep, k, pi, SE, n2, &o2)) { nx = n2[0]; ny = n2[1]; oi = o2; f_kill = f_cut; }
+                if (keep_separating(keep, k, pi, SE, n2, &o2)) { nx = n2[0]; ny = n2[1]; oi = o2; }
             }
             out_n[2 * (cap * s + cnt)] = nx;
             out_n[2 * (cap * s + cnt) + 1] = ny;
@@ -382,7 +313,7 @@ int cobra_tangent(int S, const double *wp, const double *F, const double *RS, in
             cnt++;
             alive[i] = 0;
             for (int j = i + 1; j < gs; j++)
-                if (alive[j] && support(pairs + order[j], SE, nx, ny, f_kill) >= oi - EPS_OFFSET) alive[j] = 0;
+                if (alive[j] && support(pairs + order[j], SE, nx, ny) >= oi - EPS_OFFSET) alive[j] = 0;
         }
         out_cnt[s] = cnt;
     }
