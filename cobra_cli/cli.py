@@ -152,15 +152,25 @@ def plan(
     check_output(out, folder=True)
     if gif is not None:
         check_output(gif, folder=False)
-    settings = load_planning_settings(config)
-    world = load_map(map_file, clearance=settings.clearance_m)
+    from cobra_cli.config import config_file
+    from cobra_cli.world.mapfile import load_world_settings
+
+    # every section is checked and loaded here, before any work, and reaches every stage that reads it
+    cfg = config_file(config, "cobra plan", ("planning", "world", "nmpc", "cpg", "rom", "mujoco"), flat="planning")
+    settings = load_planning_settings(cfg.path_for("planning"))
+    gait_settings = None
+    if until is Until.gait:
+        from cobra_cli.control.stage import GaitSettings
+
+        gait_settings = GaitSettings.load(cfg, plant)
+    world = load_map(map_file, clearance=settings.clearance_m, settings=load_world_settings(cfg.path_for("world")))
     record = plan_path(world, settings, planner.value, seed, time_limit)
     if until is not Until.path:
         record = plan_corridor(world, record, settings)
     if until is Until.gait and record.status == "corridor":
         from cobra_cli.control.stage import gait_stage_with_fallback  # ---- gait stage (NMPC issue)
 
-        record, _gait = gait_stage_with_fallback(world, record, settings, config, plant=plant)
+        record, _gait = gait_stage_with_fallback(world, record, settings, gait_settings, plant=plant)
     ext = body_extent()
     write_plan(out / "plan.json", record)
     save_figure(plan_figure(world, record, start_body_segment(world.start, ext.front, ext.back)), out / "plan.png")
@@ -252,12 +262,15 @@ def simulate_cmd(
     start: Annotated[
         str | None, typer.Option("--start", help="Start pose 'x,y,yaw' (CoM, heading) for --gait; default 0,0,0.")
     ] = None,
+    config: ConfigOpt = None,
 ) -> None:
     """Simulate a gait preset open loop from a straight start, or replay a plan's CPG schedule.
     Writes OUT/sim.json and OUT/sim.png. A replay is scored as the plan scored itself (sim.json
-    `outcome`: reached, final_distance_m, traverse_time_s, corridor_violation_max_m) on this engine."""
+    `outcome`: reached, final_distance_m, traverse_time_s, corridor_violation_max_m) on this engine.
+    --config sections read: cpg (give the plan's, as to export-gait), sim, rom, mujoco, nmpc (the body engine's model), world."""
     import dataclasses
 
+    from cobra_cli.config import config_file
     from cobra_cli.errors import InvalidInput, check_duration
     from cobra_cli.io import atomic_path, check_output, save_figure
     from cobra_cli.robot.description import load_description
@@ -269,8 +282,11 @@ def simulate_cmd(
 
     if (plan is None) == (gait is None):
         raise InvalidInput("give either a PLAN file or --gait NAME (not both)")
+    cfg = config_file(config, "cobra simulate", ("cpg", "sim", "rom", "mujoco", "nmpc", "world"))
+    sim_settings = load_sim_settings(cfg.path_for("sim"))
+    cpg_settings, engine_kw = _simulate_settings(cfg, engine.value)
     if duration is not None:
-        check_duration(duration, load_sim_settings().max_duration_s)
+        check_duration(duration, sim_settings.max_duration_s)
     check_output(out, folder=True)
     if video is not None:
         check_output(video, folder=False)
@@ -285,17 +301,19 @@ def simulate_cmd(
                 pose = ()
             if len(pose) != 3 or not all(abs(v) < float("inf") for v in pose):
                 raise InvalidInput(f"--start: expected 'x,y,yaw' (three numbers), got '{start}'")
-        joints = joints_for_gait(desc, gait, 10.0 if duration is None else duration)
+        joints = joints_for_gait(desc, gait, 10.0 if duration is None else duration, cpg_settings)
         source = f"gait {gait}"
     else:
-        replay = joints_from_plan(plan, desc, duration)
+        from cobra_cli.world.mapfile import load_world_settings
+
+        replay = joints_from_plan(plan, desc, duration, cpg_settings, load_world_settings(cfg.path_for("world")))
         joints, pose, world, task = replay.joints, replay.start, replay.world, replay.task
         source = f"plan {plan}"
-    result = simulate(engine.value, desc, joints, pose, world=world)
+    result = simulate(engine.value, desc, joints, pose, world=world, **engine_kw)
     outcome = None if task is None else replay_outcome(result, task, desc.radius)
     result = dataclasses.replace(result, source=source, outcome=outcome)
     write_sim_json(out / "sim.json", result)
-    save_figure(sim_figure(result, load_sim_settings().snapshots, world=world, task=task), out / "sim.png")
+    save_figure(sim_figure(result, sim_settings.snapshots, world=world, task=task), out / "sim.png")
     if video is not None:
         with atomic_path(video) as tmp:
             try:
@@ -320,6 +338,27 @@ def simulate_cmd(
         )
 
 
+def _simulate_settings(cfg, engine: str) -> tuple:
+    """(CPGSettings, the engine's settings keywords) of `cobra simulate` from its --config file."""
+    from cobra_cli.robot.cpg import load_cpg_settings
+    from cobra_cli.robot.rom import load_rom_settings
+
+    kw: dict = {}
+    if engine == "kinematic":
+        from cobra_cli.sim.kinematic import load_sim_settings
+
+        kw = {"settings": load_sim_settings(cfg.path_for("sim")), "rom_settings": load_rom_settings(cfg.path_for("rom"))}
+    elif engine == "mujoco":
+        from cobra_cli.sim.mjcf import load_mujoco_settings
+
+        kw = {"settings": load_mujoco_settings(cfg.path_for("mujoco")), "rom_settings": load_rom_settings(cfg.path_for("rom"))}
+    elif engine == "body":
+        from cobra_cli.control.nmpc import load_nmpc_settings
+
+        kw = {"settings": load_nmpc_settings(cfg.path_for("nmpc"))}
+    return load_cpg_settings(cfg.path_for("cpg")), kw
+
+
 # ---- end robot-model commands ----------------------------------------------------------------------------
 
 # ---- mujoco commands (mjcf, validate-rom) --------------------------------------------------------------
@@ -336,13 +375,14 @@ def mjcf_cmd(
     robot: RobotOpt = None,
 ) -> None:
     """Write the MuJoCo model (MJCF) generated from the robot description, with the map's walls."""
+    from cobra_cli.config import config_file
     from cobra_cli.io import check_output, write_text
     from cobra_cli.robot.description import load_description
     from cobra_cli.sim.mjcf import build_model, load_mujoco_settings, mjcf_xml
 
     check_output(output, folder=False)
     desc = load_description(robot)
-    settings = load_mujoco_settings(config)
+    settings = load_mujoco_settings(config_file(config, "cobra mjcf", ("mujoco",), flat="mujoco").path_for("mujoco"))
     world = None
     if map_file is not None:
         from cobra_cli.world.mapfile import load_map
@@ -366,17 +406,24 @@ def validate_rom_cmd(
 ) -> None:
     """Validate the reduced-order model against MuJoCo (the paper's evaluation): contact estimate
     (eq. 7), 0.1 s CoM predictions (eq. 9) and a whole-run open-loop prediction.
-    Writes OUT/validation.json and figures. --config may hold `mujoco:` and `rom:` sections."""
+    Writes OUT/validation.json and figures. --config may hold `mujoco:`, `rom:`, `cpg:` and `sim:` sections."""
     from cobra_cli.io import check_output
     from cobra_cli.robot.description import load_description
-    from cobra_cli.sim.validation import load_validation_settings, run_validation, write_validation
+    from cobra_cli.sim.validation import (
+        load_validation_extras,
+        load_validation_settings,
+        run_validation,
+        write_validation,
+    )
 
     check_output(out, folder=True)
     desc = load_description(robot)
     settings, rom_settings = load_validation_settings(config)
+    cpg_settings, sim_settings = load_validation_extras(config)
     v = settings.validation
     report = run_validation(desc, gait or v.gait, v.duration_s if duration is None else duration, settings,
-                            progress=sys.stderr.isatty(), rom_settings=rom_settings)
+                            progress=sys.stderr.isatty(), rom_settings=rom_settings, cpg_settings=cpg_settings,
+                            sim_settings=sim_settings)
     paths = write_validation(report, out, settings, desc)
     j = report.to_json()
     cp, ol, sim = j["com_prediction"], j["open_loop"], j["simulation"]
@@ -488,8 +535,11 @@ def generate_map_cmd(
     from cobra_cli.world.generate import generate_map, load_generate_settings, write_generated
 
     check_output(output, folder=False)
+    from cobra_cli.config import config_file
+
+    cfg = config_file(config, "cobra generate-map", ("generate",), flat="generate")
     gm = generate_map(
-        kind.value, seed, size=size, difficulty=difficulty.value, settings=load_generate_settings(config)
+        kind.value, seed, size=size, difficulty=difficulty.value, settings=load_generate_settings(cfg.path_for("generate"))
     )
     write_generated(gm, output)
     w = gm.world
@@ -539,10 +589,13 @@ def batch_cmd(
     from cobra_cli.batch.evaluate import plan_args as make_plan_args
     from cobra_cli.batch.evaluate import run_batch
     from cobra_cli.batch.runner import load_batch_settings
+    from cobra_cli.config import config_file
     from cobra_cli.io import check_output
 
     check_output(out, folder=True)
-    settings = load_batch_settings(config)
+    settings = load_batch_settings(config_file(config, "cobra batch", ("batch",), flat="batch").path_for("batch"))
+    if plan_config is not None:  # refused here, once, rather than by every map's `cobra plan`
+        config_file(plan_config, "cobra plan", ("planning", "world", "nmpc", "cpg", "rom", "mujoco"), flat="planning")
     args = make_plan_args(
         {
             "--until": until.value if until else None,

@@ -187,3 +187,82 @@ def load_settings(cls: type[T], name: str, path: str | os.PathLike[str] | None =
         elif data and not (set(data) & fields) and all(isinstance(v, dict) for v in data.values()):
             return base  # a file of other stages' sections only
     return override(base, data, str(p))
+
+
+# ---- a --config file of several sections ------------------------------------------------------------------
+#: Sections a --config file may hold: the configs/ files that commands read through --config (each command
+#: reads the ones its stages use; a section for another command is left to that one).
+SECTIONS = ("batch", "cpg", "export", "generate", "mujoco", "nmpc", "planning", "rom", "sim", "world")
+#: configs/ files given with their own option, not --config
+_OWN_OPTION = {"cobra": "the robot description: --robot", "gaits": "the gait presets: --gaits"}
+#: the settings class of each section (module:class), to tell a file without sections from a misspelt one
+_SECTION_CLASS = {
+    "batch": "cobra_cli.batch.runner:BatchSettings", "cpg": "cobra_cli.robot.cpg:CPGSettings",
+    "export": "cobra_cli.export.trajectory:ExportSettings", "generate": "cobra_cli.world.generate:GenerateSettings",
+    "mujoco": "cobra_cli.sim.mjcf:MujocoSettings", "nmpc": "cobra_cli.control.nmpc:NMPCSettings",
+    "planning": "cobra_cli.planning.settings:PlanningSettings", "rom": "cobra_cli.robot.rom:ROMSettings",
+    "sim": "cobra_cli.sim.kinematic:SimSettings", "world": "cobra_cli.world.mapfile:WorldSettings",
+}
+
+
+def section_fields(name: str) -> set[str]:
+    """The keys of section ``name``'s settings."""
+    import importlib
+
+    mod, cls = _SECTION_CLASS[name].split(":")
+    return {f.name for f in dataclasses.fields(getattr(importlib.import_module(mod), cls))}
+
+
+@dataclasses.dataclass(frozen=True)
+class ConfigFile:
+    """A checked --config file: ``path`` (None: no file), ``sectioned`` (top-level keys are SECTIONS) and
+    ``flat``: the section a file without sections overrides (the command's main one)."""
+
+    path: Path | None = None
+    sectioned: bool = False
+    flat: str | None = None
+
+    def path_for(self, name: str) -> Path | None:
+        """The file to pass to the loader of section ``name`` (``load_settings(cls, name, ...)``): the file
+        when it has sections (the loader takes its section, or the defaults without one) or when it is
+        the flat file of that section; else None (the configs/ defaults)."""
+        if self.path is None or not (self.sectioned or name == self.flat):
+            return None
+        return self.path
+
+
+def config_file(path: str | os.PathLike[str] | None, command: str, reads: typing.Iterable[str],
+                flat: str | None = None) -> ConfigFile:
+    """Check a --config file for ``command`` (whose stages read the sections ``reads``) before any work.
+
+    A file of sections may hold any of SECTIONS (those ``command`` does not read are left to the commands
+    that do); an unknown section, or one of configs/cobra.yaml or gaits.yaml (given with --robot and
+    --gaits), is refused with one line (InvalidInput). A file without sections overrides ``flat`` (refused
+    when ``command`` has no such section). Every stage of ``command`` that reads a section must get
+    :meth:`ConfigFile.path_for` of it (or settings loaded from it)."""
+    if path is None:
+        return ConfigFile(None, False, flat)
+    p = Path(path)
+    data = read_yaml(p, what="config file")
+    reads = tuple(reads)
+    if data is None:
+        return ConfigFile(p, True, flat)
+    if not isinstance(data, dict):
+        raise InvalidInput(f"{p}: expected a mapping of sections ({', '.join(reads)}), got {type(data).__name__}")
+    sectioned = any(k in SECTIONS or k in _OWN_OPTION for k in data)
+    if not sectioned and flat is not None and set(map(str, data)) & section_fields(flat):
+        return ConfigFile(p, False, flat)  # the flat section's keys (its loader refuses any others)
+    if not sectioned:
+        key = next(iter(data))
+        what = f"; or {flat} settings without a section" if flat is not None else ""
+        raise InvalidInput(f"{p}: {key}: unknown section{suggest(str(key), SECTIONS)} (sections: "
+                           f"{', '.join(SECTIONS)}{what}; `{command}` reads {', '.join(reads)})")
+    for key, value in data.items():
+        if key in _OWN_OPTION:
+            raise InvalidInput(f"{p}: {key}: not read from --config ({_OWN_OPTION[key]})")
+        if key not in SECTIONS:
+            raise InvalidInput(f"{p}: {key}: unknown section{suggest(str(key), SECTIONS)} (sections: "
+                               f"{', '.join(SECTIONS)}; `{command}` reads {', '.join(reads)})")
+        if value is not None and not isinstance(value, dict):
+            raise InvalidInput(f"{p}: {key}: expected a mapping of settings, got {type(value).__name__}")
+    return ConfigFile(p, True, flat)

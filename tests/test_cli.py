@@ -86,3 +86,69 @@ def test_a_folder_no_file_can_be_made_in_is_refused_even_for_root(tmp_path: Path
         check_output("/proc/cobra-test-out", folder=True)
     r = _run("plan", "maps/narrow_corridor.yaml", "--out", "/proc/cobra-test-out")
     assert r.returncode == 2 and r.stderr.startswith("error: /proc/cobra-test-out: cannot write") and r.stdout == ""
+
+
+# ---- --config: every section reaches every stage that reads it, or is refused ----------------------------
+_FAST_GAIT = "nmpc:\n  formulation: condensed\n  solver: gauss-newton\n  max_iter: 10\n  time_limit_s: 1.0\n" \
+             "planning:\n  gait_fallback_paths: []\n"
+
+
+def test_a_cpg_section_reaches_the_gait_stage_and_the_commands_that_regenerate_its_joints(tmp_path: Path) -> None:
+    """`cobra plan --config F` with a `cpg:` section plans with those CPG settings: the plan's joints are
+    those of the changed CPG, so export-gait and simulate with the same --config accept the plan and
+    without it refuse it (the CPG settings differ)."""
+    cfg = tmp_path / "f.yaml"
+    cfg.write_text(_FAST_GAIT + "cpg:\n  mu: 8.0\n")
+    plan = tmp_path / "o" / "plan.json"
+    r = _run("plan", "maps/narrow_corridor.yaml", "--out", str(tmp_path / "o"), "--config", str(cfg))
+    assert r.returncode in (0, 1) and plan.exists(), r.stderr  # 1 s of simulated time: usually not reached
+    ok = _run("export-gait", str(plan), "-o", str(tmp_path / "g.csv"), "--config", str(cfg))
+    assert ok.returncode == 0, ok.stderr
+    bad = _run("export-gait", str(plan), "-o", str(tmp_path / "g2.csv"))
+    assert bad.returncode == 2 and "CPG settings differ" in bad.stderr
+    ok = _run("simulate", str(plan), "--out", str(tmp_path / "s"), "--config", str(cfg))
+    assert ok.returncode == 0, ok.stderr
+    bad = _run("simulate", str(plan), "--out", str(tmp_path / "s2"))
+    assert bad.returncode == 2 and "CPG settings differ" in bad.stderr
+
+
+@pytest.mark.parametrize(("text", "expect"), [
+    ("cgp:\n  mu: 5.0\n", "cgp: unknown section (did you mean 'cpg'?)"),
+    ("planning: {}\nnmcp:\n  max_iter: 3\n", "nmcp: unknown section (did you mean 'nmpc'?)"),
+    ("cobra:\n  name: x\n", "cobra: not read from --config (the robot description: --robot)"),
+    ("cpg: 3\n", "cpg: expected a mapping of settings"),
+])
+def test_a_section_no_stage_reads_is_refused_with_one_line(tmp_path: Path, text: str, expect: str) -> None:
+    cfg = tmp_path / "f.yaml"
+    cfg.write_text(text)
+    for args in (["plan", "maps/narrow_corridor.yaml", "--out", str(tmp_path / "o")],
+                 ["export-gait", "--gait", "sidewind-left", "--duration", "1", "-o", str(tmp_path / "g.csv")]):
+        r = _run(*args, "--config", str(cfg))
+        assert r.returncode == 2
+        assert r.stderr.splitlines() == [r.stderr.strip()] and r.stderr.startswith(f"error: {cfg}: {expect}")
+    assert not (tmp_path / "o").exists() and not (tmp_path / "g.csv").exists()
+
+
+def test_config_file_sends_each_section_to_its_loader(tmp_path: Path) -> None:
+    """A file of sections goes to every loader (each takes its own section or the defaults); a file without
+    sections only to the command's own section; other commands' sections are accepted and left to them."""
+    from cobra_cli.config import config_file
+    from cobra_cli.control.stage import GaitSettings
+    from cobra_cli.planning.settings import load_planning_settings
+    from cobra_cli.robot.cpg import load_cpg_settings
+
+    f = tmp_path / "f.yaml"
+    f.write_text("cpg:\n  gamma: 12.0\nexport:\n  max_duration_s: 5.0\nrom:\n  epsilon_m: 0.02\n")
+    cf = config_file(f, "cobra plan", ("planning", "cpg"), flat="planning")
+    assert cf.sectioned and cf.path_for("cpg") == f and cf.path_for("nmpc") == f
+    gs = GaitSettings.load(cf)
+    assert gs.cpg.gamma == 12.0 and gs.rom.epsilon_m == 0.02 and gs.cpg.mu == load_cpg_settings().mu
+    assert gs.planning == load_planning_settings()
+    flat = tmp_path / "p.yaml"
+    flat.write_text("clearance_m: 0.12\n")
+    cf = config_file(flat, "cobra plan", ("planning", "cpg"), flat="planning")
+    assert not cf.sectioned and cf.path_for("planning") == flat and cf.path_for("cpg") is None
+    assert load_planning_settings(cf.path_for("planning")).clearance_m == 0.12
+    assert GaitSettings.load(cf).cpg == load_cpg_settings()
+    with pytest.raises(InvalidInput, match="expected sections|unknown section"):
+        config_file(flat, "cobra simulate", ("cpg",))  # simulate has no section of its own

@@ -413,7 +413,19 @@ def simulate_command(job: Job) -> list[str]:
         str(run / "plan.json"),
         "--engine",
         str(job.engine),
-    ] + ["--out", str(run / "sim")]
+    ] + ["--out", str(run / "sim")] + _plan_config_args(job.plan_args)
+
+
+def _plan_config_args(plan_args) -> list[str]:  # noqa: ANN001
+    """``--config FILE`` of the plan's arguments, for the replay: it regenerates the plan's joints with the
+    plan's CPG settings and simulates with its settings (nothing when the plan had none)."""
+    args = list(plan_args)
+    for i, a in enumerate(args):
+        if a == "--config" and i + 1 < len(args):
+            return ["--config", args[i + 1]]
+        if a.startswith("--config="):
+            return ["--config", a.split("=", 1)[1]]
+    return []
 
 
 def sim_outcome(sim: dict[str, Any]) -> dict[str, Any]:

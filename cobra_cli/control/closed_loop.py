@@ -302,12 +302,12 @@ class RobotMotionPlant:
 
     Observed state for the NMPC: CoM (2,) and ROM heading from the ROM (eqs. 2-6), the CPG state x."""
 
-    def __init__(self, desc: RobotDescription, cpg_settings: CPGSettings, model: BodyModel, start):
+    def __init__(self, desc: RobotDescription, cpg_settings: CPGSettings, model: BodyModel, start, rom_settings=None):
         from cobra_cli.robot.motion import MotionModel
         from cobra_cli.robot.rom import load_rom_settings
 
         self.desc, self.model = desc, model
-        self.mm = MotionModel(desc, load_rom_settings(), cpg_settings)
+        self.mm = MotionModel(desc, rom_settings or load_rom_settings(), cpg_settings)
         self.cpg = self.mm.cpg
         self.dt = self.cpg.dt
         self.x = self.cpg.initial_state()
@@ -446,10 +446,10 @@ def _violation(corners: np.ndarray, polys: list[Polygon]) -> float:
     return box_violation(corners, [P.vertices for P in polys])
 
 
-def _mujoco_plant(desc, cpg_settings, model, start, world=None):
+def _mujoco_plant(desc, cpg_settings, model, start, world=None, **kw):
     from cobra_cli.control.mujoco_plant import MujocoPlant  # MuJoCo is imported only when used
 
-    return MujocoPlant(desc, cpg_settings, model, start, world=world)
+    return MujocoPlant(desc, cpg_settings, model, start, world=world, **kw)
 
 
 PLANTS = {"kinematic": KinematicPlant, "motion": RobotMotionPlant, "mujoco": _mujoco_plant}
@@ -528,13 +528,17 @@ def run_closed_loop(
     nmpc: NMPC | None = None,
     traj_decimation: int = 10,
     planning=None,
+    rom_settings=None,
+    mujoco_settings=None,
 ) -> GaitPlanResult:
     """Run the receding-horizon loop from ``world.start`` to ``world.goal``.
 
     path (M, 2): nominal CoM path; corridor: convex polygons in path order (see :func:`as_polygons`).
     plant: "kinematic" (the optimiser's motion model with the exact contact threshold, 200 Hz) or
     "motion" (robot/motion.py's MotionModel: exact ground rule and rolling contacts, 200 Hz).
-    planning: PlanningSettings of the bridge polygons (settings.bridge_polygon; default configs/planning.yaml)."""
+    planning: PlanningSettings of the bridge polygons (settings.bridge_polygon; default configs/planning.yaml);
+    rom_settings: ROMSettings of the motion and MuJoCo plants, mujoco_settings: MujocoSettings of the MuJoCo
+    plant (None: configs/)."""
     if plant not in PLANTS:
         from cobra_cli.errors import InvalidInput
 
@@ -548,7 +552,14 @@ def run_closed_loop(
     T_lim = loop_time_limit(s, path) if time_limit_s is None else time_limit_s
     model = BodyModel.from_settings(desc, s)
     mpc = nmpc or NMPC(desc, cpg_settings, s)
-    pl = PLANTS[plant](desc, cpg_settings, model, tuple(world.start), **({"world": world} if plant == "mujoco" else {}))
+    kw = {}
+    if plant in ("motion", "mujoco") and rom_settings is not None:
+        kw["rom_settings"] = rom_settings
+    if plant == "mujoco":
+        kw["world"] = world
+        if mujoco_settings is not None:
+            kw["settings"] = mujoco_settings
+    pl = PLANTS[plant](desc, cpg_settings, model, tuple(world.start), **kw)
     steps_per_update = max(1, int(round(s.update_s / pl.dt)))
     check_on = s.safety_check_s > 0 and plant in s.safety_check_plants
     union = None

@@ -25,12 +25,12 @@ class MujocoPlant(RobotMotionPlant):
     the joint references in force, t."""
 
     def __init__(self, desc: RobotDescription, cpg_settings: CPGSettings, model: BodyModel, start, world=None,
-                 settings=None):
+                 settings=None, rom_settings=None):
         from cobra_cli.robot.rom import load_rom_settings
         from cobra_cli.sim.mujoco_engine import MujocoStepper
 
         self.desc, self.model = desc, model
-        self.rom_settings = load_rom_settings()
+        self.rom_settings = rom_settings or load_rom_settings()
         self.cpg = CPG(desc.n_joints, cpg_settings)
         self.dt = self.cpg.dt
         self.sim = MujocoStepper(desc, settings, world)

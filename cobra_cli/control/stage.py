@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import logging
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -38,31 +38,65 @@ def result_sections(res: GaitPlanResult, n_joints: int, rate_hz: float) -> dict:
     }
 
 
+#: the --config sections the gait stage reads (mujoco: with --plant mujoco)
+GAIT_SECTIONS = ("nmpc", "cpg", "planning", "rom", "mujoco")
+
+
+@dataclass(frozen=True)
+class GaitSettings:
+    """Every setting the gait stage uses, loaded once: nmpc (NMPCSettings), cpg (CPGSettings: the plan's
+    schedule and joints, which simulate and export-gait regenerate), planning (bridge polygons), rom (the
+    motion and MuJoCo plants' ROM), mujoco (MujocoSettings, for the MuJoCo plant; else None)."""
+
+    nmpc: object
+    cpg: object
+    planning: object
+    rom: object
+    mujoco: object = None
+
+    @staticmethod
+    def load(config=None, plant: str = "kinematic") -> GaitSettings:
+        """From a --config file (a :class:`cobra_cli.config.ConfigFile`, a path, or None: configs/)."""
+        from cobra_cli.config import ConfigFile, config_file
+        from cobra_cli.planning.settings import load_planning_settings
+        from cobra_cli.robot.cpg import load_cpg_settings
+        from cobra_cli.robot.rom import load_rom_settings
+
+        cf = config if isinstance(config, ConfigFile) else config_file(config, "plan", GAIT_SECTIONS, flat="nmpc")
+        mujoco = None
+        if plant == "mujoco":
+            from cobra_cli.sim.mjcf import load_mujoco_settings
+
+            mujoco = load_mujoco_settings(cf.path_for("mujoco"))
+        return GaitSettings(load_nmpc_settings(cf.path_for("nmpc")), load_cpg_settings(cf.path_for("cpg")),
+                            load_planning_settings(cf.path_for("planning")), load_rom_settings(cf.path_for("rom")),
+                            mujoco)
+
+
 def gait_stage(world, record, config=None, plant: str = "kinematic", progress: bool = True):
-    """Run the NMPC closed loop along ``record``'s nominal path inside its corridor.
+    """Run the NMPC closed loop along ``record``'s nominal path inside its corridor. ``config``: the
+    :class:`GaitSettings` (or a --config file / None to load them).
 
     Returns (new PlanRecord with status "reached"/"failed" and the sections of :func:`result_sections`,
     the GaitPlanResult)."""
     from cobra_cli.control.closed_loop import PLANTS
     from cobra_cli.errors import InvalidInput
-    from cobra_cli.robot.cpg import load_cpg_settings
     from cobra_cli.robot.description import load_description
 
     if plant not in PLANTS:
         raise InvalidInput(f"--plant {plant}: not wired to the NMPC loop (one of {', '.join(PLANTS)})")
-    s = load_nmpc_settings(config)
+    gs = config if isinstance(config, GaitSettings) else GaitSettings.load(config, plant)
+    s = gs.nmpc
     desc = load_description()
-    cs = load_cpg_settings()
+    cs = gs.cpg
     polys = as_polygons(record.corridor)
     # the solver is built for this corridor's largest polygon (fewer padded rows, a faster QP)
     # (bridge polygons, planning/bridge.py: up to bridge_max_sides)
     k = max(len(p.b) for p in polys)
     s = replace(s, max_polygon_sides=max(k, s.bridge_max_sides) if s.bridge_polygon else k)
     mpc = NMPC(desc, cs, s)
-    from cobra_cli.planning.settings import load_planning_settings
-
     res = run_closed_loop(world, record.nominal_path, polys, s, desc, cs, plant=plant, progress=progress, nmpc=mpc,
-                          planning=load_planning_settings(config))
+                          planning=gs.planning, rom_settings=gs.rom, mujoco_settings=gs.mujoco)
     rec = record.with_status(res.status, gait_s=res.metrics["plan_wall_s"])
     for name, val in result_sections(res, desc.n_joints, cs.rate_hz).items():
         rec = rec.with_section(name, val)
@@ -105,6 +139,8 @@ def gait_stage_with_fallback(world, record, settings, config=None, plant: str = 
     from cobra_cli.planning.pipeline import plan_corridor, plan_path
 
     tol = settings.gait_fallback_violation_m
+    if not isinstance(config, GaitSettings):  # load once for every attempt
+        config = GaitSettings.load(config, plant)
     rec, res = gait_stage(world, record, config, plant=plant, progress=progress)
     attempts = [(rec, res)]
     summary = [_attempt_summary("shortest" if settings.astar_clearance_weight == 0 else

@@ -38,16 +38,12 @@ def load_export_config(
     config: str | os.PathLike[str] | None = None,
 ) -> tuple[ExportSettings, CPGSettings]:
     """Export and CPG settings: configs/export.yaml and configs/cpg.yaml, or the ``export`` and ``cpg``
-    sections of a --config file (a file without sections holds export settings)."""
-    if config is None:
-        return load_export_settings(), load_cpg_settings()
-    from cobra_cli.config import read_yaml
+    sections of a --config file (a file without sections holds export settings; other commands' sections
+    are theirs; an unknown one is refused: cobra_cli.config.config_file)."""
+    from cobra_cli.config import config_file
 
-    data = read_yaml(config, what="config file")
-    sections = isinstance(data, dict) and ("export" in data or "cpg" in data)
-    export = load_export_settings(config) if (not sections or "export" in data) else load_export_settings()
-    cpg = load_cpg_settings(config) if (sections and "cpg" in data) else load_cpg_settings()
-    return export, cpg
+    cf = config_file(config, "cobra export-gait", ("export", "cpg"), flat="export")
+    return load_export_settings(cf.path_for("export")), load_cpg_settings(cf.path_for("cpg"))
 
 
 def infer_format(out: str | os.PathLike[str]) -> str:

@@ -63,15 +63,16 @@ def simulate(
     return fn(desc, joints, start_pose, world=world, settings=settings, **kw)
 
 
-def joints_for_gait(desc: RobotDescription, gait_name: str, duration: float) -> JointTrajectory:
+def joints_for_gait(desc: RobotDescription, gait_name: str, duration: float, cpg_settings=None) -> JointTrajectory:
     """Joint reference of a preset run open loop for ``duration`` s from the straight body at rest: the
     CPG schedule :meth:`CPGSchedule.ramped_start` (phases locked from the start, amplitudes ramped in
-    within the servo's velocity limit), the same one ``cobra export-gait --gait`` writes."""
+    within the servo's velocity limit), the same one ``cobra export-gait --gait`` writes.
+    cpg_settings: CPGSettings (None: configs/cpg.yaml)."""
     from cobra_cli.robot.cpg import CPG, CPGSchedule, load_cpg_settings, run_schedule
     from cobra_cli.robot.gaits import get_gait, load_gaits
 
     g = get_gait(gait_name, load_gaits(desc=desc))
-    settings = load_cpg_settings()
+    settings = cpg_settings or load_cpg_settings()
     cpg = CPG(desc.n_joints, settings)
     joints, _ = run_schedule(cpg, CPGSchedule.ramped_start(g.params, settings), duration)
     return joints
@@ -89,10 +90,11 @@ class PlanReplay:
     task: Any
 
 
-def joints_from_plan(path, desc: RobotDescription, duration: float | None = None) -> PlanReplay:
+def joints_from_plan(path, desc: RobotDescription, duration: float | None = None, cpg_settings=None,
+                     world_settings=None) -> PlanReplay:
     """Regenerate a plan's joint reference from its ``cpg`` schedule (the planner's code path), checked
     against the plan's own ``joints`` record (planfile.plan_trajectory), for ``duration`` s if given.
-    Bad plans raise InvalidInput."""
+    Bad plans raise InvalidInput. cpg_settings, world_settings (the map's validation): None for configs/."""
     from pathlib import Path
 
     from cobra_cli.planning.planfile import plan_trajectory, read_plan_gait
@@ -101,7 +103,7 @@ def joints_from_plan(path, desc: RobotDescription, duration: float | None = None
     pg = read_plan_gait(path, desc)
     if pg.start is None:
         raise InvalidInput(f"{pg.file}: map.start: expected [x, y, yaw]")
-    cpg = CPG(desc.n_joints, load_cpg_settings())
+    cpg = CPG(desc.n_joints, cpg_settings or load_cpg_settings())
     if duration is not None:
         if not (0 < duration < float("inf")):
             raise InvalidInput(f"--duration: must be > 0, got {duration:g}")
@@ -116,5 +118,5 @@ def joints_from_plan(path, desc: RobotDescription, duration: float | None = None
         if mp.exists():
             from cobra_cli.world.mapfile import load_map
 
-            world = load_map(mp)
+            world = load_map(mp, settings=world_settings)
     return PlanReplay(joints, pg.start, world, pg.task)

@@ -514,40 +514,51 @@ def validate_run(
                             open_loop=ol, diagnostics=diag)
 
 
+#: the --config sections validate-rom reads
+VALIDATION_SECTIONS = ("mujoco", "rom", "cpg", "sim")
+
+
 def load_validation_settings(path=None):
     """(MujocoSettings, ROMSettings) for validate-rom. ``path`` (--config) may hold a ``mujoco:`` and/or
-    a ``rom:`` section (configs/rom.yaml keys); a file with neither is the mujoco section itself."""
-    from cobra_cli.config import read_yaml
+    a ``rom:`` section (configs/rom.yaml keys); a file with neither is the mujoco section itself (its
+    ``cpg:`` and ``sim:`` sections: :func:`load_validation_extras`)."""
+    from cobra_cli.config import config_file
     from cobra_cli.robot.rom import load_rom_settings
     from cobra_cli.sim.mjcf import load_mujoco_settings
 
-    if path is None:
-        return load_mujoco_settings(), load_rom_settings()
-    data = read_yaml(path, what="config file")
-    sections = set(data) if isinstance(data, dict) else set()
-    mujoco = load_mujoco_settings(path) if ("mujoco" in sections or "rom" not in sections) else load_mujoco_settings()
-    rom = load_rom_settings(path) if "rom" in sections else load_rom_settings()
-    return mujoco, rom
+    cf = config_file(path, "cobra validate-rom", VALIDATION_SECTIONS, flat="mujoco")
+    return load_mujoco_settings(cf.path_for("mujoco")), load_rom_settings(cf.path_for("rom"))
 
 
-def gait_trajectory(desc: RobotDescription, gait: str, duration: float):
+def load_validation_extras(path=None):
+    """(CPGSettings, SimSettings) for validate-rom: the --config file's ``cpg:`` and ``sim:`` sections
+    (the gait's CPG and the duration limit), else configs/."""
+    from cobra_cli.config import config_file
+    from cobra_cli.robot.cpg import load_cpg_settings
+    from cobra_cli.sim.kinematic import load_sim_settings
+
+    cf = config_file(path, "cobra validate-rom", VALIDATION_SECTIONS, flat="mujoco")
+    return load_cpg_settings(cf.path_for("cpg")), load_sim_settings(cf.path_for("sim"))
+
+
+def gait_trajectory(desc: RobotDescription, gait: str, duration: float, cpg_settings=None):
     """JointTrajectory of a gait preset run open loop from the straight body at rest (the same
     reference the ``simulate`` command uses)."""
     from cobra_cli.sim.engines import joints_for_gait
 
-    return joints_for_gait(desc, gait, duration)
+    return joints_for_gait(desc, gait, duration, cpg_settings)
 
 
 def run_validation(desc: RobotDescription, gait: str, duration: float, settings: MujocoSettings,
-                   progress: bool = False, rom_settings=None) -> ValidationReport:
+                   progress: bool = False, rom_settings=None, cpg_settings=None, sim_settings=None) -> ValidationReport:
     """Simulate ``gait`` for ``duration`` s in MuJoCo from the straight body at the origin and
-    validate the ROM on that run."""
+    validate the ROM on that run (rom, cpg, sim settings: None for configs/)."""
     from cobra_cli.errors import check_duration
     from cobra_cli.sim.kinematic import load_sim_settings
     from cobra_cli.sim.mujoco_engine import simulate_run
 
-    check_duration(duration, load_sim_settings().max_duration_s)
-    joints = gait_trajectory(desc, gait, duration)
+    check_duration(duration, (sim_settings or load_sim_settings()).max_duration_s)
+    joints = gait_trajectory(desc, gait, duration, cpg_settings)
     run = simulate_run(desc, joints, (0.0, 0.0, 0.0), settings=settings, progress=progress)
     return validate_run(run, desc, settings, rom_settings)
 
