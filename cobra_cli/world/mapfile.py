@@ -496,8 +496,63 @@ def parse_map(
         clearance = planning_clearance()
     if not text.strip():
         raise InvalidInput(f"{file}: empty file, expected a YAML map")
+    simple = _simple_circles(text)
+    if simple is not None:
+        try:
+            return _parse_map(simple[0], file, clearance, settings, robot, simple[1])
+        except InvalidInput:
+            pass  # the full parse below names the line and field of what is wrong
+    return _parse_map(text, file, clearance, settings, robot)
+
+
+_NUM = r"-?(?:0|[1-9][0-9]*)(?:\.[0-9]+)?"  # YAML reads these as float() does (no 017, 1e5, .inf forms)
+_CIRCLE_LINE = re.compile(rf"( *)- circle: \{{center: \[({_NUM}), ({_NUM})\], radius: ({_NUM})\}}[ \t]*(?:#.*)?\r?")
+_OBSTACLES_KEY = re.compile(r"obstacles:[ \t]*(?:#.*)?\r?")
+_BLANK = re.compile(r"[ \t]*(?:#.*)?\r?")
+_SIMPLE_MIN = 256  # obstacles below which the plain parse is fast enough
+
+
+def _simple_circles(text: str) -> tuple[str, list[tuple[int, dict]]] | None:
+    """A large map's obstacles block of one-line circles (``  - circle: {center: [x, y], radius: r}``, as
+    ``cobra generate-map`` and benchmarks/bench_scale.py write them): (the text with that block emptied,
+    [(line, item)]), so that YAML composes only the rest (20,000 circles took 1.2 s there); None for any
+    other layout (the plain parse then reads it). The items are what YAML reads from those lines."""
+    lines = text.split("\n")
+    keys = [i for i, ln in enumerate(lines) if ln.startswith("obstacles")]
+    if len(keys) != 1 or not _OBSTACLES_KEY.fullmatch(lines[keys[0]]):
+        return None
+    k = keys[0]
+    items, indent, j = [], None, k + 1
+    while j < len(lines):
+        ln = lines[j]
+        m = _CIRCLE_LINE.fullmatch(ln)
+        if m is not None and (indent is None or m.group(1) == indent):
+            indent = m.group(1)
+            items.append((j, {"circle": {"center": [float(m.group(2)), float(m.group(3))], "radius": float(m.group(4))}}))
+        elif not _BLANK.fullmatch(ln):
+            if ln[:1] in (" ", "-", "\t"):  # more of the block, in another form
+                return None
+            break
+        j += 1
+    if len(items) < _SIMPLE_MIN:
+        return None
+    out = list(lines)
+    out[k] = "obstacles: []"
+    for i, _ in items:
+        out[i] = ""  # blank: the other keys keep their line numbers
+    return "\n".join(out), [(i + 1, item) for i, item in items]
+
+
+def _parse_map(text: str, file: str, clearance: float, settings: WorldSettings, robot,
+               simple: list[tuple[int, dict]] | None = None) -> World:
+    """parse_map's work; ``simple``: the obstacles as (line, item) when ``text`` has them emptied out
+    (:func:`_simple_circles`)."""
     node, data = _compose(text, file)
     ctx = _Ctx(file, node, settings)
+    if simple is not None:
+        if not (isinstance(data, dict) and data.get("obstacles") == []):
+            raise InvalidInput(f"{file}: not the layout of one-line circles")  # parse_map reads it in full
+        data["obstacles"] = [item for _, item in simple]
     if data is None:
         raise InvalidInput(f"{file}: empty map (no keys), expected at least {', '.join(REQUIRED_KEYS)}")
     if not isinstance(data, dict):
@@ -540,8 +595,12 @@ def parse_map(
     if not isinstance(obstacles_raw, list):
         ctx.fail(["obstacles"], f"expected a list of obstacles, got {_describe(obstacles_raw)}")
     seq = ctx._node(["obstacles"], key=False)
-    lines = ([n.start_mark.line + 1 for n in seq.value] if isinstance(seq, yaml.SequenceNode)
-             and len(seq.value) == len(obstacles_raw) else [ctx.line(["obstacles", i]) for i in range(len(obstacles_raw))])
+    if simple is not None:
+        lines = [ln for ln, _ in simple]
+    elif isinstance(seq, yaml.SequenceNode) and len(seq.value) == len(obstacles_raw):
+        lines = [n.start_mark.line + 1 for n in seq.value]
+    else:
+        lines = [ctx.line(["obstacles", i]) for i in range(len(obstacles_raw))]
     obstacles = _circle_geometries([_obstacle(ctx, item, i, lines[i]) for i, item in enumerate(obstacles_raw)],
                                    settings.circle_quad_segs)
 

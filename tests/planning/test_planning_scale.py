@@ -129,3 +129,37 @@ def test_map_parser_refuses_duplicate_keys_with_their_line():
         mf._compose("a: 1\nb: 2\na: 3\n", "m.yaml")
     with pytest.raises(mf.InvalidInput, match=r"^m\.yaml:1: q: duplicate key$"):
         mf._compose("e: {<<: {p: 1}, q: 2, q: 3}\n", "m.yaml")
+
+
+def _circles_map(n: int = 300, extra: str = "", bad: int | None = None) -> str:
+    from benchmarks.bench_scale import scale_map_text
+
+    lines = scale_map_text(3, size=20.0, n=n, radius=0.05).splitlines()
+    if bad is not None:  # obstacle `bad` gets radius 0
+        i = lines.index("obstacles:") + 1 + bad
+        lines[i] = lines[i].replace("radius: 0.05", "radius: 0")
+    return "\n".join(lines) + "\n" + extra
+
+
+def test_the_one_line_circles_fast_path_reads_what_the_full_parse_reads():
+    text = _circles_map()
+    assert mf._simple_circles(text) is not None
+    fast = mf.parse_map(text, "m.yaml", 0.1)
+    full = mf._parse_map(text, "m.yaml", 0.1, mf.load_world_settings(), None)
+    assert len(fast.obstacles) == len(full.obstacles) == 300
+    for a, b in zip(fast.obstacles, full.obstacles, strict=True):
+        assert (a.kind, a.params, a.line) == (b.kind, b.params, b.line) and a.geometry.equals_exact(b.geometry, 0)
+    assert (fast.name, fast.bounds, fast.start, fast.goal) == (full.name, full.bounds, full.start, full.goal)
+
+
+def test_the_fast_path_leaves_errors_and_other_layouts_to_the_full_parse():
+    with pytest.raises(mf.InvalidInput) as fast:
+        mf.parse_map(_circles_map(bad=7), "m.yaml", 0.1)
+    with pytest.raises(mf.InvalidInput) as full:
+        mf._parse_map(_circles_map(bad=7), "m.yaml", 0.1, mf.load_world_settings(), None)
+    assert str(fast.value) == str(full.value) and str(fast.value).startswith("m.yaml:13: obstacles[7].circle.radius")
+    # another obstacle form in the block, a duplicate key after it: the plain parse, its messages
+    mixed = _circles_map() + "  - box: {center: [5, 5], size: [0.2, 0.2]}\n"
+    assert mf._simple_circles(mixed) is None and len(mf.parse_map(mixed, "m.yaml", 0.1).obstacles) == 301
+    with pytest.raises(mf.InvalidInput, match=r"^m\.yaml:\d+: goal: duplicate key$"):
+        mf.parse_map(_circles_map(extra="goal: [3, 3]\n"), "m.yaml", 0.1)
