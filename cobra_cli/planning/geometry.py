@@ -463,24 +463,26 @@ class FreeSpace:
             return False
         return required <= self.clearance or min(d, _edge_distance(self, p, q)) >= required * (1.0 - 1e-9)
 
-    def segments_valid(self, P: np.ndarray, Q: np.ndarray, required: float = 0.0) -> np.ndarray:
-        """:meth:`segment_valid` of each segment P[k]-Q[k] ((K, 2) each) -> (K,) bool, vectorised over the
-        segments when the obstacle set is small (:meth:`near`), else one test at a time."""
+    def segments_valid(self, P: np.ndarray, Q: np.ndarray, required=0.0) -> np.ndarray:
+        """:meth:`segment_valid` of each segment P[k]-Q[k] ((K, 2) each; required: a number or (K,)) -> (K,)
+        bool, vectorised over the segments when the obstacle set is small (:meth:`near`), else one test at
+        a time."""
         P, Q = np.asarray(P, float).reshape(-1, 2), np.asarray(Q, float).reshape(-1, 2)
+        req = np.broadcast_to(np.asarray(required, float), (len(P),))
         if len(self.obstacles) > 64:
-            return np.array([self.segment_valid(p, q, required) for p, q in zip(P, Q, strict=True)], dtype=bool)
+            return np.array([self.segment_valid(p, q, float(r)) for p, q, r in zip(P, Q, req, strict=True)], dtype=bool)
         xmin, ymin, xmax, ymax = self.inner_bounds()
-        inside = np.ones(len(P), dtype=bool)
-        for X in (P, Q):
-            inside &= ((xmin - 1e-12 <= X[:, 0]) & (X[:, 0] <= xmax + 1e-12)
-                       & (ymin - 1e-12 <= X[:, 1]) & (X[:, 1] <= ymax + 1e-12))
+        X = np.vstack([P, Q])
+        inside = ((xmin - 1e-12 <= X[:, 0]) & (X[:, 0] <= xmax + 1e-12) & (ymin - 1e-12 <= X[:, 1])
+                  & (X[:, 1] <= ymax + 1e-12))
         d = self.obstacles.distance_segments(P, Q)
-        ok = inside & (d > 0.0) & (d >= self.clearance * (1.0 - 1e-9))
-        if required > self.clearance:
+        ok = inside[: len(P)] & inside[len(P):] & (d > 0.0) & (d >= self.clearance * (1.0 - 1e-9))
+        more = req > self.clearance
+        if more.any():
             x0, y0, x1, y1 = self.bounds
-            edge = np.maximum(np.minimum.reduce([X[:, k] - lo for X in (P, Q) for k, lo in ((0, x0), (1, y0))]
-                                                + [hi - X[:, k] for X in (P, Q) for k, hi in ((0, x1), (1, y1))]), 0.0)
-            ok &= np.minimum(d, edge) >= required * (1.0 - 1e-9)
+            edge = np.maximum(np.minimum.reduce([X[:, 0] - x0, X[:, 1] - y0, x1 - X[:, 0], y1 - X[:, 1]]), 0.0)
+            edge = np.minimum(edge[: len(P)], edge[len(P):])
+            ok &= ~more | (np.minimum(d, edge) >= req * (1.0 - 1e-9))
         return ok
 
     def near(self, segments: list[tuple[np.ndarray, np.ndarray]], radius: float, cache: dict | None = None) -> FreeSpace:
@@ -599,9 +601,11 @@ def _pull(path: np.ndarray, req: np.ndarray, free: FreeSpace, delta: float = 0.0
             order = order[lens[order] < best - 1e-12]  # the shorter moves, shortest first
             if order.size:
                 c = cands[order]
-                ok = loc.segments_valid(np.broadcast_to(a, c.shape), c, float(req[i - 1]))
-                ok &= loc.segments_valid(c, np.broadcast_to(b, c.shape), float(req[i]))
-                first = np.flatnonzero(ok)
+                K = len(c)
+                both = loc.segments_valid(np.vstack([np.broadcast_to(a, c.shape), c]),
+                                          np.vstack([c, np.broadcast_to(b, c.shape)]),
+                                          np.repeat([float(req[i - 1]), float(req[i])], K))
+                first = np.flatnonzero(both[:K] & both[K:])
                 if first.size:
                     path[i] = c[first[0]]
                     moved = True
