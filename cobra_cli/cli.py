@@ -382,12 +382,13 @@ def mjcf_cmd(
 
     check_output(output, folder=False)
     desc = load_description(robot)
-    settings = load_mujoco_settings(config_file(config, "cobra mjcf", ("mujoco",), flat="mujoco").path_for("mujoco"))
+    cfg = config_file(config, "cobra mjcf", ("mujoco", "world"), flat="mujoco")
+    settings = load_mujoco_settings(cfg.path_for("mujoco"))
     world = None
     if map_file is not None:
-        from cobra_cli.world.mapfile import load_map
+        from cobra_cli.world.mapfile import load_map, load_world_settings
 
-        world = load_map(map_file)
+        world = load_map(map_file, settings=load_world_settings(cfg.path_for("world")))
     model = build_model(desc, settings, world)  # compiles: refuses a model MuJoCo would not load
     write_text(output, mjcf_xml(desc, settings, world))
     typer.echo(
