@@ -42,11 +42,13 @@ def plan_figure(world: World, record: PlanRecord, body: np.ndarray | None = None
     fig, ax = plt.subplots(figsize=(max(3.0, w * scale) + 1.0, max(3.0, h * scale) + 0.6))
     ax.add_patch(MplPolygon([(xmin, ymin), (xmax, ymin), (xmax, ymax), (xmin, ymax)], fill=False, lw=1.5, ec="k"))
     draw_corridor(ax, [poly.vertices for poly in record.corridor or ()])
-    for o in world.obstacles:
-        if o.kind == "circle":
-            ax.add_patch(Circle(o.params["center"], o.params["radius"], fc="0.35", ec="k", lw=0.5))
-        else:
-            ax.add_patch(MplPolygon(np.asarray(o.geometry.exterior.coords), closed=True, fc="0.35", ec="k", lw=0.5))
+    from matplotlib.collections import PatchCollection
+
+    # one collection: 20,000 separate patches took seconds to add and draw
+    ax.add_collection(PatchCollection(
+        [Circle(o.params["center"], o.params["radius"]) if o.kind == "circle"
+         else MplPolygon(np.asarray(o.geometry.exterior.coords), closed=True) for o in world.obstacles],
+        fc="0.35", ec="k", lw=0.5))
     if record.nominal_path is not None:
         p = np.asarray(record.nominal_path)
         ax.plot(p[:, 0], p[:, 1], "-o", color="tab:orange", ms=2.5, lw=1.5, label="nominal CoM path")
