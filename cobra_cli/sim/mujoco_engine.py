@@ -414,15 +414,16 @@ def simulate_mujoco(
     progress: bool = False,
     video: str | None = None,
     source: str = "",
+    rom_settings=None,
     **_ignored,
 ):
     """Engine entry point (cobra_cli.sim.engines): run ``joints`` in MuJoCo from ``start_pose``
     (CoM x, y, heading) and return a SimResult. ``settings``: MujocoSettings (None or another
-    engine's settings: configs/mujoco.yaml). ``video``: optional .gif/.mp4 path (see render_video;
+    engine's settings: configs/mujoco.yaml); ``rom_settings``: the ROM of the result (None: configs/rom.yaml). ``video``: optional .gif/.mp4 path (see render_video;
     when no renderer is available the one-line reason is stored in metrics['video'])."""
     s = settings if isinstance(settings, MujocoSettings) else load_mujoco_settings()
     run = simulate_run(desc, joints, start_pose, world=world, settings=s, progress=progress)
-    res = result_from_run(run, desc, start_pose, source=source)
+    res = result_from_run(run, desc, start_pose, rom_settings=rom_settings, source=source)
     if video:
         msg = render_video(desc, run, video, world=world, settings=s)
         res.metrics["video"] = msg or str(video)
