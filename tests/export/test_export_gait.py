@@ -339,9 +339,9 @@ BAD = [
     (
         "wrong_format",
         lambda d: d.update(format="cobra-gait/1"),
-        r"format: expected 'cobra-plan/1', got \"cobra-gait/1\"",
+        r"format: expected one of 'cobra-plan/1', 'cobra-plan/2', got \"cobra-gait/1\"",
     ),
-    ("no_format", lambda d: d.pop("format"), r"format: expected 'cobra-plan/1', got null"),
+    ("no_format", lambda d: d.pop("format"), r"format: expected one of 'cobra-plan/1', 'cobra-plan/2', got null"),
     (
         "no_cpg",
         lambda d: (d.pop("cpg"), d.update(status="corridor")),
