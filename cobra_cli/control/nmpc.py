@@ -33,11 +33,13 @@ parameters would ("recovery", counted), otherwise the solve has failed. Gauss-Ne
 ``solve_threads`` threads, each start on its own evaluators (the same numbers in any thread count), and
 may stop all but the best few after a few iterations (``multistart_prune_iter``).
 
-Cost: sum_i w_track ||P_com,i - P_des||^2 + w_terminal ||P_com,N - P_des||^2
+Cost: sum_i w_track ||P_com,i - P_des,i||^2 + w_terminal ||P_com,N - P_des,N||^2
       + w_reg ||(g - g_prev) / (g_max - g_min)||^2   (smooth changes between solves)
       + w_yaw_amp A_yaw^2                               (narrow footprint when it costs nothing)
       + w_next sum_{c, j} hinge(A_next,j c - b_next,j + margin)^2   (next-polygon fit)
-      + w_heading sum_i sin^2(psi_box,i - psi_des)                   (heading reference, when given)
+      + sum_i w_heading,i sin^2(psi_box,i - psi_des,i)             (heading reference, when given)
+The references may vary along the horizon: the A* loop tracks one look-ahead point (P_des,i all equal)
+with one heading; the lattice loop (lattice_loop.py) gives each step the pose its plan predicts then.
 The heading term is on only when the closed loop passes psi_des (closed_loop.reference_heading: the
 map's goal heading, or else the heading at which the box fits best at the goal, when the box at its
 present heading would not fit there); sin^2 has period pi, as the box is symmetric.
@@ -351,13 +353,13 @@ class NMPC:
         x0 = X.sym("x_cpg0", 3 * n)
         c0 = X.sym("com0", 2)
         psi0 = X.sym("psi0")
-        pdes = X.sym("p_des", 2)
+        pdes = X.sym("p_des", 2, N)  # step k's tracked point (a look-ahead point repeated, or a reference path)
         A = X.sym("A", K, 2 * N)  # step k's corridor polygon: A[:, 2k:2k+2], b[:, k] (polygon_switch)
         b = X.sym("b", K, N)
         An = X.sym("A_next", K, 2)  # the next corridor polygon (the active one when there is none)
         bn = X.sym("b_next", K)
-        psides = X.sym("psi_des")  # reference heading of the box (period pi: the box is symmetric)
-        rwpsi = X.sym("rw_psi")  # sqrt of its weight (0: no heading reference)
+        psides = X.sym("psi_des", N)  # step k's reference heading of the box (period pi: the box is symmetric)
+        rwpsi = X.sym("rw_psi", N)  # sqrt of its weight per step (0: no heading reference)
         gprev = X.sym("g_prev", N_GAIT)
         ucur = X.sym("u_cur", 3 * n - 1)
         margins = X.sym("margins", N)  # corridor margin per step (margin_schedule: tightening, recovery)
@@ -411,9 +413,9 @@ class NMPC:
         res = []  # least-squares residuals: J = ||res||^2 (Gauss-Newton)
         for k in range(N):
             wk = s.w_track + (s.w_terminal if k == N - 1 else 0.0)
-            J += wk * ca.sumsqr(Ps[k] - pdes)
-            res.append(np.sqrt(wk) * (Ps[k] - pdes))
-            hres = rwpsi * ca.sin(boxes[k][2] - psides)  # box heading to its reference, period pi
+            J += wk * ca.sumsqr(Ps[k] - pdes[:, k])
+            res.append(np.sqrt(wk) * (Ps[k] - pdes[:, k]))
+            hres = rwpsi[k] * ca.sin(boxes[k][2] - psides[k])  # box heading to its reference, period pi
             J += hres**2
             res.append(hres)
         # Next-polygon fit: the terminal box's corners outside the NEXT corridor polygon, each row's excess
@@ -438,7 +440,7 @@ class NMPC:
         gcon = ca.vertcat(*(cons_eq + cons_in))
         self.n_eq = int(sum(c.numel() for c in cons_eq))
         self.n_in = int(sum(c.numel() for c in cons_in))
-        pv = ca.vertcat(x0, c0, psi0, pdes, ca.vec(A), ca.vec(b), gprev, ucur, ca.vec(An), bn, psides, rwpsi, margins)
+        pv = ca.vertcat(x0, c0, psi0, ca.vec(pdes), ca.vec(A), ca.vec(b), gprev, ucur, ca.vec(An), bn, psides, rwpsi, margins)
         nlp = {"x": wv, "f": J, "g": gcon, "p": pv}
         opts: dict = {}
         if s.solver == "ipopt":
@@ -520,7 +522,7 @@ class NMPC:
         return Ap.ravel(order="F"), bp
 
     def _pack_params(self, x_cpg0, com0, psi0, p_des, A, b, g_prev, u_cur, A_next=None, b_next=None,
-                     psi_des=None, v0=0.0, switch_step=None, margin_extra=0.0):
+                     psi_des=None, v0=0.0, switch_step=None, margin_extra=0.0, w_heading=None):
         """The parameter vector; steps k >= switch_step (None: none) are constrained by the next polygon
         (A_next, b_next) instead of (A, b)."""
         Ap, bp = self._padded(A, b)
@@ -530,9 +532,24 @@ class NMPC:
         Ak = [Anp if k >= ks else Ap for k in range(N)]  # each (2K,) column-major (K, 2)
         A_steps = np.concatenate(Ak)  # vec of (K, 2N): step k's two columns in turn
         b_steps = np.concatenate([bnp if k >= ks else bp for k in range(N)])
-        hd = [0.0, 0.0] if psi_des is None else [float(psi_des), float(np.sqrt(self.s.w_heading))]
+        pd, hd, rw = self.references(p_des, psi_des, w_heading)
         margins = self._margins(v0, margin_extra)
-        return np.concatenate([x_cpg0, com0, [psi0], p_des, A_steps, b_steps, g_prev, u_cur, Anp, bnp, hd, margins])
+        return np.concatenate([x_cpg0, com0, [psi0], pd, A_steps, b_steps, g_prev, u_cur, Anp, bnp, hd, rw, margins])
+
+    def references(self, p_des, psi_des=None, w_heading=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The references as parameters: p_des (2,) (one point for every step: the look-ahead point) or
+        (N, 2) (step k's point: a reference trajectory along the horizon) -> (2N,) column-major; psi_des
+        None (no heading term), a number (every step) or (N,) (NaN: none at that step) -> headings (N,)
+        and the square roots of their weights (N,) (w_heading: default the setting, a number or (N,))."""
+        N = self.N
+        p = np.asarray(p_des, float)
+        pd = np.tile(p.reshape(2, 1), (1, N)) if p.size == 2 else p.reshape(N, 2).T
+        w = np.broadcast_to(np.asarray(self.s.w_heading if w_heading is None else w_heading, float), (N,))
+        if psi_des is None:
+            return pd.ravel(order="F"), np.zeros(N), np.zeros(N)
+        h = np.broadcast_to(np.asarray(psi_des, float), (N,))
+        on = np.isfinite(h)
+        return pd.ravel(order="F"), np.where(on, h, 0.0), np.where(on, np.sqrt(np.maximum(w, 0.0)), 0.0)
 
     def _margins(self, v0: float = 0.0, margin_extra: float = 0.0) -> np.ndarray:
         """(N,) corridor margin per step (:func:`margin_schedule`; margin_extra added to corridor_margin_m)."""
@@ -643,18 +660,21 @@ class NMPC:
             yield *result("max_iter"), it + 1 == s.max_iter
 
     def solve(self, x_cpg0, com0, psi0, p_des, A, b, g_prev, starts: list[np.ndarray], u_cur=None,
-              A_next=None, b_next=None, psi_des=None, v0: float = 0.0, margin_extra: float = 0.0) -> NMPCSolution:
+              A_next=None, b_next=None, psi_des=None, v0: float = 0.0, margin_extra: float = 0.0,
+              w_heading=None) -> NMPCSolution:
         """Solve from each start (gait numbers (6,)); return the best feasible one. u_cur (3n-1,): the CPG
         input in force now (default: that of g_prev), from which the new one is ramped in. A_next (K', 2),
         b_next (K',): the next corridor polygon for the next-polygon fit term (default: the active one,
-        which makes the term vanish). psi_des: a reference heading for the box (weight w_heading; None:
-        no heading term). v0: how far (m) the present box already lies outside the active polygon (<= 0:
+        which makes the term vanish). p_des: the tracked point (2,), or one per step (N, 2) (a reference
+        trajectory over the horizon); psi_des: a reference heading for the box, one number or one per step
+        (N,) (NaN: none at that step; weight w_heading, default the setting, or one per step; None: no
+        heading term). v0: how far (m) the present box already lies outside the active polygon (<= 0:
         inside), which :func:`margin_schedule` allows at the first steps. margin_extra (m): added to
         corridor_margin_m (the closed loop's safety check re-solves with it)."""
         u_cur = gait_vectors(np.asarray(g_prev, float), self.desc) if u_cur is None else np.asarray(u_cur, float)
         t0 = time.perf_counter()
         p = self._pack_params(x_cpg0, np.asarray(com0, float), float(psi0), np.asarray(p_des, float), A, b, g_prev,
-                              u_cur, A_next, b_next, psi_des, v0, margin_extra=margin_extra)
+                              u_cur, A_next, b_next, psi_des, v0, margin_extra=margin_extra, w_heading=w_heading)
         if self.s.polygon_switch and A_next is not None and len(starts):
             # per-step polygons: from the first step at which the warm start's predicted box fits the next
             # polygon, the steps are constrained by that polygon instead (the box may leave the active
@@ -663,7 +683,7 @@ class NMPC:
             if ks is not None:
                 p = self._pack_params(x_cpg0, np.asarray(com0, float), float(psi0), np.asarray(p_des, float), A, b,
                                       g_prev, u_cur, A_next, b_next, psi_des, v0, switch_step=ks,
-                                      margin_extra=margin_extra)
+                                      margin_extra=margin_extra, w_heading=w_heading)
         lbw = np.full(self.nw, -np.inf)
         ubw = np.full(self.nw, np.inf)
         lbw[: self.nd], ubw[: self.nd] = self.lb, self.ub

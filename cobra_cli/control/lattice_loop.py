@@ -1,0 +1,575 @@
+"""Closed loop that executes a lattice plan (a sequence of gait primitives with the poses they reach,
+planning/lattice), with receding replanning.
+
+Two executors (``lattice_tracker`` in configs/tracking.yaml):
+
+* ``nmpc`` -- the NMPC (nmpc.py) tracks the plan: at each solve the progress tau along the plan is the
+  plan time whose pose is nearest the robot's (position, plus heading at ``progress_heading_m`` per
+  radian, period pi), searched only forward from the last progress, so the reference waits when the
+  robot falls behind instead of running ahead with wall time; step k of the horizon tracks the plan's
+  pose at tau + (k + 1) h (position) and tau + (k + 1/2) h (box heading, the NMPC's sin^2 term), and
+  the gait numbers of the primitive at tau and of the one after it (configs/gaits.yaml presets as the
+  NMPC's six numbers, :func:`preset_numbers`) join the multi-start. The paper's box-in-polygon
+  constraint stays: the active polygon is one holding the present primitive's footprint (the one of
+  those holding the box now, if any), and the steps from the first one at which the warm start's box
+  fits the next primitive's polygon use that one (NMPC.switch_step); the exact-model safety check of
+  the A* loop (closed_loop.predicted_excess) runs as there.
+* ``primitives`` -- a labelled alternative: the plan's gaits are played on the plant one primitive at a
+  time (each a CPGSchedule.then ramp to the preset, held for the primitive's duration) with no
+  feedback inside a primitive; the pose after each is compared with the plan's. The box is still
+  measured against the corridor (corridor_violation_max_m), but nothing keeps it inside.
+
+Replanning (both): when the robot is further than ``replan_distance_m`` from the plan's pose at its
+progress, or its heading further than ``replan_heading_rad``, or ``replan_failures`` NMPC solves failed
+in a row, or its progress stood still for ``stall_s``, the lattice is planned again from the present
+pose (the caller's ``replan`` function: plan_lattice from the pose and the corridor grown around the new
+footprints), at most ``max_replans`` times; the run continues along the new plan.
+
+Time budget (:func:`lattice_time_limit`): max(the A* loop's rule, loop_time_limit, along the plan's
+positions, ``budget_factor`` x the plan's predicted traverse time).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from cobra_cli.config import load_settings
+from cobra_cli.control.body_model import BodyModel
+from cobra_cli.control.closed_loop import (
+    PLANTS,
+    GaitPlanResult,
+    Polygon,
+    _command,
+    _violation,
+    as_polygons,
+    corner_excess,
+    corridor_excess,
+    hold_idle_yaw_phases,
+    loop_time_limit,
+    predicted_excess,
+    send_within_limits,
+)
+from cobra_cli.control.nmpc import N_GAIT, NMPC, NMPCSettings, gait_vectors
+from cobra_cli.robot.cpg import CPGSchedule, CPGSettings
+from cobra_cli.robot.description import RobotDescription
+from cobra_cli.robot.rom import body_box_corners, box_corners
+
+log = logging.getLogger("cobra.control")
+
+TRACKERS = ("nmpc", "primitives")
+
+
+@dataclass(frozen=True)
+class TrackingSettings:
+    """configs/tracking.yaml (documented there)."""
+
+    lattice_tracker: str = "nmpc"
+    budget_factor: float = 1.5
+    replan_distance_m: float = 0.3
+    replan_heading_rad: float = 0.6
+    replan_failures: int = 3
+    stall_s: float = 15.0
+    max_replans: int = 8
+    progress_heading_m: float = 0.3
+    progress_window_s: float = 3.0
+    w_heading: float = 1.0
+    multistart_keep: int = 3
+
+
+def load_tracking_settings(path=None) -> TrackingSettings:
+    from cobra_cli.errors import InvalidInput
+
+    s = load_settings(TrackingSettings, "tracking", path)
+    if s.lattice_tracker not in TRACKERS:
+        raise InvalidInput(f"tracking: lattice_tracker: must be one of {', '.join(TRACKERS)}, got {s.lattice_tracker!r}")
+    if s.budget_factor <= 0 or s.replan_distance_m <= 0 or s.replan_heading_rad <= 0:
+        raise InvalidInput("tracking: budget_factor, replan_distance_m, replan_heading_rad: must be > 0")
+    if s.max_replans < 0 or s.replan_failures < 1:
+        raise InvalidInput("tracking: max_replans must be >= 0 and replan_failures >= 1")
+    return s
+
+
+# ---- the plan as a reference --------------------------------------------------------------------------
+def preset_numbers(name: str, gaits) -> np.ndarray:
+    """The NMPC's six gait numbers (nmpc.GAIT_NAMES) of preset ``name`` of configs/gaits.yaml (``gaits``:
+    robot.gaits.load_gaits): pitch and yaw amplitude, spatial phase, offset, frequency, offset gradient
+    (the presets' amplitude taper is 0; the NMPC has no such number)."""
+    n = gaits[name].numbers
+    return np.array([n.pitch_amplitude, n.yaw_amplitude, n.spatial_phase, n.offset, n.frequency_hz,
+                     n.offset_gradient], float)
+
+
+def wrap_pi(a):
+    """Angle(s) to [-pi, pi)."""
+    return (np.asarray(a, float) + np.pi) % (2 * np.pi) - np.pi
+
+
+def plan_pose(plan, tau) -> np.ndarray:
+    """The plan's pose (..., 3) at plan time(s) ``tau``: linear between primitive boundaries (heading
+    unwrapped along the plan), the last pose after the end."""
+    t = np.asarray(plan.t, float)
+    P = np.asarray(plan.poses, float)
+    hd = np.unwrap(P[:, 2])
+    tau = np.clip(np.asarray(tau, float), t[0], t[-1])
+    return np.stack([np.interp(tau, t, P[:, 0]), np.interp(tau, t, P[:, 1]), np.interp(tau, t, hd)], -1)
+
+
+def primitive_at(plan, tau: float) -> int:
+    """Index of the primitive running at plan time tau (the last one after the end)."""
+    k = int(np.searchsorted(np.asarray(plan.t, float), tau, side="right") - 1)
+    return int(np.clip(k, 0, len(plan.gaits) - 1))
+
+
+def pose_error(plan, tau, com, heading, heading_m: float) -> np.ndarray:
+    """Distance (m) of the pose (com (2,), box heading) from the plan's poses at ``tau`` (...): position,
+    plus ``heading_m`` per unit of |sin| of the heading difference (period pi: the box is symmetric)."""
+    P = plan_pose(plan, tau)
+    d = np.linalg.norm(P[..., :2] - np.asarray(com, float)[:2], axis=-1)
+    return d + heading_m * np.abs(np.sin(P[..., 2] - heading))
+
+
+def progress(plan, tau0: float, com, heading, window_s: float, heading_m: float, step_s: float = 0.05) -> float:
+    """The plan time in [tau0, tau0 + window_s] whose pose is nearest (com, heading) (:func:`pose_error`;
+    the earliest of equals): the progress never goes back and waits while the robot is behind."""
+    t_end = float(np.asarray(plan.t)[-1])
+    taus = np.arange(tau0, min(tau0 + window_s, t_end) + 1e-9, step_s)
+    if taus.size == 0:
+        return float(min(tau0, t_end))
+    e = pose_error(plan, taus, com, heading, heading_m)
+    return float(taus[int(np.argmin(e))])
+
+
+def heading_error(plan, tau: float, heading: float) -> float:
+    """|heading difference| (rad, period pi, in [0, pi/2]) between the box and the plan's at tau."""
+    d = wrap_pi(2 * (heading - plan_pose(plan, tau)[2])) / 2
+    return float(abs(d))
+
+
+def primitive_polygons(plan, polys: list[Polygon], tol: float = 1e-3) -> list[list[int]]:
+    """Per primitive, the corridor polygons holding its footprint (every vertex within ``tol``), or, when
+    none does, the one holding most of it: [indices, ...]."""
+    from shapely.geometry import Polygon as SP
+
+    shapes = [SP(P.vertices) for P in polys]
+    out = []
+    for fp in plan.footprints:
+        pts = np.asarray(fp.convex_hull.exterior.coords)[:-1] if hasattr(fp, "convex_hull") else np.asarray(fp)
+        inside = [i for i, P in enumerate(polys) if np.max(pts @ P.A.T - P.b) <= tol]
+        if not inside:
+            inside = [int(np.argmax([s.intersection(fp).area for s in shapes]))]
+        out.append(inside)
+    return out
+
+
+def lattice_time_limit(s: NMPCSettings, plan, factor: float) -> float:
+    """Simulated-time budget of a lattice-tracked run (s): the A* loop's rule (:func:`loop_time_limit`
+    along the plan's positions) or ``factor`` x the plan's predicted traverse time, whichever is more
+    (threading a gap by axial crawling at a few cm/s can need more than 150 s)."""
+    return max(loop_time_limit(s, np.asarray(plan.poses, float)[:, :2]), float(factor) * float(plan.predicted_time_s))
+
+
+# ---- a plan built by playing gaits (tests, and a reference when no lattice is at hand) ----------------
+@dataclass(frozen=True)
+class ScriptedPlan:
+    """A plan with LatticePlan's fields, made by playing a gait sequence on the kinematic plant
+    (:func:`scripted_plan`); poses (K+1, 3), gaits (K,), durations (K,), t (K+1,), footprints (K,)."""
+
+    poses: np.ndarray
+    gaits: tuple
+    durations: np.ndarray
+    t: np.ndarray
+    footprints: tuple
+    predicted_time_s: float
+    expansions: int = 0
+    search_s: float = 0.0
+
+
+def _footprint(corners: np.ndarray):
+    """Swept footprint of the boxes (T, 4, 2): the union of their polygons."""
+    from shapely.geometry import Polygon as SP
+    from shapely.ops import unary_union
+
+    return unary_union([SP(c) for c in corners]).buffer(0)
+
+
+def scripted_plan(start, steps, desc: RobotDescription, cpg_settings: CPGSettings, model: BodyModel, gaits,
+                  plant: str = "kinematic") -> ScriptedPlan:
+    """Play ``steps`` [(preset name, duration s), ...] from ``start`` (x, y, heading) on the plant, each
+    gait ramped in as the executor does (:func:`play_primitive`), and record the pose after each step and
+    its swept footprint."""
+    pl = PLANTS[plant](desc, cpg_settings, model, tuple(start))
+    sched, u, poses, fps = None, None, [(*pl.com, pl.heading)], []
+    for name, dur in steps:
+        sched, u, corners, _ = play_primitive(pl, sched, u, preset_numbers(name, gaits), float(dur), cpg_settings,
+                                              desc, model)
+        poses.append((*pl.com, pl.heading))
+        fps.append(_footprint(corners[::10]))
+    d = np.array([float(dd) for _, dd in steps])
+    return ScriptedPlan(np.asarray(poses, float), tuple(n for n, _ in steps), d, np.concatenate([[0.0], np.cumsum(d)]),
+                        tuple(fps), float(d.sum()))
+
+
+def play_primitive(pl, sched, u, g, duration: float, cpg_settings: CPGSettings, desc: RobotDescription,
+                   model: BodyModel, goal=None, tol: float = 0.0):
+    """Send gait numbers g (ramped in from the input in force, within the servo limits,
+    closed_loop.send_within_limits) and advance the plant ``duration`` s (stopping at the goal disc when
+    ``goal`` is given). Returns (schedule, input row in force, box corners (T, 4, 2) over it, the plant's
+    samples (t, com, heading, Delta, bc, q))."""
+    if u is None:  # from the straight body at rest, the phases of the gait
+        u0 = gait_vectors(np.asarray(g, float), desc).copy()
+        u0[: desc.n_joints] = 0.0
+    else:
+        u0 = u
+    _, sched, x0, _ = send_within_limits(np.asarray(g, float), pl, sched, u0, cpg_settings, desc,
+                                         min(duration, 3.0))
+    pl.x = x0
+    n = max(1, int(round(duration / pl.dt)))
+    k0 = int(round(pl.t / pl.dt))
+    U = sched.step_inputs(k0 + n, pl.dt)[k0:]
+    t, com, hd, De, bc, q = pl.advance(U)
+    keep = len(t)
+    if goal is not None:
+        hit = np.nonzero(np.linalg.norm(com[:, :2] - np.asarray(goal)[None, :], axis=1) <= tol)[0]
+        if hit.size:
+            keep = int(hit[0]) + 1
+            pl.com, pl.t = com[keep - 1, :2].copy(), float(t[keep - 1])
+    corners = body_box_corners(com[:keep], hd[:keep], De[:keep], bc[:keep], desc.radius)
+    return sched, U[keep - 1], corners, (t[:keep], com[:keep], hd[:keep], De[:keep], bc[:keep], q[:keep])
+
+
+# ---- the loop ------------------------------------------------------------------------------------------
+Replan = Callable[[tuple], "tuple[object, list] | None"]
+
+
+def run_lattice_loop(world, plan, corridor, settings: NMPCSettings, tracking: TrackingSettings,
+                     desc: RobotDescription, cpg_settings: CPGSettings, gaits, plant: str = "kinematic",
+                     replan: Replan | None = None, nmpc: NMPC | None = None, progress_bar: bool = False,
+                     time_limit_s: float | None = None, traj_decimation: int = 10, start=None) -> GaitPlanResult:
+    """Execute ``plan`` (LatticePlan or :class:`ScriptedPlan`) inside ``corridor`` from ``start`` (default
+    world.start) to world.goal with ``tracking.lattice_tracker``; ``replan(pose) -> (plan, corridor) or
+    None`` plans again from a pose (None: no replanning). Returns a GaitPlanResult whose metrics carry a
+    "lattice" entry (predicted time, replans, search time, ...)."""
+    if plant not in PLANTS:
+        from cobra_cli.errors import InvalidInput
+
+        raise InvalidInput(f"plant {plant!r}: not wired to the lattice loop (one of {', '.join(PLANTS)})")
+    wall0 = time.perf_counter()
+    ts, s = tracking, settings
+    goal = np.asarray(world.goal, float)
+    tol = float(world.goal_tolerance)
+    model = BodyModel.from_settings(desc, s)
+    start = tuple(world.start) if start is None else tuple(start)
+    pl = PLANTS[plant](desc, cpg_settings, model, start, **({"world": world} if plant == "mujoco" else {}))
+    T_lim = lattice_time_limit(s, plan, ts.budget_factor) if time_limit_s is None else float(time_limit_s)
+    mpc = None
+    if ts.lattice_tracker == "nmpc":
+        mpc = nmpc or NMPC(desc, cpg_settings, replace(s, polygon_switch=True, multistart_keep=ts.multistart_keep))
+    st = _LoopState(plan, as_polygons(corridor), replan is not None)
+    predicted0, search_total = float(plan.predicted_time_s), float(getattr(plan, "search_s", 0.0))
+    logs = {"t": [pl.t], "com": [[*pl.com, pl.height]], "heading": [pl.heading], "Delta": [pl.Delta],
+            "bc": [np.zeros(3)], "q": [pl.q.copy()], "idx": [], "seg": []}
+    events: list[dict] = []
+    status, reason = "failed", "time limit"
+    prog = task = None
+    if progress_bar:
+        from rich.progress import BarColumn, TextColumn
+
+        from cobra_cli.io import stderr_progress
+
+        prog = stderr_progress(TextColumn("gait"), BarColumn(),
+                               TextColumn("t={task.fields[t]:.1f}s  d={task.fields[d]:.2f}m  replans={task.fields[r]}"))
+        prog.start()
+        task = prog.add_task("lattice", total=T_lim, t=0.0, d=float(np.linalg.norm(goal - pl.com)), r=0)
+
+    def record(samples, idx: int) -> bool:
+        t, com, hd, De, bc, q = samples
+        for key, arr in (("t", t), ("com", com), ("heading", hd), ("Delta", De), ("bc", bc), ("q", q)):
+            logs[key].extend(arr)
+        logs["idx"].extend([idx] * len(t))
+        logs["seg"].extend([len(st.segments) - 1] * len(t))
+        if prog is not None:
+            prog.update(task, completed=min(pl.t, T_lim), t=pl.t, d=float(np.linalg.norm(goal - pl.com)),
+                        r=st.replans)
+        return bool(np.linalg.norm(goal - pl.com) <= tol)
+
+    def maybe_replan(why: str) -> bool:
+        """Plan again from the present pose; False when that is not possible (no function, the limit, or
+        no plan from here): the run goes on along the plan it has."""
+        nonlocal search_total
+        if replan is None or st.replans >= ts.max_replans:
+            return False
+        pose = (float(pl.com[0]), float(pl.com[1]), float(pl.heading))
+        t0 = time.perf_counter()
+        out = replan(pose)
+        dt = time.perf_counter() - t0
+        events.append({"t": pl.t, "pose": list(pose), "why": why, "ok": out is not None, "wall_s": dt})
+        st.replans += 1
+        if out is None:
+            log.info("lattice replan at t=%.1f s (%s): no plan from the present pose", pl.t, why)
+            return False
+        new_plan, new_cor = out
+        new_polys = as_polygons(new_cor)
+        if mpc is not None and max(len(P.b) for P in new_polys) > mpc.K:
+            log.info("lattice replan at t=%.1f s: a corridor polygon has more than %d sides; not used", pl.t, mpc.K)
+            events[-1]["ok"] = False
+            return False
+        search_total += float(getattr(new_plan, "search_s", 0.0))
+        log.info("lattice replan at t=%.1f s (%s): %d primitives, %.1f s predicted", pl.t, why,
+                 len(new_plan.gaits), new_plan.predicted_time_s)
+        st.set_plan(new_plan, new_polys, pl.t)
+        return True
+
+    try:
+        if ts.lattice_tracker == "primitives":
+            status, reason = _run_primitives(st, pl, goal, tol, T_lim, ts, cpg_settings, desc, model, gaits,
+                                             record, maybe_replan)
+        else:
+            status, reason = _run_nmpc(st, pl, plant, mpc, goal, tol, T_lim, s, ts, cpg_settings, desc, model, gaits,
+                                       record, maybe_replan)
+    finally:
+        if prog is not None:
+            prog.stop()
+    T = np.asarray(logs["t"])
+    com = np.asarray(logs["com"])
+    hd = np.asarray(logs["heading"])
+    De = np.asarray(logs["Delta"])
+    bc = np.asarray(logs["bc"])
+    seg = np.asarray([0] + logs["seg"], int)
+    idx_all = np.asarray([logs["idx"][0] if logs["idx"] else 0] + logs["idx"], int)
+    corners = body_box_corners(com, hd, De, bc, desc.radius)
+    # the box against the corridor in force at each sample (a replan brings its own corridor)
+    viol = max(_violation(corners[seg == k], polys) for k, polys in enumerate(st.segments) if np.any(seg == k))
+    sm = np.asarray(st.solve_ms, float)
+    wall = time.perf_counter() - wall0
+    sched = st.sched if st.sched is not None else CPGSchedule(np.array([0.0]), st.u[None, :])
+    lattice = {
+        "tracker": ts.lattice_tracker,
+        "predicted_time_s": predicted0,
+        "final_plan_predicted_time_s": float(st.plan.predicted_time_s),
+        "primitives": int(len(plan.gaits)),
+        "gaits": list(plan.gaits),
+        "replans": int(st.replans),
+        "replan_events": events,
+        "search_s": search_total,
+        "expansions": int(getattr(plan, "expansions", 0)),
+        "time_budget_s": T_lim,
+        "progress_s": float(st.tau),
+        "reference_error_max_m": float(st.err_max),
+    }
+    metrics = {
+        "reached": status == "reached",
+        "final_distance_m": float(np.linalg.norm(goal - com[-1, :2])),
+        "corridor_violation_max_m": float(viol),
+        "nmpc_solve_ms": {
+            "median": float(np.median(sm)) if sm.size else 0.0,
+            "p95": float(np.percentile(sm, 95)) if sm.size else 0.0,
+            "max": float(np.max(sm)) if sm.size else 0.0,
+        },
+        "nmpc_solves": int(sm.size),
+        "solver_failures": int(st.total_fail),
+        "nmpc_recoveries": int(st.recoveries),
+        "servo_amplitude_reductions": int(st.shrinks),
+        "safety_check": {"flagged": int(st.flagged), "resolved": 0, "kept": int(st.kept)},
+        "plan_wall_s": wall,
+        "traverse_time_s": float(T[-1]),
+        "lattice": lattice,
+        **(pl.metrics() if hasattr(pl, "metrics") else {}),
+    }
+    sl = slice(None, None, traj_decimation)
+    return GaitPlanResult(
+        status=status, reason=reason, t=T[sl], com=com[sl], heading=hd[sl], box_half_extents=De[sl],
+        box_center=bc[sl, :2], corridor_index=idx_all[sl], schedule=sched, joints_t=T,
+        joints_q=np.asarray(logs["q"]), joint_names=desc.joint_names, solve_ms=sm,
+        gait_numbers=np.asarray(st.gait_log).reshape(-1, N_GAIT), metrics=metrics)
+
+
+class _LoopState:
+    """What the executors share: the plan in force and its corridor, the progress along it, the command
+    in force, counters."""
+
+    def __init__(self, plan, polys, replan_on: bool):
+        self.replan_on = replan_on
+        self.segments: list[list[Polygon]] = []
+        self.replans = 0
+        self.sched: CPGSchedule | None = None
+        self.u = None
+        self.g_last = None
+        self.solve_ms: list[float] = []
+        self.gait_log: list[np.ndarray] = []
+        self.total_fail = self.recoveries = self.shrinks = self.flagged = self.kept = 0
+        self.err_max = 0.0
+        self.set_plan(plan, polys, 0.0)
+
+    def set_plan(self, plan, polys, t: float):
+        """Follow ``plan`` inside ``polys`` from plant time t on (its progress 0)."""
+        self.plan, self.polys, self.t_plan = plan, polys, float(t)
+        self.prim_polys = primitive_polygons(plan, polys)
+        self.tau, self.tau_moved_at = 0.0, None
+        self.segments.append(polys)
+
+    def can_replan(self, ts: TrackingSettings) -> bool:
+        return self.replan_on and self.replans < ts.max_replans
+
+
+def _deviation(st, pl, ts) -> str | None:
+    """Why the robot is off the plan at its progress (a replan trigger), or None."""
+    ref = plan_pose(st.plan, st.tau)
+    d = float(np.linalg.norm(ref[:2] - pl.com))
+    h = heading_error(st.plan, st.tau, pl.heading)
+    st.err_max = max(st.err_max, d)
+    if d > ts.replan_distance_m:
+        return f"{d:.2f} m from the plan's pose"
+    if h > ts.replan_heading_rad:
+        return f"heading {np.degrees(h):.0f} deg off the plan's"
+    return None
+
+
+def _active_polygon(st, corners, k: int) -> tuple[int, int]:
+    """(active polygon, next polygon) for primitive k: of the polygons holding k's footprint, one holding
+    the box now (least excess); the next: one holding the first later footprint not in the active one."""
+    polys = st.polys
+    cand = st.prim_polys[k]
+    ex = [float(np.max(corner_excess(polys[i], corners))) for i in cand]
+    act = cand[int(np.argmin(ex))]
+    if min(ex) > 1e-3:  # the box is in none of them: a polygon that holds it, if one does
+        holding = [i for i, P in enumerate(polys) if np.max(corner_excess(P, corners)) <= 1e-3]
+        if holding:
+            act = min(holding, key=lambda i: min(abs(i - c) for c in cand))
+    nxt = act
+    for j in range(k, len(st.prim_polys)):
+        if act not in st.prim_polys[j]:
+            nxt = st.prim_polys[j][0]
+            break
+    return act, nxt
+
+
+def _run_nmpc(st, pl, plant: str, mpc: NMPC, goal, tol, T_lim, s: NMPCSettings, ts: TrackingSettings, cs, desc,
+              model, gaits, record, maybe_replan) -> tuple[str, str]:
+    steps_per_update = max(1, int(round(s.update_s / pl.dt)))
+    presets = [np.asarray(v, float) for v in s.presets.values()]
+    N, h = mpc.N, mpc.h
+    g_hold = np.asarray(s.hold, float)
+    st.g_last, good = g_hold.copy(), False
+    st.u = gait_vectors(st.g_last, desc)
+    consecutive, nsol = 0, 0
+    check_on = s.safety_check_s > 0 and plant in s.safety_check_plants
+    while True:
+        dist = float(np.linalg.norm(goal - pl.com))
+        if dist <= tol:
+            return "reached", ""
+        if pl.t >= T_lim - 1e-9:
+            return "failed", f"time limit {T_lim:.1f} s reached, {dist:.2f} m from the goal"
+        tau = progress(st.plan, st.tau, pl.com, pl.heading, ts.progress_window_s, ts.progress_heading_m)
+        if st.tau_moved_at is None or tau > st.tau + 1e-9:
+            st.tau_moved_at = pl.t
+        st.tau = tau
+        why = _deviation(st, pl, ts)
+        if why is None and consecutive >= ts.replan_failures:
+            why = f"{consecutive} NMPC failures in a row"
+        if why is None and pl.t - st.tau_moved_at > ts.stall_s and st.tau < float(st.plan.t[-1]):
+            why = f"no progress along the plan for {pl.t - st.tau_moved_at:.0f} s"
+        if why is not None and pl.t > st.t_plan and maybe_replan(why):
+            consecutive = 0
+            continue
+        # ---- references over the horizon from the plan at the progress
+        k = primitive_at(st.plan, st.tau)
+        kn = min(k + 1, len(st.plan.gaits) - 1)
+        ref_p = plan_pose(st.plan, st.tau + (np.arange(N) + 1) * h)[:, :2]
+        ref_h = plan_pose(st.plan, st.tau + (np.arange(N) + 0.5) * h)[:, 2]
+        if st.tau >= float(st.plan.t[-1]) - 1e-9:
+            ref_p = np.tile(goal, (N, 1))  # after the plan: the goal itself
+        half = np.asarray(pl.Delta[:2]) + desc.radius
+        corners = box_corners(pl.com, pl.heading, half, np.asarray(pl.bc[:2]))
+        act, nxt = _active_polygon(st, corners, k)
+        P, Pn = st.polys[act], st.polys[nxt]
+        starts = [st.g_last] if good else []
+        starts += [preset_numbers(st.plan.gaits[k], gaits), preset_numbers(st.plan.gaits[kn], gaits)]
+        if not good or consecutive > 0 or (s.multistart_every > 0 and nsol % s.multistart_every == 0):
+            starts += presets
+        psi = pl.level_psi(st.u)
+        v0 = float(np.max(corner_excess(P, corners)))
+        g_prev = st.g_last
+        kw = {"u_cur": st.u, "A_next": Pn.A, "b_next": Pn.b, "psi_des": ref_h, "w_heading": ts.w_heading}
+        sol = mpc.solve(pl.x, pl.com, psi, ref_p, P.A, P.b, g_prev, starts, v0=v0, **kw)
+        st.solve_ms.append(sol.solve_ms)
+        nsol += 1
+        if sol.ok:
+            st.g_last, good, consecutive = hold_idle_yaw_phases(sol.g, st.g_last, s.yaw_idle_rad), True, 0
+            st.recoveries += sol.status.startswith("recovery")
+        else:
+            consecutive += 1
+            st.total_fail += 1
+            log.info("NMPC solve %d failed (%s); keeping the last good parameters", nsol, sol.status)
+            if consecutive >= s.max_failures and not st.can_replan(ts):
+                return "failed", f"{consecutive} consecutive NMPC failures: {sol.status}"
+        g_try, trial, x0, n_shr = _command(st.g_last, pl, st.sched, st.u, cs, desc, s)
+        if check_on and s.safety_check_s > 0:
+            # the A* loop's safety check, one re-solve: a command predicted (exact model) to take the box
+            # further out of the corridor than it is now is re-solved with a larger margin, else the
+            # schedule in force is kept if it is predicted to do better
+            e_now = max(corridor_excess(st.polys, corners), 0.0)
+            ex = predicted_excess(pl, model, trial, x0, psi, s.safety_check_s, st.polys)
+            if ex > e_now + 1e-4:
+                st.flagged += 1
+                sol2 = mpc.solve(pl.x, pl.com, psi, ref_p, P.A, P.b, g_prev, [g_try, *starts], v0=v0,
+                                 margin_extra=ex - e_now + s.corridor_margin_m, **kw)
+                st.solve_ms[-1] += sol2.solve_ms
+                if sol2.ok:
+                    c2 = _command(hold_idle_yaw_phases(sol2.g, g_prev, s.yaw_idle_rad), pl, st.sched, st.u, cs, desc, s)
+                    ex2 = predicted_excess(pl, model, c2[1], c2[2], psi, s.safety_check_s, st.polys)
+                    if ex2 < ex:
+                        (g_try, trial, x0, n_shr), ex = c2, ex2
+                if (ex > e_now + 1e-4 and st.sched is not None
+                        and predicted_excess(pl, model, st.sched, pl.x, psi, s.safety_check_s, st.polys) < ex):
+                    g_try, trial, x0, n_shr = g_prev, st.sched, pl.x, 0
+                    st.kept += 1
+        st.g_last, st.sched, pl.x = g_try, trial, x0
+        st.shrinks += n_shr
+        st.gait_log.append(np.asarray(st.g_last, float))
+        # ---- advance the plant (stop at the goal or the time limit inside the chunk)
+        n_adv = min(steps_per_update, max(1, int(round((T_lim - pl.t) / pl.dt))))
+        k0 = int(round(pl.t / pl.dt))
+        U = st.sched.step_inputs(k0 + n_adv, pl.dt)[k0:]
+        st.u = U[-1]
+        t, com, hd, De, bc, q = pl.advance(U)
+        d = np.linalg.norm(com[:, :2] - goal[None, :], axis=1)
+        hit = np.nonzero(d <= tol)[0]
+        keep = int(hit[0]) + 1 if hit.size else len(t)
+        if hit.size:
+            pl.com, pl.t = com[keep - 1, :2].copy(), float(t[keep - 1])
+        record((t[:keep], com[:keep], hd[:keep], De[:keep], bc[:keep], q[:keep]), act)
+
+
+def _run_primitives(st, pl, goal, tol, T_lim, ts: TrackingSettings, cs, desc, model, gaits, record,
+                    maybe_replan) -> tuple[str, str]:
+    k = 0
+    while True:
+        dist = float(np.linalg.norm(goal - pl.com))
+        if dist <= tol:
+            return "reached", ""
+        if pl.t >= T_lim - 1e-9:
+            return "failed", f"time limit {T_lim:.1f} s reached, {dist:.2f} m from the goal"
+        if k >= len(st.plan.gaits):
+            # the plan is played out short of the goal: from here, a new plan or the end
+            if maybe_replan(f"plan played out {dist:.2f} m from the goal"):
+                k = 0
+                continue
+            return "failed", f"the plan's primitives played out {dist:.2f} m from the goal"
+        g = preset_numbers(st.plan.gaits[k], gaits)
+        dur = min(float(st.plan.durations[k]), T_lim - pl.t)
+        st.sched, st.u, corners, samples = play_primitive(pl, st.sched, st.u, g, dur, cs, desc, model, goal, tol)
+        st.gait_log.append(g)
+        act = st.prim_polys[k][0]
+        if record(samples, act):
+            return "reached", ""
+        st.tau = float(st.plan.t[k + 1])
+        k += 1
+        why = _deviation(st, pl, ts)
+        if why is not None and maybe_replan(why):
+            k = 0
+

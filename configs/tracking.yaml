@@ -1,0 +1,26 @@
+# Executing a lattice plan (cobra plan --planner lattice; cobra_cli/control/lattice_loop.py).
+# Executor: nmpc = the NMPC tracks the plan's poses (a position and heading reference per horizon step,
+# indexed by the progress along the plan) with the paper's box-in-polygon constraint; primitives = a
+# labelled alternative that plays the plan's gaits one primitive at a time with no feedback inside a
+# primitive (the box is measured against the corridor, not constrained).
+lattice_tracker: nmpc
+# Time budget: max(the A* loop's rule (configs/nmpc.yaml time_limit_s, time_limit_per_m_s along the
+# plan), budget_factor x the plan's predicted traverse time).
+budget_factor: 1.5
+# Replan from the present pose when the robot is further than this from the plan's pose at its
+# progress, or its box heading further than this from the plan's, or this many NMPC solves failed in a
+# row, or the progress stood still for stall_s; at most max_replans times per run.
+replan_distance_m: 0.3
+replan_heading_rad: 0.6
+replan_failures: 3
+stall_s: 15.0
+max_replans: 8
+# Progress along the plan: the plan time in [progress, progress + progress_window_s] whose pose is
+# nearest the robot's (position + progress_heading_m per unit |sin| of the heading difference).
+progress_heading_m: 0.3
+progress_window_s: 3.0
+# Weight of the per-step heading reference (the NMPC's sin^2 term, nmpc.py).
+w_heading: 1.0
+# Gauss-Newton multi-start screen (configs/nmpc.yaml multistart_keep) for the tracker: the warm start
+# plus the best two of the plan's two gaits and the presets.
+multistart_keep: 3
