@@ -98,9 +98,12 @@ def load_tracking_settings(path=None) -> TrackingSettings:
 def preset_numbers(name: str, gaits) -> np.ndarray:
     """The NMPC's six gait numbers (nmpc.GAIT_NAMES) of preset ``name`` of configs/gaits.yaml (``gaits``:
     robot.gaits.load_gaits): pitch and yaw amplitude, spatial phase, offset, frequency, offset gradient
-    (the presets' amplitude taper is 0; the NMPC has no such number)."""
-    n = gaits[name].numbers
-    return np.array([n.pitch_amplitude, n.yaw_amplitude, n.spatial_phase, n.offset, n.frequency_hz,
+    (the presets' amplitude taper is 0; the NMPC has no such number). "<preset>@<fraction>" (the
+    lattice's reduced-amplitude gaits): both amplitudes scaled by the fraction."""
+    base, _, frac = name.partition("@")
+    n = gaits[base].numbers
+    a = float(frac) if frac else 1.0
+    return np.array([a * n.pitch_amplitude, a * n.yaw_amplitude, n.spatial_phase, n.offset, n.frequency_hz,
                      n.offset_gradient], float)
 
 
@@ -153,15 +156,19 @@ def heading_error(plan, tau: float, heading: float) -> float:
 def primitive_polygons(plan, polys: list[Polygon], tol: float = 1e-3) -> list[list[int]]:
     """Per primitive, the corridor polygons holding its footprint (every vertex within ``tol``), or, when
     none does, the one holding most of it: [indices, ...]."""
+    import shapely
     from shapely.geometry import Polygon as SP
 
     shapes = [SP(P.vertices) for P in polys]
     out = []
     for fp in plan.footprints:
-        pts = np.asarray(fp.convex_hull.exterior.coords)[:-1] if hasattr(fp, "convex_hull") else np.asarray(fp)
+        pts = shapely.get_coordinates(fp) if hasattr(fp, "geom_type") else np.asarray(fp, float).reshape(-1, 2)
+        if pts.size == 0:
+            out.append(list(range(len(polys))))
+            continue
         inside = [i for i, P in enumerate(polys) if np.max(pts @ P.A.T - P.b) <= tol]
         if not inside:
-            inside = [int(np.argmax([s.intersection(fp).area for s in shapes]))]
+            inside = [int(np.argmax([sh.intersection(fp).area for sh in shapes]))]
         out.append(inside)
     return out
 

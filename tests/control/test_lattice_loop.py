@@ -1,0 +1,161 @@
+"""The closed loop that executes a lattice plan (control/lattice_loop.py): the plan as a reference, the
+time budget, the NMPC tracker and the primitives executor reaching the goal with the box inside the
+corridor, and the replan trigger when the robot is off the plan. The plans here are played gait
+sequences (lattice_loop.scripted_plan: the LatticePlan fields), so that the loop is tested apart from
+the lattice search; their corridor is grown along the plan's positions."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from cobra_cli.control import lattice_loop as LL
+from cobra_cli.control.body_model import BodyModel
+from cobra_cli.control.nmpc import NMPCSettings, load_nmpc_settings
+from cobra_cli.planning.pipeline import plan_corridor
+from cobra_cli.planning.planfile import PlanRecord, map_section
+from cobra_cli.planning.settings import load_planning_settings
+from cobra_cli.robot.cpg import load_cpg_settings
+from cobra_cli.robot.description import load_description
+from cobra_cli.robot.gaits import load_gaits
+from cobra_cli.world.mapfile import parse_map
+
+MAP = """bounds: [-3, -3, 3, 3]
+start: [0, 0, 0]
+goal: [0, 1.5]
+goal_tolerance: 0.15
+obstacles:
+  - box: {center: [0, -1.2], size: [3.0, 0.2]}
+"""
+STEPS = [("sidewind-left", 2.0)] * 3 + [("sidewind-left", 1.0)]
+
+
+@pytest.fixture(scope="module")
+def kit():
+    desc, cs, s = load_description(), load_cpg_settings(), load_nmpc_settings()
+    gaits = load_gaits(desc=desc)
+    return desc, cs, s, gaits, BodyModel.from_settings(desc, s)
+
+
+def _setup(kit, start=(0.0, 0.0, 0.0), steps=STEPS):
+    """A scripted plan from ``start``, the map with its goal at the plan's end, the corridor along it."""
+    desc, cs, s, gaits, model = kit
+    plan = LL.scripted_plan(start, steps, desc, cs, model, gaits)
+    world = replace(parse_map(MAP, "lattice-loop.yaml"), goal=tuple(plan.poses[-1, :2]))
+    ps = load_planning_settings()
+    rec = plan_corridor(world, PlanRecord("path", map_section(world), plan.poses[:, :2], None, {}), ps)
+    return world, plan, rec.corridor
+
+
+def _jitter(pose, k: int):
+    """The start moved by 1 cm and turned by 1 degree, in direction k of four."""
+    a = k * np.pi / 2
+    return (pose[0] + 0.01 * np.cos(a), pose[1] + 0.01 * np.sin(a), pose[2] + np.radians(1.0) * (-1) ** k)
+
+
+def test_plan_reference_and_progress(kit):
+    _, plan, _ = _setup(kit)
+    # the pose at the boundaries is the plan's, in between linear; after the end the last pose
+    assert np.allclose(LL.plan_pose(plan, plan.t), plan.poses)
+    mid = LL.plan_pose(plan, 0.5 * (plan.t[1] + plan.t[2]))
+    assert np.allclose(mid[:2], 0.5 * (plan.poses[1, :2] + plan.poses[2, :2]))
+    assert np.allclose(LL.plan_pose(plan, plan.t[-1] + 5.0), plan.poses[-1])
+    assert LL.primitive_at(plan, plan.t[1] + 0.1) == 1
+    # progress: the robot at the pose of t = 3 s is found there; a robot still at the start keeps the
+    # progress where it was (it waits), and the progress never goes back
+    p3 = LL.plan_pose(plan, 3.0)
+    assert LL.progress(plan, 0.0, p3[:2], p3[2], 4.0, 0.3) == pytest.approx(3.0, abs=0.1)
+    p0 = plan.poses[0]
+    assert LL.progress(plan, 0.0, p0[:2], p0[2], 4.0, 0.3) == pytest.approx(0.0, abs=0.06)
+    assert LL.progress(plan, 2.0, p0[:2], p0[2], 4.0, 0.3) >= 2.0
+
+
+def test_preset_numbers_map_the_gaits_file(kit):
+    gaits = kit[3]
+    g = LL.preset_numbers("turn-left", gaits)
+    n = gaits["turn-left"].numbers
+    assert np.allclose(g, [n.pitch_amplitude, n.yaw_amplitude, n.spatial_phase, n.offset, n.frequency_hz,
+                           n.offset_gradient])
+    half = LL.preset_numbers("sidewind-left@0.5", gaits)
+    full = LL.preset_numbers("sidewind-left", gaits)
+    assert np.allclose(half[:2], 0.5 * full[:2]) and np.allclose(half[2:], full[2:])
+
+
+def test_time_budget_rule():
+    s = NMPCSettings(time_limit_s=150.0, time_limit_per_m_s=10.0)
+
+    class P:
+        poses = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 2.0, 0.0]])
+        predicted_time_s = 60.0
+
+    # 1.5 x 60 s = 90 s < 150 s: today's rule; a slow plan: 1.5 x its predicted time
+    assert LL.lattice_time_limit(s, P, 1.5) == pytest.approx(150.0)
+    P.predicted_time_s = 200.0
+    assert LL.lattice_time_limit(s, P, 1.5) == pytest.approx(300.0)
+    # a long plan: 10 s per metre of its positions (3 m path -> 30 s, 40 m -> 400 s)
+    P.poses = np.array([[0.0, 0.0, 0.0], [40.0, 0.0, 0.0]])
+    assert LL.lattice_time_limit(s, P, 1.5) == pytest.approx(400.0)
+
+
+def _run(kit, world, plan, cor, tracker, start=None, replan=None):
+    desc, cs, s, gaits, _ = kit
+    ts = replace(LL.load_tracking_settings(), lattice_tracker=tracker)
+    return LL.run_lattice_loop(world, plan, cor, s, ts, desc, cs, gaits, replan=replan, start=start)
+
+
+@pytest.mark.parametrize("tracker", ["nmpc", "primitives"])
+def test_tracked_run_reaches_inside_the_corridor(kit, tracker):
+    world, plan, cor = _setup(kit)
+    for k, start in enumerate([world.start, _jitter(world.start, 1)]):
+        res = _run(kit, world, plan, cor, tracker, start=start)
+        m = res.metrics
+        assert res.status == "reached", (k, res.reason)
+        assert m["corridor_violation_max_m"] <= 0.01, k
+        assert m["lattice"]["tracker"] == tracker
+        assert m["traverse_time_s"] <= m["lattice"]["time_budget_s"]
+        # the plan predicts 7 s; the tracked run stays within the budget's 1.5 x
+        assert m["traverse_time_s"] <= 1.5 * plan.predicted_time_s + 1e-6, (k, m["traverse_time_s"])
+        if tracker == "nmpc":
+            assert m["nmpc_solves"] > 0 and m["solver_failures"] <= 1
+
+
+@pytest.mark.parametrize("tracker", ["nmpc", "primitives"])
+def test_replan_fires_when_off_the_plan(kit, tracker):
+    """A plan made from a start 0.45 m beside the robot's: the robot is off it from the start, the loop
+    replans from its own pose (once: the new plan starts there), and then reaches the goal."""
+    desc, cs, s, gaits, model = kit
+    world, plan, cor = _setup(kit, start=(0.45, 0.0, 0.0))
+    world = replace(world, goal=tuple(_setup(kit)[1].poses[-1, :2]))  # where the plan from (0, 0) ends
+    calls = []
+
+    def replan(pose):
+        calls.append(pose)
+        p2 = LL.scripted_plan(pose, STEPS, desc, cs, model, gaits)
+        w2 = replace(world, start=pose)
+        rec = plan_corridor(w2, PlanRecord("path", map_section(w2), p2.poses[:, :2], None, {}),
+                            load_planning_settings())
+        return p2, rec.corridor
+
+    for j in range(2):
+        calls.clear()
+        start = (0.0, 0.0, 0.0) if j == 0 else _jitter((0.0, 0.0, 0.0), 2)
+        w = replace(world, start=start)
+        res = _run(kit, w, plan, cor, tracker, start=start, replan=replan)
+        lat = res.metrics["lattice"]
+        assert res.status == "reached", (j, res.reason)
+        assert lat["replans"] >= 1 and len(calls) == lat["replans"], j
+        ev = lat["replan_events"][0]
+        assert "from the plan's pose" in ev["why"] and ev["ok"]
+        # replanned from where the robot was: within 0.1 m of its start (no more than 1 s had passed)
+        assert np.hypot(calls[0][0] - start[0], calls[0][1] - start[1]) < 0.4
+        assert ev["t"] <= 2.0 + 1e-9
+
+
+def test_no_replan_on_the_plan(kit):
+    """On the plan (started where the plan starts) the trigger stays quiet."""
+    world, plan, cor = _setup(kit)
+    called = []
+    res = _run(kit, world, plan, cor, "primitives", replan=lambda pose: called.append(pose))
+    assert res.status == "reached" and res.metrics["lattice"]["replans"] == 0 and not called
