@@ -387,7 +387,9 @@ def run_lattice_loop(world, plan, corridor, settings: NMPCSettings, tracking: Tr
         "lattice": lattice,
         **(pl.metrics() if hasattr(pl, "metrics") else {}),
     }
-    sl = slice(None, None, traj_decimation)
+    # every traj_decimation-th sample and the last one (the state the metrics score)
+    sl = np.arange(0, len(T), max(1, int(traj_decimation)))
+    sl = sl if sl[-1] == len(T) - 1 else np.append(sl, len(T) - 1)
     return GaitPlanResult(
         status=status, reason=reason, t=T[sl], com=com[sl], heading=hd[sl], box_half_extents=De[sl],
         box_center=bc[sl, :2], corridor_index=idx_all[sl], schedule=sched, joints_t=T,
