@@ -15,6 +15,9 @@ replan_heading_rad: 0.6
 replan_failures: 3
 stall_s: 15.0
 max_replans: 8
+# After a replan that found no plan, the next try waits this long (s of plant time): each failed search
+# runs to configs/lattice.yaml time_budget_s.
+replan_retry_s: 3.0
 # Progress along the plan: the plan time in [progress, progress + progress_window_s] whose pose is
 # nearest the robot's (position + progress_heading_m per unit |sin| of the heading difference).
 progress_heading_m: 0.3

@@ -75,6 +75,7 @@ class TrackingSettings:
     replan_failures: int = 3
     stall_s: float = 15.0
     max_replans: int = 8
+    replan_retry_s: float = 3.0
     progress_heading_m: float = 0.3
     progress_window_s: float = 3.0
     w_heading: float = 1.0
@@ -213,7 +214,7 @@ def scripted_plan(start, steps, desc: RobotDescription, cpg_settings: CPGSetting
     sched, u, poses, fps = None, None, [(*pl.com, pl.heading)], []
     for name, dur in steps:
         sched, u, corners, _ = play_primitive(pl, sched, u, preset_numbers(name, gaits), float(dur), cpg_settings,
-                                              desc, model)
+                                              desc)
         poses.append((*pl.com, pl.heading))
         fps.append(_footprint(corners[::10]))
     d = np.array([float(dd) for _, dd in steps])
@@ -221,20 +222,22 @@ def scripted_plan(start, steps, desc: RobotDescription, cpg_settings: CPGSetting
                         tuple(fps), float(d.sum()))
 
 
-def play_primitive(pl, sched, u, g, duration: float, cpg_settings: CPGSettings, desc: RobotDescription,
-                   model: BodyModel, goal=None, tol: float = 0.0):
-    """Send gait numbers g (ramped in from the input in force, within the servo limits,
-    closed_loop.send_within_limits) and advance the plant ``duration`` s (stopping at the goal disc when
-    ``goal`` is given). Returns (schedule, input row in force, box corners (T, 4, 2) over it, the plant's
-    samples (t, com, heading, Delta, bc, q))."""
+def send_gait(pl, sched, u, g, cpg_settings: CPGSettings, desc: RobotDescription, check_s: float = 3.0):
+    """Schedule gait numbers g from the plant's present time on, ramped in from the input in force ``u``
+    (None: from the straight body at rest), within the servo limits (closed_loop.send_within_limits);
+    sets the plant's CPG state. Returns the new schedule."""
     if u is None:  # from the straight body at rest, the phases of the gait
-        u0 = gait_vectors(np.asarray(g, float), desc).copy()
-        u0[: desc.n_joints] = 0.0
-    else:
-        u0 = u
-    _, sched, x0, _ = send_within_limits(np.asarray(g, float), pl, sched, u0, cpg_settings, desc,
-                                         min(duration, 3.0))
+        u = gait_vectors(np.asarray(g, float), desc).copy()
+        u[: desc.n_joints] = 0.0
+    _, sched, x0, _ = send_within_limits(np.asarray(g, float), pl, sched, u, cpg_settings, desc, check_s)
     pl.x = x0
+    return sched
+
+
+def advance_plant(pl, sched, duration: float, desc: RobotDescription, goal=None, tol: float = 0.0):
+    """Advance the plant ``duration`` s under ``sched`` (stopping at the goal disc when ``goal`` is given).
+    Returns (input row in force, box corners (T, 4, 2), the plant's samples (t, com, heading, Delta, bc,
+    q))."""
     n = max(1, int(round(duration / pl.dt)))
     k0 = int(round(pl.t / pl.dt))
     U = sched.step_inputs(k0 + n, pl.dt)[k0:]
@@ -246,11 +249,21 @@ def play_primitive(pl, sched, u, g, duration: float, cpg_settings: CPGSettings, 
             keep = int(hit[0]) + 1
             pl.com, pl.t = com[keep - 1, :2].copy(), float(t[keep - 1])
     corners = body_box_corners(com[:keep], hd[:keep], De[:keep], bc[:keep], desc.radius)
-    return sched, U[keep - 1], corners, (t[:keep], com[:keep], hd[:keep], De[:keep], bc[:keep], q[:keep])
+    return U[keep - 1], corners, (t[:keep], com[:keep], hd[:keep], De[:keep], bc[:keep], q[:keep])
+
+
+def play_primitive(pl, sched, u, g, duration: float, cpg_settings: CPGSettings, desc: RobotDescription,
+                   goal=None, tol: float = 0.0):
+    """:func:`send_gait` g, then :func:`advance_plant` ``duration`` s. Returns (schedule, input row in
+    force, box corners (T, 4, 2), samples)."""
+    sched = send_gait(pl, sched, u, g, cpg_settings, desc, min(duration, 3.0))
+    u, corners, samples = advance_plant(pl, sched, duration, desc, goal, tol)
+    return sched, u, corners, samples
 
 
 # ---- the loop ------------------------------------------------------------------------------------------
-Replan = Callable[[tuple], "tuple[object, list] | None"]
+#: replan(pose (x, y, heading), gait in force (the plan's at the progress)) -> (plan, corridor) or None
+Replan = Callable[[tuple, str], "tuple[object, list] | None"]
 
 
 def run_lattice_loop(world, plan, corridor, settings: NMPCSettings, tracking: TrackingSettings,
@@ -259,7 +272,7 @@ def run_lattice_loop(world, plan, corridor, settings: NMPCSettings, tracking: Tr
                      time_limit_s: float | None = None, traj_decimation: int = 10, start=None) -> GaitPlanResult:
     """Execute ``plan`` (LatticePlan or :class:`ScriptedPlan`) inside ``corridor`` from ``start`` (default
     world.start) to world.goal with ``tracking.lattice_tracker``; ``replan(pose) -> (plan, corridor) or
-    None`` plans again from a pose (None: no replanning). Returns a GaitPlanResult whose metrics carry a
+    None`` plans again from a pose with the plan's gait at the progress in force (None: no replanning). Returns a GaitPlanResult whose metrics carry a
     "lattice" entry (predicted time, replans, search time, ...)."""
     if plant not in PLANTS:
         from cobra_cli.errors import InvalidInput
@@ -308,16 +321,17 @@ def run_lattice_loop(world, plan, corridor, settings: NMPCSettings, tracking: Tr
         """Plan again from the present pose; False when that is not possible (no function, the limit, or
         no plan from here): the run goes on along the plan it has."""
         nonlocal search_total
-        if replan is None or st.replans >= ts.max_replans:
+        if replan is None or st.replans >= ts.max_replans or pl.t < st.retry_at:
             return False
         pose = (float(pl.com[0]), float(pl.com[1]), float(pl.heading))
         t0 = time.perf_counter()
-        out = replan(pose)
+        out = replan(pose, st.plan.gaits[primitive_at(st.plan, st.tau)])
         dt = time.perf_counter() - t0
         events.append({"t": pl.t, "pose": list(pose), "why": why, "ok": out is not None, "wall_s": dt})
         st.replans += 1
         if out is None:
             log.info("lattice replan at t=%.1f s (%s): no plan from the present pose", pl.t, why)
+            st.retry_at = pl.t + ts.replan_retry_s
             return False
         new_plan, new_cor = out
         new_polys = as_polygons(new_cor)
@@ -412,6 +426,7 @@ class _LoopState:
         self.gait_log: list[np.ndarray] = []
         self.total_fail = self.recoveries = self.shrinks = self.flagged = self.kept = 0
         self.err_max = 0.0
+        self.retry_at = 0.0  # no replan before this plant time (after a replan that found no plan)
         self.set_plan(plan, polys, 0.0)
 
     def set_plan(self, plan, polys, t: float):
@@ -556,7 +571,10 @@ def _run_nmpc(st, pl, plant: str, mpc: NMPC, goal, tol, T_lim, s: NMPCSettings, 
 
 def _run_primitives(st, pl, goal, tol, T_lim, ts: TrackingSettings, cs, desc, model, gaits, record,
                     maybe_replan) -> tuple[str, str]:
-    k = 0
+    """Play the plan's primitives in turn (each gait sent once, at the primitive's start), comparing the
+    pose with the plan's every ``check_s`` of plan time (open loop: the progress is the time since the
+    plan started); a deviation replans from the present pose."""
+    k, check_s = 0, 0.5
     while True:
         dist = float(np.linalg.norm(goal - pl.com))
         if dist <= tol:
@@ -570,15 +588,18 @@ def _run_primitives(st, pl, goal, tol, T_lim, ts: TrackingSettings, cs, desc, mo
                 continue
             return "failed", f"the plan's primitives played out {dist:.2f} m from the goal"
         g = preset_numbers(st.plan.gaits[k], gaits)
-        dur = min(float(st.plan.durations[k]), T_lim - pl.t)
-        st.sched, st.u, corners, samples = play_primitive(pl, st.sched, st.u, g, dur, cs, desc, model, goal, tol)
+        st.sched = send_gait(pl, st.sched, st.u, g, cs, desc, min(float(st.plan.durations[k]), 3.0))
         st.gait_log.append(g)
-        act = st.prim_polys[k][0]
-        if record(samples, act):
-            return "reached", ""
-        st.tau = float(st.plan.t[k + 1])
-        k += 1
-        why = _deviation(st, pl, ts)
-        if why is not None and maybe_replan(why):
-            k = 0
-
+        t_end = st.t_plan + float(st.plan.t[k + 1])
+        replanned = False
+        while pl.t < min(t_end, T_lim) - 1e-9:
+            dur = min(check_s, t_end - pl.t, T_lim - pl.t)
+            st.u, _, samples = advance_plant(pl, st.sched, dur, desc, goal, tol)
+            if record(samples, st.prim_polys[k][0]):
+                return "reached", ""
+            st.tau = pl.t - st.t_plan
+            why = _deviation(st, pl, ts)
+            if why is not None and maybe_replan(why):
+                replanned = True
+                break
+        k = 0 if replanned else k + 1

@@ -63,3 +63,89 @@ def plan_summary(plan) -> dict:
     return {"poses": np.asarray(plan.poses, float), "gaits": list(plan.gaits),
             "durations": np.asarray(plan.durations, float), "t": np.asarray(plan.t, float),
             "predicted_time_s": float(plan.predicted_time_s)}
+
+
+def path_corridor(world, plan, settings):
+    """The corridor along the plan's CoM positions (planning.pipeline.plan_corridor: the A* pipeline's
+    decomposition of a path), for when no corridor grown around the footprints is at hand. Positions
+    that repeat (gait changes and turns in place) are dropped."""
+    from cobra_cli.planning.pipeline import plan_corridor
+    from cobra_cli.planning.planfile import PlanRecord, map_section
+
+    P = np.asarray(plan.poses, float)[:, :2]
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(P, axis=0), axis=1) > 1e-3])
+    P = P[keep]
+    if len(P) < 2:
+        P = np.vstack([P[:1], np.asarray(world.goal, float)[None, :]])
+    rec = plan_corridor(world, PlanRecord("path", map_section(world), P, None, {}), settings)
+    return rec.corridor
+
+
+def lattice_replanner(world, table, lattice_settings, corridor_of):
+    """replan(pose, gait) for the loop: the lattice planned again from the pose with that gait in force
+    (planning/lattice plan_lattice), or, when there is no plan so, from rest there (the search from a
+    gait in force must pay for the slow ramp out of it first, and ran out of its time budget where the
+    one from rest found a plan: gap-moderate-s0001 at t = 3.7 s); its corridor ``corridor_of(world,
+    plan)``; None when there is no plan from there."""
+    from dataclasses import replace as _replace
+
+    from cobra_cli.planning.lattice import plan_lattice
+
+    def replan(pose, gait=None):
+        w = _replace(world, start=tuple(float(v) for v in pose))
+        plan = None
+        if gait and gait in table.gaits:
+            plan = plan_lattice(w, table, lattice_settings, start=pose, start_gait=gait)
+        if plan is None:  # from rest: the gait change from the gait in force is then the executor's ramp
+            plan = plan_lattice(w, table, lattice_settings, start=pose)
+        if plan is None:
+            return None
+        return plan, corridor_of(w, plan)
+
+    return replan
+
+
+def corridor_builder():
+    """corridor_of(world, plan): the lattice package's corridor grown around the plan's footprints when
+    it has one, else :func:`path_corridor` along the plan's positions."""
+    from cobra_cli.planning.settings import load_planning_settings
+
+    try:
+        from cobra_cli.planning.lattice import footprint_corridor  # type: ignore[attr-defined]
+    except ImportError:
+        footprint_corridor = None
+    ps = load_planning_settings()
+    if footprint_corridor is not None:
+        return lambda world, plan: footprint_corridor(world, plan, ps)
+    return lambda world, plan: path_corridor(world, plan, ps)
+
+
+def lattice_plan_stage(world, record, config=None, plant: str = "kinematic", progress: bool = True, plan=None,
+                       tracker: str | None = None, corridor_of=None):
+    """``cobra plan --planner lattice --until gait``: the lattice plan (``plan``, or planned here from the
+    map's start with the table of the plant: MuJoCo's for --plant mujoco, the motion model's otherwise),
+    its corridor (``record``'s when it has one, else ``corridor_of``), then :func:`lattice_gait_stage`
+    with receding replanning. Returns (record, GaitPlanResult or None when there is no lattice plan)."""
+    from cobra_cli.planning.lattice import load_lattice_settings, load_primitive_table, plan_lattice
+    from cobra_cli.robot.cpg import load_cpg_settings
+    from cobra_cli.robot.description import load_description
+    from cobra_cli.robot.gaits import load_gaits
+    from cobra_cli.robot.rom import load_rom_settings
+
+    desc, cs = load_description(), load_cpg_settings()
+    ls = load_lattice_settings(config)
+    table = load_primitive_table(desc, load_gaits(desc=desc), cs, load_rom_settings(), ls,
+                                 engine="mujoco" if plant == "mujoco" else "model")
+    if plan is None:
+        plan = plan_lattice(world, table, ls)
+        if plan is None:
+            return record, None
+    corridor_of = corridor_of or corridor_builder()
+    if record.corridor is None:
+        from dataclasses import replace as _replace
+
+        record = _replace(record, corridor=tuple(corridor_of(world, plan)), status="corridor")
+    replan = lattice_replanner(world, table, ls, corridor_of)
+    rec, res = lattice_gait_stage(world, record, plan, replan, config, plant, progress, tracker)
+    rec = rec.with_section("lattice", {**rec.sections["lattice"], "plan": plan_summary(plan)})
+    return rec, res

@@ -130,7 +130,7 @@ def test_replan_fires_when_off_the_plan(kit, tracker):
     world = replace(world, goal=tuple(_setup(kit)[1].poses[-1, :2]))  # where the plan from (0, 0) ends
     calls = []
 
-    def replan(pose):
+    def replan(pose, gait=None):
         calls.append(pose)
         p2 = LL.scripted_plan(pose, STEPS, desc, cs, model, gaits)
         w2 = replace(world, start=pose)
@@ -157,5 +157,5 @@ def test_no_replan_on_the_plan(kit):
     """On the plan (started where the plan starts) the trigger stays quiet."""
     world, plan, cor = _setup(kit)
     called = []
-    res = _run(kit, world, plan, cor, "primitives", replan=lambda pose: called.append(pose))
+    res = _run(kit, world, plan, cor, "primitives", replan=lambda pose, gait: called.append(pose))
     assert res.status == "reached" and res.metrics["lattice"]["replans"] == 0 and not called
