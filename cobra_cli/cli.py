@@ -157,7 +157,11 @@ def plan(
     record = plan_path(world, settings, planner.value, seed, time_limit)
     if until is not Until.path:
         record = plan_corridor(world, record, settings)
-    if until is Until.gait and record.status == "corridor":
+    if until is Until.gait and record.status == "corridor" and record.planner == "lattice":
+        from cobra_cli.control.lattice_stage import lattice_plan_stage  # execute the lattice plan
+
+        record, _gait = lattice_plan_stage(world, record, config, plant=plant)
+    elif until is Until.gait and record.status == "corridor":
         from cobra_cli.control.stage import gait_stage_with_fallback  # ---- gait stage (NMPC issue)
 
         record, _gait = gait_stage_with_fallback(world, record, settings, config, plant=plant)

@@ -54,7 +54,8 @@ def lattice_gait_stage(world, record, plan, replan=None, config=None, plant: str
         rec = rec.with_section(name, val)
     rec = rec.with_section("gait_plan", {"plant": plant, "solver": s.solver, "formulation": s.formulation,
                                          "tracker": ts.lattice_tracker, "reason": res.reason})
-    rec = rec.with_section("lattice", {k: v for k, v in res.metrics["lattice"].items()})
+    # merged into the planner's own "lattice" section, if it wrote one
+    rec = rec.with_section("lattice", {**(record.sections.get("lattice") or {}), "tracking": res.metrics["lattice"]})
     return rec, res
 
 
@@ -147,5 +148,6 @@ def lattice_plan_stage(world, record, config=None, plant: str = "kinematic", pro
         record = _replace(record, corridor=tuple(corridor_of(world, plan)), status="corridor")
     replan = lattice_replanner(world, table, ls, corridor_of)
     rec, res = lattice_gait_stage(world, record, plan, replan, config, plant, progress, tracker)
-    rec = rec.with_section("lattice", {**rec.sections["lattice"], "plan": plan_summary(plan)})
+    if "plan" not in rec.sections["lattice"]:
+        rec = rec.with_section("lattice", {**rec.sections["lattice"], "plan": plan_summary(plan)})
     return rec, res
