@@ -137,15 +137,22 @@ def pose_error(plan, tau, com, heading, heading_m: float) -> np.ndarray:
     return d + heading_m * np.abs(np.sin(P[..., 2] - heading))
 
 
-def progress(plan, tau0: float, com, heading, window_s: float, heading_m: float, step_s: float = 0.05) -> float:
-    """The plan time in [tau0, tau0 + window_s] whose pose is nearest (com, heading) (:func:`pose_error`;
-    the earliest of equals): the progress never goes back and waits while the robot is behind."""
+def progress(plan, tau0: float, com, heading, window_s: float, heading_m: float, step_s: float = 0.05,
+             tie_m: float = 0.005) -> float:
+    """The plan time in [tau0, tau0 + window_s] whose pose is nearest (com, heading) (:func:`pose_error`):
+    the progress never goes back and waits while the robot is behind. Where the plan stands still (a
+    gait change in place) the poses are equal: the latest of the run of near-equals (within ``tie_m``)
+    that starts at the nearest is taken, so that the progress passes a stationary stretch the robot is
+    at instead of stopping at its start."""
     t_end = float(np.asarray(plan.t)[-1])
     taus = np.arange(tau0, min(tau0 + window_s, t_end) + 1e-9, step_s)
     if taus.size == 0:
         return float(min(tau0, t_end))
     e = pose_error(plan, taus, com, heading, heading_m)
-    return float(taus[int(np.argmin(e))])
+    i = int(np.argmin(e))
+    while i + 1 < len(e) and e[i + 1] <= e[i] + tie_m and e[i + 1] <= e.min() + tie_m:
+        i += 1
+    return float(taus[i])
 
 
 def heading_error(plan, tau: float, heading: float) -> float:

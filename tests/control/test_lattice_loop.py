@@ -159,3 +159,16 @@ def test_no_replan_on_the_plan(kit):
     called = []
     res = _run(kit, world, plan, cor, "primitives", replan=lambda pose, gait: called.append(pose))
     assert res.status == "reached" and res.metrics["lattice"]["replans"] == 0 and not called
+
+
+def test_progress_passes_a_stationary_stretch(kit):
+    """A gait change in place (the plan stands still for 4 s): a robot at that pose is at the end of the
+    stretch, not held at its start."""
+    _, plan, _ = _setup(kit)
+    P = np.insert(plan.poses, 2, plan.poses[1], axis=0)  # stand at pose 1 for 4 s
+    t = np.insert(plan.t, 2, plan.t[1] + 4.0)
+    t[3:] += 4.0
+    still = replace(plan, poses=P, t=t, durations=np.diff(t), gaits=(plan.gaits[0], "sidewind-left", *plan.gaits[1:]),
+                    footprints=(plan.footprints[0], plan.footprints[0], *plan.footprints[1:]))
+    tau = LL.progress(still, plan.t[1] - 0.5, P[1, :2], P[1, 2], 6.0, 0.3)
+    assert tau == pytest.approx(t[2], abs=0.06)
