@@ -106,48 +106,65 @@ def lattice_replanner(world, table, lattice_settings, corridor_of):
     return replan
 
 
-def corridor_builder():
-    """corridor_of(world, plan): the lattice package's corridor grown around the plan's footprints when
-    it has one, else :func:`path_corridor` along the plan's positions."""
+def plan_from_record(record):
+    """The LatticePlan of a lattice record's ``lattice`` section (planning/lattice/stage.py plan_section)."""
+    from shapely.geometry import Polygon
+
+    from cobra_cli.planning.lattice import LatticePlan
+
+    L = record.sections["lattice"]
+    return LatticePlan(poses=np.asarray(L["poses"], float), gaits=tuple(L["gaits"]),
+                       durations=np.asarray(L["durations"], float), t=np.asarray(L["t"], float),
+                       footprints=tuple(Polygon(v) for v in L["footprints"]),
+                       predicted_time_s=float(L["predicted_time_s"]), expansions=int(L.get("expansions", 0)),
+                       search_s=float(L.get("search_s", 0.0)), primitives=tuple(L.get("primitives", ())),
+                       kinds=tuple(L.get("kinds", ())))
+
+
+def corridor_builder(engine: str = "model", config=None):
+    """corridor_of(world, plan): the corridor the lattice stage grows around the plan's footprints
+    (planning/lattice/stage.py lattice_corridor_record: along the CoM positions, plus a hull polygon for
+    each footprint no polygon covers)."""
+    from cobra_cli.planning.lattice.stage import lattice_corridor_record, plan_section
+    from cobra_cli.planning.planfile import PlanRecord, map_section
     from cobra_cli.planning.settings import load_planning_settings
 
-    try:
-        from cobra_cli.planning.lattice import footprint_corridor  # type: ignore[attr-defined]
-    except ImportError:
-        footprint_corridor = None
-    ps = load_planning_settings()
-    if footprint_corridor is not None:
-        return lambda world, plan: footprint_corridor(world, plan, ps)
-    return lambda world, plan: path_corridor(world, plan, ps)
+    ps = load_planning_settings(config)
+
+    def corridor_of(world, plan):
+        rec = PlanRecord("path", map_section(world), np.asarray(plan.poses, float)[:, :2].copy(), None, {},
+                         planner="lattice", sections={"lattice": plan_section(plan, engine)})
+        return lattice_corridor_record(world, rec, ps).corridor
+
+    return corridor_of
 
 
 def lattice_plan_stage(world, record, config=None, plant: str = "kinematic", progress: bool = True, plan=None,
                        tracker: str | None = None, corridor_of=None):
-    """``cobra plan --planner lattice --until gait``: the lattice plan (``plan``, or planned here from the
-    map's start with the table of the plant: MuJoCo's for --plant mujoco, the motion model's otherwise),
-    its corridor (``record``'s when it has one, else ``corridor_of``), then :func:`lattice_gait_stage`
-    with receding replanning. Returns (record, GaitPlanResult or None when there is no lattice plan)."""
-    from cobra_cli.planning.lattice import load_lattice_settings, load_primitive_table, plan_lattice
-    from cobra_cli.robot.cpg import load_cpg_settings
-    from cobra_cli.robot.description import load_description
-    from cobra_cli.robot.gaits import load_gaits
-    from cobra_cli.robot.rom import load_rom_settings
+    """``cobra plan --planner lattice --until gait``: the lattice plan (``plan``, else the one in
+    ``record``'s lattice section, else planned here from the map's start), with the primitive table of
+    the plant (MuJoCo's for --plant mujoco, the motion model's otherwise), its corridor (``record``'s when
+    it has one, else ``corridor_of``), then :func:`lattice_gait_stage` with receding replanning. Returns
+    (record, GaitPlanResult or None when there is no lattice plan)."""
+    from cobra_cli.planning.lattice import load_lattice_settings, plan_lattice
+    from cobra_cli.planning.lattice.stage import default_table
 
-    desc, cs = load_description(), load_cpg_settings()
+    engine = "mujoco" if plant == "mujoco" else "model"
     ls = load_lattice_settings(config)
-    table = load_primitive_table(desc, load_gaits(desc=desc), cs, load_rom_settings(), ls,
-                                 engine="mujoco" if plant == "mujoco" else "model")
+    table = default_table(ls, engine, config)
+    if plan is None and "poses" in (record.sections.get("lattice") or {}):
+        plan = plan_from_record(record)
     if plan is None:
         plan = plan_lattice(world, table, ls)
         if plan is None:
             return record, None
-    corridor_of = corridor_of or corridor_builder()
+    corridor_of = corridor_of or corridor_builder(engine, config)
     if record.corridor is None:
         from dataclasses import replace as _replace
 
         record = _replace(record, corridor=tuple(corridor_of(world, plan)), status="corridor")
     replan = lattice_replanner(world, table, ls, corridor_of)
     rec, res = lattice_gait_stage(world, record, plan, replan, config, plant, progress, tracker)
-    if "plan" not in rec.sections["lattice"]:
-        rec = rec.with_section("lattice", {**rec.sections["lattice"], "plan": plan_summary(plan)})
+    if "poses" not in rec.sections["lattice"]:
+        rec = rec.with_section("lattice", {**rec.sections["lattice"], **plan_summary(plan)})
     return rec, res
