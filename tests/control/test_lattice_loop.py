@@ -172,3 +172,38 @@ def test_progress_passes_a_stationary_stretch(kit):
                     footprints=(plan.footprints[0], plan.footprints[0], *plan.footprints[1:]))
     tau = LL.progress(still, plan.t[1] - 0.5, P[1, :2], P[1, 2], 6.0, 0.3)
     assert tau == pytest.approx(t[2], abs=0.06)
+
+
+EASY = """bounds: [-2, -2, 2, 2]
+start: [0, -0.8, 0]
+goal: [0, 0.8]
+goal_tolerance: 0.15
+obstacles:
+  - box: {center: [-1.55, 0], size: [0.9, 0.15]}
+  - box: {center: [1.55, 0], size: [0.9, 0.15]}
+"""
+
+
+@pytest.mark.slow
+def test_lattice_plan_tracked_through_a_wall_opening():
+    """The whole stage on a small map (a wall with a 2.2 m opening between start and goal): the lattice
+    plan, its corridor, the NMPC tracking it; reached with the box inside the corridor, within the time
+    budget, from the map's start and from starts moved by 1 cm and turned by 1 degree."""
+    from cobra_cli.control.lattice_stage import lattice_plan_stage
+    from cobra_cli.planning.lattice.stage import lattice_corridor_record, lattice_path_record
+
+    base = parse_map(EASY, "easy-wall.yaml")
+    ps = load_planning_settings()
+    for k in (None, 0, 3):
+        world = base if k is None else replace(base, start=_jitter(base.start, k))
+        rec = lattice_corridor_record(world, lattice_path_record(world, ps), ps)
+        assert rec.status == "corridor"
+        out, res = lattice_plan_stage(world, rec, progress=False)
+        m = res.metrics
+        assert out.status == "reached", (k, res.reason)
+        assert m["corridor_violation_max_m"] <= 0.01, k
+        lat = out.sections["lattice"]["tracking"]
+        assert m["traverse_time_s"] <= lat["time_budget_s"]
+        assert lat["predicted_time_s"] == pytest.approx(out.sections["lattice"]["predicted_time_s"])
+        for name in ("trajectory", "cpg", "joints", "metrics"):
+            assert name in out.sections
