@@ -27,3 +27,11 @@ w_heading: 1.0
 # Gauss-Newton multi-start screen (configs/nmpc.yaml multistart_keep) for the tracker: the warm start
 # plus the best two of the plan's two gaits and the presets.
 multistart_keep: 3
+# Widen the NMPC's gait-number bounds (configs/nmpc.yaml gait_lower/gait_upper) to hold the numbers of
+# every gait of the lattice's primitive table (compact: yaw amplitude 1.3 rad, above the 0.8 bound), so
+# that the tracker can run what the plan was made of.
+widen_gait_bounds: true
+# Pace of the horizon's reference: step k tracks the plan's pose at progress + reference_rate x the
+# step's time (1 = the plan's predicted pace; more asks the robot to go faster where it can, the
+# progress then follows it).
+reference_rate: 1.0

@@ -7,7 +7,9 @@ Two executors (``lattice_tracker`` in configs/tracking.yaml):
   plan time whose pose is nearest the robot's (position, plus heading at ``progress_heading_m`` per
   radian, period pi), searched only forward from the last progress, so the reference waits when the
   robot falls behind instead of running ahead with wall time; step k of the horizon tracks the plan's
-  pose at tau + (k + 1) h (position) and tau + (k + 1/2) h (box heading, the NMPC's sin^2 term), and
+  pose at tau + r (k + 1) h (position) and tau + r (k + 1/2) h (box heading, the NMPC's sin^2 term;
+  r = ``reference_rate``: above 1 the reference asks for more than the plan's pace, and the progress
+  follows the robot wherever it gets), and
   the gait numbers of the primitive at tau and of the one after it (configs/gaits.yaml presets as the
   NMPC's six numbers, :func:`preset_numbers`) join the multi-start. The paper's box-in-polygon
   constraint stays: the active polygon is one holding the present primitive's footprint (the one of
@@ -80,6 +82,8 @@ class TrackingSettings:
     progress_window_s: float = 3.0
     w_heading: float = 1.0
     multistart_keep: int = 3
+    widen_gait_bounds: bool = True
+    reference_rate: float = 1.0
 
 
 def load_tracking_settings(path=None) -> TrackingSettings:
@@ -88,8 +92,8 @@ def load_tracking_settings(path=None) -> TrackingSettings:
     s = load_settings(TrackingSettings, "tracking", path)
     if s.lattice_tracker not in TRACKERS:
         raise InvalidInput(f"tracking: lattice_tracker: must be one of {', '.join(TRACKERS)}, got {s.lattice_tracker!r}")
-    if s.budget_factor <= 0 or s.replan_distance_m <= 0 or s.replan_heading_rad <= 0:
-        raise InvalidInput("tracking: budget_factor, replan_distance_m, replan_heading_rad: must be > 0")
+    if min(s.budget_factor, s.replan_distance_m, s.replan_heading_rad, s.reference_rate) <= 0:
+        raise InvalidInput("tracking: budget_factor, replan_distance_m, replan_heading_rad, reference_rate: must be > 0")
     if s.max_replans < 0 or s.replan_failures < 1:
         raise InvalidInput("tracking: max_replans must be >= 0 and replan_failures >= 1")
     return s
@@ -510,8 +514,9 @@ def _run_nmpc(st, pl, plant: str, mpc: NMPC, goal, tol, T_lim, s: NMPCSettings, 
         # ---- references over the horizon from the plan at the progress
         k = primitive_at(st.plan, st.tau)
         kn = min(k + 1, len(st.plan.gaits) - 1)
-        ref_p = plan_pose(st.plan, st.tau + (np.arange(N) + 1) * h)[:, :2]
-        ref_h = plan_pose(st.plan, st.tau + (np.arange(N) + 0.5) * h)[:, 2]
+        r = ts.reference_rate
+        ref_p = plan_pose(st.plan, st.tau + r * (np.arange(N) + 1) * h)[:, :2]
+        ref_h = plan_pose(st.plan, st.tau + r * (np.arange(N) + 0.5) * h)[:, 2]
         if st.tau >= float(st.plan.t[-1]) - 1e-9:
             ref_p = np.tile(goal, (N, 1))  # after the plan: the goal itself
         half = np.asarray(pl.Delta[:2]) + desc.radius

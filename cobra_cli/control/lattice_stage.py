@@ -17,11 +17,28 @@ from cobra_cli.control.stage import result_sections
 log = logging.getLogger("cobra.control")
 
 
+def widen_gait_bounds(s, gaits, names):
+    """NMPC settings whose gait-number bounds also hold the presets ``names`` (configs/gaits.yaml, as the
+    NMPC's six numbers): the tracker must be able to run the gaits the plan was made of (compact's yaw
+    amplitude 1.3 rad lies above configs/nmpc.yaml's 0.8, and a plan of compact left the NMPC behind on
+    maps/gap.yaml). The joint limits still bound the amplitudes (NMPC)."""
+    from cobra_cli.control.lattice_loop import preset_numbers
+
+    G = np.array([preset_numbers(n, gaits) for n in names if n.partition("@")[0] in gaits])
+    if G.size == 0:
+        return s
+    lo = np.minimum(np.asarray(s.gait_lower, float), G.min(axis=0))
+    hi = np.maximum(np.asarray(s.gait_upper, float), G.max(axis=0))
+    return replace(s, gait_lower=[float(v) for v in lo], gait_upper=[float(v) for v in hi])
+
+
 def lattice_gait_stage(world, record, plan, replan=None, config=None, plant: str = "kinematic", progress: bool = True,
-                       tracker: str | None = None):
+                       tracker: str | None = None, lattice_gaits=()):
     """Run the lattice loop along ``plan`` inside ``record``'s corridor (the one grown around the plan's
     footprints); ``replan(pose) -> (plan, corridor) | None`` plans again from a pose (None: never).
-    tracker: "nmpc" or "primitives" (default configs/tracking.yaml lattice_tracker).
+    tracker: "nmpc" or "primitives" (default configs/tracking.yaml lattice_tracker). lattice_gaits: the
+    primitive table's gait names, whose numbers the NMPC's bounds are widened to hold
+    (:func:`widen_gait_bounds`; the same for every plan of the table, so one compiled solver).
 
     Returns (new PlanRecord with status "reached"/"failed", the sections of result_sections, "gait_plan"
     and "lattice"; the GaitPlanResult)."""
@@ -40,6 +57,7 @@ def lattice_gait_stage(world, record, plan, replan=None, config=None, plant: str
     desc = load_description()
     cs = load_cpg_settings()
     gaits = load_gaits(desc=desc)
+    s = widen_gait_bounds(s, gaits, lattice_gaits)
     polys = as_polygons(record.corridor)
     # the solver's padded rows: enough for this corridor and for a replanned one like it
     k = max(len(p.b) for p in polys)
@@ -57,6 +75,10 @@ def lattice_gait_stage(world, record, plan, replan=None, config=None, plant: str
     # merged into the planner's own "lattice" section, if it wrote one
     rec = rec.with_section("lattice", {**(record.sections.get("lattice") or {}), "tracking": res.metrics["lattice"]})
     return rec, res
+
+
+def ts_widen(config=None) -> bool:
+    return bool(load_tracking_settings(config).widen_gait_bounds)
 
 
 def plan_summary(plan) -> dict:
@@ -164,7 +186,8 @@ def lattice_plan_stage(world, record, config=None, plant: str = "kinematic", pro
 
         record = _replace(record, corridor=tuple(corridor_of(world, plan)), status="corridor")
     replan = lattice_replanner(world, table, ls, corridor_of)
-    rec, res = lattice_gait_stage(world, record, plan, replan, config, plant, progress, tracker)
+    rec, res = lattice_gait_stage(world, record, plan, replan, config, plant, progress, tracker,
+                                  lattice_gaits=table.gaits if ts_widen(config) else ())
     if "poses" not in rec.sections["lattice"]:
         rec = rec.with_section("lattice", {**rec.sections["lattice"], **plan_summary(plan)})
     return rec, res
