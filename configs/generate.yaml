@@ -18,6 +18,10 @@ clutter:
   goal_clear_radius_m: 0.4             # no obstacle within this distance of the goal
   boundary_margin_m: 0.3               # goal at least this far inside the bounds
   connect_clearance_m: 0.25            # start and goal must be joined by free space of this clearance
+  # Keep a draw only when the rigid box of body_check can make the trip (as the families below). Off: with
+  # it, 3 of seeds 0-49 (34, 45, 49: the box fits at no pose within the goal tolerance) and 6 of 1000-1049
+  # would be drawn again.
+  check_body: false
   # Room for the body at the goal (null = not asked, the default: the 50-map benchmark of issue 7 is drawn
   # without it). When set, m, the straight body with its CoM on the goal keeps this distance from every
   # obstacle and the map edges at one of goal_body_headings headings at least (obstacles that would take
@@ -90,7 +94,8 @@ gap_wall:
     hard:     {gap_m: [0.45, 0.55], beyond_m: [1.0, 1.6], offset_m: [0.4, 1.0]}
 
 # A narrow corridor entered from a room or from open ground (room_fraction of the seeds from a room), then
-# a second, wide leg at turn_deg to it where the body can turn; the goal in the second leg. The walls are
+# a second, wide leg at turn_deg to it where the body can turn (a draw where the box cannot leave the
+# corridor straight into it is drawn again); the goal in the second leg. The walls are
 # the map minus the free region, as polygons. The box check is told two passage poses (the box on the
 # corridor's axis just before its mouth, and just past its narrow part), as random sampling alone rarely
 # threads a box 0.3 m wide into a corridor a few cm wider.
@@ -107,7 +112,7 @@ corridor_entry:
   levels:
     easy:     {width_m: [0.45, 0.50], length_m: [1.0, 1.4], turn_deg: [30, 60], turn_width_m: [2.2, 2.4], goal_depth_m: [1.0, 1.3]}
     moderate: {width_m: [0.38, 0.48], length_m: [1.2, 1.8], turn_deg: [30, 90], turn_width_m: [2.0, 2.3], goal_depth_m: [1.0, 1.5]}
-    hard:     {width_m: [0.34, 0.40], length_m: [1.5, 2.2], turn_deg: [60, 90], turn_width_m: [1.9, 2.1], goal_depth_m: [1.2, 1.6]}
+    hard:     {width_m: [0.34, 0.40], length_m: [1.5, 2.2], turn_deg: [60, 90], turn_width_m: [2.0, 2.2], goal_depth_m: [1.2, 1.6]}
 
 # An L-shaped corridor: the start in the first leg near its closed end, along it (either end first), the
 # goal in the second leg after a 90-degree corner the box must turn in.
@@ -139,8 +144,9 @@ slalom:
 # The rigid-box check (cobra_cli/world/feasibility.py): the straight body with end_margin_m beyond head and
 # tail and half_width_m to each side (1.7 m body -> 1.9 m x 0.3 m), planned in SE(2) with OMPL's RRTConnect
 # (seeded: the same map, the same answer). An edge is checked at states step_m apart in the motion of any
-# box point, each with the box grown by step_m / 2. The search stops after max_iterations (summed over the
-# legs); time_limit_s is a safety net only.
+# box point, each with the box grown by step_m / 2. The search stops after max_iterations steps (OMPL
+# termination-condition evaluations, about one per tree extension; summed over the legs); time_limit_s is
+# a safety net only.
 body_check:
   end_margin_m: 0.1
   half_width_m: 0.15

@@ -3,20 +3,26 @@
 The box is the straight body with margins: along its axis from ``back + end_margin_m`` behind the CoM to
 ``front + end_margin_m`` ahead of it (the body extent of :func:`~cobra_cli.world.mapfile.body_extent`),
 ``2 * half_width_m`` wide. A pose is valid when the box lies inside the bounds and touches no obstacle.
-OMPL checks an edge at states ``step_m`` apart in the displacement of any box point, so each state is
-checked with the box grown by ``step_m / 2``: a path whose checked states are valid is valid for the exact
-box everywhere along it. The goal region is the goal position within the map's tolerance, at any
-heading (or at the map's goal heading h or h + pi, either end leading): goal poses are taken from a
-fixed set of positions and headings in that region where the grown box is valid.
+A motion (x, y and heading linear, the heading the short way round) is checked at poses at most
+``step_m`` apart in the displacement of any box point, each with the box grown by ``step_m / 2``: every
+point of the exact box between two checked poses is within ``step_m / 2`` of where it was at one of
+them, so a path whose checked poses are valid is valid for the exact box all along. The checks of one
+motion are vectorised (one shapely call for many poses) through a Python motion validator. The goal
+region is the goal position within the map's tolerance, at any heading (or at the map's goal heading h
+or h + pi, either end leading): goal poses are taken from a fixed set of positions and headings in that
+region where the grown box is valid.
 
-The search is deterministic: OMPL's random generator is reseeded before every check (OMPL logs an
-error when reseeded after its first use, but new generators are still derived from the new seed; that
-message is silenced here), the goal poses are drawn from a numpy generator with the same seed, and the
-search stops after ``max_iterations`` planner iterations. ``time_limit_s`` is a safety net only; a check
-that hits it says so (``timed_out``), since its answer then depends on the machine's speed.
+The search is deterministic: OMPL's random generator is reseeded before every query (OMPL logs an
+error when reseeded after its first use, but the generators it makes afterwards still derive from the
+new seed, so the same query gives the same answer in any process; that message is silenced here), the
+goal poses are offered in an order drawn from a numpy generator with the same seed, and the search stops
+after ``max_iterations`` planner iterations. ``time_limit_s`` is a safety net only; a check that hits
+it says so (``timed_out``), since its answer then depends on the machine's speed.
 
 This module uses only OMPL, shapely and numpy (the world stage may not import the planning stage): it
 is the generator's test that a map is solvable by the body, independent of any planner of the project.
+A path found is a proof; "no path" may be a miss of the sampling, so a generator that keeps only maps
+with a path found errs on the safe side.
 """
 
 from __future__ import annotations
@@ -46,8 +52,10 @@ class BodyCheckSettings:
     end_margin_m: float = 0.1  # box beyond the head and the tail, m (1.7 m body -> 1.9 m box)
     half_width_m: float = 0.15  # half the box's width, m
     step_m: float = 0.02  # largest displacement of a box point between checked states of an edge, m
-    max_iterations: int = 20000  # RRTConnect iterations before the check says "no path"
-    time_limit_s: float = 10.0  # wall-clock safety net, s
+    # RRTConnect steps before the check says "no path" (evaluations of its termination condition, about
+    # one per tree extension; "iterations" in the reports)
+    max_iterations: int = 20000
+    time_limit_s: float = 30.0  # wall-clock safety net, s
     seed: int = 1  # OMPL's and the goal sampler's seed
     range_m: float = 0.5  # RRTConnect's longest edge (OMPL's distance, ~ box-point motion), m; 0: OMPL's default
     goal_positions: int = 9  # goal positions: the goal and a ring of goal_positions - 1 at 0.6 x tolerance
@@ -58,6 +66,8 @@ class BodyCheckSettings:
             v = getattr(self, key)
             if not (math.isfinite(v) and v >= 0) or (key in ("step_m", "time_limit_s", "half_width_m") and v == 0):
                 raise InvalidInput(f"generate settings: body_check.{key}: must be a positive number, got {v!r}")
+        if not (math.isfinite(self.range_m) and self.range_m >= 0):
+            raise InvalidInput(f"generate settings: body_check.range_m: must be >= 0, got {self.range_m!r}")
         for key in ("max_iterations", "goal_positions", "goal_headings"):
             if getattr(self, key) < 1:
                 raise InvalidInput(f"generate settings: body_check.{key}: must be >= 1, got {getattr(self, key)!r}")
@@ -206,9 +216,9 @@ def _rrtconnect(
     st: BodyCheckSettings,
     max_iterations: int,
     deadline: float,
-) -> tuple[np.ndarray | None, int]:
+) -> tuple[np.ndarray | None, int, str]:
     """One RRTConnect query from the pose ``start`` to any of the valid poses ``goals`` (K, 3): the path
-    (M, 3) or None, and the iterations used."""
+    (M, 3) or None, the iterations used, and OMPL's status."""
     from ompl import base as ob
     from ompl import geometric as og
     from ompl import util as ou
@@ -268,7 +278,7 @@ def _rrtconnect(
         s0 = space.allocState()
         s0.setX(float(start[0]))
         s0.setY(float(start[1]))
-        s0.setYaw(float(start[2]))
+        s0.setYaw(math.atan2(math.sin(start[2]), math.cos(start[2])))  # OMPL refuses headings outside [-pi, pi]
         ss.setStartState(s0)
         ss.setGoal(goal)
         planner = og.RRTConnect(si)
@@ -282,7 +292,7 @@ def _rrtconnect(
             return count[0] > max_iterations or time.monotonic() > deadline
 
         ptc = ob.PlannerTerminationCondition(stop)
-        ss.solve(ptc)
+        status = str(ss.solve(ptc))
         if ss.haveExactSolutionPath():
             p = ss.getSolutionPath()
             found = np.array(
@@ -291,7 +301,7 @@ def _rrtconnect(
             del p
         del ptc, stop, planner, ss, si, goal, _Goal, motion, _Motion, s0, space, b, is_valid
         ou.setLogLevel(ou.LogLevel.LOG_WARN)
-    return found, min(count[0], max_iterations)
+    return found, min(count[0], max_iterations), status
 
 
 def body_path_exists(
@@ -303,10 +313,10 @@ def body_path_exists(
     """Whether the rigid box can move from ``world.start`` to the goal region (module doc).
 
     ``via``: poses (x, y, heading) the path is to pass in order, each leg searched on its own (a leg
-    that is a valid straight SE(2) motion is taken as it is); a map generator names them at its
-    passages (a corridor's mouth), where random sampling alone rarely lands. A path found is a proof
-    that the box can make the trip; "no path" may be wrong (sampling), so a generator that keeps only
-    maps with a path found errs on the safe side.
+    that is a valid straight motion is taken as it is); a map generator names them at its passages (a
+    corridor's mouth), where random sampling alone rarely lands (without them, RRTConnect threaded a corridor
+    1.5 m long from open ground in 4600-8100 iterations at 0.5-0.4 m wide, and not in 40000 at 0.36
+    or 0.34 m).
     """
     st = settings or BodyCheckSettings()
     ext = extent or body_extent()
@@ -323,7 +333,7 @@ def body_path_exists(
         return BodyCheck(False, "no CoM path keeps the box's half width from the walls", 0, time.monotonic() - t0)
     if math.dist(start[:2], world.goal) <= world.goal_tolerance:
         return BodyCheck(True, "the start is in the goal region", 0, time.monotonic() - t0, path=np.array([start]))
-    legs = [np.array([v], dtype=float) for v in via] + [goals]
+    legs = [np.array([(v[0], v[1], math.atan2(math.sin(v[2]), math.cos(v[2])))], dtype=float) for v in via] + [goals]
     for k, leg in enumerate(legs[:-1]):
         if not valid(*leg[0]):
             return BodyCheck(False, f"the box does not fit at via pose {k}", 0, time.monotonic() - t0)
@@ -335,11 +345,13 @@ def body_path_exists(
         if straight is not None:
             path.append(np.array([straight]))
             continue
-        found, n = _rrtconnect(valid, world.bounds, here, leg, st, st.max_iterations - used, deadline)
+        found, n, status = _rrtconnect(valid, world.bounds, here, leg, st, st.max_iterations - used, deadline)
         used += n
         if found is None:
             seconds = time.monotonic() - t0
             what = "to the goal" if k == len(legs) - 1 else f"to via pose {k}"
+            if status not in ("Timeout", "Approximate solution"):  # the query never ran: a bug here
+                raise RuntimeError(f"rigid-box check: OMPL refused the query {what}: {status}")
             if time.monotonic() > deadline:
                 return BodyCheck(False, f"no path {what} in {st.time_limit_s:g} s (time limit)", used, seconds, True)
             return BodyCheck(False, f"no path {what} in {st.max_iterations} iterations", used, seconds)

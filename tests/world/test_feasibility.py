@@ -14,10 +14,17 @@ from typer.testing import CliRunner
 from cobra_cli.cli import app
 from cobra_cli.errors import InvalidInput
 from cobra_cli.world.feasibility import BodyCheckSettings, body_path_exists, box_validity, path_valid
-from cobra_cli.world.generate import family_of, generate_map, generation_summary, load_generate_settings
+from cobra_cli.world.generate import (
+    BODY_KINDS,
+    DIFFICULTIES,
+    family_of,
+    generate_map,
+    generation_summary,
+    load_generate_settings,
+)
 from cobra_cli.world.mapfile import body_extent, parse_map
 
-NEW = ("gap-wall", "corridor-entry", "l-corridor", "slalom")
+NEW = BODY_KINDS
 FAST = BodyCheckSettings(max_iterations=4000, time_limit_s=20.0)
 
 
@@ -52,10 +59,14 @@ def test_box_check_refuses_a_gap_just_wider_than_the_box():
     assert not r.found and r.iterations == 300
 
 
-def test_box_check_is_deterministic():
+def test_box_check_is_deterministic_and_takes_any_heading():
     w = parse_map(_gap_map(0.8, yaw=1.5, x=1.2), "g.yaml")
     a, b = body_path_exists(w, FAST), body_path_exists(w, FAST)
-    assert a.found and a.iterations == b.iterations and np.array_equal(a.path, b.path)
+    assert a.found and a.iterations > 0 and a.iterations == b.iterations and np.array_equal(a.path, b.path)
+    # the same start heading written a turn further on (OMPL's SE(2) takes only [-pi, pi])
+    turned = parse_map(_gap_map(0.8, yaw=1.5 + 2 * math.pi, x=1.2), "t.yaml")
+    c = body_path_exists(turned, FAST)
+    assert c.found and c.iterations == a.iterations and np.allclose(c.path[1:], a.path[1:])
 
 
 def test_box_check_refuses_a_start_where_the_box_does_not_fit():
@@ -76,7 +87,7 @@ def test_box_validity_is_the_box_of_the_settings():
     assert v(0.0, -1.0, 0.0) and not v(0.0, -0.2, 0.0)  # 0.15 - 0.075 from the wall's face: touches
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _gen(kind: str, seed: int, difficulty: str = "moderate"):
     return generate_map(kind, seed, difficulty=difficulty)
 
@@ -156,3 +167,13 @@ def test_generate_map_command_reports_rejections_and_writes_many(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == ["l-corridor-moderate-s0001.yaml", "l-corridor-moderate-s0002.yaml"]
     assert "l-corridor-moderate: 2 maps" in r.output
     assert (out / "l-corridor-moderate-s0002.yaml").read_text() == _gen("l-corridor", 2).text
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", BODY_KINDS)
+@pytest.mark.parametrize("difficulty", DIFFICULTIES)
+def test_every_level_gives_box_feasible_maps(kind, difficulty):
+    st = load_generate_settings()
+    for seed in (3, 4):
+        gm = _gen(kind, seed, difficulty)
+        assert gm.body_check.found and path_valid(gm.world, gm.body_check.path, st.body_check)
