@@ -406,7 +406,7 @@ def run_lattice_loop(world, plan, corridor, settings: NMPCSettings, tracking: Tr
         "solver_failures": int(st.total_fail),
         "nmpc_recoveries": int(st.recoveries),
         "servo_amplitude_reductions": int(st.shrinks),
-        "safety_check": {"flagged": int(st.flagged), "resolved": 0, "kept": int(st.kept)},
+        "safety_check": {"flagged": int(st.flagged), "resolved": int(st.resolved), "kept": int(st.kept)},
         "plan_wall_s": wall,
         "traverse_time_s": float(T[-1]),
         "lattice": lattice,
@@ -435,7 +435,7 @@ class _LoopState:
         self.g_last = None
         self.solve_ms: list[float] = []
         self.gait_log: list[np.ndarray] = []
-        self.total_fail = self.recoveries = self.shrinks = self.flagged = self.kept = 0
+        self.total_fail = self.recoveries = self.shrinks = self.flagged = self.resolved = self.kept = 0
         self.err_max = 0.0
         self.retry_at = 0.0  # no replan before this plant time (after a replan that found no plan)
         self.set_plan(plan, polys, 0.0)
@@ -560,6 +560,7 @@ def _run_nmpc(st, pl, plant: str, mpc: NMPC, goal, tol, T_lim, s: NMPCSettings, 
                     ex2 = predicted_excess(pl, model, c2[1], c2[2], psi, s.safety_check_s, st.polys)
                     if ex2 < ex:
                         (g_try, trial, x0, n_shr), ex = c2, ex2
+                        st.resolved += 1
                 if (ex > e_now + 1e-4 and st.sched is not None
                         and predicted_excess(pl, model, st.sched, pl.x, psi, s.safety_check_s, st.polys) < ex):
                     g_try, trial, x0, n_shr = g_prev, st.sched, pl.x, 0
