@@ -33,5 +33,10 @@ multistart_keep: 3
 widen_gait_bounds: true
 # Pace of the horizon's reference: step k tracks the plan's pose at progress + reference_rate x the
 # step's time (1 = the plan's predicted pace; more asks the robot to go faster where it can, the
-# progress then follows it).
-reference_rate: 1.0
+# progress then follows it). Measured (kinematic plant, lattice time_budget_s 20, one run each),
+# traverse s at 1.0 / 1.5 / 2.0, all reached with the box inside throughout unless noted:
+# maps/gap 22.9 / 20.1 / 74.3 (8 replans), maps/narrow_corridor 16.0 / 13.4 / -, gap-moderate-s0001
+# 13.0 / 13.5 / -, s0002 14.1 / 13.6 / -, corridor-moderate-s0001 24.7 / 19.6 / 17.3,
+# l-corridor-moderate-s0101 91.3 / 78.3 / - (the plans' predicted times 12.5, 14.9, 16.9, 15.2, 26.9,
+# 109.5 s).
+reference_rate: 1.5

@@ -83,7 +83,7 @@ class TrackingSettings:
     w_heading: float = 1.0
     multistart_keep: int = 3
     widen_gait_bounds: bool = True
-    reference_rate: float = 1.0
+    reference_rate: float = 1.5
 
 
 def load_tracking_settings(path=None) -> TrackingSettings:
