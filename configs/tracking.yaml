@@ -29,7 +29,12 @@ w_heading: 1.0
 multistart_keep: 3
 # Widen the NMPC's gait-number bounds (configs/nmpc.yaml gait_lower/gait_upper) to hold the numbers of
 # every gait of the lattice's primitive table (compact: yaw amplitude 1.3 rad, above the 0.8 bound), so
-# that the tracker can run what the plan was made of.
+# that the tracker can run what the plan was made of. Measured (kinematic plant, reference_rate 1.5,
+# lattice time_budget_s 20, one run each), traverse s widened / not: maps/gap 20.1 / 14.3,
+# narrow_corridor 13.4 / 12.5, gap-moderate-s0001 13.5 / 20.5, s0002 13.6 / 11.2, corridor-moderate-
+# s0001 19.6 / 19.2, l-corridor-moderate-s0101 78.3 / failed 0.21 m short at the 164 s budget; all
+# others reached with the box inside throughout. (--plant mujoco maps/gap failed either way: 10.2 /
+# 1.3 m short.)
 widen_gait_bounds: true
 # Pace of the horizon's reference: step k tracks the plan's pose at progress + reference_rate x the
 # step's time (1 = the plan's predicted pace; more asks the robot to go faster where it can, the

@@ -485,6 +485,8 @@ def _active_polygon(st, corners, k: int) -> tuple[int, int]:
 
 def _run_nmpc(st, pl, plant: str, mpc: NMPC, goal, tol, T_lim, s: NMPCSettings, ts: TrackingSettings, cs, desc,
               model, gaits, record, maybe_replan) -> tuple[str, str]:
+    """The NMPC tracker (module docstring): one solve every update_s from the observed state, the
+    references from the plan at the progress; returns (status, reason)."""
     steps_per_update = max(1, int(round(s.update_s / pl.dt)))
     presets = [np.asarray(v, float) for v in s.presets.values()]
     N, h = mpc.N, mpc.h
@@ -544,7 +546,7 @@ def _run_nmpc(st, pl, plant: str, mpc: NMPC, goal, tol, T_lim, s: NMPCSettings, 
             if consecutive >= s.max_failures and not st.can_replan(ts):
                 return "failed", f"{consecutive} consecutive NMPC failures: {sol.status}"
         g_try, trial, x0, n_shr = _command(st.g_last, pl, st.sched, st.u, cs, desc, s)
-        if check_on and s.safety_check_s > 0:
+        if check_on:
             # the A* loop's safety check, one re-solve: a command predicted (exact model) to take the box
             # further out of the corridor than it is now is re-solved with a larger margin, else the
             # schedule in force is kept if it is predicted to do better
