@@ -1,18 +1,18 @@
 """Hybrid-A* search over the primitive lattice: continuous CoM-frame poses (x, y, heading) and the gait in
-force, cost = time, closed set over (x, y, heading) bins and the gait.
+force, cost = time, closed set over (x, y, heading) bins (xy_bin_m, heading_bins) and a gait part
+(closed_set_gait: every gait, or only crawl / wide gait / at rest).
 
-Each node expands into the primitives that may follow its gait (the table's ``successors``: one cycle and
-half a cycle of the current gait, a change to any other gait; from the map's start, at rest, the ramped
-starts into each gait); a successor is kept when its swept footprint placed at the node's pose is free
-(collision.py). A bin keeps the cheapest node that reached it. The heuristic (heuristics.py) is admissible
-with heuristic_weight 1. The goal test (on expansion, so the first plan found is the cheapest one the bins
-allow; with a shot, see below): the CoM within the map's goal tolerance of the goal and, where the map gives a goal heading, the
-heading within goal_heading_tolerance_rad of it. Ties are broken by insertion order: deterministic for a
-map. Shots (as Hybrid A*'s analytic expansion): from each node within ``shot_range_m`` of the goal, the
-chains "change into gait b, then k cycles of b (and half a cycle)" that end in the goal region are tried
-(all footprints checked) and the cheapest enters the open list as a goal node with its full cost, so a
-plan still comes out in cost order; this finds the long straight crawl into a corridor that the
-heuristic, which knows the room but not the heading, would reach only after expanding the whole room.
+Each node expands into the primitives that may follow its gait (the table's ``successors``: one cycle,
+half a cycle and, for the crawl, several cycles of the current gait, and a change to any other gait; from
+the map's start, at rest, the ramped starts into each gait); a successor that would enter the open list
+is kept when its swept footprint placed at the node's pose is free (collision.py). A bin keeps the
+cheapest node that reached it. The heuristic (heuristics.py) is the 2-D field, times heuristic_weight.
+The goal test (on expansion, so the first plan found is the cheapest one the bins and the weight allow):
+the CoM within the map's goal tolerance of the goal and, where the map gives a goal heading, the heading
+within goal_heading_tolerance_rad of it. Ties are broken by insertion order: deterministic for a map.
+Optional shots (shot_range_m, as Hybrid A*'s analytic expansion): from each node that close to the goal,
+the chains "change into gait b, then k cycles of b (and half a cycle)" that end in the goal region are
+tried (all footprints checked) and the cheapest enters the open list as a goal node with its full cost.
 The search stops with a reason when the open list runs empty or the node or time budget runs out.
 """
 
@@ -40,7 +40,9 @@ class LatticePlan:
     (world); gaits (K,): the gait in force during primitive k (the target gait of a change); durations (K,) s;
     t (K+1,) s cumulative; footprints (K,): each primitive's swept footprint placed in the world;
     primitives (K,): the primitive names (e.g. "sidewind-left", "sidewind-left/2", "forward->turn-left",
-    "rest->forward"); kinds (K,): "cycle", "half", "switch" or "start"."""
+    "rest->forward"); kinds (K,): "cycle", "half", "switch" or "start" (a switch: the CPG ramp into the gait
+    in place, then half a cycle of it; a start: the ramped start from the straight body at rest); params (K,):
+    the CPG parameters of each primitive's gait."""
 
     poses: np.ndarray
     gaits: tuple[str, ...]
@@ -52,6 +54,7 @@ class LatticePlan:
     search_s: float
     primitives: tuple[str, ...] = ()
     kinds: tuple[str, ...] = ()
+    params: tuple = ()  # (K,) CPGParams of each primitive's gait (a reduced-amplitude gait is not a preset)
 
 
 @dataclass(frozen=True)
@@ -62,6 +65,9 @@ class SearchOutcome:
     reason: str
     expansions: int
     search_s: float
+
+
+NARROW_M = 0.2  # a gait whose cycle footprint is narrower than this (the crawl) keeps bins of its own
 
 
 def _wrap(a):
@@ -106,15 +112,20 @@ def search_lattice(world: World, table: PrimitiveTable, settings: LatticeSetting
         return (int(np.floor(pose[0] / bin_xy)), int(np.floor(pose[1] / bin_xy)),
                 int(np.floor(_wrap(pose[2]) / (2 * np.pi) * n_h)) % n_h, gi)
 
-    if not settings.closed_set_gait:
-        key0 = key
+    # the bin's gait part: the gait, or (closed_set_gait false) only whether its footprint is narrow (the
+    # crawl) or wide, and the start at rest apart
+    if settings.closed_set_gait:
+        bin_gait = np.arange(len(gait_ids))
+    else:
+        width = {p.gait: p.footprint.bounds[3] - p.footprint.bounds[1] for p in prims if p.kind == "cycle"}
+        bin_gait = np.array([2] + [int(width.get(g, 1.0) > NARROW_M) for g in table.gaits])
+    key0 = key
 
-        def key(pose, gi):  # the gait is not part of the bin, except rest (the start)
-            return (*key0(pose, gi)[:3], int(gi == 0))
+    def key(pose, gi):
+        return (*key0(pose, gi)[:3], int(bin_gait[gi]))
 
     def keys(P, G):
-        if not settings.closed_set_gait:
-            G = (G == 0).astype(np.int64)
+        G = bin_gait[G]
         ix = np.floor(P[:, 0] / bin_xy).astype(np.int64)
         iy = np.floor(P[:, 1] / bin_xy).astype(np.int64)
         ih = np.floor(_wrap(P[:, 2]) / (2 * np.pi) * n_h).astype(np.int64) % n_h
@@ -179,7 +190,8 @@ def search_lattice(world: World, table: PrimitiveTable, settings: LatticeSetting
         cand = [j for j, kj in enumerate(ks) if kj not in closed and best.get(kj, inf) > g_new[j]]
         if not cand:
             continue
-        ok = checker.free([succ[j] for j in cand], pose)
+        ok = checker.free_subset(succ, cand, pose) if hasattr(checker, "free_subset") else \
+            checker.free([succ[j] for j in cand], pose)
         cand = [j for j, o in zip(cand, ok, strict=True) if o]
         if not cand:
             continue
@@ -196,8 +208,8 @@ def search_lattice(world: World, table: PrimitiveTable, settings: LatticeSetting
             gaits.append(int(prim_gait[idx[j]]))
             heapq.heappush(heap, (gj + fj, counter, len(poses) - 1))
             counter += 1
-    return done("no path for the body: every footprint path from the start is blocked (search space exhausted)",
-                n_exp)
+    return done("no path for the body: every footprint path from the start is blocked at the lattice's resolution "
+                "(search space exhausted; its bins can merge paths, so not a proof)", n_exp)
 
 
 def _compose(pose, rel: np.ndarray) -> np.ndarray:
@@ -305,7 +317,8 @@ def _extract(ni, poses, parents, via, gs, table: PrimitiveTable, n_exp: int, sea
     t = np.concatenate([[0.0], np.cumsum(durs)])
     return LatticePlan(poses=P, gaits=tuple(p.gait for p in prims), durations=durs, t=t, footprints=fps,
                        predicted_time_s=float(t[-1]), expansions=n_exp, search_s=search_s,
-                       primitives=tuple(p.name for p in prims), kinds=tuple(p.kind for p in prims))
+                       primitives=tuple(p.name for p in prims), kinds=tuple(p.kind for p in prims),
+                       params=tuple(table.params[p.gait] for p in prims))
 
 
 def plan_lattice(world: World, table: PrimitiveTable, settings: LatticeSettings, start=None, goal=None,
