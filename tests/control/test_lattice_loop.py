@@ -207,3 +207,35 @@ def test_lattice_plan_tracked_through_a_wall_opening():
         assert lat["predicted_time_s"] == pytest.approx(out.sections["lattice"]["predicted_time_s"])
         for name in ("trajectory", "cpg", "joints", "metrics"):
             assert name in out.sections
+
+
+@pytest.mark.slow
+def test_plan_cli_runs_the_lattice_loop(tmp_path):
+    """`cobra plan MAP --planner lattice` (default --until gait): plan.json holds the A* stage's sections
+    (trajectory, cpg, joints, metrics) and the lattice's, with the tracking metrics; the primitives
+    executor is selected through --config."""
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    (tmp_path / "m.yaml").write_text(EASY)
+    (tmp_path / "prim.yaml").write_text("tracking:\n  lattice_tracker: primitives\n")
+    env = {**os.environ, "MPLBACKEND": "Agg", "PYTHONPATH": str(root)}
+    for extra, tracker in (([], "nmpc"), (["--config", str(tmp_path / "prim.yaml")], "primitives")):
+        out = tmp_path / tracker
+        r = subprocess.run([sys.executable, "-m", "cobra_cli", "plan", str(tmp_path / "m.yaml"), "--out", str(out),
+                            "--planner", "lattice", *extra], capture_output=True, text=True, env=env, cwd=root,
+                           timeout=600)
+        d = json.loads((out / "plan.json").read_text())
+        for name in ("trajectory", "cpg", "joints", "metrics", "lattice", "gait_plan"):
+            assert name in d, (tracker, name)
+        m = d["metrics"]
+        assert d["gait_plan"]["tracker"] == tracker and m["lattice"]["tracker"] == tracker
+        assert m["lattice"]["predicted_time_s"] == pytest.approx(d["lattice"]["predicted_time_s"])
+        assert m["lattice"]["replans"] >= 0 and m["lattice"]["search_s"] > 0
+        if tracker == "nmpc":  # the default executor reaches the goal inside the corridor
+            assert r.returncode == 0, r.stderr
+            assert d["status"] == "reached" and m["corridor_violation_max_m"] <= 0.01
