@@ -53,6 +53,12 @@ class ExportFormat(StrEnum):
     csv = "csv"
     json = "json"
     ros2 = "ros2"
+    rosbag = "rosbag"
+
+
+class BagStorage(StrEnum):
+    mcap = "mcap"
+    sqlite3 = "sqlite3"
 
 
 class Units(StrEnum):
@@ -146,9 +152,9 @@ def plan(
     plant: Annotated[str, typer.Option(help="Gait-stage plant: kinematic (optimiser's model, exact contacts), motion (robot/motion.py) or mujoco (the physics simulation).")] = "kinematic",  # nmpc
     gif: Annotated[Path | None, typer.Option("--gif", help="Also write an animation of the gait plan (body, box, corridor): .gif, or .mp4 with ffmpeg.")] = None,  # nmpc
 ) -> None:
-    """Plan the nominal CoM path and the safety corridor for MAP; write OUT/plan.json and OUT/plan.png.
+    """Plan MAP end to end: the nominal CoM path, the safety corridor around it, then the gait (CPG schedule and joint trajectory) that the NMPC closed loop finds to follow the path inside the corridor; write OUT/plan.json and OUT/plan.png.
 
-    With --until gait (the default) the NMPC closed loop follows the path; if it fails along the shortest A* path, it is run again along paths that keep more clearance (configs/planning.yaml gait_fallback_paths) and the best attempt is kept (plan.json gait_attempts).
+    --until path or --until corridor stops after that stage. With --until gait (the default) the NMPC closed loop follows the path on the --plant model; if it fails along the shortest A* path, it is run again along paths that keep more clearance (configs/planning.yaml gait_fallback_paths) and the best attempt is kept (plan.json gait_attempts). plan.json then holds the trajectory, the CPG schedule, the joints and the metrics (reached, final_distance_m, corridor_violation_max_m); `cobra simulate` replays it and `cobra export-gait` writes its servo trajectory.
 
     Exit 2 for an invalid map or config, 1 (after writing plan.json with status "no_path") when no collision-free path exists.
     """
@@ -167,10 +173,20 @@ def plan(
     check_output(out, folder=True)
     if gif is not None:
         check_output(gif, folder=False)
-    settings = load_planning_settings(config)
-    world = load_map(map_file, clearance=settings.clearance_m)
+    from cobra_cli.config import config_file
+    from cobra_cli.world.mapfile import load_world_settings
+
+    # every section is checked and loaded here, before any work, and reaches every stage that reads it
+    cfg = config_file(config, "cobra plan", ("planning", "world", "nmpc", "cpg", "rom", "mujoco", "lattice"), flat="planning")
+    settings = load_planning_settings(cfg.path_for("planning"))
+    gait_settings = None
+    if until is Until.gait:
+        from cobra_cli.control.stage import GaitSettings
+
+        gait_settings = GaitSettings.load(cfg, plant)
+    world = load_map(map_file, clearance=settings.clearance_m, settings=load_world_settings(cfg.path_for("world")))
     record = plan_path(world, settings, planner.value, seed, time_limit,
-                       **({"config": config, "engine": "mujoco" if plant == "mujoco" else "model"}
+                       **({"config": cfg.path if cfg.sectioned else None, "engine": "mujoco" if plant == "mujoco" else "model"}
                           if planner is Planner.lattice else {}))
     if until is not Until.path:
         record = plan_corridor(world, record, settings)
@@ -181,7 +197,7 @@ def plan(
     elif until is Until.gait and record.status == "corridor":
         from cobra_cli.control.stage import gait_stage_with_fallback  # ---- gait stage (NMPC issue)
 
-        record, _gait = gait_stage_with_fallback(world, record, settings, config, plant=plant)
+        record, _gait = gait_stage_with_fallback(world, record, settings, gait_settings, plant=plant)
     ext = body_extent()
     write_plan(out / "plan.json", record)
     save_figure(plan_figure(world, record, start_body_segment(world.start, ext.front, ext.back)), out / "plan.png")
@@ -318,12 +334,15 @@ def simulate_cmd(
     start: Annotated[
         str | None, typer.Option("--start", help="Start pose 'x,y,yaw' (CoM, heading) for --gait; default 0,0,0.")
     ] = None,
+    config: ConfigOpt = None,
 ) -> None:
     """Simulate a gait preset open loop from a straight start, or replay a plan's CPG schedule.
     Writes OUT/sim.json and OUT/sim.png. A replay is scored as the plan scored itself (sim.json
-    `outcome`: reached, final_distance_m, traverse_time_s, corridor_violation_max_m) on this engine."""
+    `outcome`: reached, final_distance_m, traverse_time_s, corridor_violation_max_m) on this engine.
+    --config sections read: cpg (give the plan's, as to export-gait), sim, rom, mujoco, nmpc (the body engine's model), world."""
     import dataclasses
 
+    from cobra_cli.config import config_file
     from cobra_cli.errors import InvalidInput, check_duration
     from cobra_cli.io import atomic_path, check_output, save_figure
     from cobra_cli.robot.description import load_description
@@ -335,8 +354,11 @@ def simulate_cmd(
 
     if (plan is None) == (gait is None):
         raise InvalidInput("give either a PLAN file or --gait NAME (not both)")
+    cfg = config_file(config, "cobra simulate", ("cpg", "sim", "rom", "mujoco", "nmpc", "world"))
+    sim_settings = load_sim_settings(cfg.path_for("sim"))
+    cpg_settings, engine_kw = _simulate_settings(cfg, engine.value)
     if duration is not None:
-        check_duration(duration, load_sim_settings().max_duration_s)
+        check_duration(duration, sim_settings.max_duration_s)
     check_output(out, folder=True)
     if video is not None:
         check_output(video, folder=False)
@@ -351,17 +373,19 @@ def simulate_cmd(
                 pose = ()
             if len(pose) != 3 or not all(abs(v) < float("inf") for v in pose):
                 raise InvalidInput(f"--start: expected 'x,y,yaw' (three numbers), got '{start}'")
-        joints = joints_for_gait(desc, gait, 10.0 if duration is None else duration)
+        joints = joints_for_gait(desc, gait, 10.0 if duration is None else duration, cpg_settings)
         source = f"gait {gait}"
     else:
-        replay = joints_from_plan(plan, desc, duration)
+        from cobra_cli.world.mapfile import load_world_settings
+
+        replay = joints_from_plan(plan, desc, duration, cpg_settings, load_world_settings(cfg.path_for("world")))
         joints, pose, world, task = replay.joints, replay.start, replay.world, replay.task
         source = f"plan {plan}"
-    result = simulate(engine.value, desc, joints, pose, world=world)
+    result = simulate(engine.value, desc, joints, pose, world=world, **engine_kw)
     outcome = None if task is None else replay_outcome(result, task, desc.radius)
     result = dataclasses.replace(result, source=source, outcome=outcome)
     write_sim_json(out / "sim.json", result)
-    save_figure(sim_figure(result, load_sim_settings().snapshots, world=world, task=task), out / "sim.png")
+    save_figure(sim_figure(result, sim_settings.snapshots, world=world, task=task), out / "sim.png")
     if video is not None:
         with atomic_path(video) as tmp:
             try:
@@ -386,6 +410,27 @@ def simulate_cmd(
         )
 
 
+def _simulate_settings(cfg, engine: str) -> tuple:
+    """(CPGSettings, the engine's settings keywords) of `cobra simulate` from its --config file."""
+    from cobra_cli.robot.cpg import load_cpg_settings
+    from cobra_cli.robot.rom import load_rom_settings
+
+    kw: dict = {}
+    if engine == "kinematic":
+        from cobra_cli.sim.kinematic import load_sim_settings
+
+        kw = {"settings": load_sim_settings(cfg.path_for("sim")), "rom_settings": load_rom_settings(cfg.path_for("rom"))}
+    elif engine == "mujoco":
+        from cobra_cli.sim.mjcf import load_mujoco_settings
+
+        kw = {"settings": load_mujoco_settings(cfg.path_for("mujoco")), "rom_settings": load_rom_settings(cfg.path_for("rom"))}
+    elif engine == "body":
+        from cobra_cli.control.nmpc import load_nmpc_settings
+
+        kw = {"settings": load_nmpc_settings(cfg.path_for("nmpc"))}
+    return load_cpg_settings(cfg.path_for("cpg")), kw
+
+
 # ---- end robot-model commands ----------------------------------------------------------------------------
 
 # ---- mujoco commands (mjcf, validate-rom) --------------------------------------------------------------
@@ -402,24 +447,49 @@ def mjcf_cmd(
     robot: RobotOpt = None,
 ) -> None:
     """Write the MuJoCo model (MJCF) generated from the robot description, with the map's walls."""
+    from cobra_cli.config import config_file
     from cobra_cli.io import check_output, write_text
     from cobra_cli.robot.description import load_description
     from cobra_cli.sim.mjcf import build_model, load_mujoco_settings, mjcf_xml
 
     check_output(output, folder=False)
     desc = load_description(robot)
-    settings = load_mujoco_settings(config)
+    cfg = config_file(config, "cobra mjcf", ("mujoco", "world"), flat="mujoco")
+    settings = load_mujoco_settings(cfg.path_for("mujoco"))
     world = None
     if map_file is not None:
-        from cobra_cli.world.mapfile import load_map
+        from cobra_cli.world.mapfile import load_map, load_world_settings
 
-        world = load_map(map_file)
+        world = load_map(map_file, settings=load_world_settings(cfg.path_for("world")))
     model = build_model(desc, settings, world)  # compiles: refuses a model MuJoCo would not load
     write_text(output, mjcf_xml(desc, settings, world))
     typer.echo(
         f"wrote {output}: {desc.name}, {desc.n_links} links, {desc.n_joints} servos, "
         f"{model.ngeom - desc.n_links - 1} obstacle geoms, timestep {model.opt.timestep:g} s"
     )
+
+
+@app.command("urdf")
+def urdf_cmd(
+    output: Annotated[Path, typer.Option("-o", "--output", help="URDF file to write.")] = Path("cobra.urdf"),
+    config: ConfigOpt = None,
+    robot: RobotOpt = None,
+) -> None:
+    """Write the robot's URDF (links, J1..J11 with limits, inertias, geometry as in the MJCF, ros2_control)."""
+    from cobra_cli.export.trajectory import load_export_settings
+    from cobra_cli.io import check_output, write_text
+    from cobra_cli.robot.description import load_description
+    from cobra_cli.sim.mjcf import load_mujoco_settings
+    from cobra_cli.sim.urdf import check_urdf, urdf_xml
+
+    check_output(output, folder=False)
+    desc = load_description(robot)
+    plugin = load_export_settings().ros2_control.hardware_plugin
+    xml = urdf_xml(desc, load_mujoco_settings(config), plugin)
+    check_urdf(xml, desc)  # MuJoCo's URDF import: refuses a file it would not load
+    write_text(output, xml)
+    typer.echo(f"wrote {output}: {desc.name}, {desc.n_links} links, {desc.n_joints} revolute joints, "
+               f"{desc.total_mass:g} kg, ros2_control {plugin}")
 
 
 @app.command("validate-rom")
@@ -432,24 +502,33 @@ def validate_rom_cmd(
 ) -> None:
     """Validate the reduced-order model against MuJoCo (the paper's evaluation): contact estimate
     (eq. 7), 0.1 s CoM predictions (eq. 9) and a whole-run open-loop prediction.
-    Writes OUT/validation.json and figures. --config may hold `mujoco:` and `rom:` sections."""
+    Writes OUT/validation.json and figures. --config may hold `mujoco:`, `rom:`, `cpg:` and `sim:` sections."""
     from cobra_cli.io import check_output
     from cobra_cli.robot.description import load_description
-    from cobra_cli.sim.validation import load_validation_settings, run_validation, write_validation
+    from cobra_cli.sim.validation import (
+        load_validation_extras,
+        load_validation_settings,
+        run_validation,
+        write_validation,
+    )
 
     check_output(out, folder=True)
     desc = load_description(robot)
     settings, rom_settings = load_validation_settings(config)
+    cpg_settings, sim_settings = load_validation_extras(config)
     v = settings.validation
     report = run_validation(desc, gait or v.gait, v.duration_s if duration is None else duration, settings,
-                            progress=sys.stderr.isatty(), rom_settings=rom_settings)
+                            progress=sys.stderr.isatty(), rom_settings=rom_settings, cpg_settings=cpg_settings,
+                            sim_settings=sim_settings)
     paths = write_validation(report, out, settings, desc)
     j = report.to_json()
     cp, ol, sim = j["com_prediction"], j["open_loop"], j["simulation"]
     typer.echo(
         f"mujoco: {gait or v.gait}, {sim['duration_s']:.1f} s, CoM moved {sim['displacement_m']:.3f} m "
         f"({sim['realtime_factor']:.0f}x real time)\n"
-        f"contact_agreement {j['contact_agreement']:.3f}; com_prediction ({cp['horizon_s']:g} s, {cp['joints']} joints) "
+        f"contact_agreement {j['contact_agreement']:.3f} ({j['contact_agreement_form']}); on MuJoCo's states "
+        + ", ".join(f"{k.replace('_', ' ')} {a:.3f}" for k, a in j["contact_agreement_mujoco_states"].items())
+        + f"\ncom_prediction ({cp['horizon_s']:g} s, {cp['joints']} joints) "
         f"median {1000 * cp['median_error_m']:.1f} mm, p95 {1000 * cp['p95_error_m']:.1f} mm, "
         f"median relative {cp['median_relative_error']:.3f}; open_loop final {ol['final_error_m']:.3f} m, "
         f"relative {ol['relative_error']:.3f}\nwrote " + ", ".join(str(p) for p in paths)
@@ -464,10 +543,11 @@ def export_gait_cmd(
     plan: Annotated[
         Path | None, typer.Argument(help="plan.json (format cobra-plan/1) with the gait's CPG schedule.")
     ] = None,
-    out: Annotated[Path, typer.Option("--out", "-o", help="Output file (written atomically).")] = ...,
+    out: Annotated[Path, typer.Option("--out", "-o", help="Output file, or folder for rosbag (written atomically).")] = ...,
     fmt: Annotated[
         ExportFormat | None,
-        typer.Option("--format", help="csv, json (cobra-gait/1) or ros2 (JointTrajectory YAML); default from -o's suffix."),
+        typer.Option("--format", help="csv, json (cobra-gait/1), ros2 (JointTrajectory YAML) or rosbag (a rosbag2 "
+                     "folder); default from -o's suffix."),
     ] = None,
     rate: Annotated[
         float | None,
@@ -487,6 +567,12 @@ def export_gait_cmd(
     ] = False,
     gait: Annotated[str | None, typer.Option(help="Export a preset gait (see configs/gaits.yaml) instead of a plan.")] = None,
     duration: Annotated[float | None, typer.Option(help="Duration of the preset gait, s (with --gait).")] = None,
+    storage: Annotated[
+        BagStorage | None, typer.Option(help="rosbag storage (default configs/export.yaml rosbag.storage: mcap).")
+    ] = None,
+    start_stamp: Annotated[
+        float | None, typer.Option(help="rosbag: stamp of the plan's t = 0, s (default rosbag.start_stamp_s: 0).")
+    ] = None,
     config: ConfigOpt = None,
 ) -> None:
     """Export the servo joint trajectory of a plan (or of a preset gait, started from rest).
@@ -496,6 +582,9 @@ def export_gait_cmd(
     from cobra_cli.export.gait_export import export_gait, infer_format, load_export_config
     from cobra_cli.io import check_output, write_text
 
+    if fmt is ExportFormat.rosbag:
+        _export_rosbag(plan, out, rate, units, clamp, gait, duration, storage, start_stamp, config)
+        return
     check_output(out, folder=False)
     settings, cpg_settings = load_export_config(config)
     res = export_gait(
@@ -515,6 +604,22 @@ def export_gait_cmd(
     st = res.servo
     typer.echo(f"{out}: {len(st.t)} samples x {len(st.joint_names)} joints, {st.t[-1]:.3f} s at "
                f"{st.metadata['rate_hz']:g} Hz, {st.units}")
+
+
+def _export_rosbag(plan, out, rate, units, clamp, gait, duration, storage, start_stamp, config) -> None:
+    from cobra_cli.export.gait_export import export_rosbag, load_export_config
+    from cobra_cli.export.rosbag import check_bag_output
+
+    check_bag_output(out)
+    settings, cpg_settings = load_export_config(config)
+    res = export_rosbag(out, plan=plan, gait=gait, duration_s=duration, rate_hz=rate, units=units.value,
+                        clamp_limits=clamp, storage=storage.value if storage is not None else None,
+                        start_stamp_s=start_stamp, settings=settings, cpg_settings=cpg_settings)
+    for w in res.warnings:
+        typer.echo(f"warning: {w}", err=True)
+    st = res.export.servo
+    typer.echo(f"{out}: rosbag2 ({res.storage}), {sum(res.counts.values())} messages on {len(res.counts)} topics, "
+               f"{len(st.t)} samples x {len(st.joint_names)} joints, {st.t[-1]:.3f} s at {st.metadata['rate_hz']:g} Hz")
 
 
 # ---- end export commands ---------------------------------------------------------------------------------
@@ -574,7 +679,10 @@ def generate_map_cmd(
     )
 
     check_output(output, folder=count > 1)
-    settings = load_generate_settings(config)
+    from cobra_cli.config import config_file
+
+    cfg = config_file(config, "cobra generate-map", ("generate",), flat="generate")
+    settings = load_generate_settings(cfg.path_for("generate"))
     made = []
     for s in range(seed, seed + count):
         gm = generate_map(kind.value, s, size=size, difficulty=difficulty.value, settings=settings)
@@ -614,6 +722,10 @@ def batch_cmd(
         typer.Option(help="Also replay each gait plan on this engine (`cobra simulate`); rows then report the simulated outcome."),
     ] = None,
     timeout: Annotated[float | None, typer.Option(help="Wall-clock limit per map, s (default: configs/batch.yaml).")] = None,
+    repeats: Annotated[
+        int,
+        typer.Option(min=1, help="Runs per map: run 0 as written, the others from a jittered start (configs/batch.yaml)."),
+    ] = 1,
     until: Annotated[Until | None, typer.Option(help="Last stage of each plan, passed to `cobra plan`.")] = None,
     planner: Annotated[Planner | None, typer.Option(help="Path planner, passed to `cobra plan`.")] = None,
     seed: Annotated[int | None, typer.Option(min=0, max=2**32 - 1, help="Planner seed, passed to `cobra plan`.")] = None,
@@ -627,17 +739,21 @@ def batch_cmd(
 ) -> None:
     """Run `cobra plan` on every map (one subprocess each), locally or on a Dask cluster.
 
-    Writes OUT/results.csv (one row per map, sorted by map), OUT/summary.json (counts, success rate,
-    medians, per family) and OUT/batch.png; each map's plan goes to OUT/runs/NAME. A map that crashes or
-    times out is a row with its error; the exit code is 0 whenever the batch ran.
+    Writes OUT/results.csv (one row per run, sorted by map and run), OUT/summary.json (counts, success
+    rate with a 95 % interval over maps, medians, per family) and OUT/batch.png; each map's plan goes to
+    OUT/runs/NAME (repeat k: OUT/runs/NAME.runk, with the jittered map). A map that crashes or times out
+    is a row with its error; the exit code is 0 whenever the batch ran.
     """
     from cobra_cli.batch.evaluate import plan_args as make_plan_args
     from cobra_cli.batch.evaluate import run_batch
     from cobra_cli.batch.runner import load_batch_settings
+    from cobra_cli.config import config_file
     from cobra_cli.io import check_output
 
     check_output(out, folder=True)
-    settings = load_batch_settings(config)
+    settings = load_batch_settings(config_file(config, "cobra batch", ("batch",), flat="batch").path_for("batch"))
+    if plan_config is not None:  # refused here, once, rather than by every map's `cobra plan`
+        config_file(plan_config, "cobra plan", ("planning", "world", "nmpc", "cpg", "rom", "mujoco"), flat="planning")
     args = make_plan_args(
         {
             "--until": until.value if until else None,
@@ -657,11 +773,15 @@ def batch_cmd(
         timeout_s=timeout,
         settings=settings,
         engine=engine.value if engine else None,
+        repeats=repeats,
     )
     s = result.summary
     counts = ", ".join(f"{k} {v}" for k, v in s["counts"].items())
+    runs = f" x {s['repeats']} runs" if s["repeats"] > 1 else ""
+    ci = s["success_rate_ci95"]
+    ci_text = f" [{ci[0]:.2f}, {ci[1]:.2f}]" if ci else ""
     typer.echo(
-        f"{result.results_csv}: {s['maps']} maps ({counts}); success rate {s['success_rate']:.2f} "
+        f"{result.results_csv}: {s['maps']} maps{runs} ({counts}); success rate {s['success_rate']:.2f}{ci_text} "
         f"(status {'/'.join(s['success_statuses'])}); {s['batch']['wall_s']:.1f} s"
     )
 

@@ -157,3 +157,8 @@ body_check:
   range_m: 0.5                         # RRTConnect's longest edge (~ box-point motion), m; 0 = OMPL's default (fewest iterations of 0.25-1.0 and 0 on 14 maps)
   goal_positions: 9                    # the goal and a ring of 8 at 0.6 x the goal tolerance
   goal_headings: 72                    # goal headings tried (full turn) when the map gives none
+
+# Seeds of the benchmark maps (`cobra generate-map --seed`, inclusive ranges; the sets are disjoint).
+seeds:
+  tuning: [0, 49]          # the maps settings are chosen on
+  held_out: [1000, 1049]   # used only to report results (make bench, make bench-batch), never to tune

@@ -23,11 +23,12 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from cobra_cli.config import load_settings
+from cobra_cli.export.rosbag import RosbagSettings, check_rosbag_settings
 from cobra_cli.planning.planfile import (  # noqa: F401 - the plan-reading half lives with the plan file
     PLAN_FORMAT,
     CPGSamples,
@@ -40,6 +41,11 @@ from cobra_cli.robot.cpg import CPG, CPGSchedule, JointTrajectory
 
 
 @dataclass(frozen=True)
+class Ros2ControlSettings:
+    hardware_plugin: str = "mock_components/GenericSystem"
+
+
+@dataclass(frozen=True)
 class ExportSettings:
     """Tunables of the export (``configs/export.yaml``)."""
 
@@ -47,10 +53,15 @@ class ExportSettings:
     min_rate_hz: float = 1.0
     max_rate_hz: float = 10000.0
     max_duration_s: float = 3600.0
+    rosbag: RosbagSettings = field(default_factory=RosbagSettings)
+    ros2_control: Ros2ControlSettings = field(default_factory=Ros2ControlSettings)
 
 
 def load_export_settings(path: str | os.PathLike[str] | None = None) -> ExportSettings:
-    return load_settings(ExportSettings, "export", path)
+    s = load_settings(ExportSettings, "export", path)
+    where = str(path) if path is not None else "configs/export.yaml"
+    check_rosbag_settings(s.rosbag, where)
+    return s
 
 
 def preset_trajectory(params, duration_s: float, cpg: CPG) -> CPGSamples:

@@ -224,6 +224,19 @@ class SlalomSettings:
 
 
 @dataclass(frozen=True)
+class SeedSettings:
+    """Seed ranges of the generated benchmark maps (inclusive): ``tuning`` for choosing settings,
+    ``held_out`` only for reporting them."""
+
+    tuning: tuple[int, int] = (0, 49)
+    held_out: tuple[int, int] = (1000, 1049)
+
+    def seeds(self, which: str) -> range:
+        lo, hi = getattr(self, which)
+        return range(lo, hi + 1)
+
+
+@dataclass(frozen=True)
 class GenerateSettings:
     """Tunables of the map families (``configs/generate.yaml``)."""
 
@@ -239,6 +252,7 @@ class GenerateSettings:
     l_corridor: LCorridorSettings = field(default_factory=LCorridorSettings)
     slalom: SlalomSettings = field(default_factory=SlalomSettings)
     body_check: BodyCheckSettings = field(default_factory=BodyCheckSettings)
+    seeds: SeedSettings = field(default_factory=SeedSettings)
 
 
 def load_generate_settings(path: str | os.PathLike[str] | None = None) -> GenerateSettings:
