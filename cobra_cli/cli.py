@@ -177,7 +177,8 @@ def plan(
     from cobra_cli.world.mapfile import load_world_settings
 
     # every section is checked and loaded here, before any work, and reaches every stage that reads it
-    cfg = config_file(config, "cobra plan", ("planning", "world", "nmpc", "cpg", "rom", "mujoco", "lattice"), flat="planning")
+    cfg = config_file(config, "cobra plan", ("planning", "world", "nmpc", "cpg", "rom", "mujoco", "lattice", "tracking"),
+                      flat="planning")
     settings = load_planning_settings(cfg.path_for("planning"))
     gait_settings = None
     if until is Until.gait:
@@ -193,7 +194,7 @@ def plan(
     if until is Until.gait and record.status == "corridor" and record.planner == "lattice":
         from cobra_cli.control.lattice_stage import lattice_plan_stage  # execute the lattice plan
 
-        record, _gait = lattice_plan_stage(world, record, config, plant=plant)
+        record, _gait = lattice_plan_stage(world, record, cfg, plant=plant)
     elif until is Until.gait and record.status == "corridor":
         from cobra_cli.control.stage import gait_stage_with_fallback  # ---- gait stage (NMPC issue)
 

@@ -192,7 +192,8 @@ def load_settings(cls: type[T], name: str, path: str | os.PathLike[str] | None =
 # ---- a --config file of several sections ------------------------------------------------------------------
 #: Sections a --config file may hold: the configs/ files that commands read through --config (each command
 #: reads the ones its stages use; a section for another command is left to that one).
-SECTIONS = ("batch", "cpg", "export", "generate", "lattice", "mujoco", "nmpc", "planning", "rom", "sim", "world")
+SECTIONS = ("batch", "cpg", "export", "generate", "lattice", "mujoco", "nmpc", "planning", "rom", "sim", "tracking",
+            "world")
 #: configs/ files given with their own option, not --config
 _OWN_OPTION = {"cobra": "the robot description: --robot", "gaits": "the gait presets: --gaits"}
 #: the settings class of each section (module:class), to tell a file without sections from a misspelt one
@@ -203,6 +204,7 @@ _SECTION_CLASS = {
     "planning": "cobra_cli.planning.settings:PlanningSettings", "rom": "cobra_cli.robot.rom:ROMSettings",
     "sim": "cobra_cli.sim.kinematic:SimSettings", "world": "cobra_cli.world.mapfile:WorldSettings",
     "lattice": "cobra_cli.planning.lattice.settings:LatticeSettings",
+    "tracking": "cobra_cli.control.lattice_loop:TrackingSettings",
 }
 
 

@@ -280,7 +280,8 @@ Replan = Callable[[tuple, str], "tuple[object, list] | None"]
 def run_lattice_loop(world, plan, corridor, settings: NMPCSettings, tracking: TrackingSettings,
                      desc: RobotDescription, cpg_settings: CPGSettings, gaits, plant: str = "kinematic",
                      replan: Replan | None = None, nmpc: NMPC | None = None, progress_bar: bool = False,
-                     time_limit_s: float | None = None, traj_decimation: int = 10, start=None) -> GaitPlanResult:
+                     time_limit_s: float | None = None, traj_decimation: int = 10, start=None, rom_settings=None,
+                     mujoco_settings=None) -> GaitPlanResult:
     """Execute ``plan`` (LatticePlan or :class:`ScriptedPlan`) inside ``corridor`` from ``start`` (default
     world.start) to world.goal with ``tracking.lattice_tracker``; ``replan(pose) -> (plan, corridor) or
     None`` plans again from a pose with the plan's gait at the progress in force (None: no replanning). Returns a GaitPlanResult whose metrics carry a
@@ -295,7 +296,14 @@ def run_lattice_loop(world, plan, corridor, settings: NMPCSettings, tracking: Tr
     tol = float(world.goal_tolerance)
     model = BodyModel.from_settings(desc, s)
     start = tuple(world.start) if start is None else tuple(start)
-    pl = PLANTS[plant](desc, cpg_settings, model, start, **({"world": world} if plant == "mujoco" else {}))
+    kw = {}  # as the A* loop's plants (closed_loop.run_closed_loop)
+    if plant in ("motion", "mujoco") and rom_settings is not None:
+        kw["rom_settings"] = rom_settings
+    if plant == "mujoco":
+        kw["world"] = world
+        if mujoco_settings is not None:
+            kw["settings"] = mujoco_settings
+    pl = PLANTS[plant](desc, cpg_settings, model, start, **kw)
     T_lim = lattice_time_limit(s, plan, ts.budget_factor) if time_limit_s is None else float(time_limit_s)
     mpc = None
     if ts.lattice_tracker == "nmpc":

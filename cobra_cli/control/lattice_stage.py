@@ -11,10 +11,18 @@ import numpy as np
 
 from cobra_cli.control.closed_loop import as_polygons
 from cobra_cli.control.lattice_loop import load_tracking_settings, run_lattice_loop
-from cobra_cli.control.nmpc import NMPC, load_nmpc_settings
+from cobra_cli.control.nmpc import NMPC
 from cobra_cli.control.stage import result_sections
 
 log = logging.getLogger("cobra.control")
+
+
+def _section(config, name: str):
+    """The file to load section ``name`` from: ``config`` a checked --config (cobra_cli.config.ConfigFile:
+    its path_for), a path (loaded as it is) or None (configs/)."""
+    from cobra_cli.config import ConfigFile
+
+    return config.path_for(name) if isinstance(config, ConfigFile) else config
 
 
 def widen_gait_bounds(s, gaits, names):
@@ -43,19 +51,20 @@ def lattice_gait_stage(world, record, plan, replan=None, config=None, plant: str
     Returns (new PlanRecord with status "reached"/"failed", the sections of result_sections, "gait_plan"
     and "lattice"; the GaitPlanResult)."""
     from cobra_cli.control.closed_loop import PLANTS
+    from cobra_cli.control.stage import GaitSettings
     from cobra_cli.errors import InvalidInput
-    from cobra_cli.robot.cpg import load_cpg_settings
     from cobra_cli.robot.description import load_description
     from cobra_cli.robot.gaits import load_gaits
 
     if plant not in PLANTS:
         raise InvalidInput(f"--plant {plant}: not wired to the lattice loop (one of {', '.join(PLANTS)})")
-    s = load_nmpc_settings(config)
-    ts = load_tracking_settings(config)
+    gs = config if isinstance(config, GaitSettings) else GaitSettings.load(config, plant)
+    s = gs.nmpc
+    ts = load_tracking_settings(_section(config, "tracking"))
     if tracker is not None:
         ts = replace(ts, lattice_tracker=tracker)
     desc = load_description()
-    cs = load_cpg_settings()
+    cs = gs.cpg
     gaits = load_gaits(desc=desc)
     s = widen_gait_bounds(s, gaits, lattice_gaits)
     polys = as_polygons(record.corridor)
@@ -66,7 +75,7 @@ def lattice_gait_stage(world, record, plan, replan=None, config=None, plant: str
     if ts.lattice_tracker == "nmpc":
         mpc = NMPC(desc, cs, replace(s, polygon_switch=True, multistart_keep=ts.multistart_keep))
     res = run_lattice_loop(world, plan, polys, s, ts, desc, cs, gaits, plant=plant, replan=replan, nmpc=mpc,
-                           progress_bar=progress)
+                           progress_bar=progress, rom_settings=gs.rom, mujoco_settings=gs.mujoco)
     rec = record.with_status(res.status, gait_s=res.metrics["plan_wall_s"])
     for name, val in result_sections(res, desc.n_joints, cs.rate_hz).items():
         rec = rec.with_section(name, val)
@@ -78,7 +87,7 @@ def lattice_gait_stage(world, record, plan, replan=None, config=None, plant: str
 
 
 def ts_widen(config=None) -> bool:
-    return bool(load_tracking_settings(config).widen_gait_bounds)
+    return bool(load_tracking_settings(_section(config, "tracking")).widen_gait_bounds)
 
 
 def plan_summary(plan) -> dict:
@@ -151,7 +160,7 @@ def corridor_builder(engine: str = "model", config=None):
     from cobra_cli.planning.planfile import PlanRecord, map_section
     from cobra_cli.planning.settings import load_planning_settings
 
-    ps = load_planning_settings(config)
+    ps = load_planning_settings(_section(config, "planning"))
 
     def corridor_of(world, plan):
         rec = PlanRecord("path", map_section(world), np.asarray(plan.poses, float)[:, :2].copy(), None, {},
@@ -172,8 +181,8 @@ def lattice_plan_stage(world, record, config=None, plant: str = "kinematic", pro
     from cobra_cli.planning.lattice.stage import default_table
 
     engine = "mujoco" if plant == "mujoco" else "model"
-    ls = load_lattice_settings(config)
-    table = default_table(ls, engine, config)
+    ls = load_lattice_settings(_section(config, "lattice"))
+    table = default_table(ls, engine, _section(config, "cpg"))  # its cpg and rom sections
     if plan is None and "poses" in (record.sections.get("lattice") or {}):
         plan = plan_from_record(record)
     if plan is None:
