@@ -12,6 +12,12 @@ budget_factor: 1.5
 # row, or the progress stood still for stall_s; at most max_replans times per run.
 replan_distance_m: 0.3
 replan_heading_rad: 0.6
+# ... the heading only while the box is at least this many times longer than wide: a curled body
+# (compact) has a nearly square box whose principal axis (eq. 4) spins, and its heading error is
+# meaningless: maps/gap's plan of compact cycles replanned at 2.5 s, "59 deg off", with the box
+# 0.52 x 0.33 m; with 2.0, maps/gap 28.4 s, 2 replans (with 1.5: 57.2 s, 5 replans; gap-moderate-s0001
+# 13.5 s either way).
+heading_min_aspect: 2.0
 replan_failures: 3
 stall_s: 15.0
 max_replans: 8

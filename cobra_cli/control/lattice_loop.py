@@ -84,6 +84,7 @@ class TrackingSettings:
     multistart_keep: int = 3
     widen_gait_bounds: bool = True
     reference_rate: float = 1.5
+    heading_min_aspect: float = 2.0
 
 
 def load_tracking_settings(path=None) -> TrackingSettings:
@@ -467,7 +468,9 @@ def _deviation(st, pl, ts) -> str | None:
     st.err_max = max(st.err_max, d)
     if d > ts.replan_distance_m:
         return f"{d:.2f} m from the plan's pose"
-    if h > ts.replan_heading_rad:
+    De = np.asarray(pl.Delta, float)
+    # a curled body (compact) has a nearly square box whose principal axis (eq. 4) spins: no heading then
+    if h > ts.replan_heading_rad and De[0] + pl.desc.radius >= ts.heading_min_aspect * (De[1] + pl.desc.radius):
         return f"heading {np.degrees(h):.0f} deg off the plan's"
     return None
 

@@ -239,3 +239,23 @@ def test_plan_cli_runs_the_lattice_loop(tmp_path):
         if tracker == "nmpc":  # the default executor reaches the goal inside the corridor
             assert r.returncode == 0, r.stderr
             assert d["status"] == "reached" and m["corridor_violation_max_m"] <= 0.01
+
+
+def test_heading_trigger_waits_for_an_elongated_box(kit):
+    """A heading error replans only while the box is clearly longer than wide (a curled body's principal
+    axis spins); a position error replans either way."""
+    from types import SimpleNamespace
+
+    desc = kit[0]
+    _, plan, _ = _setup(kit)
+    ts = LL.load_tracking_settings()
+    st = SimpleNamespace(plan=plan, tau=0.0, err_max=0.0)
+    p0 = plan.poses[0]
+    long_box, square = np.array([0.85, 0.15, 0.1]), np.array([0.45, 0.35, 0.1])
+    turned = p0[2] + 2 * ts.replan_heading_rad
+    pl = SimpleNamespace(com=p0[:2].copy(), heading=turned, Delta=long_box, desc=desc)
+    assert "heading" in LL._deviation(st, pl, ts)
+    pl.Delta = square
+    assert LL._deviation(st, pl, ts) is None
+    pl.com = p0[:2] + [ts.replan_distance_m + 0.05, 0.0]
+    assert "from the plan's pose" in LL._deviation(st, pl, ts)
