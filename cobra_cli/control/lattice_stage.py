@@ -1,0 +1,202 @@
+"""The gait stage of ``cobra plan --planner lattice``: a lattice plan (planning/lattice) and its corridor ->
+the closed loop that executes it (lattice_loop.py), replanning from the present pose when the robot
+falls behind -> plan.json sections (control/stage.py result_sections, plus "lattice")."""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import replace
+
+import numpy as np
+
+from cobra_cli.control.closed_loop import as_polygons
+from cobra_cli.control.lattice_loop import load_tracking_settings, run_lattice_loop
+from cobra_cli.control.nmpc import NMPC
+from cobra_cli.control.stage import result_sections
+
+log = logging.getLogger("cobra.control")
+
+
+def _section(config, name: str):
+    """The file to load section ``name`` from: ``config`` a checked --config (cobra_cli.config.ConfigFile:
+    its path_for), a path (loaded as it is) or None (configs/)."""
+    from cobra_cli.config import ConfigFile
+
+    return config.path_for(name) if isinstance(config, ConfigFile) else config
+
+
+def widen_gait_bounds(s, gaits, names):
+    """NMPC settings whose gait-number bounds also hold the presets ``names`` (configs/gaits.yaml, as the
+    NMPC's six numbers): the tracker must be able to run the gaits the plan was made of (compact's yaw
+    amplitude 1.3 rad lies above configs/nmpc.yaml's 0.8, and a plan of compact left the NMPC behind on
+    maps/gap.yaml). The joint limits still bound the amplitudes (NMPC)."""
+    from cobra_cli.control.lattice_loop import preset_numbers
+
+    G = np.array([preset_numbers(n, gaits) for n in names if n.partition("@")[0] in gaits])
+    if G.size == 0:
+        return s
+    lo = np.minimum(np.asarray(s.gait_lower, float), G.min(axis=0))
+    hi = np.maximum(np.asarray(s.gait_upper, float), G.max(axis=0))
+    return replace(s, gait_lower=[float(v) for v in lo], gait_upper=[float(v) for v in hi])
+
+
+def lattice_gait_stage(world, record, plan, replan=None, config=None, plant: str = "kinematic", progress: bool = True,
+                       tracker: str | None = None, lattice_gaits=()):
+    """Run the lattice loop along ``plan`` inside ``record``'s corridor (the one grown around the plan's
+    footprints); ``replan(pose) -> (plan, corridor) | None`` plans again from a pose (None: never).
+    tracker: "nmpc" or "primitives" (default configs/tracking.yaml lattice_tracker). lattice_gaits: the
+    primitive table's gait names, whose numbers the NMPC's bounds are widened to hold
+    (:func:`widen_gait_bounds`; the same for every plan of the table, so one compiled solver).
+
+    Returns (new PlanRecord with status "reached"/"failed", the sections of result_sections, "gait_plan"
+    and "lattice"; the GaitPlanResult)."""
+    from cobra_cli.control.closed_loop import PLANTS
+    from cobra_cli.control.stage import GaitSettings
+    from cobra_cli.errors import InvalidInput
+    from cobra_cli.robot.description import load_description
+    from cobra_cli.robot.gaits import load_gaits
+
+    if plant not in PLANTS:
+        raise InvalidInput(f"--plant {plant}: not wired to the lattice loop (one of {', '.join(PLANTS)})")
+    gs = config if isinstance(config, GaitSettings) else GaitSettings.load(config, plant)
+    s = gs.nmpc
+    ts = load_tracking_settings(_section(config, "tracking"))
+    if tracker is not None:
+        ts = replace(ts, lattice_tracker=tracker)
+    desc = load_description()
+    cs = gs.cpg
+    gaits = load_gaits(desc=desc)
+    s = widen_gait_bounds(s, gaits, lattice_gaits)
+    polys = as_polygons(record.corridor)
+    # the solver's padded rows: enough for this corridor and for a replanned one like it
+    k = max(len(p.b) for p in polys)
+    s = replace(s, max_polygon_sides=max(k, s.max_polygon_sides))
+    mpc = None
+    if ts.lattice_tracker == "nmpc":
+        mpc = NMPC(desc, cs, replace(s, polygon_switch=True, multistart_keep=ts.multistart_keep))
+    res = run_lattice_loop(world, plan, polys, s, ts, desc, cs, gaits, plant=plant, replan=replan, nmpc=mpc,
+                           progress_bar=progress, rom_settings=gs.rom, mujoco_settings=gs.mujoco)
+    rec = record.with_status(res.status, gait_s=res.metrics["plan_wall_s"])
+    for name, val in result_sections(res, desc.n_joints, cs.rate_hz).items():
+        rec = rec.with_section(name, val)
+    rec = rec.with_section("gait_plan", {"plant": plant, "solver": s.solver, "formulation": s.formulation,
+                                         "tracker": ts.lattice_tracker, "reason": res.reason})
+    # merged into the planner's own "lattice" section, if it wrote one
+    rec = rec.with_section("lattice", {**(record.sections.get("lattice") or {}), "tracking": res.metrics["lattice"]})
+    return rec, res
+
+
+def ts_widen(config=None) -> bool:
+    return bool(load_tracking_settings(_section(config, "tracking")).widen_gait_bounds)
+
+
+def plan_summary(plan) -> dict:
+    """JSON-ready summary of a lattice plan (poses, gaits, durations, times)."""
+    return {"poses": np.asarray(plan.poses, float), "gaits": list(plan.gaits),
+            "durations": np.asarray(plan.durations, float), "t": np.asarray(plan.t, float),
+            "predicted_time_s": float(plan.predicted_time_s)}
+
+
+def path_corridor(world, plan, settings):
+    """The corridor along the plan's CoM positions (planning.pipeline.plan_corridor: the A* pipeline's
+    decomposition of a path), for when no corridor grown around the footprints is at hand. Positions
+    that repeat (gait changes and turns in place) are dropped."""
+    from cobra_cli.planning.pipeline import plan_corridor
+    from cobra_cli.planning.planfile import PlanRecord, map_section
+
+    P = np.asarray(plan.poses, float)[:, :2]
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(P, axis=0), axis=1) > 1e-3])
+    P = P[keep]
+    if len(P) < 2:
+        P = np.vstack([P[:1], np.asarray(world.goal, float)[None, :]])
+    rec = plan_corridor(world, PlanRecord("path", map_section(world), P, None, {}), settings)
+    return rec.corridor
+
+
+def lattice_replanner(world, table, lattice_settings, corridor_of):
+    """replan(pose, gait) for the loop: the lattice planned again from the pose with that gait in force
+    (planning/lattice plan_lattice), or, when there is no plan so, from rest there (the search from a
+    gait in force must pay for the slow ramp out of it first, and ran out of its time budget where the
+    one from rest found a plan: gap-moderate-s0001 at t = 3.7 s); its corridor ``corridor_of(world,
+    plan)``; None when there is no plan from there."""
+    from dataclasses import replace as _replace
+
+    from cobra_cli.planning.lattice import plan_lattice
+
+    def replan(pose, gait=None):
+        w = _replace(world, start=tuple(float(v) for v in pose))
+        plan = None
+        if gait and gait in table.gaits:
+            plan = plan_lattice(w, table, lattice_settings, start=pose, start_gait=gait)
+        if plan is None:  # from rest: the gait change from the gait in force is then the executor's ramp
+            plan = plan_lattice(w, table, lattice_settings, start=pose)
+        if plan is None:
+            return None
+        return plan, corridor_of(w, plan)
+
+    return replan
+
+
+def plan_from_record(record):
+    """The LatticePlan of a lattice record's ``lattice`` section (planning/lattice/stage.py plan_section)."""
+    from shapely.geometry import Polygon
+
+    from cobra_cli.planning.lattice import LatticePlan
+
+    L = record.sections["lattice"]
+    return LatticePlan(poses=np.asarray(L["poses"], float), gaits=tuple(L["gaits"]),
+                       durations=np.asarray(L["durations"], float), t=np.asarray(L["t"], float),
+                       footprints=tuple(Polygon(v) for v in L["footprints"]),
+                       predicted_time_s=float(L["predicted_time_s"]), expansions=int(L.get("expansions", 0)),
+                       search_s=float(L.get("search_s", 0.0)), primitives=tuple(L.get("primitives", ())),
+                       kinds=tuple(L.get("kinds", ())))
+
+
+def corridor_builder(engine: str = "model", config=None):
+    """corridor_of(world, plan): the corridor the lattice stage grows around the plan's footprints
+    (planning/lattice/stage.py lattice_corridor_record: along the CoM positions, plus a hull polygon for
+    each footprint no polygon covers)."""
+    from cobra_cli.planning.lattice.stage import lattice_corridor_record, plan_section
+    from cobra_cli.planning.planfile import PlanRecord, map_section
+    from cobra_cli.planning.settings import load_planning_settings
+
+    ps = load_planning_settings(_section(config, "planning"))
+
+    def corridor_of(world, plan):
+        rec = PlanRecord("path", map_section(world), np.asarray(plan.poses, float)[:, :2].copy(), None, {},
+                         planner="lattice", sections={"lattice": plan_section(plan, engine)})
+        return lattice_corridor_record(world, rec, ps).corridor
+
+    return corridor_of
+
+
+def lattice_plan_stage(world, record, config=None, plant: str = "kinematic", progress: bool = True, plan=None,
+                       tracker: str | None = None, corridor_of=None):
+    """``cobra plan --planner lattice --until gait``: the lattice plan (``plan``, else the one in
+    ``record``'s lattice section, else planned here from the map's start), with the primitive table of
+    the plant (MuJoCo's for --plant mujoco, the motion model's otherwise), its corridor (``record``'s when
+    it has one, else ``corridor_of``), then :func:`lattice_gait_stage` with receding replanning. Returns
+    (record, GaitPlanResult or None when there is no lattice plan)."""
+    from cobra_cli.planning.lattice import load_lattice_settings, plan_lattice
+    from cobra_cli.planning.lattice.stage import default_table
+
+    engine = "mujoco" if plant == "mujoco" else "model"
+    ls = load_lattice_settings(_section(config, "lattice"))
+    table = default_table(ls, engine, _section(config, "cpg"))  # its cpg and rom sections
+    if plan is None and "poses" in (record.sections.get("lattice") or {}):
+        plan = plan_from_record(record)
+    if plan is None:
+        plan = plan_lattice(world, table, ls)
+        if plan is None:
+            return record, None
+    corridor_of = corridor_of or corridor_builder(engine, config)
+    if record.corridor is None:
+        from dataclasses import replace as _replace
+
+        record = _replace(record, corridor=tuple(corridor_of(world, plan)), status="corridor")
+    replan = lattice_replanner(world, table, ls, corridor_of)
+    rec, res = lattice_gait_stage(world, record, plan, replan, config, plant, progress, tracker,
+                                  lattice_gaits=table.gaits if ts_widen(config) else ())
+    if "poses" not in rec.sections["lattice"]:
+        rec = rec.with_section("lattice", {**rec.sections["lattice"], **plan_summary(plan)})
+    return rec, res
