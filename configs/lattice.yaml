@@ -4,8 +4,10 @@
 gaits: [forward, backward, sidewind-left, sidewind-right, turn-left, turn-right, compact]
 # These gaits also at these amplitude fractions (finer steps: turn-left@0.5 turns 0.39 rad per cycle,
 # sidewind-left@0.5 moves 0.24 m): gaits of their own named "<gait>@<fraction>", all amplitudes scaled.
+# 0.25: turn-left@0.25 turns 0.07 rad per cycle inside +-0.22 m, the only turn narrow enough for a 1.1 m
+# corridor (l-corridor family: 0 -> 5 of seeds 0-9 found with 32 heading bins; benchmarks/bench_lattice_families.py).
 reduced_gaits: [turn-left, turn-right, sidewind-left, sidewind-right]
-reduced_amplitudes: [0.5]
+reduced_amplitudes: [0.5, 0.25]
 # A gait change is the rate-limited CPG ramp (configs/cpg.yaml ramp) plus this time for the CPG to follow, s.
 switch_settle_s: 0.5
 # A gait whose cycle moves less than this (the crawl: 6 cm) also gets a primitive of that many cycles in a
@@ -31,7 +33,7 @@ sdf_resolution_m: 0.02
 # 0.53 s; 0.1 m x 16: 16 found, median 0.27 s; 0.15 m x 16 (crawl primitives of 0.22 m): 16 found, median
 # 0.19 s, but one room-turn map wrongly exhausted (its bins merge paths), so 0.1.
 xy_bin_m: 0.1
-heading_bins: 16
+heading_bins: 32                   # 16 merges the small turns of a narrow corner (l-corridor: 0 of 10 found)
 # true: the closed set tells all gaits apart (up to one bin per gait: measured 1.5-3x more expansions on
 # the bundled and generated maps); false: it tells apart only the narrow crawl (forward, backward) from the
 # wide gaits, and the start at rest: the cheapest of the wide gaits keeps a bin. (Not telling the crawl
@@ -44,5 +46,13 @@ shot_range_m: 0.0
 goal_heading_tolerance_rad: 0.3    # used only when the map gives goal_heading
 heuristic_resolution_m: 0.05       # grid of the obstacle-aware 2-D cost-to-go field
 heuristic_weight: 1.5              # 1 = admissible A*; > 1 = weighted A* (faster, up to that factor longer)
+# The body-aware field (heuristics.py BodyCostToGo): the straight body's time to the goal in (x, y,
+# heading mod pi), crawling where only the crawl has room; the search takes the larger of it and the 2-D
+# field. Not admissible (the class docstring says why). Seeds 0-9 of gap-wall / corridor-entry: 7 / 6 of
+# 10 found in 5 s without it, 10 / 10 with it (median 0.23 / 0.47 s).
+body_heuristic: true
+body_heuristic_resolution_m: 0.1
+body_heuristic_headings: 16        # over pi (11.25 degrees)
+body_heuristic_slack_m: 0.03       # added to the clearance at the cell centre (the pose is off the centre)
 max_expansions: 60000
 time_budget_s: 5.0

@@ -141,3 +141,125 @@ class CostToGo:
         xy = np.atleast_2d(xy)
         e = np.maximum(np.hypot(xy[:, 0] - self.goal[0], xy[:, 1] - self.goal[1]) - self.tol, 0.0)
         return self.w * np.maximum(self.grid_time(xy), e / self.v)
+
+
+# ---- body-aware cost-to-go in (x, y, heading) -----------------------------------------------------------
+
+def body_motion_classes(prims) -> dict:
+    """What the straight-body model of :class:`BodyCostToGo` needs from the primitive table.
+
+    Per moving cycle or half primitive: its mean axial, lateral and turning rates and the room it needs
+    beside the body, w_P: the smaller side of its footprint over the body's middle (|x| <= 0.25 m of the
+    start frame, where its own rotation sweeps little; a sidewinding sweep is wide on its leading side,
+    its trailing side is the body's undulation). The body: the segment of the crawl (the narrowest cycle)
+    footprint's length, less its half width at each end. Returns {"axial": [(w, v)], "lateral": [(w, v)],
+    "turn": [(w, omega)], "segment": (x0, x1), "w_min": smallest w}."""
+    axial, lateral, turn = [], [], []
+    narrow = None
+    for p in prims:
+        if p.kind not in ("cycle", "half") or p.from_gait != p.gait:
+            continue
+        mid = p.footprint.intersection(shapely.box(-0.25, -5.0, 0.25, 5.0))
+        if mid.is_empty:
+            continue
+        w = float(min(-mid.bounds[1], mid.bounds[3]))
+        dx, dy, dpsi = (float(v) for v in p.delta)
+        if abs(dx) >= abs(dy):
+            axial.append((w, abs(dx) / p.duration))
+        else:
+            lateral.append((w, abs(dy) / p.duration))
+        turn.append((w, abs(dpsi) / p.duration))
+        b = p.footprint.bounds
+        if p.kind == "cycle" and (narrow is None or b[3] - b[1] < narrow[3] - narrow[1]):
+            narrow = b
+    half_w = 0.5 * (narrow[3] - narrow[1])
+    ws = [w for w, _ in axial + lateral]
+    return {"axial": axial, "lateral": lateral, "turn": turn, "segment": (narrow[0] + half_w, narrow[2] - half_w),
+            "w_min": float(min(ws))}
+
+
+class BodyCostToGo:
+    """Time to the goal of a straight body (the crawl's segment) that moves along its axis at the
+    fastest axial rate, sideways at the fastest lateral rate and turns at the fastest turning rate whose
+    room w_P (:func:`body_motion_classes`) the body's clearance allows: a Dijkstra from the goal disc
+    over a grid of (x, y, heading mod pi) (the body is treated as symmetric: the crawl goes both ways at
+    nearly the same speed). Clearance of a node: the distance from the segment, placed at the cell centre
+    and the bin's heading, to the obstacles and edges (the collision grid's upper bound, sampled along the
+    segment), plus ``slack`` for poses off the cell centre. Moves: to a cell within two cells whose
+    direction lies within one bin of the body's axis (axial) or of its normal (lateral), and one heading
+    bin in place; a move needs the room at both of its ends. Where a gap or a corridor admits only the
+    crawl, the field charges the crawl's time, so the search commits to crawling instead of exhausting
+    the sidewinding and turning space first. Not admissible in general (the body of a gait is not
+    straight, nor its clearance that of the cell centre, and the motions mix in one primitive): the
+    search takes the larger of this and the 2-D field, times its weight; poses this field cannot place
+    (no room at the centre for any motion) get the 2-D field alone."""
+
+    def __init__(self, world: World, goal_xy, tolerance: float, classes: dict, distance, margin: float,
+                 resolution: float, headings: int, slack: float):
+        self.res, self.nh = float(resolution), int(headings)
+        x0, y0, x1, y1 = world.bounds
+        self.x0, self.y0 = x0, y0
+        H, W = max(1, int(np.ceil((x1 - x0) / self.res))), max(1, int(np.ceil((y1 - y0) / self.res)))
+        xs, ys = x0 + (np.arange(H) + 0.5) * self.res, y0 + (np.arange(W) + 0.5) * self.res
+        th = (np.arange(self.nh) + 0.5) * np.pi / self.nh
+        s0, s1 = classes["segment"]
+        s = np.linspace(s0, s1, max(2, int(np.ceil((s1 - s0) / (0.5 * self.res))) + 1))
+        X, Y = np.meshgrid(xs, ys, indexing="ij")
+        clear = np.empty((H, W, self.nh))
+        for k, t in enumerate(th):
+            px = X[..., None] + np.cos(t) * s
+            py = Y[..., None] + np.sin(t) * s
+            d = distance.upper(np.column_stack([px.ravel(), py.ravel()])).reshape(H, W, len(s))
+            edge = np.minimum(np.minimum(px - x0, x1 - px), np.minimum(py - y0, y1 - py))
+            clear[..., k] = np.minimum(d, edge).min(axis=2)
+        room = clear + slack - margin
+        self.shape = (H, W, self.nh)
+        N = H * W * self.nh
+        ids = np.arange(N).reshape(H, W, self.nh)
+
+        def rate(pairs):
+            v = np.zeros_like(room)
+            for w, r in pairs:
+                if r > 0:
+                    v = np.where(room >= w, np.maximum(v, r), v)
+            return v
+
+        v_ax, v_lat, w_rot = rate(classes["axial"]), rate(classes["lateral"]), rate(classes["turn"])
+        offs = [(a, b) for a in range(-2, 3) for b in range(-2, 3) if (a, b) != (0, 0)]
+        ang = np.array([np.arctan2(b, a) % np.pi for a, b in offs])
+        rows, cols, data = [], [], []
+        for k, t in enumerate(th):
+            for v, base in ((v_ax, t), (v_lat, (t + 0.5 * np.pi) % np.pi)):
+                dev = np.abs((ang - base + 0.5 * np.pi) % np.pi - 0.5 * np.pi)
+                for (a, b), dv in zip(offs, dev, strict=True):
+                    if dv > np.pi / self.nh + 1e-9:
+                        continue
+                    i0, i1 = max(0, -a), min(H, H - a)
+                    j0, j1 = max(0, -b), min(W, W - b)
+                    vv = np.minimum(v[i0:i1, j0:j1, k], v[i0 + a:i1 + a, j0 + b:j1 + b, k])
+                    ok = vv > 0
+                    rows.append(ids[i0:i1, j0:j1, k][ok])
+                    cols.append(ids[i0 + a:i1 + a, j0 + b:j1 + b, k][ok])
+                    data.append(self.res * np.hypot(a, b) / vv[ok])
+            k2 = (k + 1) % self.nh
+            om = np.minimum(w_rot[..., k], w_rot[..., k2])
+            ok = om > 0
+            rows.append(ids[..., k][ok])
+            cols.append(ids[..., k2][ok])
+            data.append((np.pi / self.nh) / om[ok])
+        G = csr_array((np.concatenate(data), (np.concatenate(rows), np.concatenate(cols))), shape=(N, N))
+        goal = np.asarray(goal_xy, float)
+        dg = np.hypot(X - goal[0], Y - goal[1])
+        src = ids[dg <= tolerance + 0.5 * np.sqrt(2) * self.res].ravel()
+        D = np.full(N, np.inf)
+        if len(src):
+            D = dijkstra(G, directed=False, indices=src, min_only=True)
+        self.D = D.reshape(H, W, self.nh)
+
+    def __call__(self, P: np.ndarray) -> np.ndarray:
+        """Time (s) from poses (M, 3) to the goal disc; inf where the field has no way (see the class)."""
+        P = np.atleast_2d(P)
+        i = np.clip(((P[:, 0] - self.x0) / self.res).astype(np.intp), 0, self.shape[0] - 1)
+        j = np.clip(((P[:, 1] - self.y0) / self.res).astype(np.intp), 0, self.shape[1] - 1)
+        k = (np.floor((P[:, 2] % np.pi) / (np.pi / self.nh)).astype(np.intp)) % self.nh
+        return self.D[i, j, k]

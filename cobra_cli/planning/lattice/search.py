@@ -28,7 +28,13 @@ from shapely.geometry import Polygon
 
 from cobra_cli.planning.lattice.collision import make_checker
 from cobra_cli.planning.lattice.footprint import from_frame
-from cobra_cli.planning.lattice.heuristics import CostToGo, com_clearance, speed_classes
+from cobra_cli.planning.lattice.heuristics import (
+    BodyCostToGo,
+    CostToGo,
+    body_motion_classes,
+    com_clearance,
+    speed_classes,
+)
 from cobra_cli.planning.lattice.primitives import REST, PrimitiveTable
 from cobra_cli.planning.lattice.settings import LatticeSettings
 from cobra_cli.world.model import World
@@ -95,10 +101,24 @@ def search_lattice(world: World, table: PrimitiveTable, settings: LatticeSetting
                  com_clearance([p.footprint for p in prims]) + settings.margin_m, settings.heuristic_weight,
                  _speed_classes(table), settings.margin_m, getattr(checker, "grid", None))
 
+    h2 = h
+    if settings.body_heuristic:
+        from cobra_cli.planning.lattice.collision import DistanceGrid
+
+        grid = getattr(checker, "grid", None) or DistanceGrid(world, settings.sdf_resolution_m)
+        hb = BodyCostToGo(world, g_xy, world.goal_tolerance, _body_classes(table), grid, settings.margin_m,
+                          settings.body_heuristic_resolution_m, settings.body_heuristic_headings,
+                          settings.body_heuristic_slack_m)
+
+        def h(P):
+            P = np.atleast_2d(P)
+            b = hb(P)
+            return np.maximum(h2(P[:, :2]), settings.heuristic_weight * np.where(np.isfinite(b), b, 0.0))
+
     def done(reason: str, n: int) -> SearchOutcome:
         return SearchOutcome(None, reason, n, time.perf_counter() - t0)
 
-    if not np.isfinite(h(s0[None, :2])[0]):
+    if not np.isfinite(h2(s0[None, :2])[0]):
         return done("no path for the body: the goal cannot be reached from the start by the CoM with the body's "
                     "clearance (obstacle-aware distance field)", 0)
     deltas = np.array([p.delta for p in prims])
@@ -135,7 +155,7 @@ def search_lattice(world: World, table: PrimitiveTable, settings: LatticeSetting
     poses, gs, parents, via, gaits = [s0], [0.0], [-1], [-1], [gait_ids[gait0]]
     best = {key(s0, gaits[0]): 0.0}
     closed: set = set()
-    heap = [(float(h(s0[None, :2])[0]), 0, 0)]
+    heap = [(float(h(s0[None, :])[0]), 0, 0)]
     inf = float("inf")
     succ_arr = [np.asarray(table.successors(g), dtype=np.intp) for g in (REST, *table.gaits)]
     counter = 1
@@ -195,7 +215,7 @@ def search_lattice(world: World, table: PrimitiveTable, settings: LatticeSetting
         cand = [j for j, o in zip(cand, ok, strict=True) if o]
         if not cand:
             continue
-        f_new = h(new[cand, :2]).tolist()
+        f_new = h(new[cand]).tolist()
         for j, fj in zip(cand, f_new, strict=True):
             if fj == inf:
                 continue
@@ -287,6 +307,13 @@ def _try_shot(per_gait, pose, g0: float, goal, goal_h, tol: float, tol_h: float,
         if all(bool(checker.free([i], q)[0]) for i, q in steps):
             return g, steps, end
     return None
+
+
+def _body_classes(table: PrimitiveTable):
+    cache = table.__dict__.setdefault("_body_classes", [])
+    if not cache:
+        cache.append(body_motion_classes(table.primitives))
+    return cache[0]
 
 
 def _speed_classes(table: PrimitiveTable):

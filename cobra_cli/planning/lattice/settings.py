@@ -33,12 +33,16 @@ class LatticeSettings:
     goal_heading_tolerance_rad: float = 0.3
     heuristic_resolution_m: float = 0.05
     heuristic_weight: float = 1.0
+    body_heuristic: bool = False
+    body_heuristic_resolution_m: float = 0.1
+    body_heuristic_headings: int = 16
+    body_heuristic_slack_m: float = 0.03
     max_expansions: int = 60000
     time_budget_s: float = 5.0
 
     def __post_init__(self) -> None:
         for name in ("footprint_simplify_m", "footprint_sample_step_m", "sdf_resolution_m", "xy_bin_m", "heuristic_resolution_m",
-                     "time_budget_s", "goal_heading_tolerance_rad"):
+                     "time_budget_s", "goal_heading_tolerance_rad", "body_heuristic_resolution_m"):
             if getattr(self, name) <= 0:
                 raise InvalidInput(f"lattice settings: {name}: must be > 0, got {getattr(self, name)!r}")
         if self.switch_settle_s < 0:
@@ -53,6 +57,8 @@ class LatticeSettings:
             raise InvalidInput(f"lattice settings: collision: 'shapely', 'sdf' or 'hybrid', got {self.collision!r}")
         if self.heading_bins < 4 or self.max_expansions < 1 or self.warmup_cycles < 1:
             raise InvalidInput("lattice settings: heading_bins must be >= 4, max_expansions and warmup_cycles >= 1")
+        if self.body_heuristic_headings < 2 or self.body_heuristic_slack_m < 0:
+            raise InvalidInput("lattice settings: body_heuristic_headings must be >= 2, body_heuristic_slack_m >= 0")
         if self.heuristic_weight < 1:
             raise InvalidInput("lattice settings: heuristic_weight: must be >= 1")
 
