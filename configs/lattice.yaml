@@ -54,5 +54,8 @@ body_heuristic: true
 body_heuristic_resolution_m: 0.1
 body_heuristic_headings: 16        # over pi (11.25 degrees)
 body_heuristic_slack_m: 0.03       # added to the clearance at the cell centre (the pose is off the centre)
+# Its weight: the field leaves out the gait changes' ramps and the lining up, so it is about 1/3 of the
+# planned time on slalom (seeds 0-9 found: 0 at 1.5, 10 at 3; median 1.8 s); gap-wall, corridor-entry alike.
+body_heuristic_weight: 3.0
 max_expansions: 60000
 time_budget_s: 5.0

@@ -113,7 +113,7 @@ def search_lattice(world: World, table: PrimitiveTable, settings: LatticeSetting
         def h(P):
             P = np.atleast_2d(P)
             b = hb(P)
-            return np.maximum(h2(P[:, :2]), settings.heuristic_weight * np.where(np.isfinite(b), b, 0.0))
+            return np.maximum(h2(P[:, :2]), settings.body_heuristic_weight * np.where(np.isfinite(b), b, 0.0))
 
     def done(reason: str, n: int) -> SearchOutcome:
         return SearchOutcome(None, reason, n, time.perf_counter() - t0)

@@ -37,6 +37,7 @@ class LatticeSettings:
     body_heuristic_resolution_m: float = 0.1
     body_heuristic_headings: int = 16
     body_heuristic_slack_m: float = 0.03
+    body_heuristic_weight: float = 1.5
     max_expansions: int = 60000
     time_budget_s: float = 5.0
 
@@ -59,8 +60,8 @@ class LatticeSettings:
             raise InvalidInput("lattice settings: heading_bins must be >= 4, max_expansions and warmup_cycles >= 1")
         if self.body_heuristic_headings < 2 or self.body_heuristic_slack_m < 0:
             raise InvalidInput("lattice settings: body_heuristic_headings must be >= 2, body_heuristic_slack_m >= 0")
-        if self.heuristic_weight < 1:
-            raise InvalidInput("lattice settings: heuristic_weight: must be >= 1")
+        if self.heuristic_weight < 1 or self.body_heuristic_weight < 1:
+            raise InvalidInput("lattice settings: heuristic_weight, body_heuristic_weight: must be >= 1")
 
 
 def load_lattice_settings(path: str | os.PathLike[str] | None = None) -> LatticeSettings:
