@@ -205,13 +205,21 @@ class BodyCostToGo:
         s0, s1 = classes["segment"]
         s = np.linspace(s0, s1, max(2, int(np.ceil((s1 - s0) / (0.5 * self.res))) + 1))
         X, Y = np.meshgrid(xs, ys, indexing="ij")
-        clear = np.empty((H, W, self.nh))
+        # where the centre is far from everything, the segment's clearance is at least the centre's less
+        # the half length, which is room for every motion: only the other cells are sampled
+        edge0 = np.minimum(np.minimum(X - x0, x1 - X), np.minimum(Y - y0, y1 - Y))
+        dc = np.minimum(distance.upper(np.column_stack([X.ravel(), Y.ravel()])).reshape(H, W), edge0)
+        reach = max(abs(s0), abs(s1))
+        w_all = max(w for w, _ in classes["axial"] + classes["lateral"] + classes["turn"])
+        near = dc < reach + w_all + margin
+        clear = np.repeat((dc - reach)[..., None], self.nh, axis=2)
+        Xn, Yn = X[near], Y[near]
         for k, t in enumerate(th):
-            px = X[..., None] + np.cos(t) * s
-            py = Y[..., None] + np.sin(t) * s
-            d = distance.upper(np.column_stack([px.ravel(), py.ravel()])).reshape(H, W, len(s))
+            px = Xn[:, None] + np.cos(t) * s
+            py = Yn[:, None] + np.sin(t) * s
+            d = distance.upper(np.column_stack([px.ravel(), py.ravel()])).reshape(px.shape)
             edge = np.minimum(np.minimum(px - x0, x1 - px), np.minimum(py - y0, y1 - py))
-            clear[..., k] = np.minimum(d, edge).min(axis=2)
+            clear[near, k] = np.minimum(d, edge).min(axis=1)
         room = clear + slack - margin
         self.shape = (H, W, self.nh)
         N = H * W * self.nh
