@@ -45,19 +45,22 @@ def run(kinds, seeds, overrides=None, verbose=True) -> dict:
     table = default_table(ls)
     rows = {}
     for kind in kinds:
-        times, found = [], 0
+        times, found, preds = [], 0, []
         for s in seeds:
             gm = generate_map(kind, s)
             out = search_lattice(gm.world, table, ls)
             ok = out.plan is not None
             found += ok
             times.append(out.search_s)
+            if ok:
+                preds.append(out.plan.predicted_time_s)
             if verbose:
                 pred = f"{out.plan.predicted_time_s:6.1f}" if ok else "     -"
                 print(f"{gm.name:34s} {'found' if ok else 'NONE ':5s} {out.search_s:6.2f} s  "
                       f"exp {out.expansions:6d}  pred {pred} s  {out.reason[:60]}", flush=True)
         rows[kind] = {"maps": len(seeds), "found": found, "median_s": statistics.median(times),
-                      "p95_s": float(np.percentile(times, 95))}
+                      "p95_s": float(np.percentile(times, 95)),
+                      "predicted_median_s": statistics.median(preds) if preds else float("nan")}
     return rows
 
 
@@ -69,10 +72,10 @@ def main() -> None:
     a = ap.parse_args()
     over = {k: _value(v) for k, _, v in (s.partition("=") for s in a.set)}
     rows = run(a.kinds.split(","), _seeds(a.seeds), over)
-    print(f"{'family':16s} found  median_s  p95_s")
+    print(f"{'family':16s} found  median_s  p95_s  predicted_median_s")
     all_t = []
     for k, r in rows.items():
-        print(f"{k:16s} {r['found']:2d}/{r['maps']:<2d} {r['median_s']:8.2f} {r['p95_s']:6.2f}")
+        print(f"{k:16s} {r['found']:2d}/{r['maps']:<2d} {r['median_s']:8.2f} {r['p95_s']:6.2f} {r['predicted_median_s']:8.1f}")
         all_t.append(r)
     print(f"{'all':16s} {sum(r['found'] for r in all_t):2d}/{sum(r['maps'] for r in all_t):<2d}")
 

@@ -13,6 +13,9 @@ switch_settle_s: 0.5
 # A gait whose cycle moves less than this (the crawl: 6 cm) also gets a primitive of that many cycles in a
 # row (at most 4), so that search bins larger than one crawl step do not swallow it, m; 0 = none.
 multi_cycle_min_m: 0.15
+# Longer chains of those straight crawls, cycles in a row (e.g. [6, 12]); measured on seeds 0-9 with
+# [6, 12]: slalom 10 -> 9 found, median 2.0 -> 1.8 s, corridor-entry alike, so none.
+multi_cycle_extra: []
 warmup_cycles: 3                   # cycles run before the measured one, from a settled CPG state
 # Body shapes for the swept footprint: a new sample wherever a capsule end has moved this far since the
 # last one, m (the motion between samples is covered: footprint.py).
@@ -55,7 +58,8 @@ body_heuristic_resolution_m: 0.1
 body_heuristic_headings: 16        # over pi (11.25 degrees)
 body_heuristic_slack_m: 0.03       # added to the clearance at the cell centre (the pose is off the centre)
 # Its weight: the field leaves out the gait changes' ramps and the lining up, so it is about 1/3 of the
-# planned time on slalom (seeds 0-9 found: 0 at 1.5, 10 at 3; median 1.8 s); gap-wall, corridor-entry alike.
-body_heuristic_weight: 3.0
+# planned time on slalom. Seeds 0-9 of slalom: found 0 at 1.5, 10 at 3 (median 1.8 s), 10 at 4 (1.0 s,
+# p95 1.9 s), 9 at 6; at 4 the planned times are 5-17 % longer than at 3 (gap-wall median 85 -> 100 s).
+body_heuristic_weight: 4.0
 max_expansions: 60000
 time_budget_s: 5.0

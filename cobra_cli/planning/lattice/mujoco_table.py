@@ -61,5 +61,5 @@ def measure_mujoco_table(desc, params, cpg_settings, rom_settings, settings, muj
                                _com_path(c, h, 0, ks)))
     # same order as the kinematic table: cycles and halves, then starts, then switches
     order = [q for q in prims if q.kind != "start"] + [q for q in prims if q.kind == "start"]
-    order += multi_cycle_primitives(order, settings.multi_cycle_min_m)
+    order += multi_cycle_primitives(order, settings.multi_cycle_min_m, extra=settings.multi_cycle_extra)
     return order + switch_primitives(order, params, cpg_settings, settings)

@@ -209,38 +209,47 @@ def measure_model_table(desc: RobotDescription, params: dict[str, CPGParams], cp
         seg = _sweep(desc, kin, run.X_b, c, h, 0, ns, S)
         prims.append(Primitive(f"rest->{b_name}", "start", b_name, REST, _rel(c, h, 0, ns), ns * dt,
                                swept_footprint(seg, r, simp), _com_path(c, h, 0, ns)))
-    prims.extend(multi_cycle_primitives(prims, settings.multi_cycle_min_m))
+    prims.extend(multi_cycle_primitives(prims, settings.multi_cycle_min_m, extra=settings.multi_cycle_extra))
     prims.extend(switch_primitives(prims, params, cpg_settings, settings))
     return prims
 
 
-def multi_cycle_primitives(prims: list[Primitive], min_m: float, max_cycles: int = 4) -> list[Primitive]:
+def multi_cycle_primitives(prims: list[Primitive], min_m: float, max_cycles: int = 4,
+                           extra: tuple[int, ...] = ()) -> list[Primitive]:
     """For each gait whose cycle moves less than ``min_m`` (the crawl: 6 cm), its cycle repeated n times
     (n = ceil(min_m / distance), at most ``max_cycles``), named "<gait>x<n>": a search bin larger than
-    one cycle's step would otherwise swallow it. Footprint: the union of the cycles' footprints placed
-    along it."""
-    from cobra_cli.planning.lattice.footprint import from_frame
-
+    one cycle's step would otherwise swallow it; also the same gait ``extra`` times in a row (longer crawl
+    chains: a corridor in few search steps; straight gaits only). Footprint: the union of the cycles'
+    footprints placed along it."""
     out = []
     for p in prims:
         if p.kind != "cycle" or p.distance >= min_m or p.distance <= 1e-3 or abs(p.delta[2]) > 0.1:
             continue
-        n = int(min(max_cycles, np.ceil(min_m / p.distance)))
-        if n < 2:
+        n0 = int(min(max_cycles, np.ceil(min_m / p.distance)))
+        if n0 < 2:
             continue
-        pose, parts, paths = np.zeros(3), [], []
-        ring = np.asarray(p.footprint.exterior.coords)
-        for _ in range(n):
-            parts.append(Polygon(from_frame(ring, pose)))
-            if p.com_path is not None:
-                paths.append(from_frame(np.asarray(p.com_path), pose))
-            c, s_ = np.cos(pose[2]), np.sin(pose[2])
-            pose = pose + np.array([c * p.delta[0] - s_ * p.delta[1], s_ * p.delta[0] + c * p.delta[1], p.delta[2]])
-        fp = shapely.union_all(parts)
-        fp = Polygon(fp.exterior) if fp.geom_type == "Polygon" else fp.convex_hull
-        out.append(Primitive(f"{p.gait}x{n}", "cycle", p.gait, p.gait, pose, n * p.duration, fp,
-                             np.vstack(paths) if paths else None))
+        more = extra if abs(p.delta[2]) < 0.01 else ()
+        for n in sorted({n0, *(k for k in more if k > n0)}):
+            out.append(_repeat(p, n))
     return out
+
+
+def _repeat(p: Primitive, n: int) -> Primitive:
+    """The cycle primitive p n times in a row (:func:`multi_cycle_primitives`)."""
+    from cobra_cli.planning.lattice.footprint import from_frame
+
+    pose, parts, paths = np.zeros(3), [], []
+    ring = np.asarray(p.footprint.exterior.coords)
+    for _ in range(n):
+        parts.append(Polygon(from_frame(ring, pose)))
+        if p.com_path is not None:
+            paths.append(from_frame(np.asarray(p.com_path), pose))
+        c, s_ = np.cos(pose[2]), np.sin(pose[2])
+        pose = pose + np.array([c * p.delta[0] - s_ * p.delta[1], s_ * p.delta[0] + c * p.delta[1], p.delta[2]])
+    fp = shapely.union_all(parts)
+    fp = Polygon(fp.exterior) if fp.geom_type == "Polygon" else fp.convex_hull
+    return Primitive(f"{p.gait}x{n}", "cycle", p.gait, p.gait, pose, n * p.duration, fp,
+                     np.vstack(paths) if paths else None)
 
 
 def switch_primitives(prims: list[Primitive], params: dict[str, CPGParams], cpg_settings: CPGSettings,
@@ -272,7 +281,7 @@ def table_key(desc: RobotDescription, params: dict[str, CPGParams], cpg_settings
               rom_settings: ROMSettings, settings: LatticeSettings, engine: str, extra=None) -> str:
     """Hash of everything the table depends on (robot, gait parameters, CPG, ROM, table settings, engine)."""
     table_fields = ("gaits", "reduced_gaits", "reduced_amplitudes", "warmup_cycles", "footprint_sample_step_m",
-                    "footprint_simplify_m", "switch_settle_s", "multi_cycle_min_m")
+                    "footprint_simplify_m", "switch_settle_s", "multi_cycle_min_m", "multi_cycle_extra")
     blob = {
         "version": TABLE_VERSION,
         "engine": engine,

@@ -20,6 +20,7 @@ class LatticeSettings:
     reduced_amplitudes: tuple[float, ...] = (0.5,)
     switch_settle_s: float = 0.5
     multi_cycle_min_m: float = 0.15
+    multi_cycle_extra: tuple[int, ...] = ()
     warmup_cycles: int = 3
     footprint_sample_step_m: float = 0.03
     footprint_simplify_m: float = 0.01
