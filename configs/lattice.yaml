@@ -57,9 +57,12 @@ body_heuristic: true
 body_heuristic_resolution_m: 0.1
 body_heuristic_headings: 16        # over pi (11.25 degrees)
 body_heuristic_slack_m: 0.03       # added to the clearance at the cell centre (the pose is off the centre)
-# Its weight: the field leaves out the gait changes' ramps and the lining up, so it is about 1/3 of the
-# planned time on slalom. Seeds 0-9 of slalom: found 0 at 1.5, 10 at 3 (median 1.8 s), 10 at 4 (1.0 s,
-# p95 1.9 s), 9 at 6; at 4 the planned times are 5-17 % longer than at 3 (gap-wall median 85 -> 100 s).
+# The heuristic is the 2-D field times heuristic_weight plus what the body field adds to the unweighted
+# 2-D field (the crawl's time where only the crawl has room) times body_heuristic_weight (search.py).
+# The body field leaves out the gait changes' ramps and the lining up (about 1/3 of the planned time on
+# slalom), hence its own weight. Seeds 0-9 (found; search median / p95 s; planned median s): 4: slalom
+# 10/10, 2.0 / 4.5, 464; corridor-entry 10/10, 0.47 / 1.5, 182; 6: slalom 10/10, 1.4 / 3.3, 573.
+# (max(2-D, 4 x body field) instead: slalom 1.0 / 1.9 s, but open_field planned 9.4 -> 16.8 s.)
 body_heuristic_weight: 4.0
 max_expansions: 60000
 time_budget_s: 5.0

@@ -110,10 +110,16 @@ def search_lattice(world: World, table: PrimitiveTable, settings: LatticeSetting
                           settings.body_heuristic_resolution_m, settings.body_heuristic_headings,
                           settings.body_heuristic_slack_m)
 
+        w2, wb = settings.heuristic_weight, settings.body_heuristic_weight
+
         def h(P):
+            # the 2-D field times its weight, plus what the body field adds to it (the crawl's time where
+            # only the crawl has room) times the body field's own weight: in the open the two agree and
+            # the search stays as close to optimal as before
             P = np.atleast_2d(P)
+            f2 = h2(P[:, :2])
             b = hb(P)
-            return np.maximum(h2(P[:, :2]), settings.body_heuristic_weight * np.where(np.isfinite(b), b, 0.0))
+            return f2 + wb * np.maximum(np.where(np.isfinite(b), b, 0.0) - f2 / w2, 0.0)
 
     def done(reason: str, n: int) -> SearchOutcome:
         return SearchOutcome(None, reason, n, time.perf_counter() - t0)
