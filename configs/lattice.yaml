@@ -50,8 +50,7 @@ goal_heading_tolerance_rad: 0.3    # used only when the map gives goal_heading
 heuristic_resolution_m: 0.05       # grid of the obstacle-aware 2-D cost-to-go field
 heuristic_weight: 1.5              # 1 = admissible A*; > 1 = weighted A* (faster, up to that factor longer)
 # The body-aware field (heuristics.py BodyCostToGo): the straight body's time to the goal in (x, y,
-# heading mod pi), crawling where only the crawl has room; the search takes the larger of it and the 2-D
-# field. Not admissible (the class docstring says why). Seeds 0-9 of gap-wall / corridor-entry: 7 / 6 of
+# heading mod pi), crawling where only the crawl has room. Not admissible (the class docstring says why). Seeds 0-9 of gap-wall / corridor-entry: 7 / 6 of
 # 10 found in 5 s without it, 10 / 10 with it (median 0.23 / 0.47 s).
 body_heuristic: true
 body_heuristic_resolution_m: 0.1

@@ -191,8 +191,9 @@ class BodyCostToGo:
     crawl, the field charges the crawl's time, so the search commits to crawling instead of exhausting
     the sidewinding and turning space first. Not admissible in general (the body of a gait is not
     straight, nor its clearance that of the cell centre, and the motions mix in one primitive): the
-    search takes the larger of this and the 2-D field, times its weight; poses this field cannot place
-    (no room at the centre for any motion) get the 2-D field alone."""
+    search adds its excess over the 2-D field, times a weight of its own, to the weighted 2-D field
+    (search.py); poses this field cannot place (no room at the centre for any motion) get the 2-D field
+    alone."""
 
     def __init__(self, world: World, goal_xy, tolerance: float, classes: dict, distance, margin: float,
                  resolution: float, headings: int, slack: float):

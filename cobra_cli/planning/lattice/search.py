@@ -6,7 +6,8 @@ Each node expands into the primitives that may follow its gait (the table's ``su
 half a cycle and, for the crawl, several cycles of the current gait, and a change to any other gait; from
 the map's start, at rest, the ramped starts into each gait); a successor that would enter the open list
 is kept when its swept footprint placed at the node's pose is free (collision.py). A bin keeps the
-cheapest node that reached it. The heuristic (heuristics.py) is the 2-D field, times heuristic_weight.
+cheapest node that reached it. The heuristic (heuristics.py) is the 2-D field, times heuristic_weight,
+plus (body_heuristic) what the body-aware (x, y, heading) field adds to it, times body_heuristic_weight.
 The goal test (on expansion, so the first plan found is the cheapest one the bins and the weight allow):
 the CoM within the map's goal tolerance of the goal and, where the map gives a goal heading, the heading
 within goal_heading_tolerance_rad of it. Ties are broken by insertion order: deterministic for a map.
