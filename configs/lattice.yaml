@@ -37,6 +37,11 @@ sdf_resolution_m: 0.02
 # 0.19 s, but one room-turn map wrongly exhausted (its bins merge paths), so 0.1.
 xy_bin_m: 0.1
 heading_bins: 32                   # 16 merges the small turns of a narrow corner (l-corridor: 0 of 10 found)
+# When the search space is exhausted (no plan at these bins), search once more in the time left with
+# these finer bins (a narrow corner's small turns can be merged by coarse bins; 64 x 0.05 everywhere
+# costs slalom 1 of 10 seeds): l-corridor seeds 0-9 found 6 -> 10 of 10, median 0.4 s, p95 1.4 s.
+refine_heading_bins: 64
+refine_xy_bin_m: 0.05
 # true: the closed set tells all gaits apart (up to one bin per gait: measured 1.5-3x more expansions on
 # the bundled and generated maps); false: it tells apart only the narrow crawl (forward, backward) from the
 # wide gaits, and the start at rest: the cheapest of the wide gaits keeps a bin. (Not telling the crawl

@@ -19,6 +19,7 @@ The search stops with a reason when the open list runs empty or the node or time
 
 from __future__ import annotations
 
+import dataclasses
 import heapq
 import time
 from dataclasses import dataclass
@@ -235,6 +236,17 @@ def search_lattice(world: World, table: PrimitiveTable, settings: LatticeSetting
             gaits.append(int(prim_gait[idx[j]]))
             heapq.heappush(heap, (gj + fj, counter, len(poses) - 1))
             counter += 1
+    # exhausted: a narrow turn's small heading steps may have been merged by the bins, so search once more
+    # with finer bins in the time left
+    left = budget_t - (time.perf_counter() - t0)
+    fine = dataclasses.replace(settings, heading_bins=max(n_h, settings.refine_heading_bins),
+                               xy_bin_m=min(bin_xy, settings.refine_xy_bin_m))
+    if left > 0 and (fine.heading_bins, fine.xy_bin_m) != (n_h, bin_xy):
+        out = search_lattice(world, table, dataclasses.replace(fine, time_budget_s=left), start, goal, start_gait,
+                             checker, trace)
+        t_all, n_all = time.perf_counter() - t0, n_exp + out.expansions
+        plan = None if out.plan is None else dataclasses.replace(out.plan, expansions=n_all, search_s=t_all)
+        return SearchOutcome(plan, out.reason, n_all, t_all)
     return done("no path for the body: every footprint path from the start is blocked at the lattice's resolution "
                 "(search space exhausted; its bins can merge paths, so not a proof)", n_exp)
 

@@ -29,6 +29,8 @@ class LatticeSettings:
     sdf_resolution_m: float = 0.02
     xy_bin_m: float = 0.1
     heading_bins: int = 16
+    refine_heading_bins: int = 0
+    refine_xy_bin_m: float = 1e9
     closed_set_gait: bool = False
     shot_range_m: float = 0.0
     goal_heading_tolerance_rad: float = 0.3
@@ -44,7 +46,8 @@ class LatticeSettings:
 
     def __post_init__(self) -> None:
         for name in ("footprint_simplify_m", "footprint_sample_step_m", "sdf_resolution_m", "xy_bin_m", "heuristic_resolution_m",
-                     "time_budget_s", "goal_heading_tolerance_rad", "body_heuristic_resolution_m"):
+                     "time_budget_s", "goal_heading_tolerance_rad", "body_heuristic_resolution_m",
+                     "refine_xy_bin_m"):
             if getattr(self, name) <= 0:
                 raise InvalidInput(f"lattice settings: {name}: must be > 0, got {getattr(self, name)!r}")
         if self.switch_settle_s < 0:
