@@ -206,21 +206,22 @@ class BodyCostToGo:
         s0, s1 = classes["segment"]
         s = np.linspace(s0, s1, max(2, int(np.ceil((s1 - s0) / (0.5 * self.res))) + 1))
         X, Y = np.meshgrid(xs, ys, indexing="ij")
-        # where the centre is far from everything, the segment's clearance is at least the centre's less
-        # the half length, which is room for every motion: only the other cells are sampled
-        edge0 = np.minimum(np.minimum(X - x0, x1 - X), np.minimum(Y - y0, y1 - Y))
-        dc = np.minimum(distance.upper(np.column_stack([X.ravel(), Y.ravel()])).reshape(H, W), edge0)
-        reach = max(abs(s0), abs(s1))
-        w_all = max(w for w, _ in classes["axial"] + classes["lateral"] + classes["turn"])
-        near = dc < reach + w_all + margin
-        clear = np.repeat((dc - reach)[..., None], self.nh, axis=2)
-        Xn, Yn = X[near], Y[near]
+        # the distance to the obstacles and edges on a grid of half the cell (cell centres at its odd
+        # indices), padded with zeros (outside the bounds) by the segment's reach; a sample along the segment
+        # reads the nearest point of it (within a quarter cell diagonal of the sample)
+        f = 0.5 * self.res
+        pad = int(np.ceil(max(abs(s0), abs(s1)) / f)) + 1
+        fx, fy = x0 + np.arange(2 * H + 1) * f, y0 + np.arange(2 * W + 1) * f
+        FX, FY = np.meshgrid(fx, fy, indexing="ij")
+        edge = np.minimum(np.minimum(FX - x0, x1 - FX), np.minimum(FY - y0, y1 - FY))
+        F = np.minimum(distance.upper(np.column_stack([FX.ravel(), FY.ravel()])).reshape(FX.shape), edge)
+        F = np.pad(F, pad, constant_values=0.0)
+        clear = np.full((H, W, self.nh), np.inf)
         for k, t in enumerate(th):
-            px = Xn[:, None] + np.cos(t) * s
-            py = Yn[:, None] + np.sin(t) * s
-            d = distance.upper(np.column_stack([px.ravel(), py.ravel()])).reshape(px.shape)
-            edge = np.minimum(np.minimum(px - x0, x1 - px), np.minimum(py - y0, y1 - py))
-            clear[near, k] = np.minimum(d, edge).min(axis=1)
+            for sv in s:
+                di, dj = int(round(sv * np.cos(t) / f)), int(round(sv * np.sin(t) / f))
+                i0, j0 = pad + 1 + di, pad + 1 + dj
+                np.minimum(clear[..., k], F[i0 : i0 + 2 * H : 2, j0 : j0 + 2 * W : 2], out=clear[..., k])
         room = clear + slack - margin
         self.shape = (H, W, self.nh)
         N = H * W * self.nh
