@@ -71,9 +71,9 @@ def _generate(folder: Path, seeds: list[int]) -> None:
 
 
 def _batch(maps: Path, out: Path, until: str | None, timeout: float | None, **kw: Any) -> tuple[float, Any]:
-    from cobra_cli.batch.evaluate import plan_args, run_batch
+    from cobra_cli.batch.evaluate import PlanOptions, run_batch
 
-    args = plan_args({"--until": until})
+    args = PlanOptions(until=until).args()
     t0 = time.perf_counter()
     res = run_batch(
         [str(maps / "*.yaml")], out, args=args, until=until, timeout_s=timeout, progress=False, **kw

@@ -22,7 +22,7 @@ NOTES = (
     "corridor: 4 sides padded, axial goal}); the solvers take turns on each problem, 3 rounds; median, "
     "p95 and max over the 18 solves. Every solver's functions are compiled to C with the same compiler, "
     "flags and cache (configs/nmpc.yaml codegen_flags, cobra_cli/cbuild.py): Gauss-Newton's as the loop "
-    "builds them (control/codegen.py), IPOPT's and fatrop's NLP functions by CasADi's code generation "
+    "builds them (cobra_cli/codegen.py), IPOPT's and fatrop's NLP functions by CasADi's code generation "
     "for nlpsol (generate_dependencies of the lifted NLP as an MX graph of calls to the one SX stage "
     "function, loaded with nlpsol from the library); 'virtual machine' rows: the NLP expanded into "
     "CasADi's virtual machine, as NMPC builds it for solver: ipopt. build_s: the one-off build (graph, C "

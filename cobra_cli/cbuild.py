@@ -1,5 +1,5 @@
 """C sources built once per machine into cached shared libraries (the NMPC's CasADi functions,
-control/codegen.py, and the corridor kernel, planning/corridor_kernel.c).
+cobra_cli/codegen.py, and the corridor kernel, planning/corridor_kernel.c).
 
     build_shared(source: bytes, flags, prefix, what) -> Path | None
 

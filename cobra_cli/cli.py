@@ -328,10 +328,11 @@ def simulate_cmd(
 
     from cobra_cli.errors import InvalidInput, check_duration
     from cobra_cli.io import atomic_path, check_output, save_figure
+    from cobra_cli.planning.outcome import replay_outcome
+    from cobra_cli.planning.replay import joints_from_plan
     from cobra_cli.robot.description import load_description
-    from cobra_cli.sim.engines import joints_for_gait, joints_from_plan, simulate
+    from cobra_cli.sim.engines import joints_for_gait, simulate
     from cobra_cli.sim.kinematic import load_sim_settings
-    from cobra_cli.sim.outcome import replay_outcome
     from cobra_cli.sim.result import write_sim_json
     from cobra_cli.viz.sim_fig import sim_animation, sim_figure
 
@@ -359,7 +360,12 @@ def simulate_cmd(
         replay = joints_from_plan(plan, desc, duration)
         joints, pose, world, task = replay.joints, replay.start, replay.world, replay.task
         source = f"plan {plan}"
-    result = simulate(engine.value, desc, joints, pose, world=world)
+    engine_settings = None
+    if engine is Engine.body:  # the body engine is the NMPC's model: its settings come from configs/nmpc.yaml
+        from cobra_cli.control.nmpc import load_nmpc_settings
+
+        engine_settings = load_nmpc_settings()
+    result = simulate(engine.value, desc, joints, pose, world=world, settings=engine_settings)
     outcome = None if task is None else replay_outcome(result, task, desc.radius)
     result = dataclasses.replace(result, source=source, outcome=outcome)
     write_sim_json(out / "sim.json", result)
@@ -458,17 +464,20 @@ def validate_rom_cmd(
     """Validate the reduced-order model against MuJoCo (the paper's evaluation): contact estimate
     (eq. 7), 0.1 s CoM predictions (eq. 9) and a whole-run open-loop prediction.
     Writes OUT/validation.json and figures. --config may hold `mujoco:` and `rom:` sections."""
+    from cobra_cli.control.nmpc import load_nmpc_settings
     from cobra_cli.io import check_output
     from cobra_cli.robot.description import load_description
     from cobra_cli.sim.validation import load_validation_settings, run_validation, write_validation
+    from cobra_cli.viz.validation_fig import validation_figures
 
     check_output(out, folder=True)
     desc = load_description(robot)
     settings, rom_settings = load_validation_settings(config)
     v = settings.validation
     report = run_validation(desc, gait or v.gait, v.duration_s if duration is None else duration, settings,
-                            progress=sys.stderr.isatty(), rom_settings=rom_settings)
-    paths = write_validation(report, out, settings, desc)
+                            progress=sys.stderr.isatty(), rom_settings=rom_settings,
+                            model_settings=load_nmpc_settings().model)
+    paths = write_validation(report, out) + validation_figures(report, out, settings, desc)
     j = report.to_json()
     cp, ol, sim = j["com_prediction"], j["open_loop"], j["simulation"]
     typer.echo(
@@ -647,6 +656,16 @@ def generate_map_cmd(
         typer.echo(generation_summary(made))
 
 
+def plan_option_names() -> set[str]:
+    """Long option names of ``cobra plan`` (e.g. ``--until``): what a batch may pass through."""
+    from cobra_cli.errors import InvalidInput
+
+    cmd = getattr(typer.main.get_command(app), "commands", {}).get("plan")
+    if cmd is None:
+        raise InvalidInput("batch: this cobra has no `plan` command to run")
+    return {o for p in cmd.params for o in getattr(p, "opts", []) if o.startswith("--")}
+
+
 @app.command("batch")
 def batch_cmd(
     maps: Annotated[
@@ -689,22 +708,19 @@ def batch_cmd(
     OUT/runs/NAME (repeat k: OUT/runs/NAME.runk, with the jittered map). A map that crashes or times out
     is a row with its error; the exit code is 0 whenever the batch ran.
     """
-    from cobra_cli.batch.evaluate import plan_args as make_plan_args
-    from cobra_cli.batch.evaluate import run_batch
+    from cobra_cli.batch.evaluate import PlanOptions, run_batch
     from cobra_cli.batch.runner import load_batch_settings
     from cobra_cli.io import check_output
 
     check_output(out, folder=True)
     settings = load_batch_settings(config)
-    args = make_plan_args(
-        {
-            "--until": until.value if until else None,
-            "--planner": planner.value if planner else None,
-            "--seed": seed,
-            "--config": plan_config.resolve() if plan_config else None,
-        },
-        plan_args,
-    )
+    args = PlanOptions(
+        until=until.value if until else None,
+        planner=planner.value if planner else None,
+        seed=seed,
+        config=plan_config.resolve() if plan_config else None,
+        extra=plan_args,
+    ).args(known=plan_option_names())
     result = run_batch(
         maps,
         out,

@@ -231,7 +231,7 @@ plant_rate_hz: 200.0
 # per configuration and cache the library in $COBRA_CACHE_DIR (default ~/.cache/cobra): one Gauss-Newton
 # residual + Jacobian evaluation then takes 0.67 ms instead of 7.0 ms in CasADi's virtual machine; the
 # first build compiles for about 10 s (-O1; -O2 took 15 s and ran 3 % faster). Without a compiler the
-# virtual machine is used (control/codegen.py).
+# virtual machine is used (cobra_cli/codegen.py).
 codegen: true
 codegen_flags: ["-O1"]
 model:
@@ -242,7 +242,7 @@ model:
   # motion model (robot/motion.py) and MuJoCo on random pitch-only gaits (24 gaits, 6 s from a straight
   # start): with 0.01 the plane hugs the lowest links and the travelling pitch wave goes the WRONG way in
   # 20 of 24 gaits (motion model) / 20 of 23 (MuJoCo); 0.03-0.05 agree in direction in 20 of 23 and
-  # 0.08 in 14 (tests/control/test_body_model_agreement.py). Sidewinding is insensitive to it.
+  # 0.08 in 14 (tests/robot/test_body_model_agreement.py). Sidewinding is insensitive to it.
   ground_weight_m: 0.05
   plane_regularisation: 1.0e-3
   wls_damping: 1.0e-4

@@ -6,7 +6,7 @@ from __future__ import annotations
 import os
 import shlex
 import time
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -14,7 +14,7 @@ from typing import Any
 from cobra_cli.batch.executors import connect, run_dask, run_local
 from cobra_cli.batch.results import write_results
 from cobra_cli.batch.runner import BatchSettings, Row, expand_maps, load_batch_settings, make_jobs
-from cobra_cli.batch.summary import summarize
+from cobra_cli.batch.summary import plan_wall_times, summarize
 from cobra_cli.errors import InvalidInput
 from cobra_cli.io import save_figure, write_json
 
@@ -28,43 +28,40 @@ class BatchResult:
     figure: Path
 
 
-def plan_option_names() -> set[str]:
-    """Long option names of ``cobra plan`` (e.g. ``--until``), read from the CLI itself."""
-    import typer
+@dataclass(frozen=True)
+class PlanOptions:
+    """The `cobra plan` options every run of a batch gets (None: plan's own default), and ``extra``:
+    further `cobra plan` arguments, shell-quoted (``--plan-args``). Plain data: the CLI (or a script)
+    builds it, :meth:`args` turns it into the arguments of each run."""
 
-    from cobra_cli import cli
+    until: str | None = None
+    planner: str | None = None
+    seed: int | None = None
+    config: Path | None = None
+    extra: str | None = None
 
-    group = typer.main.get_command(cli.app)
-    cmd = getattr(group, "commands", {}).get("plan")
-    if cmd is None:
-        raise InvalidInput("batch: this cobra has no `plan` command to run")
-    return {o for p in cmd.params for o in getattr(p, "opts", []) if o.startswith("--")}
-
-
-def plan_args(options: dict[str, Any], extra: str | None = None, check: bool = True) -> tuple[str, ...]:
-    """Arguments passed through to every ``cobra plan``: ``{"--until": "corridor", ...}`` (None values
-    dropped) plus ``extra`` (a shell-quoted string). With ``check``, an option that ``cobra plan`` does
-    not have is refused (InvalidInput) instead of failing every map."""
-    args: list[str] = []
-    for opt, value in options.items():
-        if value is None:
-            continue
-        args += [opt, str(value)]
-    if extra:
-        try:
-            args += shlex.split(extra)
-        except ValueError as exc:
-            raise InvalidInput(f"--plan-args: {exc}") from None
-    if check:
-        known = plan_option_names()
-        for a in args:
-            if a.startswith("--"):
+    def args(self, known: Collection[str] | None = None) -> tuple[str, ...]:
+        """The arguments, ``("--until", "corridor", ...)``. With ``known`` (the long option names
+        `cobra plan` has), an option not among them is refused (InvalidInput) instead of failing every
+        map."""
+        args: list[str] = []
+        for opt, value in (("--until", self.until), ("--planner", self.planner), ("--seed", self.seed),
+                           ("--config", self.config)):
+            if value is not None:
+                args += [opt, str(value)]
+        if self.extra:
+            try:
+                args += shlex.split(self.extra)
+            except ValueError as exc:
+                raise InvalidInput(f"--plan-args: {exc}") from None
+        if known is not None:
+            for a in args:
                 name = a.split("=", 1)[0]
-                if name not in known:
+                if a.startswith("--") and name not in known:
                     raise InvalidInput(
                         f"batch: `cobra plan` has no option {name} (it has {', '.join(sorted(known))})"
                     )
-    return tuple(args)
+        return tuple(args)
 
 
 def run_batch(
@@ -142,7 +139,7 @@ def run_batch(
     json_path = write_json(out / "summary.json", summary)
     from cobra_cli.viz.batch_fig import batch_figure
 
-    fig_path = save_figure(batch_figure(rows, until, summary), out / "batch.png")
+    fig_path = save_figure(batch_figure(summary, plan_wall_times(rows)), out / "batch.png")
     return BatchResult(tuple(rows), summary, csv_path, json_path, fig_path)
 
 
@@ -182,4 +179,4 @@ class _progress:
         return False
 
 
-__all__ = ["BatchResult", "plan_args", "plan_option_names", "run_batch"]
+__all__ = ["BatchResult", "PlanOptions", "run_batch"]

@@ -507,7 +507,7 @@ def simulate_command(job: Job) -> list[str]:
 
 def sim_outcome(sim: dict[str, Any]) -> dict[str, Any]:
     """The outcome columns of a replayed plan: ``cobra simulate`` scores the replay against the plan's
-    goal and corridor (sim.json ``outcome``, cobra_cli.sim.outcome)."""
+    goal and corridor (sim.json ``outcome``, cobra_cli.planning.outcome)."""
     o = sim["outcome"]
     if not isinstance(o, dict):
         raise TypeError("outcome: expected an object (the plan has no goal to score the replay by)")

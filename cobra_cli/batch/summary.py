@@ -146,6 +146,15 @@ def family(row: Row) -> str:
     return family_of(row.map_name or row.map)
 
 
+def plan_wall_times(rows: Sequence[Row]) -> dict[str, list[float]]:
+    """{family: the runs' plan_wall_s (runs without one left out)}, as batch.png draws them."""
+    out: dict[str, list[float]] = {}
+    for r in sorted(rows, key=lambda r: (r.map, r.run)):
+        if r.plan_wall_s is not None:
+            out.setdefault(family(r), []).append(r.plan_wall_s)
+    return out
+
+
 def summarize(
     rows: Sequence[Row],
     until: str | None = None,
@@ -172,5 +181,5 @@ def summarize(
     return out
 
 
-__all__ = ["MEDIAN_FIELDS", "family", "has_corridor_criterion", "rate_ci95", "success_statuses", "summarize",
+__all__ = ["MEDIAN_FIELDS", "family", "has_corridor_criterion", "plan_wall_times", "rate_ci95", "success_statuses", "summarize",
            "wilson_ci95", "within_corridor"]

@@ -31,8 +31,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from cobra_cli.control.body_model import BodyModel, integrate_planar
 from cobra_cli.control.nmpc import N_GAIT, NMPC, NMPCSettings, gait_vectors
+from cobra_cli.robot.body_model import BodyModel, integrate_planar
 from cobra_cli.robot.cpg import CPG, CPGSchedule, CPGSettings, start_state
 from cobra_cli.robot.description import RobotDescription
 from cobra_cli.robot.rom import body_box_corners, box_corners
@@ -261,7 +261,7 @@ def kinematic_chunk(model: BodyModel, cpg: CPG, x: np.ndarray, q: np.ndarray, co
 
 
 class KinematicPlant:
-    """The optimiser's own motion model (:mod:`cobra_cli.control.body_model`) as the plant: eq. (9)
+    """The optimiser's own motion model (:mod:`cobra_cli.robot.body_model`) as the plant: eq. (9)
     with the exact eq. (7) threshold (not the smoothed weights), stepped at the CPG rate.
 
     State: com (2,), psi (level-frame heading), CPG state x (3n,); same observed quantities as

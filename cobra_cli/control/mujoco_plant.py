@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from cobra_cli.control.body_model import BodyModel
 from cobra_cli.control.closed_loop import RobotMotionPlant
 from cobra_cli.errors import InvalidInput
+from cobra_cli.robot.body_model import BodyModel
 from cobra_cli.robot.cpg import CPG, CPGSettings
 from cobra_cli.robot.description import RobotDescription
 

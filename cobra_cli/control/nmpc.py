@@ -8,7 +8,7 @@ turns the body in place; names in ``GAIT_NAMES``; a number with equal bounds in 
 fixed, as the offset gradient is by default) and mapped to the full CPG vectors (a (n), omega (n),
 phi (n-1)) by :func:`gait_vectors`, plus the CoM
 P_com,1..N (2 each) and the heading psi_1..N of the level frame. Equalities: P_com,i+1, psi_i+1 equal
-the motion model's prediction (eq. 9, via :mod:`cobra_cli.control.body_model`, smoothed contacts) from
+the motion model's prediction (eq. 9, via :mod:`cobra_cli.robot.body_model`, smoothed contacts) from
 the current robot state and CPG internal state; the CPG is linear, so its state at every sample is an
 exact affine function of its initial state and of u(g) (matrix exponential of the continuous model).
 ``formulation: condensed`` substitutes the P_com out (only g remains), the faster variant.
@@ -26,7 +26,7 @@ forward Jacobians (6 directions) and one 7-variable elastic QP (qpOASES) per ite
 The model is one SX function per step (``_stage_function``: CPG step, eq. 8, the body model, eq. 9,
 the box rows), called N times from an MX graph; the functions the solve evaluates (Gauss-Newton
 residuals and forward Jacobian, rollout, violation) are compiled to C once and cached
-(control/codegen.py, ``codegen`` in configs/nmpc.yaml), or expanded into CasADi's virtual machine.
+(cobra_cli/codegen.py, ``codegen`` in configs/nmpc.yaml), or expanded into CasADi's virtual machine.
 Every solve tries the given starts (previous solution, presets) and keeps the best feasible one; if
 none is feasible, the least-violating one is used only if it violates less than the previous
 parameters would ("recovery", counted), otherwise the solve has failed. Gauss-Newton runs the starts in
@@ -62,10 +62,10 @@ import casadi as ca
 import numpy as np
 from scipy.linalg import expm
 
+from cobra_cli.codegen import NumpyCall, compile_functions
 from cobra_cli.config import load_settings
-from cobra_cli.control.body_model import BodyModelSettings, body_expr
-from cobra_cli.control.codegen import NumpyCall, compile_functions
 from cobra_cli.io import silence_c_stdout
+from cobra_cli.robot.body_model import BodyModelSettings, body_expr
 from cobra_cli.robot.cpg import CPGParams, CPGSettings, continuous_system
 from cobra_cli.robot.description import RobotDescription
 

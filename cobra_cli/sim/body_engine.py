@@ -1,4 +1,4 @@
-"""Engine ``body``: the NMPC's own plant model (control/body_model.py, eq. 9 with the exact eq. 7
+"""Engine ``body``: the NMPC's own plant model (robot/body_model.py, eq. 9 with the exact eq. 7
 threshold and the least-squares ground rule) integrated along a joint reference.
 
 This is the model ``cobra plan`` steers by default (``--plant kinematic``): a plan replayed here
@@ -18,7 +18,7 @@ import time
 
 import numpy as np
 
-from cobra_cli.control.body_model import BodyModel, integrate_planar
+from cobra_cli.robot.body_model import BodyModel, integrate_planar
 from cobra_cli.robot.cpg import JointTrajectory
 from cobra_cli.robot.description import RobotDescription
 from cobra_cli.sim.result import SimResult
@@ -43,13 +43,13 @@ def simulate_body(
     **kw,
 ) -> SimResult:
     """Integrate the body model along ``joints`` (q, qd at the CPG rate) from ``start_pose`` (CoM x, y,
-    heading of the CoM frame). ``settings``: NMPCSettings (its ``model`` section and codegen flags;
-    default configs/nmpc.yaml)."""
-    from cobra_cli.control.nmpc import load_nmpc_settings
+    heading of the CoM frame). ``settings``: the NMPC's settings (control/nmpc.py NMPCSettings: its
+    ``model`` section and codegen flags), loaded by the caller."""
     from cobra_cli.sim.kinematic import link_collisions
 
-    s = settings or load_nmpc_settings()
-    model = BodyModel.from_settings(desc, s)
+    if settings is None:
+        raise ValueError("engine body: needs the NMPC's settings (its model section)")
+    model = BodyModel.from_settings(desc, settings)
     q, qd = np.asarray(joints.q, float), np.asarray(joints.qd, float)
     T = q.shape[0]
     dt = float(joints.t[1] - joints.t[0]) if T > 1 else 0.0

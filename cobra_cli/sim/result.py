@@ -31,7 +31,7 @@ class SimResult:
     bool (engine's own contact); grf (T, N) vertical ground force per link, N; collisions (T,) int
     robot-obstacle contacts; metrics: any extra numbers; source: what was run (gait name, plan file);
     start_pose (x, y, yaw); outcome: a plan replay's score against the plan's goal and corridor
-    (sim.outcome.replay_outcome), None for a gait run.
+    (planning.outcome.replay_outcome), None for a gait run.
     """
 
     engine: str

@@ -2,7 +2,7 @@
 
 (1) Contact against MuJoCo's link-ground contacts (normal force with hysteresis), per link and
     overall (paper Fig. "contact-signal"). The headline (``contact_agreement``): eq. 7 as the NMPC's
-    model uses it (control/body_model.py, exact threshold, configs/nmpc.yaml ``model.contact_epsilon_m``
+    model uses it (robot/body_model.py, exact threshold, configs/nmpc.yaml ``model.contact_epsilon_m``
     on the levelled link origins) on the model's own states: the commanded joints, no MuJoCo state
     (that model's contacts are a function of the joint angles alone, so the commanded joints through
     the motion model fix them). Beside it, on MuJoCo's states: the ROM's estimate
@@ -209,23 +209,19 @@ def contact_validation_low_points(run: MujocoRun, desc: RobotDescription, settin
     return contact_agreement(contact_signal_low_points(z, epsilon), run.contacts)
 
 
-def model_contacts(q: np.ndarray, desc: RobotDescription, model_settings=None) -> np.ndarray:
-    """(T, N) bool: eq. (7) as the NMPC's model evaluates it in the plant (control/body_model.py,
+def model_contacts(q: np.ndarray, desc: RobotDescription, model_settings) -> np.ndarray:
+    """(T, N) bool: eq. (7) as the NMPC's model evaluates it in the plant (robot/body_model.py,
     ``BodyModel.hard_fun``: levelled link origins within ``contact_epsilon_m`` of the lowest) for joint
-    samples q (T, n_joints). model_settings: configs/nmpc.yaml ``model`` (default: that file's)."""
-    from cobra_cli.control.body_model import BodyModel
+    samples q (T, n_joints). model_settings: BodyModelSettings (configs/nmpc.yaml ``model``)."""
+    from cobra_cli.robot.body_model import BodyModel
 
-    if model_settings is None:
-        from cobra_cli.control.nmpc import load_nmpc_settings
-
-        model_settings = load_nmpc_settings().model
     q = np.asarray(q, float)
     # the contacts do not depend on the joint rates: zero rates
     C = BodyModel(desc, model_settings).hard_map(len(q))(q.T, np.zeros_like(q.T))[3]
     return np.asarray(C).T > 0.5
 
 
-def contact_validation_model(run: MujocoRun, desc: RobotDescription, model_settings=None,
+def contact_validation_model(run: MujocoRun, desc: RobotDescription, model_settings,
                              joints: str = "commanded") -> ContactValidation:
     """(1), the headline: :func:`model_contacts` on the commanded joints (``joints="simulated"``: on
     MuJoCo's joints, a diagnostic) against the physics contacts."""
@@ -457,11 +453,12 @@ def validate_run(
     desc: RobotDescription,
     settings: MujocoSettings,
     rom_settings=None,
+    *,
+    model_settings,
     diagnostics: bool = True,
-    model_settings=None,
 ) -> ValidationReport:
     """The three evaluations (module docstring) of one simulated run. model_settings: the NMPC's model
-    (configs/nmpc.yaml ``model``; default: that file's)."""
+    (BodyModelSettings, configs/nmpc.yaml ``model``)."""
     from cobra_cli.robot.motion import MotionModel
     from cobra_cli.robot.rom import load_rom_settings, rom_batch
 
@@ -591,9 +588,9 @@ def gait_trajectory(desc: RobotDescription, gait: str, duration: float):
 
 
 def run_validation(desc: RobotDescription, gait: str, duration: float, settings: MujocoSettings,
-                   progress: bool = False, rom_settings=None) -> ValidationReport:
+                   progress: bool = False, rom_settings=None, *, model_settings) -> ValidationReport:
     """Simulate ``gait`` for ``duration`` s in MuJoCo from the straight body at the origin and
-    validate the ROM on that run."""
+    validate the ROM on that run (model_settings: the NMPC's model, :func:`validate_run`)."""
     from cobra_cli.errors import check_duration
     from cobra_cli.sim.kinematic import load_sim_settings
     from cobra_cli.sim.mujoco_engine import simulate_run
@@ -601,34 +598,14 @@ def run_validation(desc: RobotDescription, gait: str, duration: float, settings:
     check_duration(duration, load_sim_settings().max_duration_s)
     joints = gait_trajectory(desc, gait, duration)
     run = simulate_run(desc, joints, (0.0, 0.0, 0.0), settings=settings, progress=progress)
-    return validate_run(run, desc, settings, rom_settings)
+    return validate_run(run, desc, settings, rom_settings, model_settings=model_settings)
 
 
-def write_validation(report: ValidationReport, out_dir, settings: MujocoSettings, desc: RobotDescription) -> list:
-    """Write DIR/validation.json and the figures (atomic, via cobra_cli.io). Returns the paths."""
+def write_validation(report: ValidationReport, out_dir) -> list:
+    """Write DIR/validation.json (atomic, via cobra_cli.io); the figures: viz/validation_fig.py
+    ``validation_figures``. Returns the paths."""
     from pathlib import Path
 
-    from cobra_cli.io import save_figure, write_json
-    from cobra_cli.viz import validation_fig as vf
+    from cobra_cli.io import write_json
 
-    out = Path(out_dir)
-    r = report.run
-    links = [k for k in settings.validation.contact_links if 1 <= k <= desc.n_links] or [1, desc.n_links]
-    paths = [write_json(out / "validation.json", report.to_json())]
-    est = report.diagnostics.get("contact_estimate", {})
-    label = "ROM estimate (eq. 7)"
-    if est.get("form") == "low_point":
-        label = f"ROM estimate (eq. 7 on link low points, {1000 * est['epsilon_m']:g} mm)"
-    paths.append(save_figure(vf.contact_signal_figure(r.t, report.contact.C_rom, report.contact.C_phys, links,
-                                                      label, report.contact_model.C_rom,
-                                                      "NMPC model (eq. 7, commanded joints)"),
-                             out / "contact_signal.png"))
-    p = report.prediction
-    paths.append(save_figure(vf.com_prediction_figure(r.t, r.com, p.start, p.com, report.open_loop.com,
-                                                      p.summary()), out / "com_pred.png"))
-    gc = r.ground_contacts
-    paths.append(save_figure(vf.contact_raster_figure(r.t, r.contacts, gc.pos[:, :2], gc.link,
-                                                      report.contact.C_rom), out / "contacts.png"))
-    paths.append(save_figure(vf.ground_force_figure(r.t, r.grf, float(r.mass.sum() * 9.81)),
-                             out / "forces.png"))
-    return paths
+    return [write_json(Path(out_dir) / "validation.json", report.to_json())]

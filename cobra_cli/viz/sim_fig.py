@@ -41,7 +41,7 @@ def sim_figure(result: SimResult, snapshots: int = 6, world=None, title: str | N
             xs, ys = g.exterior.xy
             ax.fill(xs, ys, color="0.6", alpha=0.7, lw=0)
     if task is not None:
-        from cobra_cli.viz.plan_fig import draw_corridor, draw_goal
+        from cobra_cli.viz.draw import draw_corridor, draw_goal
 
         draw_corridor(ax, task.corridor or [])
         draw_goal(ax, task.goal, task.goal_tolerance)

@@ -164,3 +164,30 @@ def ground_force_figure(t: np.ndarray, grf: np.ndarray, weight_n: float | None =
     a1.legend(loc="best", fontsize=8)
     fig.tight_layout()
     return fig
+
+
+def validation_figures(report, out_dir, settings, desc) -> list:
+    """Write the figures of a ROM validation (sim/validation.py ValidationReport; ``settings``: its
+    MujocoSettings, ``desc``: the RobotDescription) to DIR (atomic, via cobra_cli.io). Returns the paths."""
+    from pathlib import Path
+
+    from cobra_cli.io import save_figure
+
+    out = Path(out_dir)
+    r = report.run
+    links = [k for k in settings.validation.contact_links if 1 <= k <= desc.n_links] or [1, desc.n_links]
+    est = report.diagnostics.get("contact_estimate", {})
+    label = "ROM estimate (eq. 7)"
+    if est.get("form") == "low_point":
+        label = f"ROM estimate (eq. 7 on link low points, {1000 * est['epsilon_m']:g} mm)"
+    p, gc = report.prediction, r.ground_contacts
+    return [
+        save_figure(contact_signal_figure(r.t, report.contact.C_rom, report.contact.C_phys, links, label,
+                                          report.contact_model.C_rom, "NMPC model (eq. 7, commanded joints)"),
+                    out / "contact_signal.png"),
+        save_figure(com_prediction_figure(r.t, r.com, p.start, p.com, report.open_loop.com, p.summary()),
+                    out / "com_pred.png"),
+        save_figure(contact_raster_figure(r.t, r.contacts, gc.pos[:, :2], gc.link, report.contact.C_rom),
+                    out / "contacts.png"),
+        save_figure(ground_force_figure(r.t, r.grf, float(r.mass.sum() * 9.81)), out / "forces.png"),
+    ]

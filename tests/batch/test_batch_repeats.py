@@ -23,7 +23,7 @@ from cobra_cli.batch.runner import (
     start_jitter,
     tag_row,
 )
-from cobra_cli.batch.summary import rate_ci95, summarize, wilson_ci95
+from cobra_cli.batch.summary import plan_wall_times, rate_ci95, summarize, wilson_ci95
 from cobra_cli.errors import InvalidInput
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -264,7 +264,7 @@ def test_figure_draws_the_intervals():
     rows = _rows({"clutter-moderate-s0001": [("reached", 0.0), ("failed", 0.0)],
                   "clutter-moderate-s0002": [("reached", 0.02), ("reached", 0.0)]})
     s = summarize(rows, None)
-    fig = batch_figure(rows, None, s)
+    fig = batch_figure(s, plan_wall_times(rows))
     bars = [c for c in fig.axes[0].containers if isinstance(c, ErrorbarContainer)]
     assert len(bars) == 2  # reached, and reached inside the corridor, for the one family
     lo, hi = s["by_family"]["clutter-moderate"]["success_rate_ci95"]

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from cobra_cli.batch.evaluate import plan_args, plan_option_names, run_batch
+from cobra_cli.batch.evaluate import PlanOptions, run_batch
 from cobra_cli.batch.results import deterministic_columns, read_results
 from cobra_cli.batch.runner import COLUMNS, expand_maps, row_from_plan
 from cobra_cli.batch.summary import summarize
@@ -186,12 +186,16 @@ def test_batch_benchmark_uses_the_held_out_seeds():
         bench_batch.held_out_seeds(len(seeds.seeds("held_out")) + 1)
 
 
-def test_plan_args_refuse_options_plan_does_not_have():
+def test_plan_options_refuse_options_plan_does_not_have():
+    from cobra_cli.cli import plan_option_names
+
     known = plan_option_names()
-    assert "--out" in known
+    assert {"--out", "--until", "--planner", "--seed", "--config"} <= known
     with pytest.raises(InvalidInput, match="has no option --no-such-option"):
-        plan_args({"--no-such-option": 1})
-    assert plan_args({"--seed": None}, check=False) == ()
+        PlanOptions(extra="--no-such-option 1").args(known)
+    assert PlanOptions(seed=None).args(known) == ()
+    assert PlanOptions(until="path", seed=3, extra="--planner=astar").args(known) == (
+        "--until", "path", "--seed", "3", "--planner=astar")
 
 
 # ------------------------------------------------------------------------------------------------------
@@ -230,7 +234,7 @@ def test_workers_1_2_and_dask_give_identical_results(small_maps, tmp_path):
             [str(small_maps / "*.yaml")],
             tmp_path / "dask",
             scheduler=client,
-            args=plan_args({"--until": UNTIL}),
+            args=PlanOptions(until=UNTIL).args(),
             until=UNTIL,
             progress=False,
         )

@@ -5,9 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from cobra_cli.control.body_model import BodyModel
 from cobra_cli.control.closed_loop import KinematicPlant
 from cobra_cli.control.nmpc import gait_vectors, load_nmpc_settings
+from cobra_cli.robot.body_model import BodyModel
 from cobra_cli.robot.cpg import load_cpg_settings
 from cobra_cli.robot.description import load_description
 

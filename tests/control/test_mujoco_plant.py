@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cobra_cli.control.body_model import BodyModel
 from cobra_cli.control.mujoco_plant import MujocoPlant
 from cobra_cli.control.nmpc import gait_vectors, load_nmpc_settings
+from cobra_cli.robot.body_model import BodyModel
 from cobra_cli.robot.cpg import CPGSchedule, JointTrajectory, load_cpg_settings, start_state
 from cobra_cli.robot.description import load_description
 from cobra_cli.sim.mujoco_engine import simulate_run

@@ -9,7 +9,6 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from cobra_cli.control.body_model import BodyModel
 from cobra_cli.control.closed_loop import (
     KinematicPlant,
     as_polygons,
@@ -18,6 +17,7 @@ from cobra_cli.control.closed_loop import (
     run_closed_loop,
 )
 from cobra_cli.control.nmpc import N_GAIT, NMPC, gait_params, gait_vectors, load_nmpc_settings
+from cobra_cli.robot.body_model import BodyModel
 from cobra_cli.robot.cpg import CPG, CPGSchedule, load_cpg_settings, run_schedule
 from cobra_cli.robot.description import load_description
 

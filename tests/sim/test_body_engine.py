@@ -51,13 +51,14 @@ def test_a_plan_replayed_on_the_body_engine_is_the_plan(planned):
 def test_the_body_engine_links_are_the_body_about_its_com(planned):
     """The links the figure draws and the collision count uses: their mass-weighted mean is the CoM, and
     the lowest link rests on the ground (its centre one link radius up)."""
+    from cobra_cli.control.nmpc import load_nmpc_settings
+    from cobra_cli.planning.replay import joints_from_plan
     from cobra_cli.robot.description import load_description
     from cobra_cli.sim.body_engine import simulate_body
-    from cobra_cli.sim.engines import joints_from_plan
 
     desc = load_description()
     rp = joints_from_plan(planned / "plan.json", desc, duration=1.0)
-    sim = simulate_body(desc, rp.joints, rp.start)
+    sim = simulate_body(desc, rp.joints, rp.start, settings=load_nmpc_settings())
     w = np.asarray(desc.mass, float) / float(desc.total_mass)
     assert sim.links.shape == (len(sim.t), 3, desc.n_links)
     assert np.allclose((sim.links * w).sum(axis=2), sim.com, atol=1e-9)

@@ -7,8 +7,9 @@ import sys
 import numpy as np
 import pytest
 
+from cobra_cli.planning.replay import joints_from_plan
 from cobra_cli.robot.description import load_description
-from cobra_cli.sim.engines import ENGINES, joints_for_gait, joints_from_plan, simulate
+from cobra_cli.sim.engines import ENGINES, joints_for_gait, simulate
 from cobra_cli.sim.result import read_sim_json, write_sim_json
 
 COBRA = [sys.executable, "-m", "cobra_cli"]

@@ -12,10 +12,12 @@ import json
 import numpy as np
 import pytest
 
+from cobra_cli.control.nmpc import load_nmpc_settings
 from cobra_cli.errors import InvalidInput
 from cobra_cli.robot.description import load_description
 from cobra_cli.sim.mjcf import load_mujoco_settings
 from cobra_cli.sim.validation import run_validation, write_validation
+from cobra_cli.viz.validation_fig import validation_figures
 
 pytestmark = pytest.mark.slow
 
@@ -24,9 +26,9 @@ pytestmark = pytest.mark.slow
 def report(tmp_path_factory):
     desc = load_description()
     s = load_mujoco_settings()
-    rep = run_validation(desc, "sidewind-left", 10.0, s)
+    rep = run_validation(desc, "sidewind-left", 10.0, s, model_settings=load_nmpc_settings().model)
     out = tmp_path_factory.mktemp("validate")
-    paths = write_validation(rep, out, s, desc)
+    paths = write_validation(rep, out) + validation_figures(rep, out, s, desc)
     return rep, json.loads((out / "validation.json").read_text()), paths
 
 
@@ -61,7 +63,7 @@ def test_simulation_moves(report):
 
 
 # Measured with configs/mujoco.yaml (flat-bottomed box links; `cobra validate-rom --out DIR`).
-# The headline: eq. 7 as the NMPC's model uses it (control/body_model.py, levelled link origins, 15 mm)
+# The headline: eq. 7 as the NMPC's model uses it (robot/body_model.py, levelled link origins, 15 mm)
 # on the commanded joints, no MuJoCo state: 0.820 (on MuJoCo's joints 0.778: not the servos' lag).
 # On MuJoCo's states: configs/rom.yaml contact_estimate low_point (eq. 7's rule on each link's lowest
 # surface point, 0.1 mm) 0.948; eq. 7 as the paper writes it, on link origins with 15 mm, 0.790.
@@ -88,8 +90,7 @@ def test_contact_agreement_on_mujoco_states_target(report):
 
 def test_model_contacts_are_the_nmpc_models(report):
     """The headline's contacts are the plant's eq. 7 of the NMPC's model on the commanded joints."""
-    from cobra_cli.control.body_model import BodyModel
-    from cobra_cli.control.nmpc import load_nmpc_settings
+    from cobra_cli.robot.body_model import BodyModel
     from cobra_cli.sim.validation import model_contacts
 
     rep = report[0]
@@ -98,7 +99,7 @@ def test_model_contacts_are_the_nmpc_models(report):
     for k in (0, 137, 1500):
         C = bm.evaluate(rep.run.q_cmd[k], np.zeros(desc.n_joints))[3] > 0.5
         np.testing.assert_array_equal(rep.contact_model.C_rom[k], C)
-    np.testing.assert_array_equal(model_contacts(rep.run.q_cmd[:5], desc), rep.contact_model.C_rom[:5])
+    np.testing.assert_array_equal(model_contacts(rep.run.q_cmd[:5], desc, load_nmpc_settings().model), rep.contact_model.C_rom[:5])
     assert rep.contact_model.agreement == pytest.approx(float(np.mean(rep.contact_model.C_rom == rep.run.contacts)))
 
 

@@ -1,4 +1,4 @@
-"""A plan replayed on an engine, scored against the plan's goal and corridor (cobra_cli.sim.outcome)."""
+"""A plan replayed on an engine, scored against the plan's goal and corridor (cobra_cli.planning.outcome)."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ import sys
 import numpy as np
 import pytest
 
+from cobra_cli.planning.outcome import replay_outcome
 from cobra_cli.planning.planfile import PlanTask, _plan_task
-from cobra_cli.sim.outcome import replay_outcome
 from cobra_cli.sim.result import SimResult, read_sim_json
 
 STRIP = [np.array([[-1.0, -0.2], [2.0, -0.2], [2.0, 0.2], [-1.0, 0.2]])]  # y in [-0.2, 0.2]

@@ -1,4 +1,4 @@
-"""The NMPC's smooth body model (control/body_model.py) against the robot's exact motion model
+"""The NMPC's smooth body model (robot/body_model.py) against the robot's exact motion model
 (robot/motion.py, which agrees with MuJoCo): a travelling pitch wave must propel the body the same way.
 
 With configs/nmpc.yaml ``model.ground_weight_m: 0.01`` the smooth ground plane hugged the lowest links
@@ -10,9 +10,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cobra_cli.control.body_model import BodyModel
 from cobra_cli.control.closed_loop import KinematicPlant, RobotMotionPlant
 from cobra_cli.control.nmpc import gait_vectors, load_nmpc_settings
+from cobra_cli.robot.body_model import BodyModel
 from cobra_cli.robot.cpg import CPGSchedule, load_cpg_settings, start_state
 from cobra_cli.robot.description import load_description
 

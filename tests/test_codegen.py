@@ -1,4 +1,4 @@
-"""Compiled CasADi functions (control/codegen.py): same values as CasADi's virtual machine, cached by
+"""Compiled CasADi functions (cobra_cli/codegen.py): same values as CasADi's virtual machine, cached by
 source, and a clean fall-back without a compiler; NumpyCall returns the DM call's numbers."""
 
 from __future__ import annotations
@@ -10,8 +10,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from cobra_cli.control import codegen
-from cobra_cli.control.codegen import NumpyCall
+from cobra_cli import codegen
+from cobra_cli.codegen import NumpyCall
 
 needs_cc = pytest.mark.skipif(shutil.which(os.environ.get("CC", "cc")) is None, reason="no C compiler on this machine")
 
@@ -109,8 +109,8 @@ def test_numpy_call_returns_what_the_dm_call_returns():
 
 @needs_cc
 def test_compiled_plant_body_model_gives_the_virtual_machine_numbers(tmp_path, monkeypatch):
-    from cobra_cli.control.body_model import BodyModel
     from cobra_cli.control.nmpc import load_nmpc_settings
+    from cobra_cli.robot.body_model import BodyModel
     from cobra_cli.robot.description import load_description
 
     monkeypatch.setenv("COBRA_CACHE_DIR", str(tmp_path))

@@ -1,5 +1,5 @@
-"""A plan replayed on an engine, scored the way the closed loop scores itself (issue 5: `cobra simulate
-PLAN.json` "reports the same metrics from that engine"; `cobra batch --engine` reads them from sim.json).
+"""A plan replayed on an engine, scored the way the closed loop scores itself (`cobra simulate PLAN.json`
+reports the plan's metrics from that engine; `cobra batch --engine` reads them from sim.json).
 
     replay_outcome(result: SimResult, task: PlanTask, radius) -> dict
 

@@ -32,7 +32,7 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
-from cobra_cli.control.codegen import NumpyCall, compile_functions
+from cobra_cli.codegen import NumpyCall, compile_functions
 from cobra_cli.robot import motion, rom
 from cobra_cli.robot.description import RobotDescription
 from cobra_cli.robot.kinematics import fk_expr
@@ -147,7 +147,7 @@ class BodyModel:
 
     def __init__(self, desc: RobotDescription, settings: BodyModelSettings | None = None,
                  codegen_flags: list[str] | None = None):
-        """codegen_flags: compile the plant's function to C with these compiler flags (control/codegen.py;
+        """codegen_flags: compile the plant's function to C with these compiler flags (cobra_cli/codegen.py;
         None: CasADi's virtual machine)."""
         self.desc = desc
         self.settings = settings or BodyModelSettings()
