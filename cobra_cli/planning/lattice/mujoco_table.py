@@ -1,4 +1,4 @@
-"""The primitive table measured in MuJoCo (``load_primitive_table(..., engine="mujoco")``).
+"""The primitive table measured in MuJoCo (table.py ``load_primitive_table(..., engine="mujoco")``).
 
 Each gait runs on flat ground from the straight body at rest: its ramped start (CPGSchedule.ramped_start,
 the "start" primitive, measured from t = 0 to the end of the ramp plus switch_settle_s), then

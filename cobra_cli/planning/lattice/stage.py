@@ -24,9 +24,11 @@ import numpy as np
 import shapely
 from shapely.geometry import Polygon
 
-from cobra_cli.planning.lattice.primitives import PrimitiveTable, load_primitive_table
+from cobra_cli.planning.com_path import com_corridor, find_path
+from cobra_cli.planning.lattice.primitives import PrimitiveTable
 from cobra_cli.planning.lattice.search import LatticePlan, search_lattice
 from cobra_cli.planning.lattice.settings import LatticeSettings, load_lattice_settings
+from cobra_cli.planning.lattice.table import load_primitive_table
 from cobra_cli.planning.planfile import PlanRecord, map_section
 from cobra_cli.planning.settings import PlanningSettings
 from cobra_cli.world.model import World
@@ -76,8 +78,6 @@ def lattice_path_record(world: World, settings: PlanningSettings, lattice: Latti
     out = search_lattice(world, table, lattice)
     timings = {"lattice_table_s": t_table, "lattice_search_s": out.search_s}
     if out.plan is None:
-        from cobra_cli.planning.pipeline import find_path
-
         t1 = time.perf_counter()
         com = find_path(world, settings, "astar")
         timings["com_path_s"] = time.perf_counter() - t1
@@ -137,14 +137,12 @@ def contain_footprints(corridor, footprints, world: World):
 
 def lattice_corridor_record(world: World, record: PlanRecord, settings: PlanningSettings) -> PlanRecord:
     """Add the corridor to a lattice record of status "path" (others are returned unchanged)."""
-    from cobra_cli.planning.pipeline import plan_corridor
-
     if record.status != "path":
         return record
     t0 = time.perf_counter()
     flat = replace(record, nominal_path=_dedupe(np.asarray(record.nominal_path)), nominal_heading=None,
                    nominal_gait=None, planner=None, sections={})
-    cor_rec = plan_corridor(world, flat, settings)
+    cor_rec = com_corridor(world, flat, settings)
     fps = [Polygon(v) for v in record.sections["lattice"]["footprints"]]
     cor, report = contain_footprints(cor_rec.corridor_object(), fps, world)
     return replace(record, status="corridor", map=cor_rec.map, corridor=cor.polygons,

@@ -9,7 +9,8 @@ import pytest
 import shapely
 
 from cobra_cli.planning.lattice import primitives as prim_mod
-from cobra_cli.planning.lattice.primitives import load_primitive_table, ramp_duration
+from cobra_cli.planning.lattice.primitives import ramp_duration
+from cobra_cli.planning.lattice.table import load_primitive_table
 from cobra_cli.robot.cpg import load_cpg_settings
 from cobra_cli.robot.description import load_description
 from cobra_cli.robot.gaits import load_gaits
