@@ -27,10 +27,11 @@ class PlanReplay:
     task: Any
 
 
-def joints_from_plan(path, desc: RobotDescription, duration: float | None = None) -> PlanReplay:
+def joints_from_plan(path, desc: RobotDescription, duration: float | None = None, cpg_settings=None,
+                     world_settings=None) -> PlanReplay:
     """Regenerate a plan's joint reference from its ``cpg`` schedule (the planner's code path), checked
     against the plan's own ``joints`` record (planfile.plan_trajectory), for ``duration`` s if given.
-    Bad plans raise InvalidInput."""
+    Bad plans raise InvalidInput. cpg_settings, world_settings (the map's validation): None for configs/."""
     from pathlib import Path
 
     from cobra_cli.planning.planfile import plan_trajectory, read_plan_gait
@@ -39,7 +40,7 @@ def joints_from_plan(path, desc: RobotDescription, duration: float | None = None
     pg = read_plan_gait(path, desc)
     if pg.start is None:
         raise InvalidInput(f"{pg.file}: map.start: expected [x, y, yaw]")
-    cpg = CPG(desc.n_joints, load_cpg_settings())
+    cpg = CPG(desc.n_joints, cpg_settings or load_cpg_settings())
     if duration is not None:
         if not (0 < duration < float("inf")):
             raise InvalidInput(f"--duration: must be > 0, got {duration:g}")
@@ -54,5 +55,5 @@ def joints_from_plan(path, desc: RobotDescription, duration: float | None = None
         if mp.exists():
             from cobra_cli.world.mapfile import load_map
 
-            world = load_map(mp)
+            world = load_map(mp, settings=world_settings)
     return PlanReplay(joints, pg.start, world, pg.task)
