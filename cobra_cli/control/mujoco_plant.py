@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cobra_cli.control.closed_loop import RobotMotionPlant
+from cobra_cli.control.motion_plant import RobotMotionPlant
 from cobra_cli.errors import InvalidInput
 from cobra_cli.robot.body_model import BodyModel
 from cobra_cli.robot.cpg import CPG, CPGSettings

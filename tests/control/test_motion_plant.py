@@ -1,4 +1,4 @@
-"""The motion plant (closed_loop.RobotMotionPlant) advanced in the loop's chunks integrates as one run of
+"""The motion plant (motion_plant.RobotMotionPlant) advanced in the loop's chunks integrates as one run of
 the motion model would: its ground rule continues from the previous chunk's up direction, so a plan
 planned on `--plant motion` replays on the kinematic engine as it was planned."""
 
@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cobra_cli.control.closed_loop import RobotMotionPlant
+from cobra_cli.control.motion_plant import RobotMotionPlant
 from cobra_cli.control.nmpc import gait_vectors, load_nmpc_settings
 from cobra_cli.robot.body_model import BodyModel
 from cobra_cli.robot.cpg import CPGSchedule, load_cpg_settings, run_schedule
