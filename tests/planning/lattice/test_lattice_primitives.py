@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 import shapely
 
-from cobra_cli.planning.lattice import primitives as prim_mod
+from cobra_cli.planning.lattice import table as table_mod
 from cobra_cli.planning.lattice.primitives import ramp_duration
 from cobra_cli.planning.lattice.table import load_primitive_table
 from cobra_cli.robot.cpg import load_cpg_settings
@@ -73,7 +73,7 @@ def test_cache_hit_returns_the_same_table(tmp_path, monkeypatch, lattice_setting
     def no_measure(*_a, **_k):
         raise AssertionError("the cached table should have been used")
 
-    monkeypatch.setattr(prim_mod, "measure_model_table", no_measure)
+    monkeypatch.setattr(table_mod, "measure_model_table", no_measure)
     b = load_primitive_table(desc, gaits, cs, rs, small)
     assert b.key == a.key and [p.name for p in b.primitives] == [p.name for p in a.primitives]
     assert all(np.array_equal(p.delta, q.delta) and p.footprint.equals(q.footprint)
