@@ -41,7 +41,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from cobra_cli.config import load_settings
-from cobra_cli.control.body_model import BodyModel
+from cobra_cli.robot.body_model import BodyModel
 from cobra_cli.control.closed_loop import (
     PLANTS,
     GaitPlanResult,

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from cobra_cli.control import lattice_loop as LL
-from cobra_cli.control.body_model import BodyModel
+from cobra_cli.robot.body_model import BodyModel
 from cobra_cli.control.nmpc import NMPCSettings, load_nmpc_settings
 from cobra_cli.planning.pipeline import plan_corridor
 from cobra_cli.planning.planfile import PlanRecord, map_section
