@@ -41,7 +41,6 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from cobra_cli.config import load_settings
-from cobra_cli.robot.body_model import BodyModel
 from cobra_cli.control.closed_loop import (
     PLANTS,
     GaitPlanResult,
@@ -57,6 +56,7 @@ from cobra_cli.control.closed_loop import (
     send_within_limits,
 )
 from cobra_cli.control.nmpc import N_GAIT, NMPC, NMPCSettings, gait_vectors
+from cobra_cli.robot.body_model import BodyModel
 from cobra_cli.robot.cpg import CPGSchedule, CPGSettings
 from cobra_cli.robot.description import RobotDescription
 from cobra_cli.robot.rom import body_box_corners, box_corners

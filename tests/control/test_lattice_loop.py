@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 
 from cobra_cli.control import lattice_loop as LL
-from cobra_cli.robot.body_model import BodyModel
 from cobra_cli.control.nmpc import NMPCSettings, load_nmpc_settings
 from cobra_cli.planning.pipeline import plan_corridor
 from cobra_cli.planning.planfile import PlanRecord, map_section
 from cobra_cli.planning.settings import load_planning_settings
+from cobra_cli.robot.body_model import BodyModel
 from cobra_cli.robot.cpg import load_cpg_settings
 from cobra_cli.robot.description import load_description
 from cobra_cli.robot.gaits import load_gaits
