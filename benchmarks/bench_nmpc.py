@@ -6,10 +6,8 @@ from __future__ import annotations
 import os
 import tempfile
 import time
-from contextlib import contextmanager
 from dataclasses import replace
 from pathlib import Path
-from unittest import mock
 
 import numpy as np
 
@@ -79,21 +77,6 @@ def loop_polygon_rows(s, sides: int) -> int:
     return max(sides, s.bridge_max_sides) if s.bridge_polygon else sides
 
 
-@contextmanager
-def _captured_nlp(into: dict):
-    """While NMPC builds an nlpsol solver, keep the NLP and options it passes (into["nlp"], ["opts"])."""
-    import casadi as ca
-
-    real = ca.nlpsol
-
-    def grab(name, plugin, nlp, opts):  # noqa: ANN001, ANN202
-        into.update(nlp=nlp, opts=dict(opts))
-        return real(name, plugin, nlp, opts)
-
-    with mock.patch.object(ca, "nlpsol", grab):
-        yield real
-
-
 def compiled_nlpsol(plugin: str, nlp: dict, opts: dict, flags: list[str]):
     """nlpsol ``plugin`` on ``nlp`` with its functions compiled to C (CasADi's generate_dependencies, built
     and cached by cobra_cli.cbuild like the Gauss-Newton functions); None if it cannot be compiled."""
@@ -152,13 +135,11 @@ def _build(label: str, s, functions: str, plugin: str | None, desc, cs):
         mpc = NMPC(desc, cs, s)
         used = ("compiled" if mpc.compiled else "virtual machine") if s.solver == "gauss-newton" else functions
         return mpc, time.perf_counter() - t0, used
-    cap: dict = {}
-    with _captured_nlp(cap):
-        mpc = NMPC(desc, cs, s)
-    opts = cap["opts"] if plugin == "ipopt" else _fatrop_opts(s) | {"expand": True}
-    solver = compiled_nlpsol(plugin, cap["nlp"], opts, list(s.codegen_flags)) if s.codegen else None
+    mpc = NMPC(desc, cs, s)
+    opts = mpc.nlp_opts if plugin == "ipopt" else _fatrop_opts(s) | {"expand": True}
+    solver = compiled_nlpsol(plugin, mpc.nlp, opts, list(s.codegen_flags)) if s.codegen else None
     if solver is None:  # no compiler: the virtual machine, said so in the row
-        solver, functions = ca.nlpsol("nmpc", plugin, cap["nlp"], opts), "virtual machine"
+        solver, functions = ca.nlpsol("nmpc", plugin, mpc.nlp, opts), "virtual machine"
     mpc.solver = solver
     return mpc, time.perf_counter() - t0, functions
 

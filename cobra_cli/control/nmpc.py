@@ -491,6 +491,8 @@ class NMPC:
             self.solver = None
         else:
             self.solver = ca.nlpsol("nmpc", s.solver, nlp, opts)
+        # the problem as posed to nlpsol, so that another solver (or a compiled build) can be given it
+        self.nlp, self.nlp_opts = nlp, opts
         # a condensed rollout for initial guesses and reporting
         Ps, Ss, cc, bxs, _ = (chain() if lifted else (Ps, Ss, cons_in, boxes, None))
         Ps, Ss = [c0, *Ps], [psi0, *Ss]
