@@ -191,6 +191,30 @@ def silence_c_stdout() -> Iterator[None]:
         os.close(devnull)
 
 
+@contextlib.contextmanager
+def captured_c_output() -> Iterator[list[str]]:
+    """Capture what C and C++ libraries print to file descriptors 1 and 2 inside the block (OMPL's console
+    handler prints there); the yielded list holds the non-empty lines once the block has ended."""
+    import sys
+
+    for stream in (sys.stdout, sys.stderr):
+        with contextlib.suppress(Exception):
+            stream.flush()
+    saved = {fd: os.dup(fd) for fd in (1, 2)}
+    lines: list[str] = []
+    with tempfile.TemporaryFile(mode="w+b") as tmp:
+        for fd in saved:
+            os.dup2(tmp.fileno(), fd)
+        try:
+            yield lines
+        finally:
+            for fd, keep in saved.items():
+                os.dup2(keep, fd)
+                os.close(keep)
+            tmp.seek(0)
+            lines.extend(ln.strip() for ln in tmp.read().decode("utf-8", "replace").splitlines() if ln.strip())
+
+
 def stderr_progress(*columns, transient: bool = True):  # noqa: ANN201
     """A rich progress bar on stderr (stdout stays for results), with the given columns or rich's
     defaults."""

@@ -18,13 +18,12 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import os
-import tempfile
 import time
 from collections.abc import Iterator
 
 import numpy as np
 
+from cobra_cli.io import captured_c_output
 from cobra_cli.planning.geometry import FreeSpace, shortcut
 
 log = logging.getLogger("cobra.ompl")
@@ -34,36 +33,18 @@ PLANNERS = ("rrtconnect", "rrtstar", "informedrrtstar", "bitstar", "prmstar")
 
 @contextlib.contextmanager
 def _ompl_log_to_logging() -> Iterator[None]:
-    """Capture the C-level stdout and stderr (OMPL's console handler prints there) and forward each
-    line to ``log``, at the level of its prefix."""
-    import sys
-
-    for stream in (sys.stdout, sys.stderr):
-        with contextlib.suppress(Exception):
-            stream.flush()
-    saved = {fd: os.dup(fd) for fd in (1, 2)}
-    with tempfile.TemporaryFile(mode="w+b") as tmp:
-        for fd in saved:
-            os.dup2(tmp.fileno(), fd)
-        try:
-            yield
-        finally:
-            for fd, keep in saved.items():
-                os.dup2(keep, fd)
-                os.close(keep)
-            tmp.seek(0)
-            for raw in tmp.read().decode("utf-8", "replace").splitlines():
-                line = raw.strip()
-                if not line:
-                    continue
-                if line.startswith("Error"):
-                    log.error("%s", line)
-                elif line.startswith("Warning"):
-                    log.warning("%s", line)
-                elif line.startswith("Info"):
-                    log.info("%s", line)
-                else:
-                    log.debug("%s", line)
+    """Forward what OMPL prints (C-level stdout and stderr) to ``log``, line by line at its prefix's level."""
+    with captured_c_output() as lines:
+        yield
+    for line in lines:
+        if line.startswith("Error"):
+            log.error("%s", line)
+        elif line.startswith("Warning"):
+            log.warning("%s", line)
+        elif line.startswith("Info"):
+            log.info("%s", line)
+        else:
+            log.debug("%s", line)
 
 
 _RNG = {"seeded": False, "used": False}  # OMPL's global RNG accepts a seed only before its first use

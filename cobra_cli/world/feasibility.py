@@ -27,12 +27,9 @@ with a path found errs on the safe side.
 
 from __future__ import annotations
 
-import contextlib
 import math
-import os
-import tempfile
 import time
-from collections.abc import Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,6 +38,7 @@ from shapely.geometry.base import BaseGeometry
 from shapely.ops import unary_union
 
 from cobra_cli.errors import InvalidInput
+from cobra_cli.io import captured_c_output
 from cobra_cli.world.mapfile import BodyExtent, body_extent
 from cobra_cli.world.model import World
 
@@ -159,26 +157,6 @@ def box_validity(world: World, settings: BodyCheckSettings, extent: BodyExtent |
     )
 
 
-@contextlib.contextmanager
-def _quiet_fds() -> Iterator[None]:
-    """Drop what OMPL's C++ console handler prints to stdout/stderr meanwhile."""
-    import sys
-
-    for stream in (sys.stdout, sys.stderr):
-        with contextlib.suppress(Exception):
-            stream.flush()
-    saved = {fd: os.dup(fd) for fd in (1, 2)}
-    with tempfile.TemporaryFile(mode="w+b") as tmp:
-        for fd in saved:
-            os.dup2(tmp.fileno(), fd)
-        try:
-            yield
-        finally:
-            for fd, keep in saved.items():
-                os.dup2(keep, fd)
-                os.close(keep)
-
-
 def _goal_poses(world: World, valid: BoxValidity, st: BodyCheckSettings) -> np.ndarray:
     """(K, 3) valid goal poses: positions within the tolerance x headings (see the module doc)."""
     gx, gy = world.goal
@@ -227,7 +205,7 @@ def _rrtconnect(
     centre = (float(np.mean(goals[:, 0])), float(np.mean(goals[:, 1])))
     found = None
     count = [0]
-    with _quiet_fds():
+    with captured_c_output():  # OMPL's console output is dropped
         ou.setLogLevel(ou.LogLevel.LOG_NONE)
         ou.RNG.setSeed(int(st.seed))
         xmin, ymin, xmax, ymax = bounds
