@@ -379,6 +379,13 @@ class GaitPlanResult:
     metrics: dict = field(default_factory=dict)
 
 
+def solve_ms_summary(sm: np.ndarray) -> dict:
+    """Median, p95 and max of the solve times sm (ms); zeros when there were none."""
+    if not sm.size:
+        return {"median": 0.0, "p95": 0.0, "max": 0.0}
+    return {"median": float(np.median(sm)), "p95": float(np.percentile(sm, 95)), "max": float(np.max(sm))}
+
+
 def decimation_index(n: int, k: int) -> np.ndarray:
     """Indices of every k-th of n samples and of the last one (the state the metrics score)."""
     idx = np.arange(0, n, max(1, int(k)))
@@ -462,6 +469,20 @@ def loop_time_limit(s: NMPCSettings, path: np.ndarray) -> float:
     return max(float(s.time_limit_s), float(s.time_limit_per_m_s) * path_length(np.asarray(path, float).reshape(-1, 2)))
 
 
+def make_plant(plant: str, desc: RobotDescription, cpg_settings: CPGSettings, model: BodyModel, start, world,
+               rom_settings=None, mujoco_settings=None):
+    """The closed loop's plant named ``plant`` (PLANTS) at the pose ``start`` (x, y, heading); the motion
+    and MuJoCo plants take the ROM settings, the MuJoCo plant also the map and its settings."""
+    kw = {}
+    if plant in ("motion", "mujoco") and rom_settings is not None:
+        kw["rom_settings"] = rom_settings
+    if plant == "mujoco":
+        kw["world"] = world
+        if mujoco_settings is not None:
+            kw["settings"] = mujoco_settings
+    return PLANTS[plant](desc, cpg_settings, model, tuple(start), **kw)
+
+
 def run_closed_loop(
     world,
     path,
@@ -499,14 +520,7 @@ def run_closed_loop(
     T_lim = loop_time_limit(s, path) if time_limit_s is None else time_limit_s
     model = BodyModel.from_settings(desc, s)
     mpc = nmpc or NMPC(desc, cpg_settings, s)
-    kw = {}
-    if plant in ("motion", "mujoco") and rom_settings is not None:
-        kw["rom_settings"] = rom_settings
-    if plant == "mujoco":
-        kw["world"] = world
-        if mujoco_settings is not None:
-            kw["settings"] = mujoco_settings
-    pl = PLANTS[plant](desc, cpg_settings, model, tuple(world.start), **kw)
+    pl = make_plant(plant, desc, cpg_settings, model, tuple(world.start), world, rom_settings, mujoco_settings)
     steps_per_update = max(1, int(round(s.update_s / pl.dt)))
     check_on = s.safety_check_s > 0 and plant in s.safety_check_plants
     union = None
@@ -671,11 +685,7 @@ def run_closed_loop(
         "reached": status == "reached",
         "final_distance_m": float(np.linalg.norm(goal - com[-1, :2])),
         "corridor_violation_max_m": viol,
-        "nmpc_solve_ms": {
-            "median": float(np.median(sm)) if sm.size else 0.0,
-            "p95": float(np.percentile(sm, 95)) if sm.size else 0.0,
-            "max": float(np.max(sm)) if sm.size else 0.0,
-        },
+        "nmpc_solve_ms": solve_ms_summary(sm),
         "nmpc_solves": int(sm.size),
         "solver_failures": int(total_fail),
         "nmpc_recoveries": int(recoveries),  # infeasible solves accepted because they reduce the violation

@@ -50,10 +50,13 @@ from cobra_cli.control.closed_loop import (
     as_polygons,
     corner_excess,
     corridor_excess,
+    decimation_index,
     hold_idle_yaw_phases,
     loop_time_limit,
+    make_plant,
     predicted_excess,
     send_within_limits,
+    solve_ms_summary,
 )
 from cobra_cli.control.nmpc import N_GAIT, NMPC, NMPCSettings, gait_vectors
 from cobra_cli.robot.body_model import BodyModel
@@ -297,14 +300,7 @@ def run_lattice_loop(world, plan, corridor, settings: NMPCSettings, tracking: Tr
     tol = float(world.goal_tolerance)
     model = BodyModel.from_settings(desc, s)
     start = tuple(world.start) if start is None else tuple(start)
-    kw = {}  # as the A* loop's plants (closed_loop.run_closed_loop)
-    if plant in ("motion", "mujoco") and rom_settings is not None:
-        kw["rom_settings"] = rom_settings
-    if plant == "mujoco":
-        kw["world"] = world
-        if mujoco_settings is not None:
-            kw["settings"] = mujoco_settings
-    pl = PLANTS[plant](desc, cpg_settings, model, start, **kw)
+    pl = make_plant(plant, desc, cpg_settings, model, start, world, rom_settings, mujoco_settings)
     T_lim = lattice_time_limit(s, plan, ts.budget_factor) if time_limit_s is None else float(time_limit_s)
     mpc = None
     if ts.lattice_tracker == "nmpc":
@@ -406,11 +402,7 @@ def run_lattice_loop(world, plan, corridor, settings: NMPCSettings, tracking: Tr
         "reached": status == "reached",
         "final_distance_m": float(np.linalg.norm(goal - com[-1, :2])),
         "corridor_violation_max_m": float(viol),
-        "nmpc_solve_ms": {
-            "median": float(np.median(sm)) if sm.size else 0.0,
-            "p95": float(np.percentile(sm, 95)) if sm.size else 0.0,
-            "max": float(np.max(sm)) if sm.size else 0.0,
-        },
+        "nmpc_solve_ms": solve_ms_summary(sm),
         "nmpc_solves": int(sm.size),
         "solver_failures": int(st.total_fail),
         "nmpc_recoveries": int(st.recoveries),
@@ -421,9 +413,7 @@ def run_lattice_loop(world, plan, corridor, settings: NMPCSettings, tracking: Tr
         "lattice": lattice,
         **(pl.metrics() if hasattr(pl, "metrics") else {}),
     }
-    # every traj_decimation-th sample and the last one (the state the metrics score)
-    sl = np.arange(0, len(T), max(1, int(traj_decimation)))
-    sl = sl if sl[-1] == len(T) - 1 else np.append(sl, len(T) - 1)
+    sl = decimation_index(len(T), traj_decimation)
     return GaitPlanResult(
         status=status, reason=reason, t=T[sl], com=com[sl], heading=hd[sl], box_half_extents=De[sl],
         box_center=bc[sl, :2], corridor_index=idx_all[sl], schedule=sched, joints_t=T,
