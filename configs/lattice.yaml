@@ -68,5 +68,7 @@ body_heuristic_slack_m: 0.03       # added to the clearance at the cell centre (
 # 10/10, 2.0 / 4.5, 464; corridor-entry 10/10, 0.47 / 1.5, 182; 6: slalom 10/10, 1.4 / 3.3, 573.
 # (max(2-D, 4 x body field) instead: slalom 1.0 / 1.9 s, but open_field planned 9.4 -> 16.8 s.)
 body_heuristic_weight: 4.0
-max_expansions: 60000
-time_budget_s: 5.0
+# The node budget is the limit that decides (the same plan on any machine, under any load); the wall-time
+# budget is only a safety net, s.
+max_expansions: 20000
+time_budget_s: 60.0

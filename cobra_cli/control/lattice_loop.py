@@ -306,6 +306,7 @@ def run_lattice_loop(world, plan, corridor, settings: NMPCSettings, tracking: Tr
     if ts.lattice_tracker == "nmpc":
         mpc = nmpc or NMPC(desc, cpg_settings, replace(s, polygon_switch=True, multistart_keep=ts.multistart_keep))
     st = _LoopState(plan, as_polygons(corridor), replan is not None)
+    st.T_lim = T_lim
     predicted0, search_total = float(plan.predicted_time_s), float(getattr(plan, "search_s", 0.0))
     logs = {"t": [pl.t], "com": [[*pl.com, pl.height]], "heading": [pl.heading], "Delta": [pl.Delta],
             "bc": [np.zeros(3)], "q": [pl.q.copy()], "idx": [], "seg": []}
@@ -329,7 +330,7 @@ def run_lattice_loop(world, plan, corridor, settings: NMPCSettings, tracking: Tr
         logs["idx"].extend([idx] * len(t))
         logs["seg"].extend([len(st.segments) - 1] * len(t))
         if prog is not None:
-            prog.update(task, completed=min(pl.t, T_lim), t=pl.t, d=float(np.linalg.norm(goal - pl.com)),
+            prog.update(task, completed=min(pl.t, st.T_lim), t=pl.t, d=float(np.linalg.norm(goal - pl.com)),
                         r=st.replans)
         return bool(np.linalg.norm(goal - pl.com) <= tol)
 
@@ -359,14 +360,18 @@ def run_lattice_loop(world, plan, corridor, settings: NMPCSettings, tracking: Tr
         log.info("lattice replan at t=%.1f s (%s): %d primitives, %.1f s predicted", pl.t, why,
                  len(new_plan.gaits), new_plan.predicted_time_s)
         st.set_plan(new_plan, new_polys, pl.t)
+        if time_limit_s is None:  # the budget follows the plan in force: a replan brings its own time
+            st.T_lim = max(st.T_lim, pl.t + float(ts.budget_factor) * float(new_plan.predicted_time_s))
+            if prog is not None:
+                prog.update(task, total=st.T_lim)
         return True
 
     try:
         if ts.lattice_tracker == "primitives":
-            status, reason = _run_primitives(st, pl, goal, tol, T_lim, ts, cpg_settings, desc, model, gaits,
+            status, reason = _run_primitives(st, pl, goal, tol, ts, cpg_settings, desc, model, gaits,
                                              record, maybe_replan)
         else:
-            status, reason = _run_nmpc(st, pl, plant, mpc, goal, tol, T_lim, s, ts, cpg_settings, desc, model, gaits,
+            status, reason = _run_nmpc(st, pl, plant, mpc, goal, tol, s, ts, cpg_settings, desc, model, gaits,
                                        record, maybe_replan)
     finally:
         if prog is not None:
@@ -394,7 +399,7 @@ def run_lattice_loop(world, plan, corridor, settings: NMPCSettings, tracking: Tr
         "replan_events": events,
         "search_s": search_total,
         "expansions": int(getattr(plan, "expansions", 0)),
-        "time_budget_s": T_lim,
+        "time_budget_s": st.T_lim,
         "progress_s": float(st.tau),
         "reference_error_max_m": float(st.err_max),
     }
@@ -484,7 +489,7 @@ def _active_polygon(st, corners, k: int) -> tuple[int, int]:
     return act, nxt
 
 
-def _run_nmpc(st, pl, plant: str, mpc: NMPC, goal, tol, T_lim, s: NMPCSettings, ts: TrackingSettings, cs, desc,
+def _run_nmpc(st, pl, plant: str, mpc: NMPC, goal, tol, s: NMPCSettings, ts: TrackingSettings, cs, desc,
               model, gaits, record, maybe_replan) -> tuple[str, str]:
     """The NMPC tracker (module docstring): one solve every update_s from the observed state, the
     references from the plan at the progress; returns (status, reason)."""
@@ -500,8 +505,8 @@ def _run_nmpc(st, pl, plant: str, mpc: NMPC, goal, tol, T_lim, s: NMPCSettings, 
         dist = float(np.linalg.norm(goal - pl.com))
         if dist <= tol:
             return "reached", ""
-        if pl.t >= T_lim - 1e-9:
-            return "failed", f"time limit {T_lim:.1f} s reached, {dist:.2f} m from the goal"
+        if pl.t >= st.T_lim - 1e-9:
+            return "failed", f"time limit {st.T_lim:.1f} s reached, {dist:.2f} m from the goal"
         tau = progress(st.plan, st.tau, pl.com, pl.heading, ts.progress_window_s, ts.progress_heading_m)
         if st.tau_moved_at is None or tau > st.tau + 1e-9:
             st.tau_moved_at = pl.t
@@ -572,7 +577,7 @@ def _run_nmpc(st, pl, plant: str, mpc: NMPC, goal, tol, T_lim, s: NMPCSettings, 
         st.shrinks += n_shr
         st.gait_log.append(np.asarray(st.g_last, float))
         # ---- advance the plant (stop at the goal or the time limit inside the chunk)
-        n_adv = min(steps_per_update, max(1, int(round((T_lim - pl.t) / pl.dt))))
+        n_adv = min(steps_per_update, max(1, int(round((st.T_lim - pl.t) / pl.dt))))
         k0 = int(round(pl.t / pl.dt))
         U = st.sched.step_inputs(k0 + n_adv, pl.dt)[k0:]
         st.u = U[-1]
@@ -585,7 +590,7 @@ def _run_nmpc(st, pl, plant: str, mpc: NMPC, goal, tol, T_lim, s: NMPCSettings, 
         record((t[:keep], com[:keep], hd[:keep], De[:keep], bc[:keep], q[:keep]), act)
 
 
-def _run_primitives(st, pl, goal, tol, T_lim, ts: TrackingSettings, cs, desc, model, gaits, record,
+def _run_primitives(st, pl, goal, tol, ts: TrackingSettings, cs, desc, model, gaits, record,
                     maybe_replan) -> tuple[str, str]:
     """Play the plan's primitives in turn (each gait sent once, at the primitive's start), comparing the
     pose with the plan's every ``check_s`` of plan time (open loop: the progress is the time since the
@@ -595,8 +600,8 @@ def _run_primitives(st, pl, goal, tol, T_lim, ts: TrackingSettings, cs, desc, mo
         dist = float(np.linalg.norm(goal - pl.com))
         if dist <= tol:
             return "reached", ""
-        if pl.t >= T_lim - 1e-9:
-            return "failed", f"time limit {T_lim:.1f} s reached, {dist:.2f} m from the goal"
+        if pl.t >= st.T_lim - 1e-9:
+            return "failed", f"time limit {st.T_lim:.1f} s reached, {dist:.2f} m from the goal"
         if k >= len(st.plan.gaits):
             # the plan is played out short of the goal: from here, a new plan or the end
             if maybe_replan(f"plan played out {dist:.2f} m from the goal"):
@@ -608,8 +613,8 @@ def _run_primitives(st, pl, goal, tol, T_lim, ts: TrackingSettings, cs, desc, mo
         st.gait_log.append(g)
         t_end = st.t_plan + float(st.plan.t[k + 1])
         replanned = False
-        while pl.t < min(t_end, T_lim) - 1e-9:
-            dur = min(check_s, t_end - pl.t, T_lim - pl.t)
+        while pl.t < min(t_end, st.T_lim) - 1e-9:
+            dur = min(check_s, t_end - pl.t, st.T_lim - pl.t)
             st.u, _, samples = advance_plant(pl, st.sched, dur, desc, goal, tol)
             if record(samples, st.prim_polys[k][0]):
                 return "reached", ""

@@ -259,3 +259,31 @@ def test_heading_trigger_waits_for_an_elongated_box(kit):
     assert LL._deviation(st, pl, ts) is None
     pl.com = p0[:2] + [ts.replan_distance_m + 0.05, 0.0]
     assert "from the plan's pose" in LL._deviation(st, pl, ts)
+
+
+def test_budget_follows_a_replanned_plan(kit):
+    """With the A* rule's floor removed (time_limit_s 1 s), the budget is 1.5 x the first plan's predicted
+    time; a replan at t moves it to t + 1.5 x the new plan's predicted time."""
+    desc, cs, s, gaits, model = kit
+    s = replace(s, time_limit_s=1.0, time_limit_per_m_s=0.0)
+    world, plan, cor = _setup(kit, start=(0.45, 0.0, 0.0))
+    world = replace(world, goal=tuple(_setup(kit)[1].poses[-1, :2]))
+    preds = []
+
+    def replan(pose, gait=None):
+        p2 = LL.scripted_plan(pose, STEPS, desc, cs, model, gaits)
+        preds.append(p2.predicted_time_s)
+        w2 = replace(world, start=pose)
+        rec = plan_corridor(w2, PlanRecord("path", map_section(w2), p2.poses[:, :2], None, {}),
+                            load_planning_settings())
+        return p2, rec.corridor
+
+    ts = replace(LL.load_tracking_settings(), lattice_tracker="primitives")
+    first = LL.lattice_time_limit(s, plan, ts.budget_factor)
+    assert first == pytest.approx(ts.budget_factor * plan.predicted_time_s)
+    res = LL.run_lattice_loop(world, plan, cor, s, ts, desc, cs, gaits, replan=replan, start=(0.0, 0.0, 0.0))
+    lat = res.metrics["lattice"]
+    ok = [e for e in lat["replan_events"] if e["ok"]]
+    assert ok and preds
+    assert lat["time_budget_s"] == pytest.approx(max(first, ok[-1]["t"] + ts.budget_factor * preds[-1]))
+    assert lat["time_budget_s"] > first
