@@ -379,6 +379,14 @@ class GaitPlanResult:
     metrics: dict = field(default_factory=dict)
 
 
+def log_arrays(logs: dict) -> tuple[np.ndarray, ...]:
+    """(t, com, heading, Delta, box centre, corridor index) of a loop's per-sample logs as arrays (the
+    corridor index of the first sample repeats the first logged one)."""
+    idx = np.asarray([logs["idx"][0] if logs["idx"] else 0] + logs["idx"], int)
+    return (np.asarray(logs["t"]), np.asarray(logs["com"]), np.asarray(logs["heading"]),
+            np.asarray(logs["Delta"]), np.asarray(logs["bc"]), idx)
+
+
 def solve_ms_summary(sm: np.ndarray) -> dict:
     """Median, p95 and max of the solve times sm (ms); zeros when there were none."""
     if not sm.size:
@@ -668,12 +676,7 @@ def run_closed_loop(
     finally:
         if prog is not None:
             prog.stop()
-    T = np.asarray(logs["t"])
-    com = np.asarray(logs["com"])
-    hd = np.asarray(logs["heading"])
-    De = np.asarray(logs["Delta"])
-    bc = np.asarray(logs["bc"])
-    idx_all = np.asarray([logs["idx"][0] if logs["idx"] else 0] + logs["idx"], int)
+    T, com, hd, De, bc, idx_all = log_arrays(logs)
     # the robot's box (eq. 6 about its centre, plus the link radius) at every plant sample, against the
     # union of the corridor polygons
     viol = _violation(body_box_corners(com, hd, De, bc, desc.radius), polys)

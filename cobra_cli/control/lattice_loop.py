@@ -52,6 +52,7 @@ from cobra_cli.control.closed_loop import (
     corridor_excess,
     decimation_index,
     hold_idle_yaw_phases,
+    log_arrays,
     loop_time_limit,
     make_plant,
     predicted_excess,
@@ -376,13 +377,8 @@ def run_lattice_loop(world, plan, corridor, settings: NMPCSettings, tracking: Tr
     finally:
         if prog is not None:
             prog.stop()
-    T = np.asarray(logs["t"])
-    com = np.asarray(logs["com"])
-    hd = np.asarray(logs["heading"])
-    De = np.asarray(logs["Delta"])
-    bc = np.asarray(logs["bc"])
+    T, com, hd, De, bc, idx_all = log_arrays(logs)
     seg = np.asarray([0] + logs["seg"], int)
-    idx_all = np.asarray([logs["idx"][0] if logs["idx"] else 0] + logs["idx"], int)
     corners = body_box_corners(com, hd, De, bc, desc.radius)
     # the box against the corridor in force at each sample (a replan brings its own corridor)
     viol = max(_violation(corners[seg == k], polys) for k, polys in enumerate(st.segments) if np.any(seg == k))

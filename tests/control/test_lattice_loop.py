@@ -90,7 +90,7 @@ def test_time_budget_rule():
         poses = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 2.0, 0.0]])
         predicted_time_s = 60.0
 
-    # 1.5 x 60 s = 90 s < 150 s: today's rule; a slow plan: 1.5 x its predicted time
+    # 1.5 x 60 s = 90 s < 150 s: the A* loop's rule; a slow plan: 1.5 x its predicted time
     assert LL.lattice_time_limit(s, P, 1.5) == pytest.approx(150.0)
     P.predicted_time_s = 200.0
     assert LL.lattice_time_limit(s, P, 1.5) == pytest.approx(300.0)
