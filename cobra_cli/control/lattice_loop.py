@@ -485,6 +485,16 @@ def _active_polygon(st, corners, k: int) -> tuple[int, int]:
     return act, nxt
 
 
+def _finished(st, pl, goal, tol) -> tuple[str, str] | None:
+    """(status, reason) when the run is over (the goal reached, or the time budget spent), else None."""
+    dist = float(np.linalg.norm(goal - pl.com))
+    if dist <= tol:
+        return "reached", ""
+    if pl.t >= st.T_lim - 1e-9:
+        return "failed", f"time limit {st.T_lim:.1f} s reached, {dist:.2f} m from the goal"
+    return None
+
+
 def _run_nmpc(st, pl, plant: str, mpc: NMPC, goal, tol, s: NMPCSettings, ts: TrackingSettings, cs, desc,
               model, gaits, record, maybe_replan) -> tuple[str, str]:
     """The NMPC tracker (module docstring): one solve every update_s from the observed state, the
@@ -498,11 +508,9 @@ def _run_nmpc(st, pl, plant: str, mpc: NMPC, goal, tol, s: NMPCSettings, ts: Tra
     consecutive, nsol = 0, 0
     check_on = s.safety_check_s > 0 and plant in s.safety_check_plants
     while True:
-        dist = float(np.linalg.norm(goal - pl.com))
-        if dist <= tol:
-            return "reached", ""
-        if pl.t >= st.T_lim - 1e-9:
-            return "failed", f"time limit {st.T_lim:.1f} s reached, {dist:.2f} m from the goal"
+        end = _finished(st, pl, goal, tol)
+        if end is not None:
+            return end
         tau = progress(st.plan, st.tau, pl.com, pl.heading, ts.progress_window_s, ts.progress_heading_m)
         if st.tau_moved_at is None or tau > st.tau + 1e-9:
             st.tau_moved_at = pl.t
@@ -593,12 +601,11 @@ def _run_primitives(st, pl, goal, tol, ts: TrackingSettings, cs, desc, model, ga
     plan started); a deviation replans from the present pose."""
     k, check_s = 0, 0.5
     while True:
-        dist = float(np.linalg.norm(goal - pl.com))
-        if dist <= tol:
-            return "reached", ""
-        if pl.t >= st.T_lim - 1e-9:
-            return "failed", f"time limit {st.T_lim:.1f} s reached, {dist:.2f} m from the goal"
+        end = _finished(st, pl, goal, tol)
+        if end is not None:
+            return end
         if k >= len(st.plan.gaits):
+            dist = float(np.linalg.norm(goal - pl.com))
             # the plan is played out short of the goal: from here, a new plan or the end
             if maybe_replan(f"plan played out {dist:.2f} m from the goal"):
                 k = 0
