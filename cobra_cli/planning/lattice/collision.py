@@ -235,19 +235,7 @@ class HybridChecker:
 
     def free(self, prims, pose) -> np.ndarray:
         prims = list(prims)
-        pts, rad, ins, starts = self._batch(prims)
-        ij = self.grid._ij(_place_points(pts, pose))
-        lo, hi = self.grid._lo[ij], self.grid._hi[ij]
-        sure_free = np.add.reduceat(lo <= rad, starts) == 0
-        sure_hit = np.add.reduceat(ins & (hi < self.margin), starts) > 0
-        out = sure_free.copy()
-        rest = np.flatnonzero(~sure_free & ~sure_hit)
-        self.stats["grid_free"] += int(sure_free.sum())
-        self.stats["grid_hit"] += int(sure_hit.sum())
-        self.stats["exact"] += len(rest)
-        if len(rest):
-            out[rest] = self.exact.free([prims[i] for i in rest], pose)
-        return out
+        return self.free_subset(prims, np.arange(len(prims)), pose)
 
 
 def make_checker(world: World, footprints, settings, covers=None):
