@@ -43,10 +43,13 @@ class Until(StrEnum):
     gait = "gait"
 
 
-class Engine(StrEnum):
-    kinematic = "kinematic"
-    mujoco = "mujoco"
-    body = "body"
+#: --plant of `cobra plan` and --engine of `cobra simulate` / `cobra batch`: the same names (a plan made
+#: on a plant replays on the engine of the same name, control/plant.py, sim/engines.py)
+MODEL_NAMES_HELP = "model (the NMPC's body model, exact contacts) or mujoco (the physics simulation)"
+
+
+#: the --config sections `cobra plan` reads
+PLAN_SECTIONS = ("planning", "world", "nmpc", "cpg", "rom", "mujoco", "lattice", "tracking")
 
 
 class ExportFormat(StrEnum):
@@ -149,8 +152,8 @@ def plan(
         typer.Option("--time-limit", min=0.001, help="OMPL planning time budget, s (default: configs/planning.yaml)."),
     ] = None,
     config: ConfigOpt = None,
-    plant: Annotated[str, typer.Option(help="Gait-stage plant: kinematic (optimiser's model, exact contacts), motion (robot/motion.py) or mujoco (the physics simulation).")] = "kinematic",  # nmpc
-    gif: Annotated[Path | None, typer.Option("--gif", help="Also write an animation of the gait plan (body, box, corridor): .gif, or .mp4 with ffmpeg.")] = None,  # nmpc
+    plant: Annotated[str, typer.Option(help=f"Gait-stage plant: {MODEL_NAMES_HELP}; `cobra simulate --engine` of the same name replays the plan.")] = "model",
+    gif: Annotated[Path | None, typer.Option("--gif", help="Also write an animation of the gait plan (body, box, corridor): .gif, or .mp4 with ffmpeg.")] = None,
 ) -> None:
     """Plan MAP end to end: the nominal CoM path, the safety corridor around it, then the gait (CPG schedule and joint trajectory) that the NMPC closed loop finds to follow the path inside the corridor; write OUT/plan.json and OUT/plan.png.
 
@@ -174,29 +177,30 @@ def plan(
     if gif is not None:
         check_output(gif, folder=False)
     from cobra_cli.config import config_file
+    from cobra_cli.control.plant import check_plant
     from cobra_cli.world.mapfile import load_world_settings
 
+    check_plant(plant)
     # every section is checked and loaded here, before any work, and reaches every stage that reads it
-    cfg = config_file(config, "cobra plan", ("planning", "world", "nmpc", "cpg", "rom", "mujoco", "lattice", "tracking"),
-                      flat="planning")
+    cfg = config_file(config, "cobra plan", PLAN_SECTIONS, flat="planning")
     settings = load_planning_settings(cfg.path_for("planning"))
     gait_settings = None
     if until is Until.gait:
         from cobra_cli.control.stage import GaitSettings
 
-        gait_settings = GaitSettings.load(cfg, plant)
+        gait_settings = GaitSettings.load(cfg, plant, lattice=planner is Planner.lattice)
     world = load_map(map_file, clearance=settings.clearance_m, settings=load_world_settings(cfg.path_for("world")))
     record = plan_path(world, settings, planner.value, seed, time_limit,
-                       **({"config": cfg.path if cfg.sectioned else None, "engine": "mujoco" if plant == "mujoco" else "model"}
+                       **({"config": cfg.path if cfg.sectioned else None, "engine": plant}
                           if planner is Planner.lattice else {}))
     if until is not Until.path:
         record = plan_corridor(world, record, settings)
     if until is Until.gait and record.status == "corridor" and record.planner == "lattice":
         from cobra_cli.control.lattice_stage import lattice_plan_stage  # execute the lattice plan
 
-        record, _gait = lattice_plan_stage(world, record, cfg, plant=plant)
+        record, _gait = lattice_plan_stage(world, record, gait_settings, plant=plant)
     elif until is Until.gait and record.status == "corridor":
-        from cobra_cli.control.stage import gait_stage_with_fallback  # ---- gait stage (NMPC issue)
+        from cobra_cli.control.stage import gait_stage_with_fallback
 
         record, _gait = gait_stage_with_fallback(world, record, settings, gait_settings, plant=plant)
     ext = body_extent()
@@ -213,7 +217,7 @@ def plan(
                 raise InvalidInput(f"--gif: cannot write {gif}: {exc}") from None
     if record.status == "no_path":
         raise PlanningFailed(f"{map_file}: {record.message or NO_PATH_MESSAGE} (plan.json written with status no_path)")
-    if record.status == "failed":  # nmpc: gait stage did not reach the goal
+    if record.status == "failed":  # the gait stage did not reach the goal
         m = record.sections.get("metrics", {})
         reason = record.sections.get("gait_plan", {}).get("reason", "")
         if "from the goal" not in reason:  # the time-limit reason already says how far
@@ -328,9 +332,9 @@ def simulate_cmd(
         float | None, typer.Option("--duration", help="Simulated time, s (gait default 10; plan: its own).")
     ] = None,
     out: Annotated[Path, typer.Option("--out", help="Output folder for sim.json and sim.png.")] = Path("out/sim"),
-    engine: Annotated[Engine, typer.Option("--engine", help=(
-        "Simulation engine: kinematic (the no-slip motion model), mujoco (physics), body (the NMPC's "
-        "own plant model: a plan replays as it was planned)."))] = Engine.kinematic,
+    engine: Annotated[str, typer.Option("--engine", help=(
+        f"Simulation engine: {MODEL_NAMES_HELP}; a plan made on `cobra plan --plant` of the same name "
+        "replays as it was planned."))] = "model",
     video: Annotated[Path | None, typer.Option("--video", help="Also write an animation (.gif, or .mp4 with ffmpeg).")] = None,
     start: Annotated[
         str | None, typer.Option("--start", help="Start pose 'x,y,yaw' (CoM, heading) for --gait; default 0,0,0.")
@@ -340,7 +344,7 @@ def simulate_cmd(
     """Simulate a gait preset open loop from a straight start, or replay a plan's CPG schedule.
     Writes OUT/sim.json and OUT/sim.png. A replay is scored as the plan scored itself (sim.json
     `outcome`: reached, final_distance_m, traverse_time_s, corridor_violation_max_m) on this engine.
-    --config sections read: cpg (give the plan's, as to export-gait), sim, rom, mujoco, nmpc (the body engine's model), world."""
+    --config sections read: cpg (give the plan's, as to export-gait), sim, rom, mujoco, nmpc (the model engine's model), world."""
     import dataclasses
 
     from cobra_cli.config import config_file
@@ -349,16 +353,17 @@ def simulate_cmd(
     from cobra_cli.planning.outcome import replay_outcome
     from cobra_cli.planning.replay import joints_from_plan
     from cobra_cli.robot.description import load_description
-    from cobra_cli.sim.engines import joints_for_gait, simulate
+    from cobra_cli.sim.engines import check_engine, joints_for_gait, simulate
     from cobra_cli.sim.kinematic import load_sim_settings
     from cobra_cli.sim.result import write_sim_json
     from cobra_cli.viz.sim_fig import sim_animation, sim_figure
 
+    check_engine(engine)
     if (plan is None) == (gait is None):
         raise InvalidInput("give either a PLAN file or --gait NAME (not both)")
     cfg = config_file(config, "cobra simulate", ("cpg", "sim", "rom", "mujoco", "nmpc", "world"))
     sim_settings = load_sim_settings(cfg.path_for("sim"))
-    cpg_settings, engine_kw = _simulate_settings(cfg, engine.value)
+    cpg_settings, engine_kw = _simulate_settings(cfg, engine)
     if duration is not None:
         check_duration(duration, sim_settings.max_duration_s)
     check_output(out, folder=True)
@@ -383,7 +388,7 @@ def simulate_cmd(
         replay = joints_from_plan(plan, desc, duration, cpg_settings, load_world_settings(cfg.path_for("world")))
         joints, pose, world, task = replay.joints, replay.start, replay.world, replay.task
         source = f"plan {plan}"
-    result = simulate(engine.value, desc, joints, pose, world=world, **engine_kw)
+    result = simulate(engine, desc, joints, pose, world=world, **engine_kw)
     outcome = None if task is None else replay_outcome(result, task, desc.radius)
     result = dataclasses.replace(result, source=source, outcome=outcome)
     write_sim_json(out / "sim.json", result)
@@ -417,16 +422,11 @@ def _simulate_settings(cfg, engine: str) -> tuple:
     from cobra_cli.robot.cpg import load_cpg_settings
     from cobra_cli.robot.rom import load_rom_settings
 
-    kw: dict = {}
-    if engine == "kinematic":
-        from cobra_cli.sim.kinematic import load_sim_settings
-
-        kw = {"settings": load_sim_settings(cfg.path_for("sim")), "rom_settings": load_rom_settings(cfg.path_for("rom"))}
-    elif engine == "mujoco":
+    if engine == "mujoco":
         from cobra_cli.sim.mjcf import load_mujoco_settings
 
         kw = {"settings": load_mujoco_settings(cfg.path_for("mujoco")), "rom_settings": load_rom_settings(cfg.path_for("rom"))}
-    elif engine == "body":
+    else:
         from cobra_cli.control.nmpc import load_nmpc_settings
 
         kw = {"settings": load_nmpc_settings(cfg.path_for("nmpc"))}
@@ -732,8 +732,8 @@ def batch_cmd(
         str, typer.Option(help="'local' (concurrent.futures) or a Dask scheduler address (tcp://host:8786).")
     ] = "local",
     engine: Annotated[
-        Engine | None,
-        typer.Option(help="Also replay each gait plan on this engine (`cobra simulate`); rows then report the simulated outcome."),
+        str | None,
+        typer.Option(help=f"Also replay each gait plan on this engine (`cobra simulate`: {MODEL_NAMES_HELP}); rows then report the simulated outcome."),
     ] = None,
     timeout: Annotated[float | None, typer.Option(help="Wall-clock limit per map, s (default: configs/batch.yaml).")] = None,
     repeats: Annotated[
@@ -763,10 +763,14 @@ def batch_cmd(
     from cobra_cli.config import config_file
     from cobra_cli.io import check_output
 
+    if engine is not None:
+        from cobra_cli.sim.engines import check_engine
+
+        check_engine(engine)
     check_output(out, folder=True)
     settings = load_batch_settings(config_file(config, "cobra batch", ("batch",), flat="batch").path_for("batch"))
     if plan_config is not None:  # refused here, once, rather than by every map's `cobra plan`
-        config_file(plan_config, "cobra plan", ("planning", "world", "nmpc", "cpg", "rom", "mujoco"), flat="planning")
+        config_file(plan_config, "cobra plan", PLAN_SECTIONS, flat="planning")
     args = PlanOptions(
         until=until.value if until else None,
         planner=planner.value if planner else None,
@@ -783,7 +787,7 @@ def batch_cmd(
         until=until.value if until else None,
         timeout_s=timeout,
         settings=settings,
-        engine=engine.value if engine else None,
+        engine=engine,
         repeats=repeats,
     )
     s = result.summary

@@ -14,8 +14,8 @@ Two executors (``lattice_tracker`` in configs/tracking.yaml):
   NMPC's six numbers, :func:`preset_numbers`) join the multi-start. The paper's box-in-polygon
   constraint stays: the active polygon is one holding the present primitive's footprint (the one of
   those holding the box now, if any), and the steps from the first one at which the warm start's box
-  fits the next primitive's polygon use that one (NMPC.switch_step); the exact-model safety check of
-  the A* loop (closed_loop.predicted_excess) runs as there.
+  fits the next primitive's polygon use that one (NMPC.switch_step); the exact-model safety check
+  (control/safety.py) runs as in the A* loop, with one re-solve.
 * ``primitives`` -- a labelled alternative: the plan's gaits are played on the plant one primitive at a
   time (each a CPGSchedule.then ramp to the preset, held for the primitive's duration) with no
   feedback inside a primitive; the pose after each is compared with the plan's. The box is still
@@ -37,33 +37,27 @@ import logging
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
+from functools import partial
 
 import numpy as np
 
 from cobra_cli.config import load_settings
 from cobra_cli.control.closed_loop import (
-    PLANTS,
     GaitPlanResult,
-    Polygon,
-    _command,
-    _violation,
-    as_polygons,
-    corner_excess,
-    corridor_excess,
-    decimation_index,
-    hold_idle_yaw_phases,
+    LoopCounters,
     log_arrays,
+    loop_result,
     loop_time_limit,
-    make_plant,
-    predicted_excess,
-    send_within_limits,
-    solve_ms_summary,
 )
-from cobra_cli.control.nmpc import N_GAIT, NMPC, NMPCSettings, gait_vectors
+from cobra_cli.control.command import hold_idle_yaw_phases, send_within_limits, shape_command
+from cobra_cli.control.nmpc import NMPC, NMPCSettings, gait_vectors
+from cobra_cli.control.plant import check_plant, make_plant, observed_corners, stop_at_goal
+from cobra_cli.control.safety import safety_check
+from cobra_cli.planning.corridor_queries import Polygon, as_polygons, box_violation_max, corner_excess
 from cobra_cli.robot.body_model import BodyModel
 from cobra_cli.robot.cpg import CPGSchedule, CPGSettings
 from cobra_cli.robot.description import RobotDescription
-from cobra_cli.robot.rom import body_box_corners, box_corners
+from cobra_cli.robot.rom import body_box_corners
 
 log = logging.getLogger("cobra.control")
 
@@ -222,11 +216,11 @@ def _footprint(corners: np.ndarray):
 
 
 def scripted_plan(start, steps, desc: RobotDescription, cpg_settings: CPGSettings, model: BodyModel, gaits,
-                  plant: str = "kinematic") -> ScriptedPlan:
+                  plant: str = "model") -> ScriptedPlan:
     """Play ``steps`` [(preset name, duration s), ...] from ``start`` (x, y, heading) on the plant, each
     gait ramped in as the executor does (:func:`play_primitive`), and record the pose after each step and
     its swept footprint."""
-    pl = PLANTS[plant](desc, cpg_settings, model, tuple(start))
+    pl = make_plant(plant, desc, cpg_settings, model, tuple(start))
     sched, u, poses, fps = None, None, [(*pl.com, pl.heading)], []
     for name, dur in steps:
         sched, u, corners, _ = play_primitive(pl, sched, u, preset_numbers(name, gaits), float(dur), cpg_settings,
@@ -240,7 +234,7 @@ def scripted_plan(start, steps, desc: RobotDescription, cpg_settings: CPGSetting
 
 def send_gait(pl, sched, u, g, cpg_settings: CPGSettings, desc: RobotDescription, check_s: float = 3.0):
     """Schedule gait numbers g from the plant's present time on, ramped in from the input in force ``u``
-    (None: from the straight body at rest), within the servo limits (closed_loop.send_within_limits);
+    (None: from the straight body at rest), within the servo limits (command.send_within_limits);
     sets the plant's CPG state. Returns the new schedule."""
     if u is None:  # from the straight body at rest, the phases of the gait
         u = gait_vectors(np.asarray(g, float), desc).copy()
@@ -257,13 +251,9 @@ def advance_plant(pl, sched, duration: float, desc: RobotDescription, goal=None,
     n = max(1, int(round(duration / pl.dt)))
     k0 = int(round(pl.t / pl.dt))
     U = sched.step_inputs(k0 + n, pl.dt)[k0:]
-    t, com, hd, De, bc, q = pl.advance(U)
-    keep = len(t)
-    if goal is not None:
-        hit = np.nonzero(np.linalg.norm(com[:, :2] - np.asarray(goal)[None, :], axis=1) <= tol)[0]
-        if hit.size:
-            keep = int(hit[0]) + 1
-            pl.com, pl.t = com[keep - 1, :2].copy(), float(t[keep - 1])
+    samples = pl.advance(U)
+    t, com, hd, De, bc, q = samples
+    keep = len(t) if goal is None else stop_at_goal(pl, samples, goal, tol)
     corners = body_box_corners(com[:keep], hd[:keep], De[:keep], bc[:keep], desc.radius)
     return U[keep - 1], corners, (t[:keep], com[:keep], hd[:keep], De[:keep], bc[:keep], q[:keep])
 
@@ -283,7 +273,7 @@ Replan = Callable[[tuple, str], "tuple[object, list] | None"]
 
 
 def run_lattice_loop(world, plan, corridor, settings: NMPCSettings, tracking: TrackingSettings,
-                     desc: RobotDescription, cpg_settings: CPGSettings, gaits, plant: str = "kinematic",
+                     desc: RobotDescription, cpg_settings: CPGSettings, gaits, plant: str = "model",
                      replan: Replan | None = None, nmpc: NMPC | None = None, progress_bar: bool = False,
                      time_limit_s: float | None = None, traj_decimation: int = 10, start=None, rom_settings=None,
                      mujoco_settings=None) -> GaitPlanResult:
@@ -291,10 +281,7 @@ def run_lattice_loop(world, plan, corridor, settings: NMPCSettings, tracking: Tr
     world.start) to world.goal with ``tracking.lattice_tracker``; ``replan(pose) -> (plan, corridor) or
     None`` plans again from a pose with the plan's gait at the progress in force (None: no replanning). Returns a GaitPlanResult whose metrics carry a
     "lattice" entry (predicted time, replans, search time, ...)."""
-    if plant not in PLANTS:
-        from cobra_cli.errors import InvalidInput
-
-        raise InvalidInput(f"plant {plant!r}: not wired to the lattice loop (one of {', '.join(PLANTS)})")
+    check_plant(plant)
     wall0 = time.perf_counter()
     ts, s = tracking, settings
     goal = np.asarray(world.goal, float)
@@ -305,7 +292,7 @@ def run_lattice_loop(world, plan, corridor, settings: NMPCSettings, tracking: Tr
     T_lim = lattice_time_limit(s, plan, ts.budget_factor) if time_limit_s is None else float(time_limit_s)
     mpc = None
     if ts.lattice_tracker == "nmpc":
-        mpc = nmpc or NMPC(desc, cpg_settings, replace(s, polygon_switch=True, multistart_keep=ts.multistart_keep))
+        mpc = nmpc or NMPC(desc, cpg_settings, replace(s, multistart_keep=ts.multistart_keep))
     st = _LoopState(plan, as_polygons(corridor), replan is not None)
     st.T_lim = T_lim
     predicted0, search_total = float(plan.predicted_time_s), float(getattr(plan, "search_s", 0.0))
@@ -372,19 +359,18 @@ def run_lattice_loop(world, plan, corridor, settings: NMPCSettings, tracking: Tr
             status, reason = _run_primitives(st, pl, goal, tol, ts, cpg_settings, desc, model, gaits,
                                              record, maybe_replan)
         else:
-            status, reason = _run_nmpc(st, pl, plant, mpc, goal, tol, s, ts, cpg_settings, desc, model, gaits,
+            status, reason = _run_nmpc(st, pl, mpc, goal, tol, s, ts, cpg_settings, desc, model, gaits,
                                        record, maybe_replan)
     finally:
         if prog is not None:
             prog.stop()
-    T, com, hd, De, bc, idx_all = log_arrays(logs)
+    T, com, hd, De, bc, _ = log_arrays(logs)
     seg = np.asarray([0] + logs["seg"], int)
     corners = body_box_corners(com, hd, De, bc, desc.radius)
     # the box against the corridor in force at each sample (a replan brings its own corridor)
-    viol = max(_violation(corners[seg == k], polys) for k, polys in enumerate(st.segments) if np.any(seg == k))
-    sm = np.asarray(st.solve_ms, float)
+    viol = max(box_violation_max(corners[seg == k], polys) for k, polys in enumerate(st.segments)
+               if np.any(seg == k))
     wall = time.perf_counter() - wall0
-    sched = st.sched if st.sched is not None else CPGSchedule(np.array([0.0]), st.u[None, :])
     lattice = {
         "tracker": ts.lattice_tracker,
         "predicted_time_s": predicted0,
@@ -399,27 +385,10 @@ def run_lattice_loop(world, plan, corridor, settings: NMPCSettings, tracking: Tr
         "progress_s": float(st.tau),
         "reference_error_max_m": float(st.err_max),
     }
-    metrics = {
-        "reached": status == "reached",
-        "final_distance_m": float(np.linalg.norm(goal - com[-1, :2])),
-        "corridor_violation_max_m": float(viol),
-        "nmpc_solve_ms": solve_ms_summary(sm),
-        "nmpc_solves": int(sm.size),
-        "solver_failures": int(st.total_fail),
-        "nmpc_recoveries": int(st.recoveries),
-        "servo_amplitude_reductions": int(st.shrinks),
-        "safety_check": {"flagged": int(st.flagged), "resolved": int(st.resolved), "kept": int(st.kept)},
-        "plan_wall_s": wall,
-        "traverse_time_s": float(T[-1]),
-        "lattice": lattice,
-        **(pl.metrics() if hasattr(pl, "metrics") else {}),
-    }
-    sl = decimation_index(len(T), traj_decimation)
-    return GaitPlanResult(
-        status=status, reason=reason, t=T[sl], com=com[sl], heading=hd[sl], box_half_extents=De[sl],
-        box_center=bc[sl, :2], corridor_index=idx_all[sl], schedule=sched, joints_t=T,
-        joints_q=np.asarray(logs["q"]), joint_names=desc.joint_names, solve_ms=sm,
-        gait_numbers=np.asarray(st.gait_log).reshape(-1, N_GAIT), metrics=metrics)
+    metrics = st.counters.metrics(status == "reached", float(np.linalg.norm(goal - com[-1, :2])), viol, wall,
+                                  float(T[-1]), bridge=False) | {"lattice": lattice} | pl.metrics()
+    return loop_result(status, reason, logs, st.sched, st.u, st.gait_log, st.counters.solve_ms, metrics, desc,
+                       traj_decimation)
 
 
 class _LoopState:
@@ -433,9 +402,8 @@ class _LoopState:
         self.sched: CPGSchedule | None = None
         self.u = None
         self.g_last = None
-        self.solve_ms: list[float] = []
+        self.counters = LoopCounters()
         self.gait_log: list[np.ndarray] = []
-        self.total_fail = self.recoveries = self.shrinks = self.flagged = self.resolved = self.kept = 0
         self.err_max = 0.0
         self.retry_at = 0.0  # no replan before this plant time (after a replan that found no plan)
         self.set_plan(plan, polys, 0.0)
@@ -495,7 +463,19 @@ def _finished(st, pl, goal, tol) -> tuple[str, str] | None:
     return None
 
 
-def _run_nmpc(st, pl, plant: str, mpc: NMPC, goal, tol, s: NMPCSettings, ts: TrackingSettings, cs, desc,
+def _resolver(mpc: NMPC, c: LoopCounters, args: tuple, starts: list, v0: float, kw: dict):
+    """The safety check's re-solve (control/safety.py): the same solve with a larger margin, its time
+    added to the update's."""
+
+    def resolve(extra, g_first):
+        sol = mpc.solve(*args, [g_first, *starts], v0=v0, margin_extra=extra, **kw)
+        c.solve_ms[-1] += sol.solve_ms
+        return sol
+
+    return resolve
+
+
+def _run_nmpc(st, pl, mpc: NMPC, goal, tol, s: NMPCSettings, ts: TrackingSettings, cs, desc,
               model, gaits, record, maybe_replan) -> tuple[str, str]:
     """The NMPC tracker (module docstring): one solve every update_s from the observed state, the
     references from the plan at the progress; returns (status, reason)."""
@@ -506,7 +486,7 @@ def _run_nmpc(st, pl, plant: str, mpc: NMPC, goal, tol, s: NMPCSettings, ts: Tra
     st.g_last, good = g_hold.copy(), False
     st.u = gait_vectors(st.g_last, desc)
     consecutive, nsol = 0, 0
-    check_on = s.safety_check_s > 0 and plant in s.safety_check_plants
+    c = st.counters
     while True:
         end = _finished(st, pl, goal, tol)
         if end is not None:
@@ -531,8 +511,7 @@ def _run_nmpc(st, pl, plant: str, mpc: NMPC, goal, tol, s: NMPCSettings, ts: Tra
         ref_h = plan_pose(st.plan, st.tau + r * (np.arange(N) + 0.5) * h)[:, 2]
         if st.tau >= float(st.plan.t[-1]) - 1e-9:
             ref_p = np.tile(goal, (N, 1))  # after the plan: the goal itself
-        half = np.asarray(pl.Delta[:2]) + desc.radius
-        corners = box_corners(pl.com, pl.heading, half, np.asarray(pl.bc[:2]))
+        corners = observed_corners(pl)
         act, nxt = _active_polygon(st, corners, k)
         P, Pn = st.polys[act], st.polys[nxt]
         starts = [st.g_last] if good else []
@@ -542,56 +521,38 @@ def _run_nmpc(st, pl, plant: str, mpc: NMPC, goal, tol, s: NMPCSettings, ts: Tra
         psi = pl.level_psi(st.u)
         v0 = float(np.max(corner_excess(P, corners)))
         g_prev = st.g_last
-        kw = {"u_cur": st.u, "A_next": Pn.A, "b_next": Pn.b, "psi_des": ref_h, "w_heading": ts.w_heading}
+        # the steps from the first one at which the warm start's box fits the next polygon use that one
+        kw = {"u_cur": st.u, "A_next": Pn.A, "b_next": Pn.b, "psi_des": ref_h, "w_heading": ts.w_heading,
+              "switch_polygon": True}
         sol = mpc.solve(pl.x, pl.com, psi, ref_p, P.A, P.b, g_prev, starts, v0=v0, **kw)
-        st.solve_ms.append(sol.solve_ms)
+        c.solve_ms.append(sol.solve_ms)
         nsol += 1
         if sol.ok:
             st.g_last, good, consecutive = hold_idle_yaw_phases(sol.g, st.g_last, s.yaw_idle_rad), True, 0
-            st.recoveries += sol.status.startswith("recovery")
+            c.recoveries += sol.status.startswith("recovery")
         else:
             consecutive += 1
-            st.total_fail += 1
+            c.solver_failures += 1
             log.info("NMPC solve %d failed (%s); keeping the last good parameters", nsol, sol.status)
             if consecutive >= s.max_failures and not st.can_replan(ts):
                 return "failed", f"{consecutive} consecutive NMPC failures: {sol.status}"
-        g_try, trial, x0, n_shr = _command(st.g_last, pl, st.sched, st.u, cs, desc, s)
-        if check_on:
-            # the A* loop's safety check, one re-solve: a command predicted (exact model) to take the box
-            # further out of the corridor than it is now is re-solved with a larger margin, else the
-            # schedule in force is kept if it is predicted to do better
-            e_now = max(corridor_excess(st.polys, corners), 0.0)
-            ex = predicted_excess(pl, model, trial, x0, psi, s.safety_check_s, st.polys)
-            if ex > e_now + 1e-4:
-                st.flagged += 1
-                sol2 = mpc.solve(pl.x, pl.com, psi, ref_p, P.A, P.b, g_prev, [g_try, *starts], v0=v0,
-                                 margin_extra=ex - e_now + s.corridor_margin_m, **kw)
-                st.solve_ms[-1] += sol2.solve_ms
-                if sol2.ok:
-                    c2 = _command(hold_idle_yaw_phases(sol2.g, g_prev, s.yaw_idle_rad), pl, st.sched, st.u, cs, desc, s)
-                    ex2 = predicted_excess(pl, model, c2[1], c2[2], psi, s.safety_check_s, st.polys)
-                    if ex2 < ex:
-                        (g_try, trial, x0, n_shr), ex = c2, ex2
-                        st.resolved += 1
-                if (ex > e_now + 1e-4 and st.sched is not None
-                        and predicted_excess(pl, model, st.sched, pl.x, psi, s.safety_check_s, st.polys) < ex):
-                    g_try, trial, x0, n_shr = g_prev, st.sched, pl.x, 0
-                    st.kept += 1
-        st.g_last, st.sched, pl.x = g_try, trial, x0
-        st.shrinks += n_shr
+        shape = partial(shape_command, pl=pl, sched=st.sched, u=st.u, cpg_settings=cs, desc=desc, s=s)
+        resolve = _resolver(mpc, c, (pl.x, pl.com, psi, ref_p, P.A, P.b, g_prev), starts, v0, kw)
+        cmd = shape(st.g_last)
+        if s.safety_check_s > 0:
+            cmd = safety_check(cmd, pl, model, st.sched, g_prev, psi, st.polys, corners, s, resolve, shape,
+                               c.safety, 1)
+        st.g_last, st.sched, pl.x = cmd.g, cmd.schedule, cmd.x0
+        c.servo_amplitude_reductions += cmd.reductions
         st.gait_log.append(np.asarray(st.g_last, float))
         # ---- advance the plant (stop at the goal or the time limit inside the chunk)
         n_adv = min(steps_per_update, max(1, int(round((st.T_lim - pl.t) / pl.dt))))
         k0 = int(round(pl.t / pl.dt))
         U = st.sched.step_inputs(k0 + n_adv, pl.dt)[k0:]
         st.u = U[-1]
-        t, com, hd, De, bc, q = pl.advance(U)
-        d = np.linalg.norm(com[:, :2] - goal[None, :], axis=1)
-        hit = np.nonzero(d <= tol)[0]
-        keep = int(hit[0]) + 1 if hit.size else len(t)
-        if hit.size:
-            pl.com, pl.t = com[keep - 1, :2].copy(), float(t[keep - 1])
-        record((t[:keep], com[:keep], hd[:keep], De[:keep], bc[:keep], q[:keep]), act)
+        samples = pl.advance(U)
+        keep = stop_at_goal(pl, samples, goal, tol)
+        record(tuple(a[:keep] for a in samples), act)
 
 
 def _run_primitives(st, pl, goal, tol, ts: TrackingSettings, cs, desc, model, gaits, record,

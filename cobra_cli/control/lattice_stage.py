@@ -9,20 +9,13 @@ from dataclasses import replace
 
 import numpy as np
 
-from cobra_cli.control.closed_loop import as_polygons
-from cobra_cli.control.lattice_loop import load_tracking_settings, run_lattice_loop
+from cobra_cli.control.lattice_loop import run_lattice_loop
 from cobra_cli.control.nmpc import NMPC
-from cobra_cli.control.stage import result_sections
+from cobra_cli.control.plant import check_plant
+from cobra_cli.control.stage import GaitSettings, result_sections
+from cobra_cli.planning.corridor_queries import as_polygons
 
 log = logging.getLogger("cobra.control")
-
-
-def _section(config, name: str):
-    """The file to load section ``name`` from: ``config`` a checked --config (cobra_cli.config.ConfigFile:
-    its path_for), a path (loaded as it is) or None (configs/)."""
-    from cobra_cli.config import ConfigFile
-
-    return config.path_for(name) if isinstance(config, ConfigFile) else config
 
 
 def widen_gait_bounds(s, gaits, names):
@@ -40,27 +33,23 @@ def widen_gait_bounds(s, gaits, names):
     return replace(s, gait_lower=[float(v) for v in lo], gait_upper=[float(v) for v in hi])
 
 
-def lattice_gait_stage(world, record, plan, replan=None, config=None, plant: str = "kinematic", progress: bool = True,
+def lattice_gait_stage(world, record, plan, gs: GaitSettings, replan=None, plant: str = "model", progress: bool = True,
                        tracker: str | None = None, lattice_gaits=()):
     """Run the lattice loop along ``plan`` inside ``record``'s corridor (the one grown around the plan's
-    footprints); ``replan(pose) -> (plan, corridor) | None`` plans again from a pose (None: never).
+    footprints) with the settings ``gs`` (GaitSettings.load(..., lattice=True)); ``replan(pose) -> (plan,
+    corridor) | None`` plans again from a pose (None: never).
     tracker: "nmpc" or "primitives" (default configs/tracking.yaml lattice_tracker). lattice_gaits: the
     primitive table's gait names, whose numbers the NMPC's bounds are widened to hold
     (:func:`widen_gait_bounds`; the same for every plan of the table, so one compiled solver).
 
     Returns (new PlanRecord with status "reached"/"failed", the sections of result_sections, "gait_plan"
     and "lattice"; the GaitPlanResult)."""
-    from cobra_cli.control.closed_loop import PLANTS
-    from cobra_cli.control.stage import GaitSettings
-    from cobra_cli.errors import InvalidInput
     from cobra_cli.robot.description import load_description
     from cobra_cli.robot.gaits import load_gaits
 
-    if plant not in PLANTS:
-        raise InvalidInput(f"--plant {plant}: not wired to the lattice loop (one of {', '.join(PLANTS)})")
-    gs = config if isinstance(config, GaitSettings) else GaitSettings.load(config, plant)
+    check_plant(plant)
     s = gs.nmpc
-    ts = load_tracking_settings(_section(config, "tracking"))
+    ts = gs.tracking
     if tracker is not None:
         ts = replace(ts, lattice_tracker=tracker)
     desc = load_description()
@@ -73,7 +62,7 @@ def lattice_gait_stage(world, record, plan, replan=None, config=None, plant: str
     s = replace(s, max_polygon_sides=max(k, s.max_polygon_sides))
     mpc = None
     if ts.lattice_tracker == "nmpc":
-        mpc = NMPC(desc, cs, replace(s, polygon_switch=True, multistart_keep=ts.multistart_keep))
+        mpc = NMPC(desc, cs, replace(s, multistart_keep=ts.multistart_keep))
     res = run_lattice_loop(world, plan, polys, s, ts, desc, cs, gaits, plant=plant, replan=replan, nmpc=mpc,
                            progress_bar=progress, rom_settings=gs.rom, mujoco_settings=gs.mujoco)
     rec = record.with_status(res.status, gait_s=res.metrics["plan_wall_s"])
@@ -84,10 +73,6 @@ def lattice_gait_stage(world, record, plan, replan=None, config=None, plant: str
     # merged into the planner's own "lattice" section, if it wrote one
     rec = rec.with_section("lattice", {**(record.sections.get("lattice") or {}), "tracking": res.metrics["lattice"]})
     return rec, res
-
-
-def ts_widen(config=None) -> bool:
-    return bool(load_tracking_settings(_section(config, "tracking")).widen_gait_bounds)
 
 
 def plan_summary(plan) -> dict:
@@ -152,15 +137,14 @@ def plan_from_record(record):
                        kinds=tuple(L.get("kinds", ())))
 
 
-def corridor_builder(engine: str = "model", config=None):
+def corridor_builder(planning_settings, engine: str = "model"):
     """corridor_of(world, plan): the corridor the lattice stage grows around the plan's footprints
     (planning/lattice/stage.py lattice_corridor_record: along the CoM positions, plus a hull polygon for
     each footprint no polygon covers)."""
     from cobra_cli.planning.lattice.stage import lattice_corridor_record, plan_section
     from cobra_cli.planning.planfile import PlanRecord, map_section
-    from cobra_cli.planning.settings import load_planning_settings
 
-    ps = load_planning_settings(_section(config, "planning"))
+    ps = planning_settings
 
     def corridor_of(world, plan):
         rec = PlanRecord("path", map_section(world), np.asarray(plan.poses, float)[:, :2].copy(), None, {},
@@ -170,33 +154,33 @@ def corridor_builder(engine: str = "model", config=None):
     return corridor_of
 
 
-def lattice_plan_stage(world, record, config=None, plant: str = "kinematic", progress: bool = True, plan=None,
+def lattice_plan_stage(world, record, gs: GaitSettings, plant: str = "model", progress: bool = True, plan=None,
                        tracker: str | None = None, corridor_of=None):
     """``cobra plan --planner lattice --until gait``: the lattice plan (``plan``, else the one in
     ``record``'s lattice section, else planned here from the map's start), with the primitive table of
     the plant (MuJoCo's for --plant mujoco, the motion model's otherwise), its corridor (``record``'s when
     it has one, else ``corridor_of``), then :func:`lattice_gait_stage` with receding replanning. Returns
     (record, GaitPlanResult or None when there is no lattice plan)."""
-    from cobra_cli.planning.lattice import load_lattice_settings, plan_lattice
+    from cobra_cli.planning.lattice import plan_lattice
     from cobra_cli.planning.lattice.stage import default_table
 
-    engine = "mujoco" if plant == "mujoco" else "model"
-    ls = load_lattice_settings(_section(config, "lattice"))
-    table = default_table(ls, engine, _section(config, "cpg"))  # its cpg and rom sections
+    engine = plant  # the plant's primitive table (plant and engine names are the same)
+    ls = gs.lattice
+    table = default_table(ls, engine, cpg_settings=gs.cpg, rom_settings=gs.rom)
     if plan is None and "poses" in (record.sections.get("lattice") or {}):
         plan = plan_from_record(record)
     if plan is None:
         plan = plan_lattice(world, table, ls)
         if plan is None:
             return record, None
-    corridor_of = corridor_of or corridor_builder(engine, config)
+    corridor_of = corridor_of or corridor_builder(gs.planning, engine)
     if record.corridor is None:
         from dataclasses import replace as _replace
 
         record = _replace(record, corridor=tuple(corridor_of(world, plan)), status="corridor")
     replan = lattice_replanner(world, table, ls, corridor_of)
-    rec, res = lattice_gait_stage(world, record, plan, replan, config, plant, progress, tracker,
-                                  lattice_gaits=table.gaits if ts_widen(config) else ())
+    rec, res = lattice_gait_stage(world, record, plan, gs, replan, plant, progress, tracker,
+                                  lattice_gaits=table.gaits if gs.tracking.widen_gait_bounds else ())
     if "poses" not in rec.sections["lattice"]:
         rec = rec.with_section("lattice", {**rec.sections["lattice"], **plan_summary(plan)})
     return rec, res

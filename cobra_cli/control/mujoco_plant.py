@@ -1,4 +1,4 @@
-"""MuJoCo as the plant of the NMPC closed loop (``cobra plan MAP --plant mujoco``, issue 5).
+"""MuJoCo as the plant of the NMPC closed loop (``cobra plan MAP --plant mujoco``).
 
 The CPG runs here, as on the robot: each control tick (200 Hz, configs/mujoco.yaml ``control.rate_hz``,
 which must equal the CPG rate) its joint angles (eq. 8) go to MuJoCo's position servos
@@ -12,25 +12,43 @@ from __future__ import annotations
 
 import numpy as np
 
-from cobra_cli.control.motion_plant import RobotMotionPlant
+from cobra_cli.control.plant import Samples
 from cobra_cli.errors import InvalidInput
 from cobra_cli.robot.body_model import BodyModel
 from cobra_cli.robot.cpg import CPG, CPGSettings
 from cobra_cli.robot.description import RobotDescription
 
 
-class MujocoPlant(RobotMotionPlant):
-    """Closed-loop plant on the MuJoCo simulation. State as :class:`RobotMotionPlant`: com (2,), heading,
-    Delta (3,), bc (3,) box centre in CoM-frame coordinates, height, CPG state x (3n,), q (n_joints,)
-    the joint references in force, t."""
+class RomObserver:
+    """The observed box of a plant whose links are measured: the ROM (eqs. 2-6) of link origins, its
+    heading continuous from the previous observation."""
+
+    def __init__(self, desc: RobotDescription, rom_settings, heading: float):
+        self.mass = np.asarray(desc.mass, float)
+        self.rs = rom_settings
+        self.heading = float(heading)
+
+    def __call__(self, P: np.ndarray):
+        """ROM of the link origins P (T, 3, N); its last sample becomes the observation."""
+        from cobra_cli.robot.rom import rom_batch
+
+        rom = rom_batch(P, self.mass, self.rs.epsilon_m, self.heading, self.rs.heading_hold_ratio)
+        self.heading = float(rom.heading[-1])
+        return rom
+
+
+class MujocoPlant:
+    """Closed-loop plant on the MuJoCo simulation (:class:`cobra_cli.control.plant.Plant`): com (2,),
+    heading, Delta (3,), bc (3,) box centre in CoM-frame coordinates, height, CPG state x (3n,),
+    q (n_joints,) the joint references in force, t."""
 
     def __init__(self, desc: RobotDescription, cpg_settings: CPGSettings, model: BodyModel, start, world=None,
                  settings=None, rom_settings=None):
-        from cobra_cli.robot.rom import load_rom_settings
         from cobra_cli.sim.mujoco_engine import MujocoStepper
 
+        if rom_settings is None:
+            raise ValueError("MujocoPlant: needs the ROM settings (configs/rom.yaml), loaded by the caller")
         self.desc, self.model = desc, model
-        self.rom_settings = rom_settings or load_rom_settings()
         self.cpg = CPG(desc.n_joints, cpg_settings)
         self.dt = self.cpg.dt
         self.sim = MujocoStepper(desc, settings, world)
@@ -43,24 +61,23 @@ class MujocoPlant(RobotMotionPlant):
         self.q = np.zeros(desc.n_joints)
         self.sim.place(start, self.q)
         self.t = 0.0
-        self.heading = float(start[2])
+        self.observer = RomObserver(desc, rom_settings, start[2])
         self._collision_samples = 0
         self._collision_max = 0
         self._observe(self.sim.links()[None])
 
     def _observe(self, P: np.ndarray):
-        """ROM of the link origins P (T, 3, N), continuous in heading from the last observation."""
-        from cobra_cli.robot.rom import rom_batch
-
-        rs = self.rom_settings
-        rom = rom_batch(P, np.asarray(self.desc.mass, float), rs.epsilon_m, self.heading, rs.heading_hold_ratio)
-        self._observe_rom(rom, -1)
+        rom = self.observer(P)
+        self.com = rom.P_com[-1, :2].copy()
+        self.heading = float(rom.heading[-1])
+        self.Delta = rom.Delta[-1].copy()
+        self.bc = rom.box_center[-1].copy()
+        self.height = float(rom.P_com[-1, 2])
         return rom
 
-    def advance(self, U: np.ndarray):
+    def advance(self, U: np.ndarray) -> Samples:
         """Apply the CPG inputs U (n, 3n-1), one row per tick: the joint angles of the CPG state at the start
-        of each tick are the servo references over it. Returns (t (n,), com (n, 3), heading (n,),
-        Delta (n, 3), box_center (n, 3), q (n, n_joints)) after each tick."""
+        of each tick are the servo references over it."""
         U = np.atleast_2d(U)
         X, q, _ = self.cpg.rollout(self.x, U)
         q[0] = self.q
@@ -77,8 +94,14 @@ class MujocoPlant(RobotMotionPlant):
         self.t = float(t[-1])
         return t, rom.P_com, rom.heading, rom.Delta, rom.box_center, q[1:]
 
+    def level_psi(self, u: np.ndarray) -> float:
+        """Heading of the optimiser's level frame consistent with the observed ROM heading."""
+        _, qd, _ = self.cpg.joints(self.x, u)
+        _, th, _, _, _, _ = self.model.evaluate(self.q, qd)
+        return self.heading - th
+
     def metrics(self) -> dict:
-        """Plant-specific metrics for plan.json: robot-obstacle contacts in the physics."""
+        """Robot-obstacle contacts in the physics."""
         return {
             "collision_samples": int(self._collision_samples),
             "collision_contacts_max": int(self._collision_max),

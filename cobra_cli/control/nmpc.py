@@ -1,8 +1,6 @@
 """NMPC over CPG parameters (paper section "Nonlinear Model Predictive Control"), CasADi.
 
 Decision vector (``formulation: lifted``, the paper's): the gait numbers g (6,) held over the horizon
-(or, with ``gait_pieces: 2``, condensed only, a second g from ``piece_split_s`` on, ramped in from the
-first; the first is what is sent)
 (pitch and yaw amplitude, phase per joint, yaw-wave offset, frequency, and the offset gradient that
 turns the body in place; names in ``GAIT_NAMES``; a number with equal bounds in configs/nmpc.yaml is
 fixed, as the offset gradient is by default) and mapped to the full CPG vectors (a (n), omega (n),
@@ -16,14 +14,14 @@ exact affine function of its initial state and of u(g) (matrix exponential of th
 Sampling: step k covers [t_k, t_k + h]; the twist is sampled at the step's midpoint (exact CPG state
 there) and integrated with the midpoint heading. The box (eq. 6) at that midpoint pose must lie inside
 the active convex corridor polygon, A c <= b - m_k for its four corners c (m_k: :func:`margin_schedule`,
-tightening from 0 to the margin, relaxed at first by the box's present excess; with ``polygon_switch``
-the steps from :meth:`NMPC.switch_step` on use the next polygon instead); the CoM height stays
+tightening from 0 to the margin, relaxed at first by the box's present excess; with ``switch_polygon``
+(the lattice loop) the steps from :meth:`NMPC.switch_step` on use the next polygon instead); the CoM height stays
 below ``max_com_height_m`` (the smooth ground rule can otherwise stand a folded body on its end).
 
 Solvers (``solver`` in configs/nmpc.yaml): gauss-newton (the default, with ``formulation: condensed``,
 which it needs): a Gauss-Newton SQP with AD forward Jacobians (6 directions) and one 7-variable elastic
-QP (qpOASES) per iteration; ipopt (L-BFGS Hessian by default, exact selectable) and sqpmethod + qrqp on
-either formulation, slower.
+QP (qpOASES) per iteration; ipopt (L-BFGS Hessian by default, exact selectable) on either formulation,
+slower.
 The model is one SX function per step (``_stage_function``: CPG step, eq. 8, the body model, eq. 9,
 the box rows), called N times from an MX graph; the functions the solve evaluates (Gauss-Newton
 residuals and forward Jacobian, rollout, violation) are compiled to C once and cached
@@ -50,7 +48,7 @@ term vanishes), hinge(e) = (e + sqrt(e^2 + eps^2)) / 2 is a smooth max(e, 0). Tr
 point alone gives the horizon no reason to turn the body before a corridor that leaves a room at a
 right angle (turning first makes the tracking worse for a while); the closed loop switches to the next
 polygon only once the whole box fits in it, so the box has to be steered there. It is one more block of
-least-squares residuals for Gauss-Newton and a cost term for IPOPT / sqpmethod.
+least-squares residuals for Gauss-Newton and a cost term for IPOPT.
 """
 
 from __future__ import annotations
@@ -77,8 +75,8 @@ _BUILD_LOCK = threading.Lock()
 #: b of the padding rows (A = 0) that fill a polygon up to max_polygon_sides: never active
 PAD_B = 1e3
 #: gauss-newton (default): condensed Gauss-Newton SQP (qpOASES on a small elastic QP per iteration);
-#: ipopt: interior point on either formulation; sqpmethod: CasADi SQP with the qrqp QP solver.
-SOLVERS = ("ipopt", "sqpmethod", "gauss-newton")
+#: ipopt: interior point on either formulation.
+SOLVERS = ("ipopt", "gauss-newton")
 GAIT_NAMES = ("pitch_amplitude", "yaw_amplitude", "phase_per_joint", "yaw_offset", "frequency_hz", "offset_gradient")
 
 
@@ -111,16 +109,9 @@ class NMPCSettings:
     transition_heading: bool = True
     safety_check_s: float = 3.0
     safety_resolves: int = 2
-    safety_check_plants: list[str] = field(default_factory=lambda: ["kinematic", "mujoco"])
-    gait_pieces: int = 1
-    piece_split_s: float = 1.5
-    polygon_switch: bool = False
-    corridor_union: bool = False
-    union_smoothing_m: float = 0.003
     max_com_height_m: float = 0.25
     servo_velocity_fraction: float = 0.8
     yaw_idle_rad: float = 0.0
-    polygon_fallback: bool = False
     bridge_polygon: bool = True
     bridge_max_sides: int = 8
     bridge_grow_m: float = 0.03
@@ -135,7 +126,6 @@ class NMPCSettings:
     time_limit_s: float = 150.0
     time_limit_per_m_s: float = 10.0
     max_failures: int = 5
-    plant_rate_hz: float = 200.0
     codegen: bool = True
     codegen_flags: list[str] = field(default_factory=lambda: ["-O1"])
     model: BodyModelSettings = field(default_factory=BodyModelSettings)
@@ -151,12 +141,6 @@ def load_nmpc_settings(path=None) -> NMPCSettings:
         raise InvalidInput(f"nmpc: solver: must be one of {', '.join(SOLVERS)}, got {s.solver!r}")
     if len(s.gait_lower) != N_GAIT or len(s.gait_upper) != N_GAIT:
         raise InvalidInput(f"nmpc: gait_lower/gait_upper: need {N_GAIT} values ({', '.join(GAIT_NAMES)})")
-    if s.gait_pieces not in (1, 2):
-        raise InvalidInput(f"nmpc: gait_pieces: must be 1 or 2, got {s.gait_pieces!r}")
-    if s.gait_pieces == 2 and not 0 < s.piece_split_s < s.horizon_steps * s.step_s:
-        raise InvalidInput("nmpc: piece_split_s: must lie inside the horizon (0 < piece_split_s < horizon_steps * step_s)")
-    if s.gait_pieces == 2 and s.formulation != "condensed":
-        raise InvalidInput("nmpc: gait_pieces 2 needs formulation: condensed")
     for name, v in [("hold", s.hold), *((f"presets.{k}", v) for k, v in s.presets.items())]:
         if len(v) != N_GAIT:
             raise InvalidInput(f"nmpc: {name}: need {N_GAIT} gait numbers ({', '.join(GAIT_NAMES)}), got {len(v)}")
@@ -214,20 +198,6 @@ def gait_params(g, desc: RobotDescription) -> CPGParams:
     return CPGParams.from_vector(gait_vectors(np.asarray(g, float), desc), desc.n_joints)
 
 
-def union_row(e1, e2, tau: float):
-    """One constraint row (<= 0) for a corner in the union of two convex polygons, from its row excesses
-    e1 (K,), e2 (K,) (A c - b + margin): a smooth min over the polygons of a smooth max over the rows
-    (log-sum-exp at temperature tau, m), offset by tau log 2 so that row <= 0 implies
-    min(max e1, max e2) <= 0 (the smooth max is >= the max, the smooth min >= the min - tau log 2)."""
-    def smax(e):
-        m = ca.mmax(e)
-        return m + tau * ca.log(ca.sum1(ca.exp((e - m) / tau)))
-
-    s1, s2 = smax(e1), smax(e2)
-    lo = ca.fmin(s1, s2)
-    return lo - tau * ca.log(ca.exp(-(s1 - lo) / tau) + ca.exp(-(s2 - lo) / tau)) + tau * np.log(2.0)
-
-
 def margin_schedule(N: int, h: float, margin: float, ramp_s: float, v0: float = 0.0) -> np.ndarray:
     """(N,) corridor margin of each step (A c <= b - m_k; step k's box is sampled at t_k = (k + 1/2) h).
 
@@ -257,7 +227,7 @@ def _corners(Pm, hd, hf, bc):
 class NMPCSolution:
     """One solve: gait numbers g (6,) sent now (piece 1), the CPG inputs u (3n-1,), predicted CoM
     (N+1, 2) and heading (N+1,), objective, ok (usable), status string, solve time ms, number of starts
-    tried, and all decision numbers w (nd,) (the pieces in turn; the warm start of the next solve)."""
+    tried, and all decision numbers w (nd,)."""
 
     g: np.ndarray
     u: np.ndarray
@@ -288,11 +258,7 @@ class NMPC:
         self.ub[1] = min(self.ub[1], amax)
         if np.any(self.ub < self.lb):
             raise ValueError("nmpc: gait_upper must be >= gait_lower")
-        # decision numbers: the gait numbers of each piece of the horizon (gait_pieces), bounds per piece
-        self.pieces = int(settings.gait_pieces)
-        self.nd = N_GAIT * self.pieces
-        self.k_split = int(round(settings.piece_split_s / self.h)) if self.pieces == 2 else self.N
-        self.lb, self.ub = np.tile(self.lb, self.pieces), np.tile(self.ub, self.pieces)
+        self.nd = N_GAIT  # decision numbers: the gait numbers
         # per-number scale of the regulariser and the Levenberg-Marquardt term; a number with equal bounds
         # is fixed (the QP keeps its step at 0)
         self.gait_scale = np.where(self.ub - self.lb > 0, self.ub - self.lb, 1.0)
@@ -337,10 +303,7 @@ class NMPC:
         Pn = P + h * (Rm @ v)
         Pmid = 0.5 * (P + Pn)
         corners = _corners(Pmid, pm + thp, half, bc)
-        if s.corridor_union:
-            cin = [union_row(A @ c - b + mk, An @ c - bn + mk, s.union_smoothing_m) for c in corners]
-        else:
-            cin = [A @ c - b + mk for c in corners]  # this step's margin
+        cin = [A @ c - b + mk for c in corners]  # this step's margin
         cin.append(height - s.max_com_height_m)  # the body stays low (no standing on end)
         box = ca.vertcat(Pmid, pm + thp, half[0:2], bc)
         return ca.Function("nmpc_stage", [xs, P, psi, alpha, Bh0, Bhd, Bd0, Bdd, Bc0, Bcd, A, b, mk, An, bn],
@@ -350,12 +313,12 @@ class NMPC:
         s, n, N, h, K = self.s, self.n, self.N, self.h, self.K
         Ac, Bc = continuous_system(self.n, self.cs)
         X = ca.MX  # an MX graph of N calls to one SX stage function (compact VM and C code)
-        g = X.sym("g", self.nd)  # gait numbers of piece 1 (steps < k_split), then of piece 2 if any
+        g = X.sym("g", self.nd)  # the gait numbers
         x0 = X.sym("x_cpg0", 3 * n)
         c0 = X.sym("com0", 2)
         psi0 = X.sym("psi0")
         pdes = X.sym("p_des", 2, N)  # step k's tracked point (a look-ahead point repeated, or a reference path)
-        A = X.sym("A", K, 2 * N)  # step k's corridor polygon: A[:, 2k:2k+2], b[:, k] (polygon_switch)
+        A = X.sym("A", K, 2 * N)  # step k's corridor polygon: A[:, 2k:2k+2], b[:, k] (switch_polygon)
         b = X.sym("b", K, N)
         An = X.sym("A_next", K, 2)  # the next corridor polygon (the active one when there is none)
         bn = X.sym("b_next", K)
@@ -378,12 +341,7 @@ class NMPC:
         inputs = ca.Function("nmpc_inputs", [gs, us], [
             ca.mmax(ca.sqrt(dus * dus + 1e-10) / rate),
             Bh @ us, Bh @ dus, Bd @ us, Bd @ dus, (ca.DM(Bc) @ us)[:n], (ca.DM(Bc) @ dus)[:n]])
-        # per piece: (first step, ramp time, input products); piece 2 ramps in from piece 1's input
-        # (predicted as if piece 1's ramp had ended by then; only piece 1 is ever sent)
-        piece_in = [(0, *inputs(g[:N_GAIT], ucur))]
-        if self.pieces == 2:
-            u1 = ca.Function("nmpc_u", [gs], [gait_vectors(gs, self.desc)])(g[:N_GAIT])
-            piece_in.append((self.k_split, *inputs(g[N_GAIT:], u1)))
+        T_ramp, Bh0, Bhd, Bd0, Bdd, Bc0, Bcd = inputs(g, ucur)
         stage = self._stage_function(Ac, Ad, Ah)
 
         def chain(Pv=None, Sv=None):
@@ -392,8 +350,7 @@ class NMPC:
             xs, Pk, psik = x0, c0, psi0
             Ps, Ss, cin, boxes, gaps = [], [], [], [], []
             for k in range(N):
-                k0, T_ramp, Bh0, Bhd, Bd0, Bdd, Bc0, Bcd = piece_in[-1] if k >= self.k_split else piece_in[0]
-                alpha = ca.fmin(1, (k - k0 + 0.5) * h / (T_ramp + 1e-6))  # u_k = u_from + alpha_k du
+                alpha = ca.fmin(1, (k + 0.5) * h / (T_ramp + 1e-6))  # u_k = u_cur + alpha_k du
                 xs, Pn, psin, ck, bx = stage(xs, Pk, psik, alpha, Bh0, Bhd, Bd0, Bdd, Bc0, Bcd, A[:, 2 * k : 2 * k + 2],
                                           b[:, k], margins[k], An, bn)
                 if Pv is not None:
@@ -430,13 +387,9 @@ class NMPC:
             res.append(np.sqrt(s.w_next) * hinge)
             J += s.w_next * ca.sumsqr(hinge)
         scale = ca.DM(self.gait_scale[:N_GAIT])
-        prev = gprev  # each piece regularised toward the one before it (piece 1: the command in force)
-        for j in range(self.pieces):
-            gj = g[j * N_GAIT : (j + 1) * N_GAIT]
-            res.append(np.sqrt(s.w_reg) * (gj - prev) / scale)
-            res.append(np.sqrt(s.w_yaw_amp) * gj[1])
-            J += s.w_reg * ca.sumsqr((gj - prev) / scale) + s.w_yaw_amp * gj[1] ** 2
-            prev = gj
+        res.append(np.sqrt(s.w_reg) * (g - gprev) / scale)  # toward the command in force
+        res.append(np.sqrt(s.w_yaw_amp) * g[1])
+        J += s.w_reg * ca.sumsqr((g - gprev) / scale) + s.w_yaw_amp * g[1] ** 2
         wv = ca.vertcat(*w_list)
         gcon = ca.vertcat(*(cons_eq + cons_in))
         self.n_eq = int(sum(c.numel() for c in cons_eq))
@@ -458,21 +411,6 @@ class NMPC:
                     "mu_init": 1e-3,
                     "sb": "yes",
                 },
-            }
-        elif s.solver == "sqpmethod":
-            opts = {
-                "expand": True,
-                "print_time": False,
-                "print_header": False,
-                "print_iteration": False,
-                "print_status": False,
-                "qpsol": "qrqp",
-                "qpsol_options": {"print_iter": False, "print_header": False, "error_on_fail": False},
-                "hessian_approximation": "limited-memory",
-                "max_iter": s.max_iter,
-                "tol_pr": 1e-6,
-                "tol_du": s.tolerance,
-                "error_on_fail": False,
             }
         self.nw = wv.numel()
         self.pv_sym = pv
@@ -572,12 +510,8 @@ class NMPC:
         return int(fits[0]) if fits.size else None
 
     def decision(self, g) -> np.ndarray:
-        """(nd,) decision numbers within the bounds from gait numbers g: (6,) is held over the whole
-        horizon (repeated for each piece), (nd,) is taken as it is."""
-        g = np.asarray(g, float).ravel()
-        if g.size == N_GAIT and self.nd != N_GAIT:
-            g = np.tile(g, self.pieces)
-        return np.clip(g, self.lb, self.ub)
+        """(nd,) decision numbers within the bounds from gait numbers g (6,)."""
+        return np.clip(np.asarray(g, float).ravel()[: self.nd], self.lb, self.ub)
 
     def _initial_w(self, g0, p):
         if self.s.formulation == "condensed":
@@ -664,7 +598,7 @@ class NMPC:
 
     def solve(self, x_cpg0, com0, psi0, p_des, A, b, g_prev, starts: list[np.ndarray], u_cur=None,
               A_next=None, b_next=None, psi_des=None, v0: float = 0.0, margin_extra: float = 0.0,
-              w_heading=None) -> NMPCSolution:
+              w_heading=None, switch_polygon: bool = False) -> NMPCSolution:
         """Solve from each start (gait numbers (6,)); return the best feasible one. u_cur (3n-1,): the CPG
         input in force now (default: that of g_prev), from which the new one is ramped in. A_next (K', 2),
         b_next (K',): the next corridor polygon for the next-polygon fit term (default: the active one,
@@ -673,15 +607,14 @@ class NMPC:
         (N,) (NaN: none at that step; weight w_heading, default the setting, or one per step; None: no
         heading term). v0: how far (m) the present box already lies outside the active polygon (<= 0:
         inside), which :func:`margin_schedule` allows at the first steps. margin_extra (m): added to
-        corridor_margin_m (the closed loop's safety check re-solves with it)."""
+        corridor_margin_m (the closed loop's safety check re-solves with it). switch_polygon: the steps
+        from the first one at which the first start's predicted box fits the next polygon are constrained
+        by that polygon instead (the box may leave the active one once it is inside the next)."""
         u_cur = gait_vectors(np.asarray(g_prev, float), self.desc) if u_cur is None else np.asarray(u_cur, float)
         t0 = time.perf_counter()
         p = self._pack_params(x_cpg0, np.asarray(com0, float), float(psi0), np.asarray(p_des, float), A, b, g_prev,
                               u_cur, A_next, b_next, psi_des, v0, margin_extra=margin_extra, w_heading=w_heading)
-        if self.s.polygon_switch and A_next is not None and len(starts):
-            # per-step polygons: from the first step at which the warm start's predicted box fits the next
-            # polygon, the steps are constrained by that polygon instead (the box may leave the active
-            # one once it is inside the next), the rest by the active one
+        if switch_polygon and A_next is not None and len(starts):
             ks = self.switch_step(np.asarray(starts[0], float), p, A_next, b_next, self._margins(v0, margin_extra))
             if ks is not None:
                 p = self._pack_params(x_cpg0, np.asarray(com0, float), float(psi0), np.asarray(p_des, float), A, b,
@@ -733,7 +666,7 @@ class NMPC:
         return self._solution(best[1][: self.nd], p, best[0], True, "; ".join(statuses), ms, len(starts))
 
     def _nlp_start(self, w0, p, bounds) -> tuple:
-        """One start of the nlpsol solver (ipopt, sqpmethod): (objective, w, max violation, status); an
+        """One start of the nlpsol solver (ipopt): (objective, w, max violation, status); an
         evaluation error (NaN) is a failed start (w all NaN)."""
         lbw, ubw, lbg, ubg = bounds
         try:
@@ -788,7 +721,7 @@ class NMPC:
         return [res for _merit, res, _done in last]
 
     def _solution(self, w, p, objective: float, ok: bool, status: str, ms: float, n_starts: int) -> NMPCSolution:
-        """NMPCSolution of decision numbers w (nd,): piece 1's gait numbers are what is sent."""
+        """NMPCSolution of decision numbers w (nd,)."""
         g = np.asarray(w[:N_GAIT], float)
         P, S, _ = self.rollout(w, p)
         return NMPCSolution(g, gait_vectors(g, self.desc), np.asarray(P).T, np.asarray(S).ravel(), objective, ok,

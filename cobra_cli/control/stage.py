@@ -7,8 +7,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from cobra_cli.control.closed_loop import GaitPlanResult, as_polygons, run_closed_loop
+from cobra_cli.control.closed_loop import GaitPlanResult, run_closed_loop
 from cobra_cli.control.nmpc import NMPC, load_nmpc_settings
+from cobra_cli.control.plant import check_plant
+from cobra_cli.planning.corridor_queries import as_polygons
 
 log = logging.getLogger("cobra.control")
 
@@ -38,54 +40,60 @@ def result_sections(res: GaitPlanResult, n_joints: int, rate_hz: float) -> dict:
     }
 
 
-#: the --config sections the gait stage reads (mujoco: with --plant mujoco)
-GAIT_SECTIONS = ("nmpc", "cpg", "planning", "rom", "mujoco")
+#: the --config sections the gait stage reads (mujoco: with --plant mujoco; lattice, tracking: the lattice's)
+GAIT_SECTIONS = ("nmpc", "cpg", "planning", "rom", "mujoco", "lattice", "tracking")
 
 
 @dataclass(frozen=True)
 class GaitSettings:
-    """Every setting the gait stage uses, loaded once: nmpc (NMPCSettings), cpg (CPGSettings: the plan's
-    schedule and joints, which simulate and export-gait regenerate), planning (bridge polygons), rom (the
-    motion and MuJoCo plants' ROM), mujoco (MujocoSettings, for the MuJoCo plant; else None)."""
+    """Every setting the gait stages use, built once at the CLI edge (:meth:`load`) and passed down: nmpc
+    (NMPCSettings), cpg (CPGSettings: the plan's schedule and joints, which simulate and export-gait
+    regenerate), planning (bridge polygons, the lattice's path corridor), rom (the MuJoCo plant's ROM),
+    mujoco (MujocoSettings, for the MuJoCo plant; else None), lattice (LatticeSettings) and tracking
+    (TrackingSettings) of the lattice stage (None when not loaded)."""
 
     nmpc: object
     cpg: object
     planning: object
     rom: object
     mujoco: object = None
+    lattice: object = None
+    tracking: object = None
 
     @staticmethod
-    def load(config=None, plant: str = "kinematic") -> GaitSettings:
-        """From a --config file (a :class:`cobra_cli.config.ConfigFile`, a path, or None: configs/)."""
+    def load(config=None, plant: str = "model", lattice: bool = False) -> GaitSettings:
+        """From a --config file (a :class:`cobra_cli.config.ConfigFile`, a path, or None: configs/);
+        ``lattice``: also the lattice stage's settings."""
         from cobra_cli.config import ConfigFile, config_file
         from cobra_cli.planning.settings import load_planning_settings
         from cobra_cli.robot.cpg import load_cpg_settings
         from cobra_cli.robot.rom import load_rom_settings
 
+        check_plant(plant)
         cf = config if isinstance(config, ConfigFile) else config_file(config, "plan", GAIT_SECTIONS, flat="nmpc")
-        mujoco = None
+        mujoco = lat = trk = None
         if plant == "mujoco":
             from cobra_cli.sim.mjcf import load_mujoco_settings
 
             mujoco = load_mujoco_settings(cf.path_for("mujoco"))
+        if lattice:
+            from cobra_cli.control.lattice_loop import load_tracking_settings
+            from cobra_cli.planning.lattice.settings import load_lattice_settings
+
+            lat, trk = load_lattice_settings(cf.path_for("lattice")), load_tracking_settings(cf.path_for("tracking"))
         return GaitSettings(load_nmpc_settings(cf.path_for("nmpc")), load_cpg_settings(cf.path_for("cpg")),
                             load_planning_settings(cf.path_for("planning")), load_rom_settings(cf.path_for("rom")),
-                            mujoco)
+                            mujoco, lat, trk)
 
 
-def gait_stage(world, record, config=None, plant: str = "kinematic", progress: bool = True):
-    """Run the NMPC closed loop along ``record``'s nominal path inside its corridor. ``config``: the
-    :class:`GaitSettings` (or a --config file / None to load them).
+def gait_stage(world, record, gs: GaitSettings, plant: str = "model", progress: bool = True):
+    """Run the NMPC closed loop along ``record``'s nominal path inside its corridor with the settings ``gs``.
 
     Returns (new PlanRecord with status "reached"/"failed" and the sections of :func:`result_sections`,
     the GaitPlanResult)."""
-    from cobra_cli.control.closed_loop import PLANTS
-    from cobra_cli.errors import InvalidInput
     from cobra_cli.robot.description import load_description
 
-    if plant not in PLANTS:
-        raise InvalidInput(f"--plant {plant}: not wired to the NMPC loop (one of {', '.join(PLANTS)})")
-    gs = config if isinstance(config, GaitSettings) else GaitSettings.load(config, plant)
+    check_plant(plant)
     s = gs.nmpc
     desc = load_description()
     cs = gs.cpg
@@ -128,7 +136,8 @@ def _rank(res, tol: float) -> tuple:
     return (not (reached and viol <= tol), not reached, viol if reached else 0.0, float(m.get("final_distance_m")))
 
 
-def gait_stage_with_fallback(world, record, settings, config=None, plant: str = "kinematic", progress: bool = True):
+def gait_stage_with_fallback(world, record, settings, config: GaitSettings, plant: str = "model",
+                             progress: bool = True):
     """:func:`gait_stage` along ``record``'s path, then, while no attempt has reached the goal with the box
     within ``settings.gait_fallback_violation_m`` of the corridor, along the A* paths of
     ``settings.gait_fallback_paths`` ((preferred clearance m, weight) pairs, configs/planning.yaml).
@@ -139,8 +148,6 @@ def gait_stage_with_fallback(world, record, settings, config=None, plant: str = 
     from cobra_cli.planning.pipeline import plan_corridor, plan_path
 
     tol = settings.gait_fallback_violation_m
-    if not isinstance(config, GaitSettings):  # load once for every attempt
-        config = GaitSettings.load(config, plant)
     rec, res = gait_stage(world, record, config, plant=plant, progress=progress)
     attempts = [(rec, res)]
     summary = [_attempt_summary("shortest" if settings.astar_clearance_weight == 0 else

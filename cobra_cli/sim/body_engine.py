@@ -1,13 +1,12 @@
-"""Engine ``body``: the NMPC's own plant model (robot/body_model.py, eq. 9 with the exact eq. 7
-threshold and the least-squares ground rule) integrated along a joint reference.
+"""Engine ``model``: the NMPC's own body model (robot/body_model.py, eq. 9 with the exact eq. 7
+threshold) integrated along a joint reference.
 
-This is the model ``cobra plan`` steers by default (``--plant kinematic``): a plan replayed here
-reproduces the plan's own trajectory and metrics, so ``cobra simulate PLAN.json --engine body`` checks
-that the recorded CPG schedule regenerates what was planned. ``--engine kinematic`` is the robot
-issue's motion model (robot/motion.py: LP ground rule, rolling contacts), a different reduced-order
-model, and ``--engine mujoco`` is the physics; open-loop replays of a feedback plan drift on both.
+This is the model ``cobra plan`` steers by default (``--plant model``): a plan replayed here reproduces
+the plan's own trajectory and metrics, so ``cobra simulate PLAN.json`` (default ``--engine model``)
+checks that the recorded CPG schedule regenerates what was planned. ``--engine mujoco`` is the physics;
+an open-loop replay of a feedback plan drifts there.
 
-Step k (as control.closed_loop.kinematic_chunk): the twist at (q_k, qd_k) moves the CoM by
+Step k (as control.plant.model_chunk): the twist at (q_k, qd_k) moves the CoM by
 dt R(psi + dt wz / 2) v; the box after it is that of q_{k+1}. Obstacles are not simulated: with a
 world, ``collisions`` counts the links inside an obstacle (as the kinematic engine does).
 """
@@ -48,7 +47,7 @@ def simulate_body(
     from cobra_cli.sim.kinematic import link_collisions
 
     if settings is None:
-        raise ValueError("engine body: needs the NMPC's settings (its model section)")
+        raise ValueError("engine model: needs the NMPC's settings (its model section)")
     model = BodyModel.from_settings(desc, settings)
     q, qd = np.asarray(joints.q, float), np.asarray(joints.qd, float)
     T = q.shape[0]
@@ -67,7 +66,7 @@ def simulate_body(
     wall = time.perf_counter() - wall0
     duration = float(t[-1] - t[0])
     return SimResult(
-        engine="body",
+        engine="model",
         t=t,
         com=np.column_stack([com, z]),
         heading=psi + th,

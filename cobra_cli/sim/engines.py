@@ -2,10 +2,11 @@
 
     simulate(engine_name, desc, joints, start_pose, world=None, settings=None) -> SimResult
 
-``kinematic`` integrates the no-slip motion model (sim/kinematic.py); ``mujoco`` is the physics engine
-of sim/mujoco_engine.py (imported lazily: it loads MuJoCo); ``body`` is the NMPC's own plant model
-(sim/body_engine.py: a plan replays there as it was planned). ``settings`` is passed to the engine
-(its own settings dataclass, or None for the defaults of configs/).
+The names are those of the closed loop's plants (control/plant.py), so that a plan made on a plant
+replays on the engine of the same name: ``model`` is the NMPC's body model in its exact form
+(sim/body_engine.py: a plan made on the model plant replays there as it was planned); ``mujoco`` is the
+physics engine of sim/mujoco_engine.py (imported lazily: it loads MuJoCo). ``settings``: the engine's
+settings object, built by the caller (the model engine: NMPCSettings, for its ``model`` section).
 """
 
 from __future__ import annotations
@@ -18,12 +19,6 @@ from cobra_cli.robot.description import RobotDescription
 from cobra_cli.sim.result import SimResult
 
 
-def _kinematic(desc, joints, start_pose, world=None, settings=None, **kw) -> SimResult:
-    from cobra_cli.sim.kinematic import simulate_kinematic
-
-    return simulate_kinematic(desc, joints, start_pose, world=world, settings=settings, **kw)
-
-
 def _mujoco(desc, joints, start_pose, world=None, settings=None, **kw) -> SimResult:
     try:
         from cobra_cli.sim.mujoco_engine import simulate_mujoco
@@ -32,13 +27,24 @@ def _mujoco(desc, joints, start_pose, world=None, settings=None, **kw) -> SimRes
     return simulate_mujoco(desc, joints, start_pose, world=world, settings=settings, **kw)
 
 
-def _body(desc, joints, start_pose, world=None, settings=None, **kw) -> SimResult:
+def _model(desc, joints, start_pose, world=None, settings=None, **kw) -> SimResult:
     from cobra_cli.sim.body_engine import simulate_body
 
     return simulate_body(desc, joints, start_pose, world=world, settings=settings, **kw)
 
 
-ENGINES: dict[str, Callable[..., SimResult]] = {"kinematic": _kinematic, "mujoco": _mujoco, "body": _body}
+ENGINES: dict[str, Callable[..., SimResult]] = {"model": _model, "mujoco": _mujoco}
+#: names of earlier releases -> the name that replaces them
+RENAMED = {"kinematic": "model", "body": "model", "motion": "model"}
+
+
+def check_engine(name: str, option: str = "--engine") -> str:
+    """``name`` if it names an engine; else InvalidInput (a renamed one says its new name)."""
+    if name in ENGINES:
+        return name
+    if name in RENAMED:
+        raise InvalidInput(f"{option}: {name!r} is now {RENAMED[name]!r} (one of {', '.join(ENGINES)})")
+    raise InvalidInput(f"{option}: unknown engine {name!r} (one of {', '.join(ENGINES)})")
 
 
 def register_engine(name: str, fn: Callable[..., SimResult]) -> None:
@@ -55,9 +61,7 @@ def simulate(
     **kw,
 ) -> SimResult:
     """Run ``joints`` (the joint reference at the CPG rate) from ``start_pose`` (CoM x, y, heading)."""
-    fn = ENGINES.get(engine_name)
-    if fn is None:
-        raise InvalidInput(f"--engine: unknown engine '{engine_name}' (engines: {', '.join(ENGINES)})")
+    fn = ENGINES[check_engine(engine_name)]
     return fn(desc, joints, start_pose, world=world, settings=settings, **kw)
 
 

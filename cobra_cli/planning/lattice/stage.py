@@ -34,16 +34,19 @@ from cobra_cli.planning.settings import PlanningSettings
 from cobra_cli.world.model import World
 
 
-def default_table(settings: LatticeSettings | None = None, engine: str = "model", config=None) -> PrimitiveTable:
-    """The primitive table of configs/ (cobra.yaml, gaits.yaml, cpg.yaml, rom.yaml; ``config`` overrides)."""
+def default_table(settings: LatticeSettings | None = None, engine: str = "model", config=None, cpg_settings=None,
+                  rom_settings=None) -> PrimitiveTable:
+    """The primitive table of configs/ (cobra.yaml, gaits.yaml, cpg.yaml, rom.yaml; ``config`` overrides;
+    settings given as objects are used as they are)."""
     from cobra_cli.robot.cpg import load_cpg_settings
     from cobra_cli.robot.description import load_description
     from cobra_cli.robot.gaits import load_gaits
     from cobra_cli.robot.rom import load_rom_settings
 
     desc = load_description()
-    return load_primitive_table(desc, load_gaits(desc=desc), load_cpg_settings(config), load_rom_settings(config),
-                                settings or load_lattice_settings(config), engine)
+    return load_primitive_table(desc, load_gaits(desc=desc), cpg_settings or load_cpg_settings(config),
+                                rom_settings or load_rom_settings(config), settings or load_lattice_settings(config),
+                                engine)
 
 
 def plan_section(plan: LatticePlan, engine: str) -> dict:
