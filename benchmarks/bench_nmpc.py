@@ -54,8 +54,8 @@ CORRIDOR = [np.array([[-1.5, -0.15], [2.0, -0.15], [2.0, 0.15], [-1.5, 0.15]])]
 
 
 def _problems(s):
-    from cobra_cli.control.closed_loop import as_polygons
     from cobra_cli.control.nmpc import gait_params
+    from cobra_cli.planning.corridor_queries import as_polygons
     from cobra_cli.robot.cpg import CPG, load_cpg_settings
     from cobra_cli.robot.description import load_description
 

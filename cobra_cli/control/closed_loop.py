@@ -375,7 +375,7 @@ def run_closed_loop(
     path = np.asarray(path, float)
     model = BodyModel.from_settings(desc, s)
     task = Task(polys, path, np.asarray(world.goal, float), float(world.goal_tolerance),
-                getattr(world, "goal_heading", None), world.bounds,
+                getattr(world, "goal_heading", None), getattr(world, "bounds", None),
                 loop_time_limit(s, path) if time_limit_s is None else time_limit_s, s, desc, cpg_settings,
                 nmpc or NMPC(desc, cpg_settings, s), model)
     pl = make_plant(plant, desc, cpg_settings, model, tuple(world.start), world, rom_settings, mujoco_settings)

@@ -300,7 +300,7 @@ def test_engine_replays_gait_plans_and_reports_the_simulated_outcome(tmp_path):
 
     maps = _fake_maps(tmp_path / "maps", ["far-gait-ok-cpg", "near-gait-ok-cpg-tight", "plain"])
     res = run_batch(
-        [str(maps)], tmp_path / "out", workers=2, progress=False, program=FAKE, engine="kinematic"
+        [str(maps)], tmp_path / "out", workers=2, progress=False, program=FAKE, engine="model"
     )
     rows = {r.map: r for r in res.rows}
     far, near, plain = rows["far-gait-ok-cpg"], rows["near-gait-ok-cpg-tight"], rows["plain"]
@@ -315,7 +315,7 @@ def test_engine_replays_gait_plans_and_reports_the_simulated_outcome(tmp_path):
     assert (near.status, near.reached, near.traverse_time_s, near.error) == ("reached", True, 0.0, "")
     assert near.corridor_violation_max_m > 0.3  # the 1.7 m body's box sticks out of a 0.6 m square
     assert plain.status == "corridor" and "engine" not in plain.extra  # no gait plan: nothing to replay
-    assert res.summary["batch"]["engine"] == "kinematic"
+    assert res.summary["batch"]["engine"] == "model"
 
 
 def test_ctrl_c_stops_the_batch_and_its_running_plans(tmp_path):

@@ -190,6 +190,7 @@ def test_lattice_plan_tracked_through_a_wall_opening():
     plan, its corridor, the NMPC tracking it; reached with the box inside the corridor, within the time
     budget, from the map's start and from starts moved by 1 cm and turned by 1 degree."""
     from cobra_cli.control.lattice_stage import lattice_plan_stage
+    from cobra_cli.control.stage import GaitSettings
     from cobra_cli.planning.lattice.stage import lattice_corridor_record, lattice_path_record
 
     base = parse_map(EASY, "easy-wall.yaml")
@@ -198,7 +199,7 @@ def test_lattice_plan_tracked_through_a_wall_opening():
         world = base if k is None else replace(base, start=_jitter(base.start, k))
         rec = lattice_corridor_record(world, lattice_path_record(world, ps), ps)
         assert rec.status == "corridor"
-        out, res = lattice_plan_stage(world, rec, progress=False)
+        out, res = lattice_plan_stage(world, rec, GaitSettings.load(lattice=True), progress=False)
         m = res.metrics
         assert out.status == "reached", (k, res.reason)
         assert m["corridor_violation_max_m"] <= 0.01, k

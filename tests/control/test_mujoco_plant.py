@@ -11,6 +11,7 @@ from cobra_cli.control.nmpc import gait_vectors, load_nmpc_settings
 from cobra_cli.robot.body_model import BodyModel
 from cobra_cli.robot.cpg import CPGSchedule, JointTrajectory, load_cpg_settings, start_state
 from cobra_cli.robot.description import load_description
+from cobra_cli.robot.rom import load_rom_settings
 from cobra_cli.sim.mujoco_engine import simulate_run
 
 
@@ -26,7 +27,8 @@ def _sidewind_inputs(desc, cs, plant, seconds: float):
 @pytest.mark.slow
 def test_plant_matches_the_replay_engine_and_moves():
     desc, cs = load_description(), load_cpg_settings()
-    pl = MujocoPlant(desc, cs, BodyModel(desc, load_nmpc_settings().model), (0.0, 0.0, 0.0))
+    pl = MujocoPlant(desc, cs, BodyModel(desc, load_nmpc_settings().model), (0.0, 0.0, 0.0),
+                     rom_settings=load_rom_settings())
     U = _sidewind_inputs(desc, cs, pl, 4.0)
     q0 = pl.q.copy()
     t, com, heading, Delta, bc, q = pl.advance(U[:200])
@@ -55,7 +57,8 @@ def test_plant_counts_wall_contacts(tmp_path):
     f.write_text("bounds: [-2, -1, 2, 1]\nstart: [0, 0, 0]\ngoal: [0, -0.5]\n"
                  "obstacles:\n  - box: {center: [0.0, 0.35], size: [3.0, 0.2]}\n")
     world = load_map(f)
-    pl = MujocoPlant(desc, cs, BodyModel(desc, load_nmpc_settings().model), world.start, world=world)
+    pl = MujocoPlant(desc, cs, BodyModel(desc, load_nmpc_settings().model), world.start, world=world,
+                     rom_settings=load_rom_settings())
     pl.advance(_sidewind_inputs(desc, cs, pl, 6.0))
     m = pl.metrics()
     assert m["collision_samples"] > 0 and m["collision_contacts_max"] >= 1
@@ -64,7 +67,7 @@ def test_plant_counts_wall_contacts(tmp_path):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["open_field", "narrow_corridor"])
 def test_closed_loop_in_mujoco_reaches_the_goal_without_wall_contact(tmp_path, name):
-    """Issue 5: `cobra plan MAP --plant mujoco` on open_field and narrow_corridor reaches the goal with
+    """`cobra plan MAP --plant mujoco` on open_field and narrow_corridor reaches the goal with
     the box inside the corridor and no robot-obstacle contact (measured 18.7 s and 6.8 s of traverse)."""
     import json
     from pathlib import Path

@@ -1,4 +1,4 @@
-"""NMPC over CPG parameters (issue 5): formulation pieces, single solves judged by the motion the
+"""NMPC over CPG parameters: formulation pieces, single solves judged by the motion the
 chosen parameters produce in the plant, and (slow) closed loops."""
 
 from __future__ import annotations
@@ -9,17 +9,14 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from cobra_cli.control.closed_loop import (
-    KinematicPlant,
-    as_polygons,
-    box_corners,
-    loop_time_limit,
-    run_closed_loop,
-)
+from cobra_cli.control.closed_loop import loop_time_limit, run_closed_loop
 from cobra_cli.control.nmpc import N_GAIT, NMPC, gait_params, gait_vectors, load_nmpc_settings
+from cobra_cli.control.plant import ModelPlant
+from cobra_cli.planning.corridor_queries import as_polygons
 from cobra_cli.robot.body_model import BodyModel
 from cobra_cli.robot.cpg import CPG, CPGSchedule, load_cpg_settings, run_schedule
 from cobra_cli.robot.description import load_description
+from cobra_cli.robot.rom import box_corners
 
 DESC = load_description()
 CS = load_cpg_settings()
@@ -73,7 +70,7 @@ def test_straight_body_model():
 
 
 def _settled_plant(g, start=(0.0, 0.0, 0.0)):
-    pl = KinematicPlant(DESC, CS, BodyModel(DESC), start)
+    pl = ModelPlant(DESC, CS, BodyModel(DESC), start)
     u = gait_vectors(np.asarray(g, float), DESC)
     pl.x = pl.cpg.initial_state(gait_params(g, DESC), settled=True)
     return pl, u
@@ -141,7 +138,7 @@ def test_margin_schedule_tightens_and_relaxes():
 def test_holding_polygons_prefers_the_box_then_the_com():
     """Box in two polygons: both, furthest first. Box in none: the furthest polygon holding the CoM; CoM
     in none either: the one the CoM is least outside of."""
-    from cobra_cli.control.closed_loop import holding_polygons
+    from cobra_cli.planning.corridor_queries import holding_polygons
 
     A = as_polygons([np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [0.0, 1.0]]),
                      np.array([[1.0, 0.0], [3.0, 0.0], [3.0, 1.0], [1.0, 1.0]])])
@@ -153,37 +150,10 @@ def test_holding_polygons_prefers_the_box_then_the_com():
     assert holding_polygons(A, out + 2.0, np.array([3.2, 0.5])) == [1]  # CoM in none: least out of
 
 
-def test_union_row_is_a_conservative_corner_in_either_polygon():
-    """union_row <= 0 only if the corner is inside one of the two polygons (its largest row excess <= 0),
-    and it is within 0.01 m of that excess (temperature 0.003 m, 3 rows)."""
-    from cobra_cli.control.nmpc import union_row
-
-    rng = np.random.default_rng(3)
-    for _ in range(200):
-        e1, e2 = rng.uniform(-0.3, 0.3, 3), rng.uniform(-0.3, 0.3, 3)
-        exact = min(e1.max(), e2.max())
-        r = float(union_row(ca.DM(e1), ca.DM(e2), 0.003))
-        assert exact <= r <= exact + 0.01
-
-
-def test_union_polygons_hold_a_box_across_two_polygons():
-    """A box straddling two overlapping polygons (in neither alone) is held by the first one's union with
-    the second; the union excess is negative inside and the distance out otherwise."""
-    from cobra_cli.control.closed_loop import union_excess, union_polygons
-
-    A = as_polygons([np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [0.0, 1.0]]),
-                     np.array([[1.0, 0.0], [3.0, 0.0], [3.0, 1.0], [1.0, 1.0]])])
-    across = box_corners(np.array([1.5, 0.5]), 0.0, np.array([1.2, 0.2]))  # x from 0.3 to 2.7
-    assert union_polygons(A, across, np.array([1.5, 0.5])) == [0]
-    assert union_excess(A, 0, across) == pytest.approx(-0.3)
-    assert union_excess(A, 1, across) == pytest.approx(0.7)  # the last polygon alone
-    assert union_excess(A, 0, across + np.array([0.5, 0.0])) == pytest.approx(0.2)
-
-
 def test_transition_heading_turns_a_wide_body_into_a_narrow_passage():
     """The box must fit the next polygon before the loop switches to it: a 1.7 m body lying across a
     0.6 m wide passage is pulled to the passage's direction; none while it fits or in the last polygon."""
-    from cobra_cli.control.closed_loop import box_slack, transition_heading
+    from cobra_cli.planning.corridor_queries import box_slack, transition_heading
 
     room = np.array([[-2.0, -1.5], [0.5, -1.5], [0.5, 1.5], [-2.0, 1.5]])
     passage = np.array([[0.0, -0.3], [3.0, -0.3], [3.0, 0.3], [0.0, 0.3]])  # along x
@@ -201,7 +171,7 @@ def test_reference_heading_is_the_fit_at_the_goal():
     """The heading reference: none while the box at its present heading fits at the goal (anywhere within
     its tolerance); else the heading at which it fits best there (a vertical strip wants a vertical box);
     the map's goal heading wins."""
-    from cobra_cli.control.closed_loop import box_slack, reference_heading
+    from cobra_cli.planning.corridor_queries import box_slack, reference_heading
 
     room = as_polygons([np.array([[0.0, -1.3], [2.6, -1.3], [2.6, 1.3], [0.0, 1.3]])])[0]
     strip = as_polygons([np.array([[1.55, -1.3], [2.05, -1.3], [2.05, 3.0], [1.55, 3.0]])])[0]
@@ -306,7 +276,8 @@ def test_safety_check_resolves_then_keeps_the_schedule(fast_settings, monkeypatc
     schedule in force by 0.01 m)."""
     from types import SimpleNamespace
 
-    from cobra_cli.control import closed_loop as cl
+    from cobra_cli.control import command as cmd_mod
+    from cobra_cli.control import safety as cl
 
     world = SimpleNamespace(start=(0.0, 0.0, 0.0), goal=(0.6, 0.0), goal_tolerance=0.15)
     s = replace(fast_settings, safety_check_s=1.0, safety_resolves=2)
@@ -324,7 +295,7 @@ def test_safety_check_resolves_then_keeps_the_schedule(fast_settings, monkeypatc
     def fake_excess(pl, model, sched, x0, psi, seconds, polys):
         return 0.01 if sched is kept["sched"] else 0.05
 
-    real_send = cl.send_within_limits
+    real_send = cmd_mod.send_within_limits
 
     def send(*a, **k):
         out = real_send(*a, **k)
@@ -332,7 +303,7 @@ def test_safety_check_resolves_then_keeps_the_schedule(fast_settings, monkeypatc
         return out
 
     monkeypatch.setattr(cl, "predicted_excess", fake_excess)
-    monkeypatch.setattr(cl, "send_within_limits", send)
+    monkeypatch.setattr(cmd_mod, "send_within_limits", send)
     res = run_closed_loop(world, np.array([[0, 0], [0.6, 0]]), CORRIDOR, s, DESC, CS, progress=False,
                           time_limit_s=1.0, nmpc=mpc)
     m = s.corridor_margin_m
@@ -343,8 +314,8 @@ def test_safety_check_resolves_then_keeps_the_schedule(fast_settings, monkeypatc
     assert sc["resolved"] == 0  # no re-solve predicted better (0.05 each time)
     assert sc["kept"] == 1  # the first update has no schedule in force yet; the second keeps it
     assert np.allclose(res.gait_numbers[1], res.gait_numbers[0])
-    # a plant not in safety_check_plants is not checked
-    res = run_closed_loop(world, np.array([[0, 0], [0.6, 0]]), CORRIDOR, replace(s, safety_check_plants=["mujoco"]),
+    # safety_check_s 0: no check
+    res = run_closed_loop(world, np.array([[0, 0], [0.6, 0]]), CORRIDOR, replace(s, safety_check_s=0.0),
                           DESC, CS, progress=False, time_limit_s=1.0, nmpc=mpc)
     assert res.metrics["safety_check"] == {"flagged": 0, "resolved": 0, "kept": 0}
 
@@ -381,7 +352,7 @@ def test_cobra_plan_gait_stage(tmp_path):
 
 
 def test_limit_servo_speed_scales_only_too_fast_waves():
-    from cobra_cli.control.closed_loop import limit_servo_speed
+    from cobra_cli.control.command import limit_servo_speed
 
     v = float(DESC.velocity_limit.min())
     g = np.array([0.3, 0.8, 0.5, 1.57, 0.6, 0.0])  # yaw wave 0.8 * 2 pi 0.6 = 3.02 rad/s
@@ -400,7 +371,10 @@ def _room_turn(config=None):
     w = load_map("maps/corridor_room_turn.yaml")
     st = load_planning_settings()
     rec = plan_corridor(w, plan_path(w, st, "astar"), st)
-    return gait_stage(w, rec, config=config, progress=False)[1]
+    from cobra_cli.control.stage import GaitSettings
+
+    return gait_stage(w, rec, config if isinstance(config, GaitSettings) else GaitSettings.load(config),
+                      progress=False)[1]
 
 
 @pytest.mark.slow
@@ -443,8 +417,7 @@ def test_lifted_formulation_with_ipopt():
     """The paper's lifted form (gait numbers + P_com,1..N and heading as decision variables, the motion
     model as equality constraints) builds for IPOPT, the condensed rollout lifted into it has zero gaps,
     and IPOPT returns finite gait numbers within the bounds. (Whether IPOPT converges is the benchmark's
-    business: with max_iter 60 it stopped at the limit on 5 of its 6 problems; sqpmethod + qrqp is not
-    tested, 3 iterations took 190 s.)"""
+    business: with max_iter 60 it stopped at the limit on 5 of its 6 problems; """
     s = replace(load_nmpc_settings(), formulation="lifted", solver="ipopt", max_iter=20, max_polygon_sides=4)
     mpc = NMPC(DESC, CS, s)
     g = np.asarray(s.presets["sidewind-left"], float)
@@ -472,31 +445,6 @@ def test_settings_defaults_are_the_config_file():
     assert c.presets and set(c.presets) >= {"sidewind-left", "forward", "turn-left"}
 
 
-def test_two_gait_pieces_hold_piece_one_until_the_split(fast_settings):
-    """gait_pieces 2: the decision numbers are two gait vectors; the second acts from piece_split_s on
-    (the prediction before it does not depend on it), and a repeated vector from a settled state gives
-    the one-piece prediction (no ramp: the input in force is already that gait's)."""
-    s2 = replace(fast_settings, gait_pieces=2, piece_split_s=1.2)
-    m2, m1 = NMPC(DESC, CS, s2), NMPC(DESC, CS, fast_settings)
-    assert m2.nd == 2 * N_GAIT and m2.k_split == 10
-    g = np.asarray(fast_settings.presets["sidewind-left"], float)
-    pl, u = _settled_plant(g)
-    P = as_polygons(OPEN)[0]
-    args = (pl.x, pl.com, pl.psi, np.array([0.0, 1.5]), P.A, P.b, g, u)
-    p1, p2 = m1._pack_params(*args), m2._pack_params(*args)
-    P1, S1, _ = (np.asarray(v) for v in m1.rollout(g, p1))
-    P2, S2, _ = (np.asarray(v) for v in m2.rollout(m2.decision(g), p2))
-    assert np.allclose(P1, P2, atol=1e-12) and np.allclose(S1, S2, atol=1e-12)
-    other = np.concatenate([g, fast_settings.hold])  # stop: the amplitudes ramp down to 0
-    P3, _, _ = (np.asarray(v) for v in m2.rollout(other, p2))
-    k = m2.k_split  # column k = the CoM after step k - 1: the first k + 1 columns use piece 1 only
-    assert np.allclose(P3[:, : k + 1], P2[:, : k + 1], atol=1e-12)
-    # it stops after the split: 0.036 m less travel by the end (the amplitudes ramp down at 0.5 rad/s)
-    assert np.linalg.norm(P3[:, -1] - P2[:, -1]) > 0.02
-    sol = m2.solve(*args[:7], [g, other], u_cur=u)
-    assert sol.ok and sol.w.shape == (2 * N_GAIT,) and np.array_equal(sol.g, sol.w[:N_GAIT])
-
-
 def test_bridge_polygon_constrains_a_box_across_two_polygons(fast_settings, monkeypatch):
     """A body lying across a 20 degree bend of two strips, held by neither: with bridge_polygon each solve
     is constrained by a convex polygon inside the strips' union that holds the box (the box's corners
@@ -522,7 +470,11 @@ def test_bridge_polygon_constrains_a_box_across_two_polygons(fast_settings, monk
         return real_solve(x, com, psi, p_des, A, b, *a, **k)
 
     monkeypatch.setattr(mpc, "solve", solve)
-    res = run_closed_loop(world, path, [P0, P1], s, DESC, CS, progress=False, time_limit_s=1.0, nmpc=mpc)
+    from cobra_cli.planning.settings import load_planning_settings
+
+    planning = load_planning_settings()
+    res = run_closed_loop(world, path, [P0, P1], s, DESC, CS, progress=False, time_limit_s=1.0, nmpc=mpc,
+                          planning=planning)
     assert res.metrics["bridge_polygon_solves"] == res.metrics["nmpc_solves"] == 2
     assert 0 < res.metrics["bridge_polygon_ms"]["median"] <= res.metrics["bridge_polygon_ms"]["max"]
     polys = as_polygons([P0, P1])

@@ -34,7 +34,7 @@ def _fake(outcomes):
     fallback goes around the discs); records the calls."""
     calls = []
 
-    def gait_stage(world, record, config=None, plant="kinematic", progress=True):
+    def gait_stage(world, record, config=None, plant="model", progress=True):
         p = np.asarray(record.nominal_path)
         wide = float(np.abs(p[:, 1]).max()) > 0.3
         reached, viol, dist = outcomes["wide" if wide else "short"]
@@ -68,7 +68,7 @@ def test_fallback_runs_and_keeps(monkeypatch, world_record, outcomes, calls, kep
     w, rec, st = world_record
     fake, seen = _fake(outcomes)
     monkeypatch.setattr(stage, "gait_stage", fake)
-    out, res = stage.gait_stage_with_fallback(w, rec, st, progress=False)
+    out, res = stage.gait_stage_with_fallback(w, rec, st, None, progress=False)
     assert seen == calls
     wide = float(np.abs(np.asarray(out.nominal_path)[:, 1]).max()) > 0.3
     assert ("wide" if wide else "short") == kept
@@ -86,11 +86,11 @@ def test_no_fallback_without_paths_or_for_a_path_equal_to_one_tried(monkeypatch,
     w, rec, st = world_record
     fake, seen = _fake({"short": (False, 0.0, 1.0), "wide": (True, 0.0, 0.1)})
     monkeypatch.setattr(stage, "gait_stage", fake)
-    stage.gait_stage_with_fallback(w, rec, replace(st, gait_fallback_paths=()), progress=False)
+    stage.gait_stage_with_fallback(w, rec, replace(st, gait_fallback_paths=()), None, progress=False)
     assert seen == ["short"]
     seen.clear()
     # a preference too weak to leave the gap gives the same path: not run again
-    stage.gait_stage_with_fallback(w, rec, replace(st, gait_fallback_paths=((0.2, 0.01),)), progress=False)
+    stage.gait_stage_with_fallback(w, rec, replace(st, gait_fallback_paths=((0.2, 0.01),)), None, progress=False)
     assert seen == ["short"]
 
 

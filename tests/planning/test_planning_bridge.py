@@ -7,9 +7,9 @@ import shapely
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cobra_cli.control.closed_loop import as_polygons, holding_polygons
 from cobra_cli.planning.bridge import bridge_polygon, shrink_box
 from cobra_cli.planning.containment import union_of
+from cobra_cli.planning.corridor_queries import as_polygons, holding_polygons
 from cobra_cli.planning.settings import PlanningSettings
 from cobra_cli.robot.rom import box_corners
 

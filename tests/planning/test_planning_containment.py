@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import shapely
 
-from cobra_cli.control.closed_loop import as_polygons, corridor_excess
 from cobra_cli.planning.containment import box_points, box_violation
+from cobra_cli.planning.corridor_queries import as_polygons, corridor_excess
 
 # an L-shaped corridor: a horizontal strip and a vertical one sharing the corner square
 A = np.array([[0.0, 0.0], [2.0, 0.0], [2.0, 0.4], [0.0, 0.4]])

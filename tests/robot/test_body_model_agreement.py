@@ -10,20 +10,41 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cobra_cli.control.closed_loop import KinematicPlant, RobotMotionPlant
 from cobra_cli.control.nmpc import gait_vectors, load_nmpc_settings
+from cobra_cli.control.plant import ModelPlant
 from cobra_cli.robot.body_model import BodyModel
 from cobra_cli.robot.cpg import CPGSchedule, load_cpg_settings, start_state
 from cobra_cli.robot.description import load_description
 
 
-def _displacement(plant_cls, desc, cs, s, g, seconds=6.0):
-    pl = plant_cls(desc, cs, BodyModel(desc, s.model), (0.0, 0.0, 0.0))
-    sched = CPGSchedule(np.array([0.0]), gait_vectors(np.asarray(s.hold, float), desc)[None]).then(
+def _schedule(desc, cs, s, g):
+    return CPGSchedule(np.array([0.0]), gait_vectors(np.asarray(s.hold, float), desc)[None]).then(
         0.0, gait_vectors(g, desc), cs)
+
+
+def _displacement(desc, cs, s, g, seconds=6.0):
+    """The CoM after ``seconds`` of gait g on the body model in its exact form (the model plant)."""
+    pl = ModelPlant(desc, cs, BodyModel(desc, s.model), (0.0, 0.0, 0.0))
+    sched = _schedule(desc, cs, s, g)
     pl.x = start_state(pl.cpg, sched)
     _, com, *_ = pl.advance(sched.step_inputs(int(round(seconds / pl.dt)), pl.dt))
     return com[-1, :2]
+
+
+def _motion_displacement(desc, cs, s, g, seconds=6.0):
+    """The same on robot/motion.py's motion model (one run from the straight body)."""
+    from cobra_cli.robot.cpg import CPG
+    from cobra_cli.robot.motion import MotionModel
+    from cobra_cli.robot.rom import load_rom_settings
+
+    mm = MotionModel(desc, load_rom_settings(), cs)
+    cpg = CPG(desc.n_joints, cs)
+    sched = _schedule(desc, cs, s, g)
+    _, q, _ = cpg.rollout(start_state(cpg, sched), sched.step_inputs(int(round(seconds / cpg.dt)), cpg.dt))
+    q[0] = 0.0
+    pose = mm.pose_from_com(np.zeros(desc.n_joints), (0.0, 0.0), 0.0)
+    run = mm.run_joints(q, cpg.dt, pose, heading0=0.0)
+    return run.rom.P_com[-1, :2]
 
 
 @pytest.mark.slow
@@ -37,10 +58,10 @@ def test_pitch_wave_direction_agrees_with_the_motion_model():
         g[0] = 0.3 + 0.3 * rng.random()  # pitch amplitude
         g[2] = lb[2] + (ub[2] - lb[2]) * rng.random()  # phase per joint: the wave's direction and length
         g[4] = lb[4] + (ub[4] - lb[4]) * rng.random()  # frequency
-        d_exact = _displacement(RobotMotionPlant, desc, cs, s, g)
+        d_exact = _motion_displacement(desc, cs, s, g)
         if abs(d_exact[0]) < 0.02:
             continue  # standing wave: no direction to compare
-        d_smooth = _displacement(KinematicPlant, desc, cs, s, g)
+        d_smooth = _displacement(desc, cs, s, g)
         counted += 1
         agree += np.sign(d_smooth[0]) == np.sign(d_exact[0])
     assert counted >= 5

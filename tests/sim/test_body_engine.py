@@ -1,4 +1,5 @@
-"""Engine ``body`` (cobra_cli.sim.body_engine): the NMPC's own plant model, so a plan replays as planned."""
+"""Engine ``model`` (cobra_cli.sim.body_engine): the NMPC's own plant model, so a plan made on the default
+plant replays as planned on the default engine."""
 
 from __future__ import annotations
 
@@ -27,10 +28,11 @@ def planned(tmp_path_factory):
     return out
 
 
-def test_a_plan_replayed_on_the_body_engine_is_the_plan(planned):
-    """The replay regenerates the joints from the plan's CPG schedule and integrates the default plant's
-    model: the CoM, heading and box at the plan's recorded samples and the scored outcome are the plan's."""
-    r = _cobra("simulate", str(planned / "plan.json"), "--engine", "body", "--out", str(planned / "sim"))
+def test_a_plan_replayed_on_the_default_engine_is_the_plan(planned):
+    """`cobra plan` (default plant) then `cobra simulate` (default engine): the replay regenerates the joints
+    from the plan's CPG schedule and integrates the plant's model, so the CoM, heading and box at the
+    plan's recorded samples and the scored outcome are the plan's."""
+    r = _cobra("simulate", str(planned / "plan.json"), "--out", str(planned / "sim"))
     assert r.returncode == 0, r.stderr
     plan = json.loads((planned / "plan.json").read_text())
     sim = read_sim_json(planned / "sim" / "sim.json")
@@ -45,7 +47,15 @@ def test_a_plan_replayed_on_the_body_engine_is_the_plan(planned):
     assert o["final_distance_m"] == pytest.approx(m["final_distance_m"], abs=1e-9)
     assert o["corridor_violation_max_m"] == pytest.approx(m["corridor_violation_max_m"], abs=1e-9)
     assert o["traverse_time_s"] == pytest.approx(m["traverse_time_s"], abs=1e-9)
-    assert "body: reached" in r.stdout
+    assert "model: reached" in r.stdout
+
+
+def test_old_plant_and_engine_names_say_their_new_name(planned):
+    """--plant kinematic / --engine body: one line naming the replacement, exit 2."""
+    r = _cobra("plan", str(ROOT / "maps" / "open_field.yaml"), "--plant", "kinematic", "--out", str(planned / "x"))
+    assert r.returncode == 2 and "--plant: 'kinematic' is now 'model'" in r.stderr + r.stdout
+    r = _cobra("simulate", str(planned / "plan.json"), "--engine", "body", "--out", str(planned / "y"))
+    assert r.returncode == 2 and "--engine: 'body' is now 'model'" in r.stderr + r.stdout
 
 
 def test_the_body_engine_links_are_the_body_about_its_com(planned):

@@ -25,9 +25,11 @@ def desc():
 
 
 def test_engine_registry_and_result(desc, tmp_path):
-    assert {"kinematic", "mujoco"} <= set(ENGINES)
+    from cobra_cli.sim.kinematic import simulate_kinematic
+
+    assert set(ENGINES) == {"model", "mujoco"}
     j = joints_for_gait(desc, "sidewind-left", 2.0)
-    res = simulate("kinematic", desc, j, (1.0, -2.0, 0.5))
+    res = simulate_kinematic(desc, j, (1.0, -2.0, 0.5))
     T = len(j.t)
     assert res.engine == "kinematic" and res.com.shape == (T, 3) and res.contacts.shape == (T, 12)
     assert np.allclose(res.com[0, :2], [1.0, -2.0]) and res.heading[0] == pytest.approx(0.5)
@@ -84,7 +86,7 @@ def test_cli_simulate_writes_outputs(tmp_path):
     r = _run("simulate", "--gait", "turn-left", "--duration", "3", "--out", str(tmp_path / "run"))
     assert r.returncode == 0, r.stderr
     d = json.loads((tmp_path / "run" / "sim.json").read_text())
-    assert d["engine"] == "kinematic" and len(d["t"]) == 601
+    assert d["engine"] == "model" and len(d["t"]) == 601
     assert (tmp_path / "run" / "sim.png").stat().st_size > 10000
     bad = _run("simulate", "--gait", "sidewind", "--out", str(tmp_path / "x"))
     assert bad.returncode == 2 and "unknown gait" in bad.stderr

@@ -1,18 +1,18 @@
-"""The kinematic plant's chunked advance (one mapped body-model call per chunk) against the definition
+"""The model plant's chunked advance (one mapped body-model call per chunk) against the definition
 stepped one CPG step at a time (eq. 8 for the joints, eq. 9 for the twist, midpoint heading)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from cobra_cli.control.closed_loop import KinematicPlant
 from cobra_cli.control.nmpc import gait_vectors, load_nmpc_settings
+from cobra_cli.control.plant import ModelPlant
 from cobra_cli.robot.body_model import BodyModel
 from cobra_cli.robot.cpg import load_cpg_settings
 from cobra_cli.robot.description import load_description
 
 
-def _reference_advance(pl: KinematicPlant, U: np.ndarray):
+def _reference_advance(pl: ModelPlant, U: np.ndarray):
     """Step by step: the twist at (q_k, qd_k) before the step, the box at q_{k+1} after it."""
     out = []
     for u in U:
@@ -34,8 +34,8 @@ def _reference_advance(pl: KinematicPlant, U: np.ndarray):
 def test_chunked_advance_equals_the_stepwise_definition():
     desc, cs, s = load_description(), load_cpg_settings(), load_nmpc_settings()
     model = BodyModel(desc, s.model)
-    fast = KinematicPlant(desc, cs, model, (0.3, -0.2, 0.7))
-    ref = KinematicPlant(desc, cs, model, (0.3, -0.2, 0.7))
+    fast = ModelPlant(desc, cs, model, (0.3, -0.2, 0.7))
+    ref = ModelPlant(desc, cs, model, (0.3, -0.2, 0.7))
     rows = []
     for g, n in zip(s.presets.values(), (37, 100, 1, 64), strict=False):  # gait changes between chunks
         U = np.tile(gait_vectors(np.asarray(g, float), desc), (n, 1))
@@ -61,7 +61,7 @@ def _ramped(desc, cs, s, pl, g):
 
 
 def test_corridor_excess_is_the_distance_outside_the_union():
-    from cobra_cli.control.closed_loop import as_polygons, corridor_excess
+    from cobra_cli.planning.corridor_queries import as_polygons, corridor_excess
 
     polys = as_polygons([np.array([[0, 0], [2, 0], [2, 1], [0, 1]]), np.array([[1.5, 0], [3, 0], [3, 1], [1.5, 1]])])
     inside = np.array([[[0.5, 0.5], [1.8, 0.2], [2.9, 0.9], [1.0, 0.99]]])  # corners spread over both squares
@@ -71,17 +71,19 @@ def test_corridor_excess_is_the_distance_outside_the_union():
     assert abs(corridor_excess(polys, out) - 0.25) < 1e-12
 
 
-def test_safety_check_predicts_the_kinematic_plant_exactly():
-    """predicted_excess on the kinematic plant is the plant's own motion: a sidewinding body in the 0.3 m
+def test_safety_check_predicts_the_model_plant_exactly():
+    """predicted_excess on the model plant is the plant's own motion: a sidewinding body in the 0.3 m
     corridor leaves it (the prediction says so, and by how much the plant then does), a resting one does not."""
-    from cobra_cli.control.closed_loop import as_polygons, box_corners, corridor_excess, predicted_excess
+    from cobra_cli.control.safety import predicted_excess
+    from cobra_cli.planning.corridor_queries import as_polygons, corridor_excess
+    from cobra_cli.robot.rom import box_corners
 
     desc, cs, s = load_description(), load_cpg_settings(), load_nmpc_settings()
     model = BodyModel(desc, s.model)
     polys = as_polygons([np.array([[-1.5, -0.15], [2.0, -0.15], [2.0, 0.15], [-1.5, 0.15]])])
     res = {}
     for name, g in (("sidewind", s.presets["sidewind-left"]), ("hold", s.hold)):
-        pl = KinematicPlant(desc, cs, model, (0.0, 0.0, 0.0))
+        pl = ModelPlant(desc, cs, model, (0.0, 0.0, 0.0))
         sched, x0 = _ramped(desc, cs, s, pl, g)
         pred = predicted_excess(pl, model, sched, x0, pl.psi, 2.0, polys)
         pl.x = x0
