@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from cobra_cli.control.plant import Samples
 from cobra_cli.errors import InvalidInput
 from cobra_cli.robot.body_model import BodyModel
 from cobra_cli.robot.cpg import CPG, CPGSettings
@@ -38,7 +37,7 @@ class RomObserver:
 
 
 class MujocoPlant:
-    """Closed-loop plant on the MuJoCo simulation (:class:`cobra_cli.control.plant.Plant`): com (2,),
+    """Closed-loop plant on the MuJoCo simulation (a control.plant.Plant): com (2,),
     heading, Delta (3,), bc (3,) box centre in CoM-frame coordinates, height, CPG state x (3n,),
     q (n_joints,) the joint references in force, t."""
 
@@ -75,7 +74,7 @@ class MujocoPlant:
         self.height = float(rom.P_com[-1, 2])
         return rom
 
-    def advance(self, U: np.ndarray) -> Samples:
+    def advance(self, U: np.ndarray) -> tuple:
         """Apply the CPG inputs U (n, 3n-1), one row per tick: the joint angles of the CPG state at the start
         of each tick are the servo references over it."""
         U = np.atleast_2d(U)

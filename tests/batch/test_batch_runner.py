@@ -311,7 +311,7 @@ def test_engine_replays_gait_plans_and_reports_the_simulated_outcome(tmp_path):
         float(np.linalg.norm(np.asarray(sim["com"])[-1, :2] - [0.0, 5.0]))
     )
     assert far.traverse_time_s is None and far.corridor_violation_max_m == 0.0
-    assert far.error == "goal not reached on the kinematic engine"
+    assert far.error == "goal not reached on the model engine"
     assert (near.status, near.reached, near.traverse_time_s, near.error) == ("reached", True, 0.0, "")
     assert near.corridor_violation_max_m > 0.3  # the 1.7 m body's box sticks out of a 0.6 m square
     assert plain.status == "corridor" and "engine" not in plain.extra  # no gait plan: nothing to replay
