@@ -33,7 +33,7 @@ from typing import Any
 from cobra_cli.config import load_settings
 from cobra_cli.errors import InvalidInput
 
-#: results.csv columns, in order (issue 7).
+#: results.csv columns, in order.
 COLUMNS = (
     "map",
     "run",

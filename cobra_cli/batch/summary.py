@@ -8,7 +8,7 @@ treats the runs of one map as related: see :func:`rate_ci95`.
 A map succeeds when its plan ends in a success status: ``reached`` (the gait stage brought the CoM to
 the goal) by default, or the requested stage when the batch ran ``--until path`` / ``--until corridor``.
 With the full pipeline a success *within the corridor* is also counted: reached with
-``corridor_violation_max_m`` exactly 0 (the box never left the corridor), the issue-7 criterion.
+``corridor_violation_max_m`` exactly 0 (the box never left the corridor), the success criterion.
 The family of a map is read from its name (``clutter-moderate-s0007`` -> ``clutter-moderate``, see
 :func:`cobra_cli.world.generate.family_of`).
 """

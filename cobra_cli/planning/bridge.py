@@ -3,7 +3,7 @@
 The corridor is a chain of convex polygons, and the NMPC keeps the box inside one of them (a convex
 constraint). To go from polygon i to polygon i + 1 the box must at some moment lie wholly in both, in
 their overlap; between obstacles that overlap is often too small for the 1.77 m body at any heading
-(8 of 26 failed generated clutter runs stopped before such an overlap, issue-7 report), although the
+(8 of 26 failed generated clutter runs stopped before such an overlap), although the
 union of the two polygons holds it: the box can lie partly in each.
 
 A bridge polygon is grown at run time by the same decomposition as the corridor (Liu et al. 2017), but

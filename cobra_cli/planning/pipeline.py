@@ -1,7 +1,7 @@
 """The first pipeline stages behind ``cobra plan``: map -> nominal CoM path -> safety corridor.
 
 :func:`plan_path` and :func:`plan_corridor` each return a :class:`~cobra_cli.planning.planfile.PlanRecord`
-(status "path" / "corridor" / "no_path"); the gait stage of a later issue takes the record from there.
+(status "path" / "corridor" / "no_path"); the gait stage (control/stage.py) takes the record from there.
 A map with a prescribed ``corridor`` skips both searches (see :func:`corridor.prescribed_corridor`).
 """
 

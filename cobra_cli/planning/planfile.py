@@ -1,6 +1,6 @@
 """plan.json, format "cobra-plan/2" (readers accept "cobra-plan/1" too): the record every stage reads and extends.
 
-Fields (issue 2): ``format``, ``status`` ("path", "corridor", "no_path"; later stages add "reached",
+Fields: ``format``, ``status`` ("path", "corridor", "no_path"; later stages add "reached",
 "failed"), ``map`` {name, file, bounds, start, goal, goal_tolerance, goal_heading; from the corridor stage on
 also goal_body_room_m, the room the straight body has at the goal (planning.goal_pose.body_room)},
 ``nominal_path`` [[x, y], ...],

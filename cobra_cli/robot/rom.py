@@ -66,9 +66,6 @@ class ROMSettings:
     """``configs/rom.yaml``: the ROM (eqs. 2-7) and the no-slip motion model (eq. 9)."""
 
     epsilon_m: float = 0.015
-    smooth_contact_width_m: float = 0.003
-    softmin_temperature_m: float = 0.003
-    smooth_max_temperature_m: float = 0.01
     damping_translation: float = 1e-6
     damping_rotation_m2: float = 1e-4
     support_tolerance_m: float = 0.001

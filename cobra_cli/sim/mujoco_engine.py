@@ -1,4 +1,4 @@
-"""High-fidelity engine: replay a joint trajectory through MuJoCo's position servos (issue 4).
+"""High-fidelity engine: replay a joint trajectory through MuJoCo's position servos.
 
 The model is generated from the robot description (:mod:`cobra_cli.sim.mjcf`). The robot starts
 straight (or in the trajectory's first shape) at ``start_pose`` (CoM x, y and heading) resting on the

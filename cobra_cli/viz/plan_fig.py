@@ -59,7 +59,7 @@ def plan_figure(world: World, record: PlanRecord, body: np.ndarray | None = None
     kept = next((i for i, a in enumerate(att) if a.get("kept")), None)
     plant = ((record.sections or {}).get("gait_plan") or {}).get("plant")
     ax.set_title(f"{world.name}: {record.status}" + (f", {n} corridor polygons" if n else "")
-                 + (f", {plant} plant" if plant and plant != "kinematic" else "")
+                 + (f", {plant} plant" if plant and plant != "model" else "")
                  + (f" (gait attempt {kept + 1} of {len(att)}: fallback path)" if kept else ""))
     ax.legend(loc="upper right", fontsize=7, framealpha=0.8)
     return fig

@@ -18,7 +18,7 @@ the trip (:mod:`cobra_cli.world.feasibility`, an SE(2) check with OMPL; ``check_
 - ``l-corridor``: an L-shaped corridor 1.0-1.2 m wide;
 - ``slalom``: walls with openings on alternating sides.
 
-The map is returned as the YAML text of the bundled format (issue 2) and validated with the map loader
+The map is returned as the YAML text of the bundled format and validated with the map loader
 (:func:`cobra_cli.world.mapfile.parse_map`) plus a connectivity test (start and goal joined by free space
 of a family-specific clearance) and, where the family asks, the rigid-box check; an invalid draw is
 retried with the next attempt number, at most ``max_attempts`` times, then

@@ -1,6 +1,6 @@
 """Map files (YAML) -> :class:`~cobra_cli.world.model.World`, refusing every invalid map with one line.
 
-Format (see issue 2 and ``maps/*.yaml``)::
+Format (see ``maps/*.yaml``)::
 
     name: narrow-corridor            # optional, default: file stem
     bounds: [xmin, ymin, xmax, ymax] # metres, required
