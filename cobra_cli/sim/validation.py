@@ -460,10 +460,12 @@ def validate_run(
     """The three evaluations (module docstring) of one simulated run. model_settings: the NMPC's model
     (BodyModelSettings, configs/nmpc.yaml ``model``)."""
     from cobra_cli.robot.motion import MotionModel
-    from cobra_cli.robot.rom import load_rom_settings, rom_batch
+    from cobra_cli.robot.rom import rom_batch
 
+    if rom_settings is None:
+        raise ValueError("validate_run: needs the ROM settings (configs/rom.yaml), loaded by the caller")
     v: ValidationSettings = settings.validation
-    rs = rom_settings or load_rom_settings()
+    rs = rom_settings
     model = MotionModel(desc, rs)
     sim_rom = rom_batch(run.P_links, run.mass, rs.epsilon_m, float(run.X_b[0, 5]), rs.heading_hold_ratio)
     contact_origin = contact_validation(run, rs.epsilon_m, float(run.X_b[0, 5]))
@@ -599,16 +601,15 @@ def gait_trajectory(desc: RobotDescription, gait: str, duration: float, cpg_sett
 
 
 def run_validation(desc: RobotDescription, gait: str, duration: float, settings: MujocoSettings,
-                   progress: bool = False, rom_settings=None, cpg_settings=None, sim_settings=None, *,
+                   progress: bool = False, *, rom_settings, cpg_settings, sim_settings,
                    model_settings) -> ValidationReport:
     """Simulate ``gait`` for ``duration`` s in MuJoCo from the straight body at the origin and
-    validate the ROM on that run (rom, cpg, sim settings: None for configs/; model_settings: the NMPC's
-    model, :func:`validate_run`)."""
+    validate the ROM on that run (rom, cpg, sim settings: their settings objects, loaded by the caller;
+    model_settings: the NMPC's model, :func:`validate_run`)."""
     from cobra_cli.errors import check_duration
-    from cobra_cli.sim.kinematic import load_sim_settings
     from cobra_cli.sim.mujoco_engine import simulate_run
 
-    check_duration(duration, (sim_settings or load_sim_settings()).max_duration_s)
+    check_duration(duration, sim_settings.max_duration_s)
     joints = gait_trajectory(desc, gait, duration, cpg_settings)
     run = simulate_run(desc, joints, (0.0, 0.0, 0.0), settings=settings, progress=progress)
     return validate_run(run, desc, settings, rom_settings, model_settings=model_settings)

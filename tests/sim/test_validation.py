@@ -16,7 +16,12 @@ from cobra_cli.control.nmpc import load_nmpc_settings
 from cobra_cli.errors import InvalidInput
 from cobra_cli.robot.description import load_description
 from cobra_cli.sim.mjcf import load_mujoco_settings
-from cobra_cli.sim.validation import run_validation, write_validation
+from cobra_cli.sim.validation import (
+    load_validation_extras,
+    load_validation_settings,
+    run_validation,
+    write_validation,
+)
 from cobra_cli.viz.validation_fig import validation_figures
 
 pytestmark = pytest.mark.slow
@@ -26,7 +31,9 @@ pytestmark = pytest.mark.slow
 def report(tmp_path_factory):
     desc = load_description()
     s = load_mujoco_settings()
-    rep = run_validation(desc, "sidewind-left", 10.0, s, model_settings=load_nmpc_settings().model)
+    rom, (cpg, sim) = load_validation_settings()[1], load_validation_extras()
+    rep = run_validation(desc, "sidewind-left", 10.0, s, rom_settings=rom, cpg_settings=cpg, sim_settings=sim,
+                         model_settings=load_nmpc_settings().model)
     out = tmp_path_factory.mktemp("validate")
     paths = write_validation(rep, out) + validation_figures(rep, out, s, desc)
     return rep, json.loads((out / "validation.json").read_text()), paths

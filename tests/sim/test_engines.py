@@ -1,4 +1,4 @@
-"""Kinematic engine, SimResult / sim.json, and the `gaits` and `simulate` commands."""
+"""The engine registry (the plants' names), SimResult / sim.json, and the `gaits` and `simulate` commands."""
 
 import json
 import subprocess
@@ -25,13 +25,14 @@ def desc():
 
 
 def test_engine_registry_and_result(desc, tmp_path):
-    from cobra_cli.sim.kinematic import simulate_kinematic
+    from cobra_cli.control.nmpc import load_nmpc_settings
+    from cobra_cli.control.plant import PLANTS
 
-    assert set(ENGINES) == {"model", "mujoco"}
+    assert set(ENGINES) == set(PLANTS) == {"model", "mujoco"}  # a plan replays on the engine of its plant's name
     j = joints_for_gait(desc, "sidewind-left", 2.0)
-    res = simulate_kinematic(desc, j, (1.0, -2.0, 0.5))
+    res = simulate("model", desc, j, (1.0, -2.0, 0.5), settings=load_nmpc_settings())
     T = len(j.t)
-    assert res.engine == "kinematic" and res.com.shape == (T, 3) and res.contacts.shape == (T, 12)
+    assert res.engine == "model" and res.com.shape == (T, 3) and res.contacts.shape == (T, 12)
     assert np.allclose(res.com[0, :2], [1.0, -2.0]) and res.heading[0] == pytest.approx(0.5)
     assert res.realtime_factor > 0
     write_sim_json(tmp_path / "sim.json", res)
@@ -46,8 +47,10 @@ def test_engine_registry_and_result(desc, tmp_path):
 def test_unknown_engine_is_invalid_input(desc):
     from cobra_cli.errors import InvalidInput
 
-    with pytest.raises(InvalidInput):
+    with pytest.raises(InvalidInput, match="unknown engine"):
         simulate("nope", desc, joints_for_gait(desc, "forward", 0.1), (0, 0, 0))
+    with pytest.raises(InvalidInput, match="'kinematic' is now 'model'"):
+        simulate("kinematic", desc, joints_for_gait(desc, "forward", 0.1), (0, 0, 0))
 
 
 def test_plan_replay_matches_gait_run(desc, tmp_path):
