@@ -39,10 +39,9 @@ NOTES = (
     "Python around it). multistart: the median over the 6 problems of a solve from 1 + "
     "the presets of configs/nmpc.yaml as the closed loop does on its first solve (Gauss-Newton: the "
     "multistart_keep of lowest merit, in solve_threads threads; multistart_1thread: the same in one "
-    "thread; the nlpsol solvers: every start in turn). sqpmethod (only with COBRA_BENCH_SQPMETHOD=1: "
-    "about 4 min per solve, virtual machine): 2 problems, no multistart. plan/<map>: the whole `cobra "
+    "thread; the nlpsol solvers: every start in turn). plan/<map>: the whole `cobra "
     "plan` pipeline with the defaults on every bundled map (path, corridor, closed loop with the "
-    "kinematic plant); wall = the closed loop's plan_wall_s (solver build included), solve median / p95 "
+    "model plant); wall = the closed loop's plan_wall_s (solver build included), solve median / p95 "
     "over all the loop's solves, half of them multi-start (configs/nmpc.yaml multistart_every). Targets: "
     "median <= 50 ms, p95 <= 200 ms, wall <= 0.5 x traverse."
 )
@@ -116,9 +115,6 @@ def _variants(base, quick: bool) -> dict:
     }
     if ca.has_nlpsol("fatrop"):
         v["fatrop (lifted, no structure)"] = (lifted, "compiled", "fatrop")
-    if os.environ.get("COBRA_BENCH_SQPMETHOD") == "1" and not quick:
-        v["sqpmethod+qrqp (lifted, virtual machine)"] = (replace(base, formulation="lifted", solver="sqpmethod"),
-                                                         "virtual machine", None)
     if quick:  # the loop's solver and the compiled IPOPT
         v = {k: v[k] for k in list(v)[:2]}
     return v
@@ -183,7 +179,7 @@ def run() -> dict:
     times: dict[str, list[float]] = {k: [] for k in built}
     quality: dict[str, list[tuple[float, float, bool]]] = {k: [] for k in built}
     fn_ms: dict[str, list[float]] = {k: [] for k in built}
-    slow = {k for k in built if "sqpmethod" in k}
+    slow: set[str] = set()  # solvers run on 2 problems only (none at present)
     for rnd in range(rounds):  # the solvers take turns on each problem: load changes hit them alike
         for i, prob in enumerate(probs[:n_probs]):
             for label, (mpc, _, _) in built.items():

@@ -246,7 +246,7 @@ def _failed_solves(metrics: dict) -> str:
 # ---- lattice primitive table (lattice-table) ---------------------------------------------------------
 @app.command("lattice-table")
 def lattice_table_cmd(
-    engine: Annotated[str, typer.Option(help="model (kinematic motion model) or mujoco (MuJoCo on flat ground).")] = "model",
+    engine: Annotated[str, typer.Option(help=f"{MODEL_NAMES_HELP} (on flat ground).")] = "model",
     compare: Annotated[bool, typer.Option("--compare", help="Print the model and MuJoCo tables side by side with their differences.")] = False,
     switches: Annotated[bool, typer.Option("--switches", help="Also list the gait changes.")] = False,
     json_out: Annotated[bool, typer.Option("--json", help="Print JSON instead of a table.")] = False,
@@ -261,8 +261,9 @@ def lattice_table_cmd(
     from cobra_cli.planning.lattice.primitives import compare_tables
     from cobra_cli.planning.lattice.stage import default_table
 
-    if engine not in ("model", "mujoco"):
-        raise InvalidInput(f"--engine: 'model' or 'mujoco', got {engine!r}")
+    from cobra_cli.sim.engines import check_engine
+
+    check_engine(engine)
     if compare:
         rows = compare_tables(default_table(engine="model", config=config), default_table(engine="mujoco", config=config))
         rows = [r for r in rows if switches or r["kind"] != "switch"]
