@@ -257,10 +257,8 @@ def lattice_table_cmd(
     swept footprint's area; cached on disk per robot, gait, CPG and ROM configuration."""
     import json
 
-    from cobra_cli.errors import InvalidInput
     from cobra_cli.planning.lattice.primitives import compare_tables
     from cobra_cli.planning.lattice.stage import default_table
-
     from cobra_cli.sim.engines import check_engine
 
     check_engine(engine)
