@@ -1,6 +1,6 @@
 # NMPC over CPG parameters (paper section "Nonlinear Model Predictive Control") and its closed loop.
 # shared/NOTES.md: the paper's 0.1 s horizon fails closed loop (CPG lag); about one gait cycle works.
-# Horizon 3 s (25 x 0.12 s). With the model calibrated (model.ground_weight_m below) the 2 s horizon
+# Horizon 3 s (25 x 0.12 s). With the model calibrated (the model section below) the 2 s horizon
 # (20 x 0.1 s) failed narrow_corridor: a switch between pitch-wave directions is a ~2-3 s ramp
 # (configs/cpg.yaml phase_rate 0.5 rad/s), so a 2 s horizon preferred to keep a backward wave and the
 # tail left the corridor (5 consecutive failures, 0.70 m short); 25 x 0.12 s reached every bundled map
@@ -238,13 +238,11 @@ model:
   contact_epsilon_m: 0.015
   contact_smoothing_m: 0.003
   softmin_m: 0.003
-  # Lowness scale of the second ground-plane fit (body_model.py). Calibrated against the robot's exact
-  # motion model (robot/motion.py) and MuJoCo on random pitch-only gaits (24 gaits, 6 s from a straight
-  # start): with 0.01 the plane hugs the lowest links and the travelling pitch wave goes the WRONG way in
-  # 20 of 24 gaits (motion model) / 20 of 23 (MuJoCo); 0.03-0.05 agree in direction in 20 of 23 and
-  # 0.08 in 14 (tests/robot/test_body_model_agreement.py). Sidewinding is insensitive to it.
-  ground_weight_m: 0.05
-  plane_regularisation: 1.0e-3
+  # Ground plane: the LP "plane below all links highest at the CoM" (robot/motion_model.py) with a log
+  # barrier of this weight; 0 would be robot/motion.py's exact facet (the plants use that).
+  ground_smoothing_m: 0.001
+  ground_prior: 1.0            # slope prior of the barrier LP (times its weight): free slopes -> 0
+  ground_newton_steps: 12      # damped Newton steps of the barrier LP, unrolled in the optimiser
   wls_damping: 1.0e-4
   box_smoothing_m: 0.01
   tilt_rate: false

@@ -1,22 +1,25 @@
-"""Planar reduced-order body model as the NMPC needs it, written once over CasADi SX.
+"""The robot's motion model (robot/motion_model.py, robot/motion.py) as the NMPC and its plants use it.
 
-ADAPTER (control/): the robot-model issue owns the ROM (robot/rom.py), the no-slip motion model
-(robot/motion.py) and the gait map (robot/gaits.py). This module composes the pieces the optimiser
-needs into one symbolic function of the joint state, so that the same expression is evaluated
-symbolically inside the NMPC (smooth contact weights) and numerically in the plant (the exact
-threshold of eq. 7). Where robot/ offers the piece, it is used; the remainder is documented here and
-should move into robot/ (see the report).
+One definition at two smoothness settings (configs/nmpc.yaml ``model``):
 
-Frames. ``H(q)`` are the link origins in the head frame (eq. 1 with X_b = [0, 0, q]). The ground rule
-("level frame"): a weighted least-squares plane through the links, refitted once with weights that
-favour the lowest links, is rotated to horizontal (Rodrigues rotation of its normal onto z). This
-tilts the body onto its lowest front and back links (a pitch wave then rests on several troughs,
-not one) and stays defined for a straight body and for a body bent only in pitch (the plane's
-cross-slope is regularised to zero). ``L(q)`` are the levelled positions relative to the CoM (eqs. 2,
-3); the level frame's yaw is the head's yaw, psi.
+* smooth (the optimiser): :func:`body_expr`, a CasADi expression of the joint state (q, qd): the
+  ground plane of :func:`cobra_cli.robot.motion_model.ground_plane` (the LP "plane below all links
+  highest at the CoM" with a log barrier of weight ``ground_smoothing_m``), the softmin lowest link,
+  the sigmoid contact weights of eq. (7) and the log-sum-exp box of eq. (6), and the planar no-slip
+  least squares of eq. (9) at velocity level.
+* exact (the plants and the ``body`` replay engine): every smoothness 0, i.e. robot/motion.py's
+  MotionModel (the lower hull's facet under the CoM, the threshold of eq. 7, the exact box, rolling
+  contact points, exact increments between samples). :meth:`BodyModel.hard_map` evaluates it along
+  consecutive joint samples, so the default closed-loop plant (control/closed_loop.py KinematicPlant)
+  and ``--engine body`` integrate the same trajectory as ``--plant motion`` and ``--engine kinematic``.
 
-Outputs of :func:`body_expr` (all in the level frame):
-  twist (3,): (vx, vy, wz) of the CoM by damped weighted least squares on eq. (9), planar rows only
+Frames. ``H(q)`` are the link origins in the head frame (eq. 1 with X_b = [0, 0, q]); the ground plane
+is rotated to horizontal (:func:`cobra_cli.robot.motion_model.rot_to_up`, as motion.py levels);
+``L(q)`` are the levelled positions relative to the CoM (eqs. 2, 3); the level frame's yaw is the head's
+yaw, psi.
+
+Outputs of :func:`body_expr` and of the exact evaluators (all in the level frame):
+  twist (3,): (vx, vy, wz) of the CoM (eq. 9, planar rows)
   heading offset theta_p: principal axis of the planar link cloud (eq. 4, levelled), 0 for a straight body
   half extents (3,): Delta (eq. 6) along/across that axis and vertical, plus the link radius (capsules)
   contacts (N,): the contact weights used (eq. 7)
@@ -26,6 +29,8 @@ Outputs of :func:`body_expr` (all in the level frame):
 
 from __future__ import annotations
 
+import dataclasses
+from collections import OrderedDict
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -33,20 +38,21 @@ import casadi as ca
 import numpy as np
 
 from cobra_cli.codegen import NumpyCall, compile_functions
-from cobra_cli.robot import motion, rom
+from cobra_cli.robot import motion, motion_model, rom
 from cobra_cli.robot.description import RobotDescription
 from cobra_cli.robot.kinematics import fk_expr
 
 
 @dataclass(frozen=True)
 class BodyModelSettings:
-    """Tunables of the model (``configs/nmpc.yaml`` section ``model``)."""
+    """Tunables of the model (``configs/nmpc.yaml`` section ``model``); a smoothness of 0 is the exact piece."""
 
     contact_epsilon_m: float = 0.015  # eq. (7) threshold (paper)
     contact_smoothing_m: float = 0.003  # sigmoid width of the smoothed contact inside the optimiser
     softmin_m: float = 0.003  # softmin temperature for the lowest link inside the optimiser
-    ground_weight_m: float = 0.05  # lowness scale of the second ground-plane fit (configs/nmpc.yaml: calibration)
-    plane_regularisation: float = 1e-3  # m^2 per unit slope^2 in the plane fit (keeps it defined)
+    ground_smoothing_m: float = 0.001  # log-barrier weight of the ground-plane LP inside the optimiser
+    ground_prior: float = 1.0  # slope prior of that LP (times the barrier weight): slopes the links leave free -> 0
+    ground_newton_steps: int = 12  # damped Newton steps of that LP (unrolled in the optimiser)
     wls_damping: float = 1e-4  # rotational damping of the least squares (m^2): one contact -> no spin
     wls_damping_translation: float = 1e-6  # translational damping (weight units): zero contacts -> hold
     box_smoothing_m: float = 0.01  # log-sum-exp width of the smooth box extent (an over-approximation)
@@ -55,65 +61,37 @@ class BodyModelSettings:
     # smooth ground rule produced momentary CoM speeds of 20-36 m/s in a scan of random gaits).
     tilt_rate: bool = False
 
-
-def _softmin(z, tau):
-    zm = ca.mmin(z) if isinstance(z, ca.DM) else None
-    if zm is None:
-        return -tau * ca.log(ca.sum1(ca.exp(-z / tau)))
-    return zm - tau * ca.log(ca.sum1(ca.exp(-(z - zm) / tau)))
+    def smoothing(self) -> motion_model.Smoothing:
+        return motion_model.Smoothing(contact_m=self.contact_smoothing_m, lowest_m=self.softmin_m,
+                                      box_m=self.box_smoothing_m, ground_m=self.ground_smoothing_m)
 
 
-def _plane_slopes(P, w, lam, prior):
-    """Weighted LS plane z = alpha x + beta y + c through P (3 x N) with weights w (N,), slopes
-    regularised toward ``prior`` (2,). Returns (alpha, beta)."""
-    W = ca.sum1(w)
-    mx = ca.dot(w, P[0, :].T) / W
-    my = ca.dot(w, P[1, :].T) / W
-    mz = ca.dot(w, P[2, :].T) / W
-    dx, dy, dz = P[0, :].T - mx, P[1, :].T - my, P[2, :].T - mz
-    Sxx = ca.dot(w, dx * dx) / W + lam
-    Syy = ca.dot(w, dy * dy) / W + lam
-    Sxy = ca.dot(w, dx * dy) / W
-    Sxz = ca.dot(w, dx * dz) / W + lam * prior[0]
-    Syz = ca.dot(w, dy * dz) / W + lam * prior[1]
-    det = Sxx * Syy - Sxy * Sxy
-    return (Syy * Sxz - Sxy * Syz) / det, (Sxx * Syz - Sxy * Sxz) / det
-
-
-def _level_rotation(alpha, beta):
-    """Rotation taking the plane normal n ~ (-alpha, -beta, 1) onto z (Rodrigues, smooth near identity)."""
-    nrm = ca.sqrt(alpha**2 + beta**2 + 1)
-    n = ca.vertcat(-alpha, -beta, 1) / nrm
-    v = ca.vertcat(n[1], -n[0], 0)  # n x z
-    c = n[2]
-    K = ca.vertcat(ca.horzcat(0, -v[2], v[1]), ca.horzcat(v[2], 0, -v[0]), ca.horzcat(-v[1], v[0], 0))
-    return ca.DM.eye(3) + K + (K @ K) / (1 + c)
+def _head_shape(q, desc: RobotDescription):
+    X = ca.vertcat(ca.SX.zeros(6), q) if isinstance(q, ca.SX) else ca.vertcat(ca.DM.zeros(6), q)
+    return fk_expr(X, desc)  # eq. (1), head frame
 
 
 def _level(q, desc: RobotDescription, s: BodyModelSettings):
     """(L, R, H~): levelled CoM-relative positions, the levelling rotation, head-frame relative positions."""
-    nj = desc.n_joints
-    X = ca.vertcat(ca.SX.zeros(6), q) if isinstance(q, ca.SX) else ca.vertcat(ca.DM.zeros(6), q)
-    H = fk_expr(X, desc)  # eq. (1), head frame
-    m = ca.DM(desc.mass)
-    ones = ca.DM.ones(nj + 1)
-    a1, b1 = _plane_slopes(H, ones, s.plane_regularisation, (0, 0))
-    h = H[2, :].T - a1 * H[0, :].T - b1 * H[1, :].T
-    w2 = ca.exp(-(h - _softmin(h, s.ground_weight_m)) / s.ground_weight_m)
-    a2, b2 = _plane_slopes(H, w2, s.plane_regularisation, ca.vertcat(a1, b1))
-    R = _level_rotation(a2, b2)
-    com = H @ m / float(desc.total_mass)  # eq. (2)
-    return R @ (H - ca.repmat(com, 1, nj + 1)), R, H - ca.repmat(com, 1, nj + 1)  # eq. (3), levelled
+    N = desc.n_links
+    H = _head_shape(q, desc)
+    R = motion_model.level_rotation(H, desc.mass, s.ground_smoothing_m, s.ground_prior, s.ground_newton_steps)
+    com = H @ ca.DM(desc.mass) / float(desc.total_mass)  # eq. (2)
+    Ht = H - ca.repmat(com, 1, N)
+    return R @ Ht, R, Ht  # eq. (3), levelled
 
 
 def level_shape(q, desc: RobotDescription, s: BodyModelSettings):
-    """L (3 x N): link positions relative to the CoM in the level frame (eqs. 1-3 + ground rule)."""
+    """L (3 x N): link positions relative to the CoM in the level frame of the smooth ground plane."""
     return _level(q, desc, s)[0]
 
 
-def body_expr(q, qd, desc: RobotDescription, s: BodyModelSettings, smooth: bool):
-    """(twist (3), theta_p, half_extents (2), contacts (N)) as CasADi expressions of (q, qd)."""
-    N = desc.n_links
+def body_expr(q, qd, desc: RobotDescription, s: BodyModelSettings, smooth: bool = True):
+    """(twist (3), theta_p, half_extents (3), contacts (N), height, box_center (2)) as CasADi expressions
+    of (q, qd), the smooth form. The exact form (every smoothness 0) is numeric: :meth:`BodyModel.hard_map`."""
+    if not smooth:
+        raise ValueError("body_expr: the exact model is robot/motion.py's numeric one (BodyModel.hard_map)")
+    sm = s.smoothing()
     qs, qds = ca.SX.sym("q", desc.n_joints), ca.SX.sym("qd", desc.n_joints)
     Ls, Rs, Hs = _level(qs, desc, s)
     if s.tilt_rate:
@@ -122,37 +100,66 @@ def body_expr(q, qd, desc: RobotDescription, s: BodyModelSettings, smooth: bool)
         Lds = Rs @ ca.jtimes(Hs, qs, qds)
     shape = ca.Function("shape", [qs, qds], [Ls, Lds])
     L, Ld = shape(q, qd)
-    # robot/rom.py: heading (eq. 4, levelled: principal axis of the ground projection, the sense nearest
-    # the head's), frame coordinates (eq. 5), box (eq. 6, smooth log-sum-exp in the optimiser), contact
-    # weights (eq. 7 smoothed); robot/motion.py: the planar no-slip least squares (eq. 9).
+    # robot/rom.py: heading (eq. 4, levelled), frame coordinates (eq. 5), box (eq. 6); motion_model:
+    # contact weights (eq. 7); robot/motion.py: the planar no-slip least squares (eq. 9)
     theta_p = rom.heading_angle(L, 0.0)
     Pbar = rom.frame_coordinates(L, theta_p)
     z = L[2, :]
-    if smooth:
-        w = rom.contact_weights(Pbar, s.contact_epsilon_m, s.contact_smoothing_m, s.softmin_m)
-        D, bc = rom.box_extents(Pbar, s.box_smoothing_m)
-    else:
-        w = ca.if_else(z - ca.mmin(z) <= s.contact_epsilon_m, 1.0, 0.0)  # eq. (7), exact
-        D, bc = rom.box_extents(Pbar, None)
+    w = motion_model.contact_weights(z, s.contact_epsilon_m, sm)
+    D, bc = rom.box_extents(Pbar, sm.box_m if sm.box_m > 0 else None)
     v_o, wz, o = motion.planar_twist_about(L, Ld, w, s.wls_damping_translation, s.wls_damping)  # eq. (9)
     twist = ca.vertcat(v_o[0] + wz * o[1], v_o[1] - wz * o[0], wz)  # CoM velocity: v_o + wz e_z x (0 - o)
-    height = desc.radius - ca.mmin(z)
+    height = desc.radius - motion_model.soft_min(z, sm.lowest_m)
     half = ca.vertcat(D[0] + desc.radius, D[1] + desc.radius, D[2] + desc.radius)
-    del N
     return twist, theta_p, half, w.T, height, bc[0:2]
 
 
+_OUT = ["twist", "theta_p", "half", "C", "height", "box_center"]
+
+
+class ExactMap:
+    """The exact model along n consecutive joint samples: (Q (nj, n), Qd (nj, n)) -> (twist (3, n),
+    theta_p (1, n), half (3, n), C (N, n), height (1, n), box_center (2, n)) as numpy arrays.
+
+    Column k's twist is robot/motion.py's exact increment from sample k to sample k + 1 over the CPG step
+    dt (the last column's: to q + dt qd), written as the twist that :func:`integrate_planar` integrates
+    back to that increment; so integrating the twists reproduces MotionModel.run_joints. A call whose
+    first sample is the last sample of an earlier call continues that call's ground-rule history (the
+    pre-levelling up direction), so chunked runs integrate as one run does."""
+
+    def __init__(self, model: BodyModel, n: int):
+        self.model, self.n = model, n
+
+    def __call__(self, Q, Qd):
+        return self.model._exact(np.asarray(Q, float).T.reshape(-1, self.model.desc.n_joints),
+                                 np.asarray(Qd, float).T.reshape(-1, self.model.desc.n_joints))
+
+
 class BodyModel:
-    """Compiled evaluators of :func:`body_expr` for the plant (exact contacts) and symbolic access."""
+    """The motion model's exact numeric evaluators (the plants) and its smooth CasADi form (the NMPC)."""
+
+    _HISTORY = 256  # ground-rule histories remembered (keyed by a call's last joint sample)
 
     def __init__(self, desc: RobotDescription, settings: BodyModelSettings | None = None,
-                 codegen_flags: list[str] | None = None):
-        """codegen_flags: compile the plant's function to C with these compiler flags (cobra_cli/codegen.py;
-        None: CasADi's virtual machine)."""
+                 codegen_flags: list[str] | None = None, rom_settings=None, dt: float | None = None):
+        """codegen_flags: compile the smooth model's numeric function to C with these compiler flags
+        (cobra_cli/codegen.py; None: CasADi's virtual machine). rom_settings: robot/motion.py's settings
+        of the exact model (default configs/rom.yaml), its eq. 7 threshold and dampings taken from
+        ``settings``; dt: the sample interval of hard_map's columns (default the CPG step, configs/cpg.yaml)."""
+        from cobra_cli.robot.cpg import load_cpg_settings
+        from cobra_cli.robot.rom import load_rom_settings
+
         self.desc = desc
         self.settings = settings or BodyModelSettings()
         self.codegen_flags = codegen_flags
-        self._hard_maps: dict[int, NumpyCall] = {}
+        s = self.settings
+        rs = dataclasses.replace(rom_settings or load_rom_settings(), epsilon_m=s.contact_epsilon_m,
+                                 damping_rotation_m2=s.wls_damping, damping_translation=s.wls_damping_translation)
+        self.dt = float(dt if dt is not None else load_cpg_settings().dt)
+        self.motion = motion.MotionModel(desc, rs)
+        self._hard_maps: dict[int, ExactMap] = {}
+        self._smooth_maps: dict[int, NumpyCall] = {}
+        self._ups: OrderedDict[bytes, np.ndarray] = OrderedDict()
 
     @classmethod
     def from_settings(cls, desc: RobotDescription, nmpc_settings) -> BodyModel:  # noqa: ANN001
@@ -160,53 +167,92 @@ class BodyModel:
         s = nmpc_settings
         return cls(desc, s.model, list(s.codegen_flags) if s.codegen else None)
 
+    # ---- exact (numpy, robot/motion.py) ----------------------------------------------------------------
+    def _up0(self, q0: np.ndarray):
+        up = self._ups.get(np.asarray(q0, float).tobytes())
+        return None if up is None else up.copy()
+
+    def _remember(self, q_last: np.ndarray, up: np.ndarray) -> None:
+        key = np.asarray(q_last, float).tobytes()
+        self._ups[key] = np.asarray(up, float).copy()
+        self._ups.move_to_end(key)
+        while len(self._ups) > self._HISTORY:
+            self._ups.popitem(last=False)
+
+    def _levelled(self, q: np.ndarray):
+        """LevelledShapes of consecutive samples q (T, nj), continuing a remembered ground-rule history."""
+        L = self.motion.level(q, self._up0(q[0]))
+        self._remember(q[-1], L.up[-1])
+        return L
+
+    def _exact(self, q: np.ndarray, qd: np.ndarray):
+        T = q.shape[0]
+        qx = np.vstack([q, q[-1:] + self.dt * qd[-1:]])  # the last column's step: q + dt qd
+        L = self.motion.level(qx, self._up0(q[0]))
+        self._remember(q[-1], L.up[T - 1])
+        dpsi, tau = self.motion.increments(L)  # (T,), (T, 2): sample k -> k + 1
+        m = self.motion.masses / self.motion.masses.sum()
+        G = L.G[:T]
+        c = L.G[:, :2, :] @ m  # (T + 1, 2) CoM in each sample's level frame
+        cp, sp = np.cos(dpsi), np.sin(dpsi)
+        c1 = np.stack([cp * c[1:, 0] - sp * c[1:, 1], sp * c[1:, 0] + cp * c[1:, 1]], -1)
+        d = tau + c1 - c[:-1]  # the CoM's displacement over step k in level frame k
+        ch, sh = np.cos(0.5 * dpsi), np.sin(0.5 * dpsi)  # integrate_planar turns it by the half step
+        tw = np.stack([ch * d[:, 0] + sh * d[:, 1], -sh * d[:, 0] + ch * d[:, 1], dpsi], 0) / self.dt
+        Lt = G - np.concatenate([c[:T], (G[:, 2, :] @ m)[:, None]], -1)[:, :, None]  # relative to the CoM
+        th = rom.heading_angle(Lt, np.zeros(T))
+        D, bc = rom.box_extents(rom.frame_coordinates(Lt, th))
+        r = self.desc.radius
+        height = (G[:, 2, :] @ m)[None, :]
+        return (tw, th[None, :], (D + r).T, L.C[:T].T.astype(float), height, bc[:, :2].T)
+
     def level_shapes(self, q: np.ndarray) -> np.ndarray:
-        """(T, 3, N) levelled link positions relative to the CoM (:func:`level_shape`) of joint samples q (T, nj)."""
-        T = len(q)
-        L = np.asarray(self._level_fun.map(T)(np.asarray(q, float).T))  # (3, T N): one 3 x N block per sample
-        return L.reshape(3, T, -1).transpose(1, 0, 2)
+        """(T, 3, N) levelled link positions relative to the CoM of consecutive joint samples q (T, nj),
+        the exact ground rule (the history continued as in :meth:`hard_map`)."""
+        q = np.atleast_2d(np.asarray(q, float))
+        G = self._levelled(q).G
+        m = self.motion.masses / self.motion.masses.sum()
+        return G - (G @ m)[:, :, None]
 
-    @cached_property
-    def _level_fun(self) -> ca.Function:
-        q = ca.SX.sym("q", self.desc.n_joints)
-        return ca.Function("level_shape", [q], [level_shape(q, self.desc, self.settings)])
-
-    def hard_map(self, n: int) -> NumpyCall:
-        """:attr:`hard_fun` mapped over n columns (q (nj, n), qd (nj, n)) on numpy arrays, compiled when
-        codegen_flags are given (3.7 ms instead of 14 ms for 601 columns, the same numbers); built once per n."""
+    def hard_map(self, n: int) -> ExactMap:
+        """The exact model along n consecutive samples (:class:`ExactMap`)."""
         if n not in self._hard_maps:
-            self._hard_maps[n] = NumpyCall(self._hard_base.map(n))
+            self._hard_maps[n] = ExactMap(self, n)
         return self._hard_maps[n]
 
-    @cached_property
-    def _hard_base(self) -> ca.Function:
-        if self.codegen_flags is not None:
-            compiled = compile_functions([self.hard_fun], list(self.codegen_flags), "cobra_body")
-            if compiled:
-                return compiled[0]
-        return self.hard_fun
-
-    @cached_property
-    def hard_fun(self) -> ca.Function:
-        """(q, qd) -> (twist (3), theta_p, half (2), contacts (N)), exact threshold (plant)."""
-        nj = self.desc.n_joints
-        q, qd = ca.SX.sym("q", nj), ca.SX.sym("qd", nj)
-        out = body_expr(q, qd, self.desc, self.settings, smooth=False)
-        return ca.Function("body_hard", [q, qd], list(out), ["q", "qd"], ["twist", "theta_p", "half", "C", "height", "box_center"])
-
+    # ---- smooth (CasADi) ------------------------------------------------------------------------------
     @cached_property
     def smooth_fun(self) -> ca.Function:
+        """(q, qd) -> (twist (3), theta_p, half (3), contacts (N), height, box_center (2)), the smooth form."""
         nj = self.desc.n_joints
         q, qd = ca.SX.sym("q", nj), ca.SX.sym("qd", nj)
         out = body_expr(q, qd, self.desc, self.settings, smooth=True)
-        return ca.Function("body_smooth", [q, qd], list(out), ["q", "qd"], ["twist", "theta_p", "half", "C", "height", "box_center"])
+        return ca.Function("body_smooth", [q, qd], list(out), ["q", "qd"], _OUT)
+
+    @cached_property
+    def _smooth_base(self) -> ca.Function:
+        if self.codegen_flags is not None:
+            compiled = compile_functions([self.smooth_fun], list(self.codegen_flags), "cobra_body")
+            if compiled:
+                return compiled[0]
+        return self.smooth_fun
+
+    def smooth_map(self, n: int) -> NumpyCall:
+        """:attr:`smooth_fun` mapped over n columns (q (nj, n), qd (nj, n)) on numpy arrays, compiled when
+        codegen_flags are given; built once per n."""
+        if n not in self._smooth_maps:
+            self._smooth_maps[n] = NumpyCall(self._smooth_base.map(n))
+        return self._smooth_maps[n]
 
     def evaluate(self, q: np.ndarray, qd: np.ndarray, smooth: bool = False):
-        """numpy: (twist (3,), theta_p float, half (3,), contacts (N,), height float, box_center (2,))."""
-        f = self.smooth_fun if smooth else self.hard_fun
-        tw, th, hf, C, z, bc = f(q, qd)
-        return (np.asarray(tw).ravel(), float(th), np.asarray(hf).ravel(), np.asarray(C).ravel(), float(z),
-                np.asarray(bc).ravel())
+        """numpy: (twist (3,), theta_p float, half (3,), contacts (N,), height float, box_center (2,)) at one
+        joint state (exact: the twist of the step to q + dt qd)."""
+        if smooth:
+            tw, th, hf, C, z, bc = self.smooth_fun(q, qd)
+        else:
+            tw, th, hf, C, z, bc = self.hard_map(1)(np.asarray(q, float)[:, None], np.asarray(qd, float)[:, None])
+        return (np.asarray(tw).ravel(), float(np.asarray(th).ravel()[0]), np.asarray(hf).ravel(),
+                np.asarray(C).ravel(), float(np.asarray(z).ravel()[0]), np.asarray(bc).ravel())
 
 
 def integrate_planar(tw: np.ndarray, com, psi: float, t: float, dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
