@@ -242,7 +242,9 @@ model:
   # barrier of this weight; 0 would be robot/motion.py's exact facet (the plants use that).
   ground_smoothing_m: 0.001
   ground_prior: 1.0            # slope prior of the barrier LP (times its weight): free slopes -> 0
-  ground_newton_steps: 12      # damped Newton steps of the barrier LP, unrolled in the optimiser
+  ground_newton_steps: 8       # damped Newton steps of the barrier LP, unrolled in the optimiser
+  ground_passes: 1             # barrier-LP solves, each in the frame levelled by the previous one
   wls_damping: 1.0e-4
   box_smoothing_m: 0.01
-  tilt_rate: false
+  tilt_rate: true              # the link velocities include the ground tilt's rate (pitch waves propel by it)
+  step_velocity: true          # the NMPC takes each step's link motion as the levelled shapes' difference over it

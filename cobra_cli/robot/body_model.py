@@ -52,14 +52,18 @@ class BodyModelSettings:
     softmin_m: float = 0.003  # softmin temperature for the lowest link inside the optimiser
     ground_smoothing_m: float = 0.001  # log-barrier weight of the ground-plane LP inside the optimiser
     ground_prior: float = 1.0  # slope prior of that LP (times the barrier weight): slopes the links leave free -> 0
-    ground_newton_steps: int = 12  # damped Newton steps of that LP (unrolled in the optimiser)
+    ground_newton_steps: int = 8  # damped Newton steps of that LP (unrolled in the optimiser)
+    ground_passes: int = 1  # LP solves, each in the frame levelled by the previous (large tilts)
     wls_damping: float = 1e-4  # rotational damping of the least squares (m^2): one contact -> no spin
     wls_damping_translation: float = 1e-6  # translational damping (weight units): zero contacts -> hold
     box_smoothing_m: float = 0.01  # log-sum-exp width of the smooth box extent (an over-approximation)
-    # Include the rate of the ground tilt in the link velocities. Off: the tilt is held over each step,
-    # so a change of support re-levels the body without moving it (with it on, support switches of the
-    # smooth ground rule produced momentary CoM speeds of 20-36 m/s in a scan of random gaits).
-    tilt_rate: bool = False
+    # Include the rate of the ground tilt in the link velocities (a pitch wave propels by tilting; the exact
+    # model's increments include it). Off: the tilt is held, a change of support re-levels the body
+    # without moving it.
+    tilt_rate: bool = True
+    # The optimiser takes the links' motion over each of its steps as the difference of the levelled shapes
+    # at the step's ends (body_expr ``step``; the exact model's increments are such differences).
+    step_velocity: bool = True
 
     def smoothing(self) -> motion_model.Smoothing:
         return motion_model.Smoothing(contact_m=self.contact_smoothing_m, lowest_m=self.softmin_m,
@@ -75,7 +79,8 @@ def _level(q, desc: RobotDescription, s: BodyModelSettings):
     """(L, R, H~): levelled CoM-relative positions, the levelling rotation, head-frame relative positions."""
     N = desc.n_links
     H = _head_shape(q, desc)
-    R = motion_model.level_rotation(H, desc.mass, s.ground_smoothing_m, s.ground_prior, s.ground_newton_steps)
+    R = motion_model.level_rotation(H, desc.mass, s.ground_smoothing_m, s.ground_prior, s.ground_newton_steps,
+                                         s.ground_passes)
     com = H @ ca.DM(desc.mass) / float(desc.total_mass)  # eq. (2)
     Ht = H - ca.repmat(com, 1, N)
     return R @ Ht, R, Ht  # eq. (3), levelled
@@ -86,9 +91,14 @@ def level_shape(q, desc: RobotDescription, s: BodyModelSettings):
     return _level(q, desc, s)[0]
 
 
-def body_expr(q, qd, desc: RobotDescription, s: BodyModelSettings, smooth: bool = True):
+def body_expr(q, qd, desc: RobotDescription, s: BodyModelSettings, smooth: bool = True, step=None):
     """(twist (3), theta_p, half_extents (3), contacts (N), height, box_center (2)) as CasADi expressions
-    of (q, qd), the smooth form. The exact form (every smoothness 0) is numeric: :meth:`BodyModel.hard_map`."""
+    of (q, qd), the smooth form. The exact form (every smoothness 0) is numeric: :meth:`BodyModel.hard_map`.
+
+    ``step`` = (q0, q1, h): the link velocities are the levelled shape's difference over a step of h from
+    q0 to q1 ((L(q1) - L(q0)) / h, tilt included, as the exact model's increments are), not its rate at
+    (q, qd): a support switch inside the step then moves the body by what it does over the step instead
+    of by its momentary rate at one sample."""
     if not smooth:
         raise ValueError("body_expr: the exact model is robot/motion.py's numeric one (BodyModel.hard_map)")
     sm = s.smoothing()
@@ -100,6 +110,10 @@ def body_expr(q, qd, desc: RobotDescription, s: BodyModelSettings, smooth: bool 
         Lds = Rs @ ca.jtimes(Hs, qs, qds)
     shape = ca.Function("shape", [qs, qds], [Ls, Lds])
     L, Ld = shape(q, qd)
+    if step is not None:
+        q0, q1, h = step
+        Lf = ca.Function("level_shape", [qs], [Ls])
+        Ld = (Lf(q1) - Lf(q0)) / h
     # robot/rom.py: heading (eq. 4, levelled), frame coordinates (eq. 5), box (eq. 6); motion_model:
     # contact weights (eq. 7); robot/motion.py: the planar no-slip least squares (eq. 9)
     theta_p = rom.heading_angle(L, 0.0)

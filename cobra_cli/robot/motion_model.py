@@ -66,11 +66,11 @@ def soft_min(z, tau: float):
 
 
 def soft_step(x, width: float):
-    """Heaviside step 1[x >= 0] (width = 0) or the sigmoid 1 / (1 + exp(-x / width))."""
+    """Heaviside step 1[x >= 0] (width = 0) or the sigmoid 1 / (1 + exp(-x / width)) (written with tanh)."""
     if is_casadi(x):
-        return ca.if_else(x >= 0, 1.0, 0.0) if width <= 0 else 1.0 / (1.0 + ca.exp(-x / width))
+        return ca.if_else(x >= 0, 1.0, 0.0) if width <= 0 else 0.5 + 0.5 * ca.tanh(0.5 * x / width)
     x = np.asarray(x, float)
-    return (x >= 0).astype(float) if width <= 0 else 1.0 / (1.0 + np.exp(-x / width))
+    return (x >= 0).astype(float) if width <= 0 else 0.5 + 0.5 * np.tanh(0.5 * x / width)  # no overflow
 
 
 def contact_weights(z, epsilon: float, sm: Smoothing):
@@ -212,9 +212,19 @@ def rot_to_up(n):
     return R
 
 
-def level_rotation(P, masses, s: float, prior: float = 1.0, steps: int = 12):
-    """The rotation resting the shape P (head frame) on its ground plane (:func:`ground_plane`)."""
-    a, b, _ = ground_plane(P, masses, s, prior, steps)
-    if is_casadi(P):
-        return rot_to_up(ca.vertcat(-a, -b, 1))
-    return rot_to_up(np.stack([-a, -b, np.ones_like(a)], -1))
+def level_rotation(P, masses, s: float, prior: float = 1.0, steps: int = 12, passes: int = 1):
+    """The rotation resting the shape P (head frame) on its ground plane (:func:`ground_plane`). With
+    ``passes`` > 1 the plane is found again in the levelled frame and the rotations composed (the CoM's
+    ground projection moves with a large tilt; robot/motion.py's GroundRule searches again the same way)."""
+    sym = is_casadi(P)
+    R = None
+    Q = P
+    for _ in range(passes):
+        a, b, _ = ground_plane(Q, masses, s, prior, steps)
+        if sym:
+            Rk = rot_to_up(ca.vertcat(-a, -b, 1))
+        else:
+            Rk = rot_to_up(np.stack([-a, -b, np.ones_like(a)], -1))
+        R = Rk if R is None else Rk @ R
+        Q = R @ P
+    return R

@@ -1,5 +1,6 @@
 """The kinematic plant's chunked advance (one mapped body-model call per chunk) against the definition
-stepped one CPG step at a time (eq. 8 for the joints, eq. 9 for the twist, midpoint heading)."""
+stepped one CPG step at a time (eq. 8 for the joints, eq. 9 for the twist of each step's exact increment,
+midpoint heading)."""
 
 from __future__ import annotations
 
@@ -13,18 +14,21 @@ from cobra_cli.robot.description import load_description
 
 
 def _reference_advance(pl: KinematicPlant, U: np.ndarray):
-    """Step by step: the twist at (q_k, qd_k) before the step, the box at q_{k+1} after it."""
+    """Step by step: the twist of the step from q_k to q_{k+1} (the exact model's increment between two
+    samples), the box at q_{k+1} after it."""
     out = []
+    n = pl.desc.n_joints
     for u in U:
-        q, qd, _ = pl.cpg.joints(pl.x, u)
-        tw, _, _, _, _, _ = pl.model.evaluate(q, qd)
+        _, qd, _ = pl.cpg.joints(pl.x, u)
+        x1 = pl.cpg.step(pl.x, u)
+        q1 = x1[n : 2 * n] * np.sin(x1[:n])
+        tw = pl.model.hard_map(2)(np.column_stack([pl.q, q1]), np.column_stack([qd, qd]))[0][:, 0]
         pm = pl.psi + 0.5 * pl.dt * tw[2]
         c, s = np.cos(pm), np.sin(pm)
         pl.com = pl.com + pl.dt * np.array([c * tw[0] - s * tw[1], s * tw[0] + c * tw[1]])
         pl.psi += pl.dt * tw[2]
         pl.x = pl.cpg.step(pl.x, u)
         pl.t += pl.dt
-        n = pl.desc.n_joints
         pl.q = pl.x[n : 2 * n] * np.sin(pl.x[:n])
         _, th, half, _, z, bc = pl.model.evaluate(pl.q, qd)
         out.append((pl.t, pl.com[0], pl.com[1], z, pl.psi + th, *(half - pl.desc.radius), bc[0], bc[1], *pl.q))

@@ -1,0 +1,155 @@
+"""Prediction error of the NMPC's smooth motion model over the NMPC's own horizon (benchmarks/run.py).
+
+The smooth model (robot/body_model.py :func:`body_expr` at configs/nmpc.yaml ``model``) is integrated as
+the NMPC integrates it: the twist at each step's midpoint joint state (q, qd), ``horizon_steps`` steps of
+``step_s``, midpoint heading. It starts from steady gait states (the CPG settled, then every
+``START_EVERY_S`` after ``WARMUP_S``) of the gait presets (configs/gaits.yaml) and of random NMPC-like
+gait numbers (within gait_lower / gait_upper), and is compared at the end of the horizon with
+(a) the exact model (robot/motion.py: the same model at smoothness 0, the default plant) and
+(b) MuJoCo (sim/mujoco_engine.py) on the same commanded joints, from the simulated CoM and heading.
+Errors: the CoM position (m) and the heading of the box axis (rad, modulo pi) at the horizon's end;
+median and p95 over all starts. Timed: nothing (accuracy only).
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+
+TITLE = "NMPC model prediction error over its horizon"
+NOTES = __doc__.split("\n\n", 1)[1].strip()
+
+WARMUP_S = 2.0
+START_EVERY_S = 1.0
+N_RANDOM = 6
+
+
+def _gaits(desc, s, n_random: int, seed: int = 0):
+    from cobra_cli.control.nmpc import gait_params
+    from cobra_cli.robot.gaits import load_gaits
+
+    out = [(name, g.params) for name, g in load_gaits(desc=desc).items()]
+    rng = np.random.default_rng(seed)
+    lb, ub = np.asarray(s.gait_lower, float), np.asarray(s.gait_upper, float)
+    for i in range(n_random):
+        g = lb + (ub - lb) * rng.random(len(lb))
+        g[0] = min(g[0], 0.45)  # the NMPC's steady gaits keep the body low (max_com_height_m)
+        out.append((f"random-{i}", gait_params(g, desc)))
+    return out
+
+
+def _wrap_pi(a):
+    """Angle difference modulo pi (the box axis has no sense), in [-pi/2, pi/2)."""
+    return (np.asarray(a) + 0.5 * np.pi) % np.pi - 0.5 * np.pi
+
+
+def smooth_predictions(model, q, qd, starts, step_n: int, n_steps: int, com0, psi0):
+    """The smooth model's CoM (S, 2) and box heading (S,) after n_steps NMPC steps of step_n samples from
+    each start (com0 (S, 2), level heading psi0 (S,)). q, qd (T, nj) at the CPG rate."""
+    from cobra_cli.robot.body_model import integrate_planar
+
+    k0 = np.asarray(starts)[:, None] + step_n * np.arange(n_steps)[None, :]  # (S, K) step starts
+    mid, k1 = k0 + step_n // 2, k0 + step_n
+    S, K = mid.shape
+    tw = np.asarray(_twist_fun(model, step_n * model_dt(model)).map(S * K)(
+        q[mid.ravel()].T, qd[mid.ravel()].T, q[k0.ravel()].T, q[k1.ravel()].T)).T.reshape(S, K, 3)
+    ends = np.asarray(starts) + step_n * n_steps
+    th_end = np.asarray(model.smooth_fun.map(S)(q[ends].T, qd[ends].T)[1]).ravel()
+    h = step_n * model_dt(model)
+    com, hd = np.empty((S, 2)), np.empty(S)
+    for i in range(S):
+        _, c, p = integrate_planar(tw[i], com0[i], psi0[i], 0.0, h)
+        com[i], hd[i] = c[-1], p[-1] + th_end[i]
+    return com, hd
+
+
+def _twist_fun(model, h: float):
+    """(q, qd, q0, q1) -> twist as the NMPC's stage evaluates it (the step form where the model has it)."""
+    import casadi as ca
+
+    from cobra_cli.robot.body_model import body_expr
+
+    nj = model.desc.n_joints
+    q, qd, q0, q1 = (ca.SX.sym(n, nj) for n in ("q", "qd", "q0", "q1"))
+    if getattr(model.settings, "step_velocity", False):
+        tw = body_expr(q, qd, model.desc, model.settings, True, (q0, q1, h))[0]
+    else:
+        tw = body_expr(q, qd, model.desc, model.settings, True)[0]
+    return ca.Function("twist", [q, qd, q0, q1], [tw])
+
+
+def model_dt(model) -> float:
+    return float(getattr(model, "dt", 0.005))
+
+
+def run() -> dict:
+    from cobra_cli.control.nmpc import load_nmpc_settings
+    from cobra_cli.robot.body_model import BodyModel
+    from cobra_cli.robot.cpg import CPG, JointTrajectory, load_cpg_settings
+    from cobra_cli.robot.description import load_description
+    from cobra_cli.robot.motion import MotionModel
+    from cobra_cli.robot.rom import load_rom_settings, rom_batch
+
+    quick = os.environ.get("BENCH_QUICK") == "1"
+    desc, cs, s = load_description(), load_cpg_settings(), load_nmpc_settings()
+    cpg = CPG(desc.n_joints, cs)
+    model = BodyModel(desc, s.model)
+    exact = MotionModel(desc, load_rom_settings(), cs)
+    step_n = int(round(s.step_s / cpg.dt))
+    n_steps = int(s.horizon_steps)
+    hor = step_n * n_steps
+    duration = 6.0 if quick else WARMUP_S + 8.0 + hor * cpg.dt
+    use_mujoco = os.environ.get("COBRA_BENCH_MODEL_ERROR_MUJOCO", "1") == "1"
+    m = np.asarray(desc.mass, float) / desc.total_mass
+    err = {"exact": ([], []), "mujoco": ([], []), "exact_vs_mujoco": ([], [])}
+    for _name, p in _gaits(desc, s, 1 if quick else N_RANDOM)[: 3 if quick else None]:
+        x0 = cpg.initial_state(p, settled=True)
+        T = int(round(duration / cpg.dt))
+        _, q, qd = cpg.rollout(x0, np.broadcast_to(p.as_vector(), (T, 3 * desc.n_joints - 1)))
+        q, qd = q[:T], qd[:T]
+        starts = np.arange(int(WARMUP_S / cpg.dt), T - hor - 1, int(START_EVERY_S / cpg.dt))
+        if len(starts) == 0:
+            continue
+        # (a) the exact model along the same joints
+        run = exact.run_joints(q, cpg.dt, (0.0, 0.0, 0.0))
+        com_e, hd_e, psi_e = run.rom.P_com[:, :2], run.rom.heading, run.pose[:, 2]
+        c, h = smooth_predictions(model, q, qd, starts, step_n, n_steps, com_e[starts], psi_e[starts])
+        err["exact"][0].extend(np.linalg.norm(c - com_e[starts + hor], axis=1))
+        err["exact"][1].extend(np.abs(_wrap_pi(h - hd_e[starts + hor])))
+        if not use_mujoco:
+            continue
+        # (b) MuJoCo on the same commanded joints, from its simulated CoM and heading
+        from cobra_cli.sim.mujoco_engine import simulate_run
+
+        jt = JointTrajectory(t=cpg.dt * np.arange(T), q=q, qd=qd)
+        mj = simulate_run(desc, jt, (0.0, 0.0, 0.0))
+        k = np.clip(np.round(np.asarray(starts) * cpg.dt / (mj.t[1] - mj.t[0])).astype(int), 0, len(mj.t) - 1)
+        kh = np.clip(np.round((np.asarray(starts) + hor) * cpg.dt / (mj.t[1] - mj.t[0])).astype(int), 0, len(mj.t) - 1)
+        r = rom_batch(mj.P_links, mj.mass, 0.015)
+        th0 = np.asarray(model.smooth_fun.map(len(starts))(q[starts].T, qd[starts].T)[1]).ravel()
+        c, h = smooth_predictions(model, q, qd, starts, step_n, n_steps, mj.com[k, :2], r.heading[k] - th0)
+        err["mujoco"][0].extend(np.linalg.norm(c - mj.com[kh, :2], axis=1))
+        err["mujoco"][1].extend(np.abs(_wrap_pi(h - r.heading[kh])))
+        # the exact model from the same simulated states (its own error against the physics)
+        for i, k0 in enumerate(k):
+            kr = exact.predict_from_joints(mj.X_b[k0], q[starts[i] : starts[i] + hor + 1], cpg.dt)
+            err["exact_vs_mujoco"][0].append(np.linalg.norm(kr.com[-1, :2] - mj.com[kh[i], :2]))
+            hk = rom_batch(kr.P[[0, -1]], mj.mass, 0.015, float(r.heading[k0])).heading[-1]
+            err["exact_vs_mujoco"][1].append(abs(float(_wrap_pi(hk - r.heading[kh[i]]))))
+    del m
+    out = {"horizon_s": hor * cpg.dt, "model": f"ground_smoothing_m {getattr(s.model, 'ground_smoothing_m', 'n/a')}"}
+    for key, label in (("exact", "smooth vs exact"), ("mujoco", "smooth vs MuJoCo"),
+                       ("exact_vs_mujoco", "exact vs MuJoCo")):
+        e_c, e_h = np.asarray(err[key][0]), np.asarray(err[key][1])
+        if len(e_c) == 0:
+            continue
+        out[label] = {"starts": len(e_c), "com_median_m": float(np.median(e_c)), "com_p95_m": float(np.percentile(e_c, 95)),
+                      "heading_median_rad": float(np.median(e_h)), "heading_p95_rad": float(np.percentile(e_h, 95))}
+    return out
+
+
+if __name__ == "__main__":
+    import json
+
+    print(json.dumps(run(), indent=1))
