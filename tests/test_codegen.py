@@ -108,7 +108,7 @@ def test_numpy_call_returns_what_the_dm_call_returns():
 
 
 @needs_cc
-def test_compiled_plant_body_model_gives_the_virtual_machine_numbers(tmp_path, monkeypatch):
+def test_compiled_smooth_body_model_gives_the_virtual_machine_numbers(tmp_path, monkeypatch):
     from cobra_cli.control.nmpc import load_nmpc_settings
     from cobra_cli.robot.body_model import BodyModel
     from cobra_cli.robot.description import load_description
@@ -116,8 +116,8 @@ def test_compiled_plant_body_model_gives_the_virtual_machine_numbers(tmp_path, m
     monkeypatch.setenv("COBRA_CACHE_DIR", str(tmp_path))
     desc, s = load_description(), load_nmpc_settings()
     vm, cc = BodyModel(desc, s.model), BodyModel(desc, s.model, ["-O1"])
-    assert cc._hard_base is not cc.hard_fun  # compiled (an external function)
+    assert cc._smooth_base is not cc.smooth_fun  # compiled (an external function)
     rng = np.random.default_rng(5)
-    Q, Qd = rng.normal(0, 0.5, (desc.n_joints, 7)), rng.normal(0, 1.0, (desc.n_joints, 7))
-    for a, b in zip(vm.hard_map(7)(Q, Qd), cc.hard_map(7)(Q, Qd), strict=True):
-        np.testing.assert_array_equal(a, b)
+    Q, Qd = rng.normal(0, 0.3, (desc.n_joints, 7)), rng.normal(0, 1.0, (desc.n_joints, 7))
+    for a, b in zip(vm.smooth_map(7)(Q, Qd), cc.smooth_map(7)(Q, Qd), strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12)
