@@ -1,8 +1,9 @@
 """Prediction error of the NMPC's smooth motion model over the NMPC's own horizon (benchmarks/run.py).
 
 The smooth model (robot/body_model.py :func:`body_expr` at configs/nmpc.yaml ``model``) is integrated as
-the NMPC integrates it: the twist at each step's midpoint joint state (q, qd), ``horizon_steps`` steps of
-``step_s``, midpoint heading. It starts from steady gait states (the CPG settled, then every
+the NMPC's stage integrates it: the twist at each step's midpoint joint state (q, qd), the links' motion
+over the step taken from the step's two ends where the model has ``step_velocity``, ``horizon_steps``
+steps of ``step_s``, midpoint heading. It starts from steady gait states (the CPG settled, then every
 ``START_EVERY_S`` after ``WARMUP_S``) of the gait presets (configs/gaits.yaml) and of random NMPC-like
 gait numbers (within gait_lower / gait_upper), and is compared at the end of the horizon with
 (a) the exact model (robot/motion.py: the same model at smoothness 0, the default plant) and
@@ -101,9 +102,9 @@ def run() -> dict:
     hor = step_n * n_steps
     duration = 6.0 if quick else WARMUP_S + 8.0 + hor * cpg.dt
     use_mujoco = os.environ.get("COBRA_BENCH_MODEL_ERROR_MUJOCO", "1") == "1"
-    m = np.asarray(desc.mass, float) / desc.total_mass
     err = {"exact": ([], []), "mujoco": ([], []), "exact_vs_mujoco": ([], [])}
-    for _name, p in _gaits(desc, s, 1 if quick else N_RANDOM)[: 3 if quick else None]:
+    per_gait: dict[str, dict] = {}
+    for name, p in _gaits(desc, s, 1 if quick else N_RANDOM)[: 3 if quick else None]:
         x0 = cpg.initial_state(p, settled=True)
         T = int(round(duration / cpg.dt))
         _, q, qd = cpg.rollout(x0, np.broadcast_to(p.as_vector(), (T, 3 * desc.n_joints - 1)))
@@ -115,7 +116,10 @@ def run() -> dict:
         run = exact.run_joints(q, cpg.dt, (0.0, 0.0, 0.0))
         com_e, hd_e, psi_e = run.rom.P_com[:, :2], run.rom.heading, run.pose[:, 2]
         c, h = smooth_predictions(model, q, qd, starts, step_n, n_steps, com_e[starts], psi_e[starts])
-        err["exact"][0].extend(np.linalg.norm(c - com_e[starts + hor], axis=1))
+        e = np.linalg.norm(c - com_e[starts + hor], axis=1)
+        err["exact"][0].extend(e)
+        per_gait[name] = {"exact_travel_m": float(np.median(np.linalg.norm(com_e[starts + hor] - com_e[starts], axis=1))),
+                          "vs_exact_com_median_m": float(np.median(e))}
         err["exact"][1].extend(np.abs(_wrap_pi(h - hd_e[starts + hor])))
         if not use_mujoco:
             continue
@@ -129,7 +133,9 @@ def run() -> dict:
         r = rom_batch(mj.P_links, mj.mass, 0.015)
         th0 = np.asarray(model.smooth_fun.map(len(starts))(q[starts].T, qd[starts].T)[1]).ravel()
         c, h = smooth_predictions(model, q, qd, starts, step_n, n_steps, mj.com[k, :2], r.heading[k] - th0)
-        err["mujoco"][0].extend(np.linalg.norm(c - mj.com[kh, :2], axis=1))
+        e = np.linalg.norm(c - mj.com[kh, :2], axis=1)
+        err["mujoco"][0].extend(e)
+        per_gait[name]["vs_mujoco_com_median_m"] = float(np.median(e))
         err["mujoco"][1].extend(np.abs(_wrap_pi(h - r.heading[kh])))
         # the exact model from the same simulated states (its own error against the physics)
         for i, k0 in enumerate(k):
@@ -137,7 +143,6 @@ def run() -> dict:
             err["exact_vs_mujoco"][0].append(np.linalg.norm(kr.com[-1, :2] - mj.com[kh[i], :2]))
             hk = rom_batch(kr.P[[0, -1]], mj.mass, 0.015, float(r.heading[k0])).heading[-1]
             err["exact_vs_mujoco"][1].append(abs(float(_wrap_pi(hk - r.heading[kh[i]]))))
-    del m
     out = {"horizon_s": hor * cpg.dt, "model": f"ground_smoothing_m {getattr(s.model, 'ground_smoothing_m', 'n/a')}"}
     for key, label in (("exact", "smooth vs exact"), ("mujoco", "smooth vs MuJoCo"),
                        ("exact_vs_mujoco", "exact vs MuJoCo")):
@@ -146,6 +151,8 @@ def run() -> dict:
             continue
         out[label] = {"starts": len(e_c), "com_median_m": float(np.median(e_c)), "com_p95_m": float(np.percentile(e_c, 95)),
                       "heading_median_rad": float(np.median(e_h)), "heading_p95_rad": float(np.percentile(e_h, 95))}
+    for name, row in per_gait.items():
+        out[f"gait {name}"] = row
     return out
 
 

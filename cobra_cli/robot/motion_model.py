@@ -18,8 +18,9 @@ plane converges to the exact LP facet as s -> 0.
 
 Barrier ground plane. With the links at (x_i, y_i, z_i) in the head frame and the CoM's ground
 projection (cx, cy) (the mass-weighted mean, inside the links' hull, so the LP is bounded), maximise
-a cx + b cy + c + s sum_i log(z_i - a x_i - b y_i - c) - s k (a^2 + b^2) / 2 over the plane
-z = a x + b y + c. The small slope prior k (``ground_prior``, scaled by s so that it vanishes at s = 0)
+a cx + b cy + c + s sum_i w_i log(z_i - a x_i - b y_i - c) - s k (a^2 + b^2) / 2 over the plane
+z = a x + b y + c, with w_i = N m_i / M the links' masses (mean 1, so that a straight body's plane is
+level). The small slope prior k (``ground_prior``, scaled by s so that it vanishes at s = 0)
 keeps the slopes defined where the links do not determine them (a straight body, a body bent only in
 pitch: no cross slope). The objective divided by s is self-concordant, so the damped Newton step
 1 / (1 + lambda) (lambda the Newton decrement) never leaves the feasible set; a fixed number of such
@@ -136,10 +137,14 @@ def ground_plane(P, masses, s: float, prior: float = 1.0, steps: int = 12):
     a, b = (Syy * Sxz - Sxy * Syz) / det, (Sxx * Syz - Sxy * Sxz) / det
     c = soft_min(z - col(a) * x - col(b) * y, s) - s
     k = prior
+    # each link's barrier weighted by its mass (mean 1): a straight body's plane is then level (with equal
+    # weights the barrier's optimum tilts it toward the heavier head)
+    wm = ca.DM(n * m).T if sym else n * m
     for _ in range(steps):
         u = 1.0 / (z - col(a) * x - col(b) * y - col(c))
-        u2 = u * u
-        # gradient and Hessian of F = -(a cx + b cy + c) / s - sum log r + k (a^2 + b^2) / 2, minimised
+        u2 = wm * u * u
+        u = wm * u
+        # gradient and Hessian of F = -(a cx + b cy + c) / s - sum w log r + k (a^2 + b^2) / 2, minimised
         g = (-cx / s + S(u * x) + k * a, -cy / s + S(u * y) + k * b, -1.0 / s + S(u))
         h = (S(u2 * x * x) + k, S(u2 * x * y), S(u2 * x), S(u2 * y * y) + k, S(u2 * y), S(u2))
         d = _solve3(h, g)

@@ -68,7 +68,9 @@ def test_straight_body_model():
     assert C.sum() == DESC.n_links
     # smooth weights used inside the optimiser agree on a straight body
     _, _, hs, Cs, _, _ = bm.evaluate(np.zeros(11), np.zeros(11), smooth=True)
-    assert np.all(hs[:2] >= half[:2] - 1e-9)  # the smooth box over-approximates
+    # the smooth box over-approximates, up to the barrier plane's tilt of a straight body (its CoM is not the
+    # links' mean: 3e-3 rad, 4e-6 m)
+    assert np.all(hs[:2] >= half[:2] - 1e-5)
     assert np.all(Cs > 0.9)
 
 

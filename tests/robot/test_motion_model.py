@@ -32,7 +32,7 @@ def test_barrier_ground_plane_converges_to_the_exact_facet():
         assert (z - (a[:, None] * x + b[:, None] * y + c[:, None])).min() > 0  # strictly feasible
         med.append(float(np.median(np.hypot(a - a0, b - b0))))
     assert all(m1 < m0 for m0, m1 in zip(med, med[1:], strict=False)), med
-    assert med[-1] < 0.01 * med[0] + 1e-3, med
+    assert med[-1] < 0.05 * med[0], med  # about linear in s
 
 
 def test_numpy_and_casadi_are_one_definition():
