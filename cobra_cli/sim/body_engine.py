@@ -1,14 +1,14 @@
-"""Engine ``body``: the NMPC's own plant model (robot/body_model.py, eq. 9 with the exact eq. 7
-threshold and the least-squares ground rule) integrated along a joint reference.
+"""Engine ``body``: the NMPC's plant model (robot/body_model.py's exact form, which is robot/motion.py's
+motion model: exact ground rule, eq. 7 threshold, rolling contacts) integrated along a joint reference.
 
 This is the model ``cobra plan`` steers by default (``--plant kinematic``): a plan replayed here
 reproduces the plan's own trajectory and metrics, so ``cobra simulate PLAN.json --engine body`` checks
-that the recorded CPG schedule regenerates what was planned. ``--engine kinematic`` is the robot
-issue's motion model (robot/motion.py: LP ground rule, rolling contacts), a different reduced-order
-model, and ``--engine mujoco`` is the physics; open-loop replays of a feedback plan drift on both.
+that the recorded CPG schedule regenerates what was planned. ``--engine kinematic`` integrates the same
+model (robot/motion.py directly; the same trajectory), and ``--engine mujoco`` is the physics; open-loop
+replays of a feedback plan drift on it.
 
-Step k (as control.closed_loop.kinematic_chunk): the twist at (q_k, qd_k) moves the CoM by
-dt R(psi + dt wz / 2) v; the box after it is that of q_{k+1}. Obstacles are not simulated: with a
+Step k (as control.closed_loop.kinematic_chunk): the twist of the step from q_k to q_{k+1} moves the CoM
+by dt R(psi + dt wz / 2) v; the box after it is that of q_{k+1}. Obstacles are not simulated: with a
 world, ``collisions`` counts the links inside an obstacle (as the kinematic engine does).
 """
 
