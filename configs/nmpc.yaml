@@ -240,7 +240,7 @@ model:
   softmin_m: 0.003
   # Ground plane: the LP "plane below all links highest at the CoM" (robot/motion_model.py) with a log
   # barrier of this weight; 0 would be robot/motion.py's exact facet (the plants use that).
-  ground_smoothing_m: 0.001
+  ground_smoothing_m: 0.005
   ground_prior: 1.0            # slope prior of the barrier LP (times its weight): free slopes -> 0
   ground_newton_steps: 8       # damped Newton steps of the barrier LP, unrolled in the optimiser
   ground_passes: 1             # barrier-LP solves, each in the frame levelled by the previous one
