@@ -50,7 +50,7 @@ class BodyModelSettings:
     contact_epsilon_m: float = 0.015  # eq. (7) threshold (paper)
     contact_smoothing_m: float = 0.003  # sigmoid width of the smoothed contact inside the optimiser
     softmin_m: float = 0.003  # softmin temperature for the lowest link inside the optimiser
-    ground_smoothing_m: float = 0.001  # log-barrier weight of the ground-plane LP inside the optimiser
+    ground_smoothing_m: float = 0.005  # log-barrier weight of the ground-plane LP inside the optimiser
     ground_prior: float = 1.0  # slope prior of that LP (times the barrier weight): slopes the links leave free -> 0
     ground_newton_steps: int = 8  # damped Newton steps of that LP (unrolled in the optimiser)
     ground_passes: int = 1  # LP solves, each in the frame levelled by the previous (large tilts)
