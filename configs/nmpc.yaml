@@ -55,13 +55,13 @@ model:
   contact_epsilon_m: 0.015
   contact_smoothing_m: 0.003
   softmin_m: 0.003
-  # Lowness scale of the second ground-plane fit (body_model.py). Calibrated against the robot's exact
-  # motion model (robot/motion.py) and MuJoCo on random pitch-only gaits (24 gaits, 6 s from a straight
-  # start): with 0.01 the plane hugs the lowest links and the travelling pitch wave goes the WRONG way in
-  # 20 of 24 gaits (motion model) / 20 of 23 (MuJoCo); 0.03-0.05 agree in direction in 20 of 23 and
-  # 0.08 in 14 (tests/robot/test_body_model_agreement.py). Sidewinding is insensitive to it.
-  ground_weight_m: 0.05
-  plane_regularisation: 1.0e-3
+  # Ground plane: the LP "plane below all links highest at the CoM" (robot/motion_model.py) with a log
+  # barrier of this weight; 0 would be robot/motion.py's exact facet (the plants use that).
+  ground_smoothing_m: 0.005
+  ground_prior: 1.0            # slope prior of the barrier LP (times its weight): free slopes -> 0
+  ground_newton_steps: 8       # damped Newton steps of the barrier LP, unrolled in the optimiser
+  ground_passes: 1             # barrier-LP solves, each in the frame levelled by the previous one
   wls_damping: 1.0e-4
   box_smoothing_m: 0.01
-  tilt_rate: false
+  tilt_rate: true              # the link velocities include the ground tilt's rate (pitch waves propel by it)
+  step_velocity: true          # the NMPC takes each step's link motion as the levelled shapes' difference over it

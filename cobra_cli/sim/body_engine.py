@@ -1,15 +1,15 @@
-"""Engine ``model``: the NMPC's own body model (robot/body_model.py, eq. 9 with the exact eq. 7
-threshold) integrated along a joint reference.
+"""Engine ``model``: the NMPC's own motion model (robot/body_model.py) in its exact form, at the
+configured ground rule (configs/nmpc.yaml ``model.ground_rule``: the lowness-weighted least-squares plane
+with the eq. 7 threshold, or robot/motion.py's lower-hull model), integrated along a joint reference.
 
 This is the model ``cobra plan`` steers by default (``--plant model``): a plan replayed here reproduces
 the plan's own trajectory and metrics, so ``cobra simulate PLAN.json`` (default ``--engine model``)
 checks that the recorded CPG schedule regenerates what was planned. ``--engine mujoco`` is the physics;
 an open-loop replay of a feedback plan drifts there.
 
-Step k (as control.plant.model_chunk): the twist at (q_k, qd_k) moves the CoM by
-dt R(psi + dt wz / 2) v; the box after it is that of q_{k+1}. Obstacles are not simulated: with a
-world, ``collisions`` counts the links inside an obstacle (as the kinematic engine does).
-"""
+Step k (as control.plant.model_chunk): the twist of step k (``plane``: at (q_k, qd_k); ``hull``: of the
+exact increment from q_k to q_{k+1}) moves the CoM by dt R(psi + dt wz / 2) v; the box after it is that
+of q_{k+1}. Obstacles are not simulated: with a world, ``collisions`` counts the links inside an obstacle."""
 
 from __future__ import annotations
 
