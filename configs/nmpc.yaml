@@ -52,16 +52,17 @@ max_failures: 5              # consecutive solver failures before the run stops 
 codegen: true                # compile the solver's functions to C once and cache them ($COBRA_CACHE_DIR)
 codegen_flags: ["-O1"]       # C compiler flags of that build
 model:
-  contact_epsilon_m: 0.015
-  contact_smoothing_m: 0.003
-  softmin_m: 0.003
-  # Ground plane: the LP "plane below all links highest at the CoM" (robot/motion_model.py) with a log
-  # barrier of this weight; 0 would be robot/motion.py's exact facet (the plants use that).
-  ground_smoothing_m: 0.005
-  ground_prior: 1.0            # slope prior of the barrier LP (times its weight): free slopes -> 0
-  ground_newton_steps: 8       # damped Newton steps of the barrier LP, unrolled in the optimiser
-  ground_passes: 1             # barrier-LP solves, each in the frame levelled by the previous one
-  wls_damping: 1.0e-4
-  box_smoothing_m: 0.01
-  tilt_rate: true              # the link velocities include the ground tilt's rate (pitch waves propel by it)
-  step_velocity: true          # the NMPC takes each step's link motion as the levelled shapes' difference over it
+  ground_rule: plane           # plane (LS plane, lowness-weighted) | hull (LP facet); plane: as fast and as close to MuJoCo (docs/DESIGN.md)
+  contact_epsilon_m: 0.015     # eq. (7) contact threshold (paper)
+  contact_smoothing_m: 0.003   # sigmoid width of the optimiser's contacts
+  softmin_m: 0.003             # softmin temperature of the optimiser's lowest link
+  ground_weight_m: 0.05        # plane: lowness scale of the plane's second fit (pitch waves go the right way)
+  plane_regularisation: 1.0e-3 # plane: m^2 per unit slope^2 in the plane fits
+  ground_smoothing_m: 0.005    # hull: log-barrier weight of the optimiser's ground-plane LP (0 = the exact facet)
+  ground_prior: 1.0            # hull: slope prior of the barrier LP (times its weight): free slopes -> 0
+  ground_newton_steps: 8       # hull: damped Newton steps of the barrier LP, unrolled in the optimiser
+  ground_passes: 1             # hull: barrier-LP solves, each in the frame levelled by the previous one
+  wls_damping: 1.0e-4          # rotational damping of eq. (9)'s least squares (m^2)
+  box_smoothing_m: 0.01        # log-sum-exp width of the optimiser's box extent
+  tilt_rate: true              # hull: the link velocities include the ground tilt's rate (pitch waves propel by it)
+  step_velocity: true          # hull: the NMPC takes each step's link motion as the levelled shapes' difference over it

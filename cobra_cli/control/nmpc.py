@@ -296,7 +296,7 @@ class NMPC:
         q = r * ca.sin(th)  # eq. (8)
         qd = rd * ca.sin(th) + r * thd * ca.cos(th)
         # the links' motion over the whole step (body_expr ``step``): the joints at its two ends
-        step = (xs[n : 2 * n] * ca.sin(xs[:n]), xn[n : 2 * n] * ca.sin(xn[:n]), h) if s.model.step_velocity else None
+        step = (xs[n : 2 * n] * ca.sin(xs[:n]), xn[n : 2 * n] * ca.sin(xn[:n]), h) if s.model.uses_step() else None
         tw, thp, half, _C, height, bc = body_expr(q, qd, self.desc, s.model, smooth=True, step=step)
         # the twist at the midpoint, integrated with the midpoint heading
         v, wz = tw[0:2], tw[2]

@@ -1,22 +1,22 @@
 """The robot's motion model (robot/motion_model.py, robot/motion.py) as the NMPC and its plants use it.
 
-One definition at two smoothness settings (configs/nmpc.yaml ``model``):
+One definition at two smoothness settings (configs/nmpc.yaml ``model``) and one of two ground rules
+(``model.ground_rule``), the same for the NMPC, the plants and the ``model`` engine:
 
-* smooth (the optimiser): :func:`body_expr`, a CasADi expression of the joint state (q, qd): the
-  ground plane of :func:`cobra_cli.robot.motion_model.ground_plane` (the LP "plane below all links
-  highest at the CoM" with a log barrier of weight ``ground_smoothing_m``), the softmin lowest link,
-  the sigmoid contact weights of eq. (7) and the log-sum-exp box of eq. (6), and the planar no-slip
-  least squares of eq. (9) at velocity level.
-* exact (the plants and the ``body`` replay engine): every smoothness 0, i.e. robot/motion.py's
-  MotionModel (the lower hull's facet under the CoM, the threshold of eq. 7, the exact box, rolling
-  contact points, exact increments between samples). :meth:`BodyModel.hard_map` evaluates it along
-  consecutive joint samples, so the default closed-loop plant (control/closed_loop.py KinematicPlant)
-  and ``--engine body`` integrate the same trajectory as ``--plant motion`` and ``--engine kinematic``.
+* ``plane`` (default): the links' least-squares plane refitted with lowness weights
+  (:func:`cobra_cli.robot.motion_model.ground_plane_ls`), levelled by the Rodrigues rotation. Smooth form
+  (the optimiser): sigmoid contacts of eq. (7) about the softmin lowest link, log-sum-exp box of eq. (6);
+  exact form (plants, engine): the eq. (7) threshold about the lowest link and the exact box, the same
+  plane; both the twist of eq. (9) at (q, qd) with the tilt held over the step.
+* ``hull``: the LP "plane below all links highest at the CoM". Smooth form: :func:`body_expr` with the
+  log-barrier LP of :func:`cobra_cli.robot.motion_model.ground_plane` (weight ``ground_smoothing_m``);
+  exact form: every smoothness 0, i.e. robot/motion.py's MotionModel (the lower hull's facet under the
+  CoM, the threshold of eq. 7, the exact box, rolling contact points, exact increments between
+  consecutive samples, :meth:`BodyModel.hard_map`).
 
 Frames. ``H(q)`` are the link origins in the head frame (eq. 1 with X_b = [0, 0, q]); the ground plane
-is rotated to horizontal (:func:`cobra_cli.robot.motion_model.rot_to_up`, as motion.py levels);
-``L(q)`` are the levelled positions relative to the CoM (eqs. 2, 3); the level frame's yaw is the head's
-yaw, psi.
+is rotated to horizontal; ``L(q)`` are the levelled positions relative to the CoM (eqs. 2, 3); the level
+frame's yaw is the head's yaw, psi.
 
 Outputs of :func:`body_expr` and of the exact evaluators (all in the level frame):
   twist (3,): (vx, vy, wz) of the CoM (eq. 9, planar rows)
@@ -33,6 +33,7 @@ import dataclasses
 from collections import OrderedDict
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Literal
 
 import casadi as ca
 import numpy as np
@@ -47,9 +48,12 @@ from cobra_cli.robot.kinematics import fk_expr
 class BodyModelSettings:
     """Tunables of the model (``configs/nmpc.yaml`` section ``model``); a smoothness of 0 is the exact piece."""
 
+    ground_rule: Literal["plane", "hull"] = "plane"  # module docstring
     contact_epsilon_m: float = 0.015  # eq. (7) threshold (paper)
     contact_smoothing_m: float = 0.003  # sigmoid width of the smoothed contact inside the optimiser
     softmin_m: float = 0.003  # softmin temperature for the lowest link inside the optimiser
+    ground_weight_m: float = 0.05  # plane: lowness scale of the plane's second fit
+    plane_regularisation: float = 1e-3  # plane: m^2 per unit slope^2 in the plane fits (keeps them defined)
     ground_smoothing_m: float = 0.005  # log-barrier weight of the ground-plane LP inside the optimiser
     ground_prior: float = 1.0  # slope prior of that LP (times the barrier weight): slopes the links leave free -> 0
     ground_newton_steps: int = 8  # damped Newton steps of that LP (unrolled in the optimiser)
@@ -57,13 +61,21 @@ class BodyModelSettings:
     wls_damping: float = 1e-4  # rotational damping of the least squares (m^2): one contact -> no spin
     wls_damping_translation: float = 1e-6  # translational damping (weight units): zero contacts -> hold
     box_smoothing_m: float = 0.01  # log-sum-exp width of the smooth box extent (an over-approximation)
-    # Include the rate of the ground tilt in the link velocities (a pitch wave propels by tilting; the exact
-    # model's increments include it). Off: the tilt is held, a change of support re-levels the body
-    # without moving it.
+    # hull: include the rate of the ground tilt in the link velocities (a pitch wave propels by tilting; the
+    # exact model's increments include it). Off (and always with the plane rule, whose support switches
+    # gave momentary CoM speeds of 20-36 m/s with it): the tilt is held over a step.
     tilt_rate: bool = True
-    # The optimiser takes the links' motion over each of its steps as the difference of the levelled shapes
-    # at the step's ends (body_expr ``step``; the exact model's increments are such differences).
+    # hull: the optimiser takes the links' motion over each of its steps as the difference of the levelled
+    # shapes at the step's ends (body_expr ``step``; the exact model's increments are such differences).
     step_velocity: bool = True
+
+    @property
+    def hull(self) -> bool:
+        return self.ground_rule == "hull"
+
+    def uses_step(self) -> bool:
+        """Whether :func:`body_expr` takes the step's two ends (``step``): the hull rule's step_velocity."""
+        return self.hull and self.step_velocity
 
     def smoothing(self) -> motion_model.Smoothing:
         return motion_model.Smoothing(contact_m=self.contact_smoothing_m, lowest_m=self.softmin_m,
@@ -79,8 +91,11 @@ def _level(q, desc: RobotDescription, s: BodyModelSettings):
     """(L, R, H~): levelled CoM-relative positions, the levelling rotation, head-frame relative positions."""
     N = desc.n_links
     H = _head_shape(q, desc)
-    R = motion_model.level_rotation(H, desc.mass, s.ground_smoothing_m, s.ground_prior, s.ground_newton_steps,
-                                         s.ground_passes)
+    if s.hull:
+        R = motion_model.level_rotation(H, desc.mass, s.ground_smoothing_m, s.ground_prior, s.ground_newton_steps,
+                                        s.ground_passes)
+    else:
+        R = motion_model.rodrigues_to_up(*motion_model.ground_plane_ls(H, s.ground_weight_m, s.plane_regularisation))
     com = H @ ca.DM(desc.mass) / float(desc.total_mass)  # eq. (2)
     Ht = H - ca.repmat(com, 1, N)
     return R @ Ht, R, Ht  # eq. (3), levelled
@@ -93,24 +108,25 @@ def level_shape(q, desc: RobotDescription, s: BodyModelSettings):
 
 def body_expr(q, qd, desc: RobotDescription, s: BodyModelSettings, smooth: bool = True, step=None):
     """(twist (3), theta_p, half_extents (3), contacts (N), height, box_center (2)) as CasADi expressions
-    of (q, qd), the smooth form. The exact form (every smoothness 0) is numeric: :meth:`BodyModel.hard_map`.
+    of (q, qd). smooth False: the exact form, symbolic for the plane rule (the hull rule's is numeric:
+    :meth:`BodyModel.hard_map`).
 
-    ``step`` = (q0, q1, h): the link velocities are the levelled shape's difference over a step of h from
-    q0 to q1 ((L(q1) - L(q0)) / h, tilt included, as the exact model's increments are), not its rate at
-    (q, qd): a support switch inside the step then moves the body by what it does over the step instead
-    of by its momentary rate at one sample."""
-    if not smooth:
-        raise ValueError("body_expr: the exact model is robot/motion.py's numeric one (BodyModel.hard_map)")
-    sm = s.smoothing()
+    ``step`` = (q0, q1, h) (hull rule): the link velocities are the levelled shape's difference over a
+    step of h from q0 to q1 ((L(q1) - L(q0)) / h, tilt included, as the exact model's increments are), not
+    its rate at (q, qd): a support switch inside the step then moves the body by what it does over the
+    step instead of by its momentary rate at one sample."""
+    if not smooth and s.hull:
+        raise ValueError("body_expr: the hull rule's exact model is robot/motion.py's numeric one (BodyModel.hard_map)")
+    sm = s.smoothing() if smooth else motion_model.Smoothing()
     qs, qds = ca.SX.sym("q", desc.n_joints), ca.SX.sym("qd", desc.n_joints)
     Ls, Rs, Hs = _level(qs, desc, s)
-    if s.tilt_rate:
+    if s.hull and s.tilt_rate:
         Lds = ca.jtimes(Ls, qs, qds)
     else:  # the joints' motion in the level frame with the tilt held (see BodyModelSettings.tilt_rate)
         Lds = Rs @ ca.jtimes(Hs, qs, qds)
     shape = ca.Function("shape", [qs, qds], [Ls, Lds])
     L, Ld = shape(q, qd)
-    if step is not None:
+    if step is not None and s.hull:
         q0, q1, h = step
         Lf = ca.Function("level_shape", [qs], [Ls])
         Ld = (Lf(q1) - Lf(q0)) / h
@@ -123,7 +139,8 @@ def body_expr(q, qd, desc: RobotDescription, s: BodyModelSettings, smooth: bool 
     D, bc = rom.box_extents(Pbar, sm.box_m if sm.box_m > 0 else None)
     v_o, wz, o = motion.planar_twist_about(L, Ld, w, s.wls_damping_translation, s.wls_damping)  # eq. (9)
     twist = ca.vertcat(v_o[0] + wz * o[1], v_o[1] - wz * o[0], wz)  # CoM velocity: v_o + wz e_z x (0 - o)
-    height = desc.radius - motion_model.soft_min(z, sm.lowest_m)
+    # the plane rule's height bound takes the exact lowest link in both forms
+    height = desc.radius - motion_model.soft_min(z, sm.lowest_m if s.hull else 0.0)
     half = ca.vertcat(D[0] + desc.radius, D[1] + desc.radius, D[2] + desc.radius)
     return twist, theta_p, half, w.T, height, bc[0:2]
 
@@ -150,7 +167,8 @@ class ExactMap:
 
 
 class BodyModel:
-    """The motion model's exact numeric evaluators (the plants) and its smooth CasADi form (the NMPC)."""
+    """The motion model's exact evaluators (the plants, the ``model`` engine) and its smooth CasADi form
+    (the NMPC), at the settings' ground rule."""
 
     _HISTORY = 256  # ground-rule histories remembered (keyed by a call's last joint sample)
 
@@ -171,7 +189,7 @@ class BodyModel:
                                  damping_rotation_m2=s.wls_damping, damping_translation=s.wls_damping_translation)
         self.dt = float(dt if dt is not None else load_cpg_settings().dt)
         self.motion = motion.MotionModel(desc, rs)
-        self._hard_maps: dict[int, ExactMap] = {}
+        self._hard_maps: dict[int, ExactMap | NumpyCall] = {}
         self._smooth_maps: dict[int, NumpyCall] = {}
         self._ups: OrderedDict[bytes, np.ndarray] = OrderedDict()
 
@@ -222,17 +240,43 @@ class BodyModel:
 
     def level_shapes(self, q: np.ndarray) -> np.ndarray:
         """(T, 3, N) levelled link positions relative to the CoM of consecutive joint samples q (T, nj),
-        the exact ground rule (the history continued as in :meth:`hard_map`)."""
+        the exact ground rule (hull: the history continued as in :meth:`hard_map`)."""
         q = np.atleast_2d(np.asarray(q, float))
+        if not self.settings.hull:
+            L = np.asarray(self._level_fun.map(len(q))(q.T))  # (3, T N): one 3 x N block per sample
+            return L.reshape(3, len(q), -1).transpose(1, 0, 2)
         G = self._levelled(q).G
         m = self.motion.masses / self.motion.masses.sum()
         return G - (G @ m)[:, :, None]
 
-    def hard_map(self, n: int) -> ExactMap:
-        """The exact model along n consecutive samples (:class:`ExactMap`)."""
+    def hard_map(self, n: int) -> ExactMap | NumpyCall:
+        """The exact model along n consecutive samples (hull: :class:`ExactMap`; plane: :attr:`hard_fun`
+        mapped over the n columns, compiled when codegen_flags are given); built once per n."""
         if n not in self._hard_maps:
-            self._hard_maps[n] = ExactMap(self, n)
+            self._hard_maps[n] = ExactMap(self, n) if self.settings.hull else NumpyCall(self._hard_base.map(n))
         return self._hard_maps[n]
+
+    # ---- exact (CasADi, plane rule) ---------------------------------------------------------------------
+    @cached_property
+    def _level_fun(self) -> ca.Function:
+        q = ca.SX.sym("q", self.desc.n_joints)
+        return ca.Function("level_shape", [q], [level_shape(q, self.desc, self.settings)])
+
+    @cached_property
+    def hard_fun(self) -> ca.Function:
+        """Plane rule: (q, qd) -> the outputs of :func:`body_expr` in the exact form (eq. 7 threshold)."""
+        nj = self.desc.n_joints
+        q, qd = ca.SX.sym("q", nj), ca.SX.sym("qd", nj)
+        out = body_expr(q, qd, self.desc, self.settings, smooth=False)
+        return ca.Function("body_hard", [q, qd], list(out), ["q", "qd"], _OUT)
+
+    @cached_property
+    def _hard_base(self) -> ca.Function:
+        if self.codegen_flags is not None:
+            compiled = compile_functions([self.hard_fun], list(self.codegen_flags), "cobra_body_exact")
+            if compiled:
+                return compiled[0]
+        return self.hard_fun
 
     # ---- smooth (CasADi) ------------------------------------------------------------------------------
     @cached_property
@@ -260,9 +304,11 @@ class BodyModel:
 
     def evaluate(self, q: np.ndarray, qd: np.ndarray, smooth: bool = False):
         """numpy: (twist (3,), theta_p float, half (3,), contacts (N,), height float, box_center (2,)) at one
-        joint state (exact: the twist of the step to q + dt qd)."""
+        joint state (exact, hull: the twist of the step to q + dt qd)."""
         if smooth:
             tw, th, hf, C, z, bc = self.smooth_fun(q, qd)
+        elif not self.settings.hull:
+            tw, th, hf, C, z, bc = self.hard_fun(q, qd)
         else:
             tw, th, hf, C, z, bc = self.hard_map(1)(np.asarray(q, float)[:, None], np.asarray(qd, float)[:, None])
         return (np.asarray(tw).ravel(), float(np.asarray(th).ravel()[0]), np.asarray(hf).ravel(),

@@ -6,9 +6,15 @@ kinematics.py are). Each piece is the exact operation at s = 0 and a smooth one 
   contact weight (eq. 7)   step(zmin + eps - z_i)       -> sigmoid of width ``contact_m``
   lowest link (eq. 7 base) min_j z_j                    -> softmin of temperature ``lowest_m``
   box extent (eq. 6)       max / min over links         -> log-sum-exp of temperature ``box_m``
-  ground plane             the plane below all links that is highest at the CoM (an LP: the lower
+  ground plane, rule hull  the plane below all links that is highest at the CoM (an LP: the lower
                            convex hull's facet under the CoM, motion.py's GroundRule) -> the same LP
                            with a log barrier of weight ``ground_m`` (:func:`ground_plane`)
+  ground plane, rule plane a least-squares plane refitted with weights favouring the lowest links
+                           (:func:`ground_plane_ls`): smooth in the shape, the same in both forms
+
+Two ground rules (configs/nmpc.yaml ``model.ground_rule``) share every other piece here; the rule
+``plane`` is smooth as it stands (its exact form differs from its smooth one only in the contacts,
+lowest link and box), the rule ``hull`` is exact at ``ground_m`` = 0.
 
 The NMPC evaluates the smooth form (configs/nmpc.yaml ``model``) symbolically; the plants and replay
 engines evaluate the exact form, which for the ground plane is the numpy candidate search of
@@ -35,6 +41,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from cobra_cli.robot import rom
 from cobra_cli.robot.rom import is_casadi
 
 
@@ -55,10 +62,9 @@ def soft_min(z, tau: float):
     """min over links (tau = 0) or the softmin of temperature tau (<= min). numpy (..., N) -> (...);
     CasADi 1 x N (or N x 1) -> scalar."""
     if is_casadi(z):
-        m = ca.mmin(z)
         if tau <= 0:
-            return m
-        return m - tau * ca.log(ca.sum1(ca.sum2(ca.exp(-(z - m) / tau))))
+            return ca.mmin(z)
+        return rom.smooth_min(z if z.shape[0] == 1 else z.T, tau)  # log-sum-exp about the min
     z = np.asarray(z, float)
     m = z.min(-1)
     if tau <= 0:
@@ -69,7 +75,7 @@ def soft_min(z, tau: float):
 def soft_step(x, width: float):
     """Heaviside step 1[x >= 0] (width = 0) or the sigmoid 1 / (1 + exp(-x / width)) (written with tanh)."""
     if is_casadi(x):
-        return ca.if_else(x >= 0, 1.0, 0.0) if width <= 0 else 0.5 + 0.5 * ca.tanh(0.5 * x / width)
+        return ca.if_else(x >= 0, 1.0, 0.0) if width <= 0 else 1.0 / (1.0 + ca.exp(-x / width))
     x = np.asarray(x, float)
     return (x >= 0).astype(float) if width <= 0 else 0.5 + 0.5 * np.tanh(0.5 * x / width)  # no overflow
 
@@ -194,6 +200,70 @@ def ground_plane_exact(P: np.ndarray, masses) -> tuple[np.ndarray, np.ndarray, n
     best = np.nanargmax(val - 1e-12 * np.nan_to_num(A * A + B * B), 1)
     r = np.arange(len(P))
     return tuple(v[r, best].reshape(lead) for v in (A, B, C))
+
+
+def _plane_slopes_ls(P, w, lam: float, prior):
+    """Weighted LS plane z = alpha x + beta y + c through P (CasADi 3 x N, weights w N x 1; numpy
+    (..., 3, N), w (..., N)), slopes regularised toward ``prior`` (lam in m^2 per unit slope^2).
+    Returns (alpha, beta)."""
+    if is_casadi(P):
+        W = ca.sum1(w)
+        mx, my, mz = ca.dot(w, P[0, :].T) / W, ca.dot(w, P[1, :].T) / W, ca.dot(w, P[2, :].T) / W
+        dx, dy, dz = P[0, :].T - mx, P[1, :].T - my, P[2, :].T - mz
+
+        def S(v):
+            return ca.dot(w, v) / W
+    else:
+        P, w = np.asarray(P, float), np.asarray(w, float)
+        W = w.sum(-1)
+        m = [(w * P[..., k, :]).sum(-1) / W for k in range(3)]
+        dx, dy, dz = (P[..., k, :] - m[k][..., None] for k in range(3))
+
+        def S(v):
+            return (w * v).sum(-1) / W
+    Sxx, Syy, Sxy = S(dx * dx) + lam, S(dy * dy) + lam, S(dx * dy)
+    Sxz, Syz = S(dx * dz) + lam * prior[0], S(dy * dz) + lam * prior[1]
+    det = Sxx * Syy - Sxy * Sxy
+    return (Syy * Sxz - Sxy * Syz) / det, (Sxx * Syz - Sxy * Sxz) / det
+
+
+def ground_plane_ls(P, lowness_m: float, lam: float = 1e-3):
+    """Ground rule ``plane``: the slopes (alpha, beta) of a least-squares plane through the links P (head
+    frame; CasADi 3 x N, numpy (..., 3, N)), refitted once with weights exp(-(h_i - softmin h) / lowness_m)
+    of the links' heights h above the first fit, which favour the lowest links: the body then rests on
+    its lowest front and back links (a pitch wave on several troughs), and the plane stays defined for a
+    straight body or one bent only in pitch (slopes regularised by lam toward the first fit's)."""
+    if is_casadi(P):
+        n = P.shape[1]
+        a1, b1 = _plane_slopes_ls(P, ca.DM.ones(n), lam, (0, 0))
+        h = P[2, :].T - a1 * P[0, :].T - b1 * P[1, :].T
+        lo = -lowness_m * ca.log(ca.sum1(ca.exp(-h / lowness_m)))  # softmin (h is centimetres: no overflow)
+        w2 = ca.exp(-(h - lo) / lowness_m)
+        return _plane_slopes_ls(P, w2, lam, ca.vertcat(a1, b1))
+    P = np.asarray(P, float)
+    a1, b1 = _plane_slopes_ls(P, np.ones(P.shape[:-2] + P.shape[-1:]), lam, (0.0, 0.0))
+    h = P[..., 2, :] - a1[..., None] * P[..., 0, :] - b1[..., None] * P[..., 1, :]
+    lo = -lowness_m * np.log(np.exp(-h / lowness_m).sum(-1))
+    w2 = np.exp(-(h - lo[..., None]) / lowness_m)
+    return _plane_slopes_ls(P, w2, lam, (a1, b1))
+
+
+def rodrigues_to_up(alpha, beta):
+    """Rotation taking the normal of z = alpha x + beta y + c, n ~ (-alpha, -beta, 1), onto +z (Rodrigues,
+    smooth near identity; ground rule ``plane``). CasADi scalars -> 3 x 3; numpy (...) -> (..., 3, 3)."""
+    if is_casadi(alpha) or is_casadi(beta):
+        nrm = ca.sqrt(alpha**2 + beta**2 + 1)
+        n = ca.vertcat(-alpha, -beta, 1) / nrm
+        v = ca.vertcat(n[1], -n[0], 0)  # n x z
+        c = n[2]
+        K = ca.vertcat(ca.horzcat(0, -v[2], v[1]), ca.horzcat(v[2], 0, -v[0]), ca.horzcat(-v[1], v[0], 0))
+        return ca.DM.eye(3) + K + (K @ K) / (1 + c)
+    alpha, beta = np.asarray(alpha, float), np.asarray(beta, float)
+    nrm = np.sqrt(alpha**2 + beta**2 + 1)
+    n0, n1, c = -alpha / nrm, -beta / nrm, 1 / nrm
+    K = np.zeros(alpha.shape + (3, 3))
+    K[..., 0, 2], K[..., 1, 2], K[..., 2, 0], K[..., 2, 1] = -n0, -n1, n0, n1  # v = (n1, -n0, 0)
+    return np.eye(3) + K + (K @ K) / (1 + c)[..., None, None]
 
 
 def rot_to_up(n):
