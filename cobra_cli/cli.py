@@ -387,6 +387,8 @@ def simulate_cmd(
         replay = joints_from_plan(plan, desc, duration, cpg_settings, load_world_settings(cfg.path_for("world")))
         joints, pose, world, task = replay.joints, replay.start, replay.world, replay.task
         source = f"plan {plan}"
+        if engine == "model":
+            engine_kw = _plan_ground_rule(plan, engine_kw)
     result = simulate(engine, desc, joints, pose, world=world, **engine_kw)
     outcome = None if task is None else replay_outcome(result, task, desc.radius)
     result = dataclasses.replace(result, source=source, outcome=outcome)
@@ -430,6 +432,22 @@ def _simulate_settings(cfg, engine: str) -> tuple:
 
         kw = {"settings": load_nmpc_settings(cfg.path_for("nmpc"))}
     return load_cpg_settings(cfg.path_for("cpg")), kw
+
+
+def _plan_ground_rule(plan: Path, engine_kw: dict) -> dict:
+    """The model engine replays a plan on the ground rule it was planned with (plan.json gait_plan.ground_rule),
+    saying so in one line when the configured rule differs."""
+    import dataclasses
+
+    from cobra_cli.planning.planfile import read_plan
+
+    rule = (read_plan(plan).sections.get("gait_plan") or {}).get("ground_rule")
+    s = engine_kw["settings"]
+    if rule not in ("plane", "hull") or rule == s.model.ground_rule:
+        return engine_kw
+    typer.echo(f"model: the plan was made with ground rule {rule}; replaying with it (configured: {s.model.ground_rule})",
+               err=True)
+    return {**engine_kw, "settings": dataclasses.replace(s, model=dataclasses.replace(s.model, ground_rule=rule))}
 
 
 # ---- end robot-model commands ----------------------------------------------------------------------------

@@ -68,8 +68,8 @@ def lattice_gait_stage(world, record, plan, gs: GaitSettings, replan=None, plant
     rec = record.with_status(res.status, gait_s=res.metrics["plan_wall_s"])
     for name, val in result_sections(res, desc.n_joints, cs.rate_hz).items():
         rec = rec.with_section(name, val)
-    rec = rec.with_section("gait_plan", {"plant": plant, "solver": s.solver, "formulation": s.formulation,
-                                         "tracker": ts.lattice_tracker, "reason": res.reason})
+    rec = rec.with_section("gait_plan", {"plant": plant, "ground_rule": s.model.ground_rule, "solver": s.solver,
+                                         "formulation": s.formulation, "tracker": ts.lattice_tracker, "reason": res.reason})
     # merged into the planner's own "lattice" section, if it wrote one
     rec = rec.with_section("lattice", {**(record.sections.get("lattice") or {}), "tracking": res.metrics["lattice"]})
     return rec, res

@@ -110,7 +110,8 @@ def gait_stage(world, record, gs: GaitSettings, plant: str = "model", progress: 
         rec = rec.with_section(name, val)
     rec = rec.with_section(
         "gait_plan",
-        {"plant": plant, "solver": s.solver, "formulation": s.formulation, "reason": res.reason},
+        {"plant": plant, "ground_rule": s.model.ground_rule, "solver": s.solver, "formulation": s.formulation,
+         "reason": res.reason},
     )
     return rec, res
 

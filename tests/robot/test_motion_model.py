@@ -73,38 +73,114 @@ def test_exact_ground_plane_needs_numpy():
         mm.ground_plane(ca.SX.sym("P", 3, DESC.n_links), DESC.mass, 0.0)
 
 
-def test_the_body_models_exact_form_is_the_motion_models():
-    """The default plant's and the ``body`` engine's exact numerics (BodyModel.hard_map) integrate the same
-    trajectory as robot/motion.py's engine and plant: a 20 s replay, and chunked closed-loop plants."""
-    from cobra_cli.control.closed_loop import KinematicPlant, RobotMotionPlant
-    from cobra_cli.control.nmpc import gait_vectors, load_nmpc_settings
-    from cobra_cli.robot.body_model import BodyModel
-    from cobra_cli.robot.cpg import CPG, CPGSchedule, JointTrajectory, load_cpg_settings, start_state
-    from cobra_cli.robot.gaits import load_gaits
-    from cobra_cli.sim.body_engine import simulate_body
-    from cobra_cli.sim.kinematic import simulate_kinematic
+def _rule(rule: str):
+    import dataclasses
 
-    cs, s = load_cpg_settings(), load_nmpc_settings()
-    cpg = CPG(DESC.n_joints, cs)
+    from cobra_cli.control.nmpc import load_nmpc_settings
+
+    s = load_nmpc_settings()
+    return dataclasses.replace(s, model=dataclasses.replace(s.model, ground_rule=rule))
+
+
+def _turning_joints(seconds: float):
+    from cobra_cli.robot.cpg import CPG, JointTrajectory, load_cpg_settings
+    from cobra_cli.robot.gaits import load_gaits
+
+    cpg = CPG(DESC.n_joints, load_cpg_settings())
     p = load_gaits(desc=DESC)["turn-left"].params
-    n = int(round(20.0 / cpg.dt))
+    n = int(round(seconds / cpg.dt))
     _, q, qd = cpg.rollout(cpg.initial_state(p, settled=True), np.broadcast_to(p.as_vector(), (n, 3 * DESC.n_joints - 1)))
-    jt = JointTrajectory(t=cpg.dt * np.arange(len(q)), q=q, qd=qd)
-    a = simulate_body(DESC, jt, (0.2, -0.1, 0.4), settings=s)
-    b = simulate_kinematic(DESC, jt, (0.2, -0.1, 0.4), progress=False)
-    assert np.linalg.norm(b.com[-1, :2] - b.com[0, :2]) > 0.05  # it moves
-    assert np.abs(a.com - b.com).max() < 1e-6
-    assert np.abs(a.links - b.links).max() < 1e-6
-    assert np.abs(a.heading - b.heading).max() < 1e-6
-    np.testing.assert_array_equal(a.contacts, b.contacts)
-    g = np.asarray(s.presets["sidewind-left"], float)
-    coms = []
-    for cls in (KinematicPlant, RobotMotionPlant):
-        pl = cls(DESC, cs, BodyModel(DESC, s.model), (0.3, -0.2, 0.7))
-        sched = CPGSchedule(np.array([0.0]), gait_vectors(np.asarray(s.hold, float), DESC)[None]).then(
-            0.0, gait_vectors(g, DESC), cs)
-        pl.x = start_state(pl.cpg, sched)
-        U = sched.step_inputs(int(round(5.0 / pl.dt)), pl.dt)
-        coms.append(np.concatenate([pl.advance(U[k : k + 37])[1] for k in range(0, len(U), 37)]))
-    assert np.linalg.norm(coms[1][-1, :2] - coms[1][0, :2]) > 0.3
-    assert np.abs(coms[0] - coms[1]).max() < 1e-6
+    return JointTrajectory(t=cpg.dt * np.arange(len(q)), q=q, qd=qd), cpg.dt
+
+
+def test_the_hull_rules_exact_form_is_the_motion_models():
+    """Rule hull: the model engine's exact numerics (BodyModel.hard_map) integrate the same trajectory as
+    robot/motion.py's MotionModel.run_joints (a 20 s replay of a turning gait)."""
+    from cobra_cli.robot.motion import MotionModel
+    from cobra_cli.robot.rom import load_rom_settings
+    from cobra_cli.sim.body_engine import simulate_body
+
+    jt, dt = _turning_joints(20.0)
+    start = (0.2, -0.1, 0.4)
+    a = simulate_body(DESC, jt, start, settings=_rule("hull"))
+    mo = MotionModel(DESC, load_rom_settings())
+    run = mo.run_joints(jt.q, dt, mo.pose_from_com(jt.q[0], start[:2], start[2]), heading0=start[2])
+    com = run.rom.P_com[:, :2]
+    assert np.linalg.norm(com[-1] - com[0]) > 0.05  # it moves
+    assert np.abs(a.com[:, :2] - com).max() < 1e-6
+
+
+@pytest.mark.parametrize("rule", ["plane", "hull"])
+def test_model_plant_and_model_engine_are_one_trajectory(rule):
+    """The plant the NMPC steers (chunked) and the replay engine integrate the same trajectory, per rule."""
+    from cobra_cli.control.nmpc import gait_vectors
+    from cobra_cli.control.plant import ModelPlant
+    from cobra_cli.robot.body_model import BodyModel
+    from cobra_cli.robot.cpg import CPGSchedule, JointTrajectory, load_cpg_settings, start_state
+    from cobra_cli.sim.body_engine import simulate_body
+
+    cs, s = load_cpg_settings(), _rule(rule)
+    pl = ModelPlant(DESC, cs, BodyModel(DESC, s.model), (0.0, 0.0, 0.0))
+    sched = CPGSchedule(np.array([0.0]), gait_vectors(np.asarray(s.hold, float), DESC)[None]).then(
+        0.0, gait_vectors(np.asarray(s.presets["sidewind-left"], float), DESC), cs)
+    pl.x = start_state(pl.cpg, sched)
+    U = sched.step_inputs(int(round(5.0 / pl.dt)), pl.dt)
+    com = np.concatenate([pl.advance(U[k : k + 37])[1] for k in range(0, len(U), 37)])
+    x = start_state(pl.cpg, sched)
+    _, q, qd = pl.cpg.rollout(x, U)
+    q[0] = 0.0  # the plant starts from the straight body
+    e = simulate_body(DESC, JointTrajectory(t=pl.dt * np.arange(len(q)), q=q, qd=qd), (0.0, 0.0, 0.0), settings=s)
+    assert np.linalg.norm(com[-1, :2]) > 0.3  # it moves
+    np.testing.assert_allclose(e.com[1:, :2], com[:, :2], rtol=0, atol=1e-9)
+
+
+def test_plane_rule_numpy_and_casadi_are_one_definition():
+    S = _shapes(4, 0.4, seed=5)
+    P = ca.SX.sym("P", 3, DESC.n_links)
+    a, b = mm.ground_plane_ls(P, 0.05)
+    f = ca.Function("plane", [P], [ca.vertcat(a, b), mm.rodrigues_to_up(a, b)])
+    an, bn = mm.ground_plane_ls(S, 0.05)
+    Rn = mm.rodrigues_to_up(an, bn)
+    for i in range(len(S)):
+        ab, R = f(S[i])
+        np.testing.assert_allclose(np.asarray(ab).ravel(), [an[i], bn[i]], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(np.asarray(R), Rn[i], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(Rn[i] @ Rn[i].T, np.eye(3), atol=1e-12)
+        n = np.array([-an[i], -bn[i], 1.0]) / np.sqrt(an[i] ** 2 + bn[i] ** 2 + 1)
+        np.testing.assert_allclose(Rn[i] @ n, [0, 0, 1], atol=1e-12)  # the plane's normal goes up
+
+
+def test_plane_rule_rests_on_the_lowest_links():
+    """The refit with lowness weights lies closer to the lowest links than the plain least-squares plane."""
+    S = _shapes(40, 0.4, seed=6)
+    x, y, z = S[:, 0], S[:, 1], S[:, 2]
+    a1, b1 = mm.ground_plane_ls(S, 1e6)  # lowness scale >> heights: uniform weights, the plain fit
+    a2, b2 = mm.ground_plane_ls(S, 0.05)
+    h1 = np.sort(z - a1[:, None] * x - b1[:, None] * y, -1)
+    h2 = np.sort(z - a2[:, None] * x - b2[:, None] * y, -1)
+    # spread of the three lowest links about their plane: smaller with the lowness weights
+    assert np.median(h2[:, 2] - h2[:, 0]) < np.median(h1[:, 2] - h1[:, 0])
+
+
+def test_plane_rules_smooth_form_reaches_its_exact_form():
+    """Rule plane: body_expr smooth -> exact as the contact, lowest-link and box smoothness -> 0 (the plane
+    itself is the same in both forms), away from the contact threshold."""
+    import dataclasses
+
+    from cobra_cli.robot.body_model import BodyModel
+
+    s = _rule("plane").model
+    rng = np.random.default_rng(4)
+    Q, Qd = rng.uniform(-0.4, 0.4, (DESC.n_joints, 30)), rng.uniform(-1, 1, (DESC.n_joints, 30))
+    exact = BodyModel(DESC, s).hard_fun.map(30)(Q, Qd)
+    L = BodyModel(DESC, s).level_shapes(Q.T)
+    z = L[:, 2, :]
+    far = (np.abs(z - z.min(-1, keepdims=True) - s.contact_epsilon_m) > 2e-3).all(-1)  # no link near the threshold
+    assert far.sum() >= 5
+    errs = []
+    for sm in (3e-3, 1e-4, 1e-5):
+        t = dataclasses.replace(s, contact_smoothing_m=sm, softmin_m=sm, box_smoothing_m=sm)
+        out = BodyModel(DESC, t).smooth_fun.map(30)(Q, Qd)
+        errs.append(max(float(np.abs(np.asarray(o)[:, far] - np.asarray(e)[:, far]).max()) for o, e in zip(out, exact,
+                                                                                                        strict=True)))
+    assert errs[0] > errs[1] > errs[2] and errs[2] < 1e-3, errs
