@@ -108,16 +108,38 @@ def test_numpy_call_returns_what_the_dm_call_returns():
 
 
 @needs_cc
-def test_compiled_smooth_body_model_gives_the_virtual_machine_numbers(tmp_path, monkeypatch):
+@pytest.mark.parametrize("rule", ["plane", "hull"])
+def test_compiled_smooth_body_model_gives_the_virtual_machine_numbers(tmp_path, monkeypatch, rule):
+    import dataclasses
+
+    from cobra_cli.control.nmpc import load_nmpc_settings
+    from cobra_cli.robot.body_model import BodyModel
+    from cobra_cli.robot.description import load_description
+
+    monkeypatch.setenv("COBRA_CACHE_DIR", str(tmp_path))
+    desc = load_description()
+    m = dataclasses.replace(load_nmpc_settings().model, ground_rule=rule)
+    vm, cc = BodyModel(desc, m), BodyModel(desc, m, ["-O1"])
+    assert cc._smooth_base is not cc.smooth_fun  # compiled (an external function)
+    rng = np.random.default_rng(5)
+    Q, Qd = rng.normal(0, 0.3, (desc.n_joints, 7)), rng.normal(0, 1.0, (desc.n_joints, 7))
+    for a, b in zip(vm.smooth_map(7)(Q, Qd), cc.smooth_map(7)(Q, Qd), strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12)
+
+
+@needs_cc
+def test_compiled_plant_body_model_gives_the_virtual_machine_numbers(tmp_path, monkeypatch):
+    """Rule plane: the plants' exact form is a CasADi function too, compiled to the same numbers."""
     from cobra_cli.control.nmpc import load_nmpc_settings
     from cobra_cli.robot.body_model import BodyModel
     from cobra_cli.robot.description import load_description
 
     monkeypatch.setenv("COBRA_CACHE_DIR", str(tmp_path))
     desc, s = load_description(), load_nmpc_settings()
+    assert s.model.ground_rule == "plane"
     vm, cc = BodyModel(desc, s.model), BodyModel(desc, s.model, ["-O1"])
-    assert cc._smooth_base is not cc.smooth_fun  # compiled (an external function)
+    assert cc._hard_base is not cc.hard_fun  # compiled (an external function)
     rng = np.random.default_rng(5)
-    Q, Qd = rng.normal(0, 0.3, (desc.n_joints, 7)), rng.normal(0, 1.0, (desc.n_joints, 7))
-    for a, b in zip(vm.smooth_map(7)(Q, Qd), cc.smooth_map(7)(Q, Qd), strict=True):
-        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12)
+    Q, Qd = rng.normal(0, 0.5, (desc.n_joints, 7)), rng.normal(0, 1.0, (desc.n_joints, 7))
+    for a, b in zip(vm.hard_map(7)(Q, Qd), cc.hard_map(7)(Q, Qd), strict=True):
+        np.testing.assert_array_equal(a, b)
