@@ -51,3 +51,8 @@ widen_gait_bounds: true
 # l-corridor-moderate-s0101 91.3 / 78.3 / - (the plans' predicted times 12.5, 14.9, 16.9, 15.2, 26.9,
 # 109.5 s).
 reference_rate: 1.5
+# Final approach: when the robot is within finish_distance_m of the goal and its progress has stood
+# still for finish_stall_s, plan again from the present pose and play that plan's primitives open loop
+# (the NMPC from the straight body at rest does not start the last short sidestep), m / s; 0 = off.
+finish_distance_m: 0.4
+finish_stall_s: 5.0

@@ -89,6 +89,8 @@ class TrackingSettings:
     widen_gait_bounds: bool = True
     reference_rate: float = 1.5
     heading_min_aspect: float = 2.0
+    finish_distance_m: float = 0.4
+    finish_stall_s: float = 5.0
 
 
 def load_tracking_settings(path=None) -> TrackingSettings:
@@ -195,6 +197,27 @@ def lattice_time_limit(s: NMPCSettings, plan, factor: float) -> float:
     along the plan's positions) or ``factor`` x the plan's predicted traverse time, whichever is more
     (threading a gap by axial crawling at a few cm/s can need more than 150 s)."""
     return max(loop_time_limit(s, np.asarray(plan.poses, float)[:, :2]), float(factor) * float(plan.predicted_time_s))
+
+
+def fewer_sides(polys: list[Polygon], k: int) -> list[Polygon]:
+    """The polygons with more than ``k`` sides cut down to ``k`` (at least 3) by dropping, one at a time,
+    the vertex whose triangle with its neighbours is smallest: each result lies inside its polygon, so it
+    stays obstacle-free (the NMPC's constraint rows are fixed at ``k``; a replanned corridor's footprint
+    hulls have up to ~25 sides)."""
+    k = max(3, int(k))
+    out = []
+    for P in polys:
+        V = np.asarray(P.vertices, float)
+        if len(P.b) <= k or len(V) <= k:
+            out.append(P)
+            continue
+        c = V.mean(axis=0)
+        V = V[np.argsort(np.arctan2(V[:, 1] - c[1], V[:, 0] - c[0]))]
+        while len(V) > k:
+            a, b = np.roll(V, 1, axis=0) - V, np.roll(V, -1, axis=0) - V
+            V = np.delete(V, int(np.argmin(np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]))), axis=0)
+        out.append(as_polygons([V])[0])
+    return out
 
 
 # ---- a plan built by playing gaits (tests, and a reference when no lattice is at hand) ----------------
@@ -354,9 +377,7 @@ def run_lattice_loop(world, plan, corridor, settings: NMPCSettings, tracking: Tr
         new_plan, new_cor = out
         new_polys = as_polygons(new_cor)
         if mpc is not None and max(len(P.b) for P in new_polys) > mpc.K:
-            log.info("lattice replan at t=%.1f s: a corridor polygon has more than %d sides; not used", pl.t, mpc.K)
-            events[-1]["ok"] = False
-            return False
+            new_polys = fewer_sides(new_polys, mpc.K)
         search_total += float(getattr(new_plan, "search_s", 0.0))
         log.info("lattice replan at t=%.1f s (%s): %d primitives, %.1f s predicted", pl.t, why,
                  len(new_plan.gaits), new_plan.predicted_time_s)
@@ -523,6 +544,12 @@ def _run_nmpc(st, pl, plant: str, mpc: NMPC, goal, tol, s: NMPCSettings, ts: Tra
         if why is not None and pl.t > st.t_plan and maybe_replan(why):
             consecutive = 0
             continue
+        if _finish_due(st, pl, goal, ts) and maybe_replan(f"stalled {np.linalg.norm(goal - pl.com):.2f} m from the goal"):
+            end = _play_plan(st, pl, goal, tol, cs, desc, gaits, record)
+            if end is not None:
+                return end
+            consecutive = 0
+            continue
         # ---- references over the horizon from the plan at the progress
         k = primitive_at(st.plan, st.tau)
         kn = min(k + 1, len(st.plan.gaits) - 1)
@@ -592,6 +619,32 @@ def _run_nmpc(st, pl, plant: str, mpc: NMPC, goal, tol, s: NMPCSettings, ts: Tra
         if hit.size:
             pl.com, pl.t = com[keep - 1, :2].copy(), float(t[keep - 1])
         record((t[:keep], com[:keep], hd[:keep], De[:keep], bc[:keep], q[:keep]), act)
+
+
+def _finish_due(st, pl, goal, ts: TrackingSettings) -> bool:
+    """The final approach: the robot within ``finish_distance_m`` of the goal and its progress still for
+    ``finish_stall_s`` (the NMPC from the straight body at rest holds it there: the gait numbers' gradient
+    vanishes at zero amplitude, and the last few cm of a sidestep are a gait start it will not make)."""
+    return (ts.finish_distance_m > 0 and st.tau_moved_at is not None and pl.t > st.t_plan
+            and pl.t - st.tau_moved_at > ts.finish_stall_s
+            and float(np.linalg.norm(goal - pl.com)) <= ts.finish_distance_m)
+
+
+def _play_plan(st, pl, goal, tol, cs, desc, gaits, record) -> tuple[str, str] | None:
+    """Play the plan in force open loop, one primitive after another (as the primitives executor does),
+    stopping at the goal or the time budget; ("reached", "") at the goal, else None (the NMPC resumes)."""
+    for k, name in enumerate(st.plan.gaits):
+        dur = min(float(st.plan.durations[k]), st.T_lim - pl.t)
+        if dur <= 0:
+            return None
+        g = preset_numbers(name, gaits)
+        st.sched = send_gait(pl, st.sched, st.u, g, cs, desc, min(dur, 3.0))
+        st.u, _, samples = advance_plant(pl, st.sched, dur, desc, goal, tol)
+        st.g_last = g
+        if record(samples, st.prim_polys[k][0]):
+            return "reached", ""
+    st.tau, st.tau_moved_at = float(st.plan.t[-1]), pl.t
+    return None
 
 
 def _run_primitives(st, pl, goal, tol, ts: TrackingSettings, cs, desc, model, gaits, record,
