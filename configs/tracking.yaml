@@ -54,5 +54,5 @@ reference_rate: 1.5
 # Final approach: when the robot is within finish_distance_m of the goal and its progress has stood
 # still for finish_stall_s, plan again from the present pose and play that plan's primitives open loop
 # (the NMPC from the straight body at rest does not start the last short sidestep), m / s; 0 = off.
-finish_distance_m: 0.4
+finish_distance_m: 0.5
 finish_stall_s: 5.0

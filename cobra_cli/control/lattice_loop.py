@@ -89,7 +89,7 @@ class TrackingSettings:
     widen_gait_bounds: bool = True
     reference_rate: float = 1.5
     heading_min_aspect: float = 2.0
-    finish_distance_m: float = 0.4
+    finish_distance_m: float = 0.5
     finish_stall_s: float = 5.0
 
 
