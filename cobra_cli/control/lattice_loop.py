@@ -545,7 +545,7 @@ def _run_nmpc(st, pl, plant: str, mpc: NMPC, goal, tol, s: NMPCSettings, ts: Tra
             consecutive = 0
             continue
         if _finish_due(st, pl, goal, ts) and maybe_replan(f"stalled {np.linalg.norm(goal - pl.com):.2f} m from the goal"):
-            end = _play_plan(st, pl, goal, tol, cs, desc, gaits, record)
+            end = _play_plan(st, pl, goal, tol, cs, desc, gaits, record, model)
             if end is not None:
                 return end
             consecutive = 0
@@ -630,19 +630,32 @@ def _finish_due(st, pl, goal, ts: TrackingSettings) -> bool:
             and float(np.linalg.norm(goal - pl.com)) <= ts.finish_distance_m)
 
 
-def _play_plan(st, pl, goal, tol, cs, desc, gaits, record) -> tuple[str, str] | None:
+def _play_plan(st, pl, goal, tol, cs, desc, gaits, record, model) -> tuple[str, str] | None:
     """Play the plan in force open loop, one primitive after another (as the primitives executor does),
-    stopping at the goal or the time budget; ("reached", "") at the goal, else None (the NMPC resumes)."""
+    stopping at the goal or the time budget; ("reached", "") at the goal, else None (the NMPC resumes).
+    A primitive is played only when the exact model (closed_loop.predicted_excess) keeps the box inside
+    the corridor over it, and the play stops when a primitive took the robot further from the goal (the
+    plan starts from rest or a steady gait; the robot's CPG state is neither)."""
     for k, name in enumerate(st.plan.gaits):
         dur = min(float(st.plan.durations[k]), st.T_lim - pl.t)
         if dur <= 0:
             return None
         g = preset_numbers(name, gaits)
-        st.sched = send_gait(pl, st.sched, st.u, g, cs, desc, min(dur, 3.0))
+        u0 = st.u
+        if u0 is None:
+            u0 = gait_vectors(np.asarray(g, float), desc).copy()
+            u0[: desc.n_joints] = 0.0
+        _, sched, x0, _ = send_within_limits(g, pl, st.sched, u0, cs, desc, min(dur, 3.0))
+        if predicted_excess(pl, model, sched, x0, pl.level_psi(u0), dur, st.polys) > 0.0:
+            return None
+        d0 = float(np.linalg.norm(goal - pl.com))
+        st.sched, pl.x = sched, x0
         st.u, _, samples = advance_plant(pl, st.sched, dur, desc, goal, tol)
         st.g_last = g
         if record(samples, st.prim_polys[k][0]):
             return "reached", ""
+        if float(np.linalg.norm(goal - pl.com)) > d0:
+            break
     st.tau, st.tau_moved_at = float(st.plan.t[-1]), pl.t
     return None
 

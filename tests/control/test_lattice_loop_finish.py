@@ -74,7 +74,7 @@ def test_play_plan_runs_the_plan_open_loop(reach):
         seen.append(len(samples[0]))
         return bool(np.linalg.norm(goal - pl.com) <= 0.15)
 
-    end = LL._play_plan(st, pl, goal, 0.15, cs, desc, gaits, record)
+    end = LL._play_plan(st, pl, goal, 0.15, cs, desc, gaits, record, model)
     assert len(seen) >= 1
     moved = float(np.linalg.norm(pl.com - plan.poses[0, :2]))
     assert moved > 0.1
@@ -86,3 +86,20 @@ def test_play_plan_runs_the_plan_open_loop(reach):
         assert st.tau == pytest.approx(plan.t[-1])
         assert np.linalg.norm(pl.com - plan.poses[-1, :2]) < 0.05  # the same play as the plan's
         assert pl.t == pytest.approx(plan.t[-1], abs=0.02)
+
+
+def test_play_plan_refuses_a_primitive_that_leaves_the_corridor():
+    """A corridor that holds only the straight body at rest: the sidewind would take the box out of it
+    (exact-model prediction), so nothing is played and the NMPC resumes."""
+    desc, cs, s = load_description(), load_cpg_settings(), load_nmpc_settings()
+    gaits, model = load_gaits(desc=desc), BodyModel.from_settings(desc, s)
+    plan = LL.scripted_plan((0.0, 0.0, 0.0), [("sidewind-left", 2.0)], desc, cs, model, gaits)
+    tight = np.array([[-1.2, -0.12], [1.2, -0.12], [1.2, 0.12], [-1.2, 0.12]])
+    st = LL._LoopState(plan, as_polygons([tight]), True)
+    st.T_lim, st.u = 100.0, None
+    pl = make_plant("kinematic", desc, cs, model, (0.0, 0.0, 0.0), None)
+    goal = plan.poses[-1, :2]
+    com0 = pl.com.copy()
+    seen = []
+    assert LL._play_plan(st, pl, goal, 0.15, cs, desc, gaits, lambda smp, i: seen.append(1), model) is None
+    assert not seen and pl.t == 0.0 and np.allclose(pl.com, com0)
