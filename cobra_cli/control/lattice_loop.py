@@ -402,7 +402,8 @@ def run_lattice_loop(world, plan, corridor, settings: NMPCSettings, tracking: Tr
     seg = np.asarray([0] + logs["seg"], int)
     corners = body_box_corners(com, hd, De, bc, desc.radius)
     # the box against the corridor in force at each sample (a replan brings its own corridor)
-    viol = max(_violation(corners[seg == k], polys) for k, polys in enumerate(st.segments) if np.any(seg == k))
+    seg_viol = [(k, _violation(corners[seg == k], polys)) for k, polys in enumerate(st.segments) if np.any(seg == k)]
+    viol = max(v for _, v in seg_viol)
     sm = np.asarray(st.solve_ms, float)
     wall = time.perf_counter() - wall0
     sched = st.sched if st.sched is not None else CPGSchedule(np.array([0.0]), st.u[None, :])
@@ -419,6 +420,9 @@ def run_lattice_loop(world, plan, corridor, settings: NMPCSettings, tracking: Tr
         "time_budget_s": st.T_lim,
         "progress_s": float(st.tau),
         "reference_error_max_m": float(st.err_max),
+        "open_loop_s": float(st.open_loop_s),
+        # per plan in force (the first, then each replan's): when it began and the box's violation under it
+        "segments": [{"t": float(T[seg == k][0]), "violation_m": float(v)} for k, v in seg_viol],
     }
     metrics = {
         "reached": status == "reached",
@@ -459,6 +463,7 @@ class _LoopState:
         self.total_fail = self.recoveries = self.shrinks = self.flagged = self.resolved = self.kept = 0
         self.err_max = 0.0
         self.retry_at = 0.0  # no replan before this plant time (after a replan that found no plan)
+        self.open_loop_s = 0.0  # plant time played open loop on the final approach
         self.set_plan(plan, polys, 0.0)
 
     def set_plan(self, plan, polys, t: float):
@@ -545,7 +550,9 @@ def _run_nmpc(st, pl, plant: str, mpc: NMPC, goal, tol, s: NMPCSettings, ts: Tra
             consecutive = 0
             continue
         if _finish_due(st, pl, goal, ts) and maybe_replan(f"stalled {np.linalg.norm(goal - pl.com):.2f} m from the goal"):
+            t_play = pl.t
             end = _play_plan(st, pl, goal, tol, cs, desc, gaits, record, model)
+            st.open_loop_s += pl.t - t_play
             if end is not None:
                 return end
             consecutive = 0
