@@ -56,3 +56,10 @@ reference_rate: 1.5
 # (the NMPC from the straight body at rest does not start the last short sidestep), m / s; 0 = off.
 finish_distance_m: 0.5
 finish_stall_s: 5.0
+# A replanned corridor with a polygon of more sides than the NMPC's rows (configs/nmpc.yaml
+# max_polygon_sides, at least the first corridor's): true = cut such polygons down to that many (an
+# inscribed polygon, lattice_loop.fewer_sides), false = the replan is not used. Measured (families
+# gap-wall, corridor-entry, l-corridor, slalom, 3 maps x 2 runs each, docs/MEASUREMENTS.md): seeds
+# 1003-1005 reached 24 -> 22 of 24, inside 22 -> 19 with true; seeds 1000-1002 reached 20 -> 23, inside
+# 15 -> 16 (with the final approach on), so false.
+replan_fewer_sides: false

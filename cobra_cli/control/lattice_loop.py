@@ -90,6 +90,7 @@ class TrackingSettings:
     reference_rate: float = 1.5
     heading_min_aspect: float = 2.0
     finish_distance_m: float = 0.5
+    replan_fewer_sides: bool = False
     finish_stall_s: float = 5.0
 
 
@@ -377,6 +378,11 @@ def run_lattice_loop(world, plan, corridor, settings: NMPCSettings, tracking: Tr
         new_plan, new_cor = out
         new_polys = as_polygons(new_cor)
         if mpc is not None and max(len(P.b) for P in new_polys) > mpc.K:
+            if not ts.replan_fewer_sides:
+                log.info("lattice replan at t=%.1f s: a corridor polygon has more than %d sides; not used", pl.t,
+                         mpc.K)
+                events[-1]["ok"] = False
+                return False
             new_polys = fewer_sides(new_polys, mpc.K)
         search_total += float(getattr(new_plan, "search_s", 0.0))
         log.info("lattice replan at t=%.1f s (%s): %d primitives, %.1f s predicted", pl.t, why,
