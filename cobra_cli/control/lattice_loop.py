@@ -27,6 +27,10 @@ in a row, or its progress stood still for ``stall_s``, the lattice is planned ag
 pose (the caller's ``replan`` function: plan_lattice from the pose and the corridor grown around the new
 footprints), at most ``max_replans`` times; the run continues along the new plan.
 
+Final approach (NMPC tracker): within ``finish_distance_m`` of the goal with the progress still for
+``finish_stall_s``, the lattice is planned again from the present pose and that plan is played open loop
+(:func:`_play_plan`), each primitive only if the exact model keeps the box inside the corridor over it.
+
 Time budget (:func:`lattice_time_limit`): max(the A* loop's rule, loop_time_limit, along the plan's
 positions, ``budget_factor`` x the plan's predicted traverse time).
 """
