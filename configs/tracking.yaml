@@ -15,3 +15,6 @@ w_heading: 1.0                   # weight of the per-step heading reference (the
 multistart_keep: 3               # the tracker's multi-start screen (configs/nmpc.yaml multistart_keep)
 widen_gait_bounds: true          # widen the NMPC's gait bounds to hold every gait of the primitive table
 reference_rate: 1.5              # the horizon's reference runs at this multiple of the plan's pace
+finish_distance_m: 0.5           # final approach: within this of the goal (m; 0 = off) and after a stall of ...
+finish_stall_s: 5.0              # ... this long, replan and play that plan's primitives open loop while the box stays inside
+replan_fewer_sides: false        # true: cut a replanned polygon with too many sides down to the NMPC's rows; false: drop the replan

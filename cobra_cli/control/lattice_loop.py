@@ -27,6 +27,10 @@ in a row, or its progress stood still for ``stall_s``, the lattice is planned ag
 pose (the caller's ``replan`` function: plan_lattice from the pose and the corridor grown around the new
 footprints), at most ``max_replans`` times; the run continues along the new plan.
 
+Final approach (NMPC tracker): within ``finish_distance_m`` of the goal with the progress still for
+``finish_stall_s``, the lattice is planned again from the present pose and that plan is played open loop
+(:func:`_play_plan`), each primitive only if the exact model keeps the box inside the corridor over it.
+
 Time budget (:func:`lattice_time_limit`): max(the A* loop's rule, loop_time_limit, along the plan's
 positions, ``budget_factor`` x the plan's predicted traverse time).
 """
@@ -52,7 +56,7 @@ from cobra_cli.control.closed_loop import (
 from cobra_cli.control.command import hold_idle_yaw_phases, send_within_limits, shape_command
 from cobra_cli.control.nmpc import NMPC, NMPCSettings, gait_vectors
 from cobra_cli.control.plant import check_plant, make_plant, observed_corners, stop_at_goal
-from cobra_cli.control.safety import safety_check
+from cobra_cli.control.safety import predicted_excess, safety_check
 from cobra_cli.planning.corridor_queries import Polygon, as_polygons, box_violation_max, corner_excess
 from cobra_cli.robot.body_model import BodyModel
 from cobra_cli.robot.cpg import CPGSchedule, CPGSettings
@@ -83,6 +87,9 @@ class TrackingSettings:
     widen_gait_bounds: bool = True
     reference_rate: float = 1.5
     heading_min_aspect: float = 2.0
+    finish_distance_m: float = 0.5
+    replan_fewer_sides: bool = False
+    finish_stall_s: float = 5.0
 
 
 def load_tracking_settings(path=None) -> TrackingSettings:
@@ -189,6 +196,27 @@ def lattice_time_limit(s: NMPCSettings, plan, factor: float) -> float:
     along the plan's positions) or ``factor`` x the plan's predicted traverse time, whichever is more
     (threading a gap by axial crawling at a few cm/s can need more than 150 s)."""
     return max(loop_time_limit(s, np.asarray(plan.poses, float)[:, :2]), float(factor) * float(plan.predicted_time_s))
+
+
+def fewer_sides(polys: list[Polygon], k: int) -> list[Polygon]:
+    """The polygons with more than ``k`` sides cut down to ``k`` (at least 3) by dropping, one at a time,
+    the vertex whose triangle with its neighbours is smallest: each result lies inside its polygon, so it
+    stays obstacle-free (the NMPC's constraint rows are fixed at ``k``; a replanned corridor's footprint
+    hulls have up to ~25 sides)."""
+    k = max(3, int(k))
+    out = []
+    for P in polys:
+        V = np.asarray(P.vertices, float)
+        if len(P.b) <= k or len(V) <= k:
+            out.append(P)
+            continue
+        c = V.mean(axis=0)
+        V = V[np.argsort(np.arctan2(V[:, 1] - c[1], V[:, 0] - c[0]))]
+        while len(V) > k:
+            a, b = np.roll(V, 1, axis=0) - V, np.roll(V, -1, axis=0) - V
+            V = np.delete(V, int(np.argmin(np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]))), axis=0)
+        out.append(as_polygons([V])[0])
+    return out
 
 
 # ---- a plan built by playing gaits (tests, and a reference when no lattice is at hand) ----------------
@@ -341,9 +369,12 @@ def run_lattice_loop(world, plan, corridor, settings: NMPCSettings, tracking: Tr
         new_plan, new_cor = out
         new_polys = as_polygons(new_cor)
         if mpc is not None and max(len(P.b) for P in new_polys) > mpc.K:
-            log.info("lattice replan at t=%.1f s: a corridor polygon has more than %d sides; not used", pl.t, mpc.K)
-            events[-1]["ok"] = False
-            return False
+            if not ts.replan_fewer_sides:
+                log.info("lattice replan at t=%.1f s: a corridor polygon has more than %d sides; not used", pl.t,
+                         mpc.K)
+                events[-1]["ok"] = False
+                return False
+            new_polys = fewer_sides(new_polys, mpc.K)
         search_total += float(getattr(new_plan, "search_s", 0.0))
         log.info("lattice replan at t=%.1f s (%s): %d primitives, %.1f s predicted", pl.t, why,
                  len(new_plan.gaits), new_plan.predicted_time_s)
@@ -368,8 +399,9 @@ def run_lattice_loop(world, plan, corridor, settings: NMPCSettings, tracking: Tr
     seg = np.asarray([0] + logs["seg"], int)
     corners = body_box_corners(com, hd, De, bc, desc.radius)
     # the box against the corridor in force at each sample (a replan brings its own corridor)
-    viol = max(box_violation_max(corners[seg == k], polys) for k, polys in enumerate(st.segments)
-               if np.any(seg == k))
+    seg_viol = [(k, box_violation_max(corners[seg == k], polys)) for k, polys in enumerate(st.segments)
+                if np.any(seg == k)]
+    viol = max(v for _, v in seg_viol)
     wall = time.perf_counter() - wall0
     lattice = {
         "tracker": ts.lattice_tracker,
@@ -384,6 +416,9 @@ def run_lattice_loop(world, plan, corridor, settings: NMPCSettings, tracking: Tr
         "time_budget_s": st.T_lim,
         "progress_s": float(st.tau),
         "reference_error_max_m": float(st.err_max),
+        "open_loop_s": float(st.open_loop_s),
+        # per plan in force (the first, then each replan's): when it began and the box's violation under it
+        "segments": [{"t": float(T[seg == k][0]), "violation_m": float(v)} for k, v in seg_viol],
     }
     metrics = st.counters.metrics(status == "reached", float(np.linalg.norm(goal - com[-1, :2])), viol, wall,
                                   float(T[-1]), bridge=False) | {"lattice": lattice} | pl.metrics()
@@ -406,6 +441,7 @@ class _LoopState:
         self.gait_log: list[np.ndarray] = []
         self.err_max = 0.0
         self.retry_at = 0.0  # no replan before this plant time (after a replan that found no plan)
+        self.open_loop_s = 0.0  # plant time played open loop on the final approach
         self.set_plan(plan, polys, 0.0)
 
     def set_plan(self, plan, polys, t: float):
@@ -503,6 +539,14 @@ def _run_nmpc(st, pl, mpc: NMPC, goal, tol, s: NMPCSettings, ts: TrackingSetting
         if why is not None and pl.t > st.t_plan and maybe_replan(why):
             consecutive = 0
             continue
+        if _finish_due(st, pl, goal, ts) and maybe_replan(f"stalled {np.linalg.norm(goal - pl.com):.2f} m from the goal"):
+            t_play = pl.t
+            end = _play_plan(st, pl, goal, tol, cs, desc, gaits, record, model)
+            st.open_loop_s += pl.t - t_play
+            if end is not None:
+                return end
+            consecutive = 0
+            continue
         # ---- references over the horizon from the plan at the progress
         k = primitive_at(st.plan, st.tau)
         kn = min(k + 1, len(st.plan.gaits) - 1)
@@ -553,6 +597,45 @@ def _run_nmpc(st, pl, mpc: NMPC, goal, tol, s: NMPCSettings, ts: TrackingSetting
         samples = pl.advance(U)
         keep = stop_at_goal(pl, samples, goal, tol)
         record(tuple(a[:keep] for a in samples), act)
+
+
+def _finish_due(st, pl, goal, ts: TrackingSettings) -> bool:
+    """The final approach: the robot within ``finish_distance_m`` of the goal and its progress still for
+    ``finish_stall_s`` (the NMPC from the straight body at rest holds it there: the gait numbers' gradient
+    vanishes at zero amplitude, and the last few cm of a sidestep are a gait start it will not make)."""
+    return (ts.finish_distance_m > 0 and st.tau_moved_at is not None and pl.t > st.t_plan
+            and pl.t - st.tau_moved_at > ts.finish_stall_s
+            and float(np.linalg.norm(goal - pl.com)) <= ts.finish_distance_m)
+
+
+def _play_plan(st, pl, goal, tol, cs, desc, gaits, record, model) -> tuple[str, str] | None:
+    """Play the plan in force open loop, one primitive after another (as the primitives executor does),
+    stopping at the goal or the time budget; ("reached", "") at the goal, else None (the NMPC resumes).
+    A primitive is played only when the exact model (closed_loop.predicted_excess) keeps the box inside
+    the corridor over it, and the play stops when a primitive took the robot further from the goal (the
+    plan starts from rest or a steady gait; the robot's CPG state is neither)."""
+    for k, name in enumerate(st.plan.gaits):
+        dur = min(float(st.plan.durations[k]), st.T_lim - pl.t)
+        if dur <= 0:
+            return None
+        g = preset_numbers(name, gaits)
+        u0 = st.u
+        if u0 is None:
+            u0 = gait_vectors(np.asarray(g, float), desc).copy()
+            u0[: desc.n_joints] = 0.0
+        _, sched, x0, _ = send_within_limits(g, pl, st.sched, u0, cs, desc, min(dur, 3.0))
+        if predicted_excess(pl, model, sched, x0, pl.level_psi(u0), dur, st.polys) > 0.0:
+            return None
+        d0 = float(np.linalg.norm(goal - pl.com))
+        st.sched, pl.x = sched, x0
+        st.u, _, samples = advance_plant(pl, st.sched, dur, desc, goal, tol)
+        st.g_last = g
+        if record(samples, st.prim_polys[k][0]):
+            return "reached", ""
+        if float(np.linalg.norm(goal - pl.com)) > d0:
+            break
+    st.tau, st.tau_moved_at = float(st.plan.t[-1]), pl.t
+    return None
 
 
 def _run_primitives(st, pl, goal, tol, ts: TrackingSettings, cs, desc, model, gaits, record,
