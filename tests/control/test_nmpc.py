@@ -351,6 +351,16 @@ def test_cobra_plan_gait_stage(tmp_path):
     assert np.asarray(d["cpg"]["amplitude"]).shape[1] == 11 and np.asarray(d["cpg"]["phase"]).shape[1] == 10
     assert d["joints"]["rate_hz"] == 200 and d["joints"]["names"][0] == "J1"
     assert np.asarray(d["joints"]["q"]).shape == (len(d["joints"]["t"]), 11)
+    # the plan records its ground rule; the model engine replays on it whatever the configured rule
+    assert d["gait_plan"]["ground_rule"] == "plane"
+    hull = tmp_path / "hull.yaml"
+    hull.write_text("nmpc:\n  model:\n    ground_rule: hull\n")
+    r = CliRunner().invoke(app, ["simulate", str(tmp_path / "o" / "plan.json"), "--out", str(tmp_path / "s"),
+                                 "--config", str(hull)])
+    assert r.exit_code == 0, r.output
+    assert "ground rule plane; replaying with it (configured: hull)" in r.output
+    sim = json.loads((tmp_path / "s" / "sim.json").read_text())
+    assert sim["outcome"]["final_distance_m"] == pytest.approx(m["final_distance_m"], abs=1e-9)
 
 
 def test_limit_servo_speed_scales_only_too_fast_waves():
