@@ -73,7 +73,8 @@ def soft_min(z, tau: float):
 
 
 def soft_step(x, width: float):
-    """Heaviside step 1[x >= 0] (width = 0) or the sigmoid 1 / (1 + exp(-x / width)) (written with tanh)."""
+    """Heaviside step 1[x >= 0] (width = 0) or the sigmoid 1 / (1 + exp(-x / width)) (numpy: written with tanh,
+    which cannot overflow; CasADi: as robot/rom.py writes it, so the plane rule keeps its numbers)."""
     if is_casadi(x):
         return ca.if_else(x >= 0, 1.0, 0.0) if width <= 0 else 1.0 / (1.0 + ca.exp(-x / width))
     x = np.asarray(x, float)
