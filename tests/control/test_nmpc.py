@@ -51,8 +51,11 @@ def test_gait_vectors_symbolic_matches_numeric():
     assert np.allclose(p.amplitude[DESC.yaw_joints], 0.6) and np.allclose(p.amplitude[DESC.pitch_joints], 0.3)
 
 
-def test_straight_body_model():
-    bm = BodyModel(DESC)
+@pytest.mark.parametrize("rule", ["plane", "hull"])
+def test_straight_body_model(rule):
+    from cobra_cli.robot.body_model import BodyModelSettings
+
+    bm = BodyModel(DESC, BodyModelSettings(ground_rule=rule))
     tw, th, half, C, z, bc = bm.evaluate(np.zeros(11), np.zeros(11))
     assert np.allclose(tw, 0, atol=1e-9)
     assert abs(th) < 1e-6
@@ -65,9 +68,9 @@ def test_straight_body_model():
     assert C.sum() == DESC.n_links
     # smooth weights used inside the optimiser agree on a straight body
     _, _, hs, Cs, _, _ = bm.evaluate(np.zeros(11), np.zeros(11), smooth=True)
-    # the smooth box over-approximates, up to the barrier plane's tilt of a straight body (its CoM is not the
-    # links' mean: 3e-3 rad, 4e-6 m)
-    assert np.all(hs[:2] >= half[:2] - 1e-5)
+    # the smooth box over-approximates (rule hull: up to the barrier plane's tilt of a straight body, whose CoM
+    # is not the links' mean: 3e-3 rad, 4e-6 m)
+    assert np.all(hs[:2] >= half[:2] - (1e-5 if bm.settings.hull else 1e-9))
     assert np.all(Cs > 0.9)
 
 
