@@ -18,14 +18,10 @@ clutter:
   goal_clear_radius_m: 0.4             # no obstacle within this distance of the goal
   boundary_margin_m: 0.3               # goal at least this far inside the bounds
   connect_clearance_m: 0.25            # start and goal must be joined by free space of this clearance
-  # Keep a draw only when the rigid box of body_check can make the trip (as the families below). Off: with
-  # it, 3 of seeds 0-49 (34, 45, 49: the box fits at no pose within the goal tolerance) and 6 of 1000-1049
-  # would be drawn again.
+  # Keep a draw only when the rigid box of body_check can make the trip (as the families below do).
   check_body: false
-  # Room for the body at the goal (null = not asked, the default: the 50-map benchmark of issue 7 is drawn
-  # without it). When set, m, the straight body with its CoM on the goal keeps this distance from every
-  # obstacle and the map edges at one of goal_body_headings headings at least (obstacles that would take
-  # the last such heading are drawn again); `cobra check-map` reports that room as the goal's body room.
+  # Room for the body at the goal (m; null = not asked): the straight body with its CoM on the goal keeps
+  # this distance from every obstacle and the map edges at one of goal_body_headings headings at least.
   goal_body_margin_m: null
   goal_body_headings: 72
   # count: obstacles drawn; size_m: disc radius / box half side; on_line_fraction: share drawn near the
