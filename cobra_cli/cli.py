@@ -503,26 +503,27 @@ def validate_rom_cmd(
 ) -> None:
     """Validate the reduced-order model against MuJoCo (the paper's evaluation): contact estimate
     (eq. 7), 0.1 s CoM predictions (eq. 9) and a whole-run open-loop prediction.
-    Writes OUT/validation.json and figures. --config may hold `mujoco:`, `rom:`, `cpg:` and `sim:` sections."""
+    Writes OUT/validation.json and figures. --config may hold `mujoco:`, `rom:`, `cpg:`, `sim:` and `nmpc:` (its model) sections."""
+    from cobra_cli.config import config_file
     from cobra_cli.control.nmpc import load_nmpc_settings
     from cobra_cli.io import check_output
+    from cobra_cli.robot.cpg import load_cpg_settings
     from cobra_cli.robot.description import load_description
-    from cobra_cli.sim.validation import (
-        load_validation_extras,
-        load_validation_settings,
-        run_validation,
-        write_validation,
-    )
+    from cobra_cli.robot.rom import load_rom_settings
+    from cobra_cli.sim.kinematic import load_sim_settings
+    from cobra_cli.sim.mjcf import load_mujoco_settings
+    from cobra_cli.sim.validation import VALIDATION_SECTIONS, run_validation, write_validation
     from cobra_cli.viz.validation_fig import validation_figures
 
     check_output(out, folder=True)
     desc = load_description(robot)
-    settings, rom_settings = load_validation_settings(config)
-    cpg_settings, sim_settings = load_validation_extras(config)
+    cfg = config_file(config, "cobra validate-rom", VALIDATION_SECTIONS, flat="mujoco")
+    settings, rom_settings = load_mujoco_settings(cfg.path_for("mujoco")), load_rom_settings(cfg.path_for("rom"))
+    cpg_settings, sim_settings = load_cpg_settings(cfg.path_for("cpg")), load_sim_settings(cfg.path_for("sim"))
     v = settings.validation
     report = run_validation(desc, gait or v.gait, v.duration_s if duration is None else duration, settings,
                             progress=sys.stderr.isatty(), rom_settings=rom_settings, cpg_settings=cpg_settings,
-                            sim_settings=sim_settings, model_settings=load_nmpc_settings().model)
+                            sim_settings=sim_settings, model_settings=load_nmpc_settings(cfg.path_for("nmpc")).model)
     paths = write_validation(report, out) + validation_figures(report, out, settings, desc)
     j = report.to_json()
     cp, ol, sim = j["com_prediction"], j["open_loop"], j["simulation"]

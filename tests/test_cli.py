@@ -152,3 +152,31 @@ def test_config_file_sends_each_section_to_its_loader(tmp_path: Path) -> None:
     assert GaitSettings.load(cf).cpg == load_cpg_settings()
     with pytest.raises(InvalidInput, match="expected sections|unknown section"):
         config_file(flat, "cobra simulate", ("cpg",))  # simulate has no section of its own
+
+
+def test_validate_rom_reads_the_nmpc_section_of_its_config(tmp_path: Path, monkeypatch) -> None:
+    """validate-rom's contact model is the NMPC's (configs/nmpc.yaml ``model``): a --config ``nmpc:`` section
+    reaches it, next to the ``mujoco:`` one."""
+    from typer.testing import CliRunner
+
+    import cobra_cli.sim.validation as validation
+    from cobra_cli.cli import app
+    from cobra_cli.control.nmpc import load_nmpc_settings
+
+    seen = {}
+
+    class Stop(Exception):
+        pass
+
+    def fake_run(desc, gait, duration, settings, **kw):  # noqa: ANN001, ANN003
+        seen.update(kw, settings=settings)
+        raise Stop
+
+    monkeypatch.setattr(validation, "run_validation", fake_run)
+    eps = load_nmpc_settings().model.contact_epsilon_m * 2
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text(f"nmpc:\n  model:\n    contact_epsilon_m: {eps}\nmujoco:\n  physics:\n    impratio: 2.0\n")
+    res = CliRunner().invoke(app, ["validate-rom", "--out", str(tmp_path / "v"), "--config", str(cfg)])
+    assert isinstance(res.exception, Stop), res.output
+    assert seen["model_settings"].contact_epsilon_m == eps
+    assert seen["settings"].physics.impratio == 2.0

@@ -565,31 +565,8 @@ def validate_run(
                             diagnostics=diag)
 
 
-#: the --config sections validate-rom reads
-VALIDATION_SECTIONS = ("mujoco", "rom", "cpg", "sim")
-
-
-def load_validation_settings(path=None):
-    """(MujocoSettings, ROMSettings) for validate-rom. ``path`` (--config) may hold a ``mujoco:`` and/or
-    a ``rom:`` section (configs/rom.yaml keys); a file with neither is the mujoco section itself (its
-    ``cpg:`` and ``sim:`` sections: :func:`load_validation_extras`)."""
-    from cobra_cli.config import config_file
-    from cobra_cli.robot.rom import load_rom_settings
-    from cobra_cli.sim.mjcf import load_mujoco_settings
-
-    cf = config_file(path, "cobra validate-rom", VALIDATION_SECTIONS, flat="mujoco")
-    return load_mujoco_settings(cf.path_for("mujoco")), load_rom_settings(cf.path_for("rom"))
-
-
-def load_validation_extras(path=None):
-    """(CPGSettings, SimSettings) for validate-rom: the --config file's ``cpg:`` and ``sim:`` sections
-    (the gait's CPG and the duration limit), else configs/."""
-    from cobra_cli.config import config_file
-    from cobra_cli.robot.cpg import load_cpg_settings
-    from cobra_cli.sim.kinematic import load_sim_settings
-
-    cf = config_file(path, "cobra validate-rom", VALIDATION_SECTIONS, flat="mujoco")
-    return load_cpg_settings(cf.path_for("cpg")), load_sim_settings(cf.path_for("sim"))
+#: the --config sections validate-rom reads (nmpc: the reduced-order model's settings, its ``model``)
+VALIDATION_SECTIONS = ("mujoco", "rom", "cpg", "sim", "nmpc")
 
 
 def gait_trajectory(desc: RobotDescription, gait: str, duration: float, cpg_settings=None):

@@ -14,14 +14,12 @@ import pytest
 
 from cobra_cli.control.nmpc import load_nmpc_settings
 from cobra_cli.errors import InvalidInput
+from cobra_cli.robot.cpg import load_cpg_settings
 from cobra_cli.robot.description import load_description
+from cobra_cli.robot.rom import load_rom_settings
+from cobra_cli.sim.kinematic import load_sim_settings
 from cobra_cli.sim.mjcf import load_mujoco_settings
-from cobra_cli.sim.validation import (
-    load_validation_extras,
-    load_validation_settings,
-    run_validation,
-    write_validation,
-)
+from cobra_cli.sim.validation import run_validation, write_validation
 from cobra_cli.viz.validation_fig import validation_figures
 
 pytestmark = pytest.mark.slow
@@ -31,7 +29,7 @@ pytestmark = pytest.mark.slow
 def report(tmp_path_factory):
     desc = load_description()
     s = load_mujoco_settings()
-    rom, (cpg, sim) = load_validation_settings()[1], load_validation_extras()
+    rom, cpg, sim = load_rom_settings(), load_cpg_settings(), load_sim_settings()
     rep = run_validation(desc, "sidewind-left", 10.0, s, rom_settings=rom, cpg_settings=cpg, sim_settings=sim,
                          model_settings=load_nmpc_settings().model)
     out = tmp_path_factory.mktemp("validate")
