@@ -12,7 +12,6 @@ import numpy as np
 
 from cobra_cli.planning.lattice.search import search_lattice
 from cobra_cli.planning.lattice.settings import load_lattice_settings
-from cobra_cli.planning.lattice.stage import default_table
 from cobra_cli.planning.pipeline import find_path
 from cobra_cli.planning.settings import load_planning_settings
 from cobra_cli.world.generate import generate_map
@@ -36,6 +35,19 @@ summary: median and p95 of the search times over all maps; target median <= 0.5 
 
 ROOT = Path(__file__).resolve().parents[1]
 QUICK = os.environ.get("BENCH_QUICK") == "1"
+
+
+def default_table(ls):
+    """The primitive table of configs/ (cobra.yaml, gaits.yaml, cpg.yaml, rom.yaml) for the lattice settings
+    ``ls``, built from settings loaded here (as `cobra plan` does at its edge)."""
+    from cobra_cli.planning.lattice.table import load_primitive_table
+    from cobra_cli.robot.cpg import load_cpg_settings
+    from cobra_cli.robot.description import load_description
+    from cobra_cli.robot.gaits import load_gaits
+    from cobra_cli.robot.rom import load_rom_settings
+
+    desc = load_description()
+    return load_primitive_table(desc, load_gaits(desc=desc), load_cpg_settings(), load_rom_settings(), ls)
 
 
 def _maps():

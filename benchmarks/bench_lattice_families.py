@@ -20,7 +20,6 @@ import numpy as np
 
 from cobra_cli.planning.lattice.search import search_lattice
 from cobra_cli.planning.lattice.settings import load_lattice_settings
-from cobra_cli.planning.lattice.stage import default_table
 from cobra_cli.world.generate import BODY_KINDS, generate_map, load_generate_settings
 
 TITLE = "lattice search on the body-aware families (held-out seeds)"
@@ -31,6 +30,19 @@ NOTES = (
     "over the maps; predicted_median_s = the found plans' predicted traverse time. "
     "Target (issue): median <= 0.5 s, p95 <= 2 s."
 )
+
+
+def default_table(ls):
+    """The primitive table of configs/ (cobra.yaml, gaits.yaml, cpg.yaml, rom.yaml) for the lattice settings
+    ``ls``, built from settings loaded here (as `cobra plan` does at its edge)."""
+    from cobra_cli.planning.lattice.table import load_primitive_table
+    from cobra_cli.robot.cpg import load_cpg_settings
+    from cobra_cli.robot.description import load_description
+    from cobra_cli.robot.gaits import load_gaits
+    from cobra_cli.robot.rom import load_rom_settings
+
+    desc = load_description()
+    return load_primitive_table(desc, load_gaits(desc=desc), load_cpg_settings(), load_rom_settings(), ls)
 
 
 def _seeds(text: str) -> list[int]:

@@ -100,16 +100,22 @@ def check_map(
     from cobra_cli.errors import InvalidInput
     from cobra_cli.planning.goal_pose import room_summary
     from cobra_cli.planning.settings import load_planning_settings
-    from cobra_cli.world.mapfile import body_extent, load_map, planning_clearance, summary
+    from cobra_cli.world.mapfile import (
+        body_extent,
+        load_map,
+        load_world_settings,
+        planning_clearance,
+        summary,
+    )
 
     c = planning_clearance() if clearance is None else clearance
     if not (c >= 0 and c < float("inf")):
         raise InvalidInput(f"--clearance: must be a finite number >= 0, got {c}")
-    ext, planning = body_extent(), load_planning_settings()
+    ext, planning, world_settings = body_extent(), load_planning_settings(), load_world_settings()
     bad = 0
     for i, path in enumerate(maps):
         try:
-            world = load_map(path, clearance=c)
+            world = load_map(path, clearance=c, settings=world_settings)
         except InvalidInput as exc:
             typer.echo(f"error: {exc}", err=True)
             bad += 1
@@ -120,14 +126,36 @@ def check_map(
         raise typer.Exit(2)
 
 
+def _primitive_table(cfg, engine: str = "model", lattice=None):  # noqa: ANN001, ANN202
+    """The lattice planner's primitive table on ``engine`` from the --config file ``cfg`` (a ConfigFile:
+    its cpg, rom, lattice and, for MuJoCo, mujoco sections; ``lattice``: LatticeSettings already loaded)
+    with the robot of configs/cobra.yaml and the gaits of configs/gaits.yaml."""
+    from cobra_cli.planning.lattice.settings import load_lattice_settings
+    from cobra_cli.planning.lattice.table import load_primitive_table
+    from cobra_cli.robot.cpg import load_cpg_settings
+    from cobra_cli.robot.description import load_description
+    from cobra_cli.robot.gaits import load_gaits
+    from cobra_cli.robot.rom import load_rom_settings
+
+    mujoco = None
+    if engine == "mujoco":
+        from cobra_cli.sim.mjcf import load_mujoco_settings
+
+        mujoco = load_mujoco_settings(cfg.path_for("mujoco"))
+    desc = load_description()
+    return load_primitive_table(desc, load_gaits(desc=desc), load_cpg_settings(cfg.path_for("cpg")),
+                                load_rom_settings(cfg.path_for("rom")),
+                                lattice or load_lattice_settings(cfg.path_for("lattice")), engine, mujoco)
+
+
 def _body_path_line(world) -> str:  # noqa: ANN001
     """check-map's line: whether the lattice planner finds a path for the body's footprint."""
+    from cobra_cli.config import config_file
     from cobra_cli.planning.lattice.search import search_lattice
     from cobra_cli.planning.lattice.settings import load_lattice_settings
-    from cobra_cli.planning.lattice.stage import default_table
 
     ls = load_lattice_settings()
-    out = search_lattice(world, default_table(ls), ls)
+    out = search_lattice(world, _primitive_table(config_file(None, "cobra check-map", ()), "model", ls), ls)
     if out.plan is not None:
         return (f"  body path  yes (lattice of gait primitives: {len(out.plan.gaits)} primitives, predicted "
                 f"{out.plan.predicted_time_s:.1f} s; {out.expansions} expansions in {out.search_s:.2f} s)")
@@ -190,9 +218,17 @@ def plan(
 
         gait_settings = GaitSettings.load(cfg, plant, lattice=planner is Planner.lattice)
     world = load_map(map_file, clearance=settings.clearance_m, settings=load_world_settings(cfg.path_for("world")))
-    record = plan_path(world, settings, planner.value, seed, time_limit,
-                       **({"config": cfg.path if cfg.sectioned else None, "engine": plant}
-                          if planner is Planner.lattice else {}))
+    lattice_kw = {}
+    if planner is Planner.lattice:
+        import time
+
+        from cobra_cli.planning.lattice.settings import load_lattice_settings
+
+        t0 = time.perf_counter()
+        ls = gait_settings.lattice if gait_settings is not None else load_lattice_settings(cfg.path_for("lattice"))
+        lattice_kw = {"lattice": ls, "table": _primitive_table(cfg, plant, ls), "engine": plant,
+                      "table_s": time.perf_counter() - t0}
+    record = plan_path(world, settings, planner.value, seed, time_limit, **lattice_kw)
     if until is not Until.path:
         record = plan_corridor(world, record, settings)
     if until is Until.gait and record.status == "corridor" and record.planner == "lattice":
@@ -212,7 +248,7 @@ def plan(
 
         with atomic_path(gif) as tmp:
             try:
-                plan_animation(world, record, tmp)
+                plan_animation(world, record, tmp, gait_settings.desc)
             except (ValueError, FileNotFoundError, RuntimeError) as exc:
                 raise InvalidInput(f"--gif: cannot write {gif}: {exc}") from None
     if record.status == "no_path":
@@ -257,13 +293,14 @@ def lattice_table_cmd(
     swept footprint's area; cached on disk per robot, gait, CPG and ROM configuration."""
     import json
 
+    from cobra_cli.config import config_file
     from cobra_cli.planning.lattice.primitives import compare_tables
-    from cobra_cli.planning.lattice.stage import default_table
     from cobra_cli.sim.engines import check_engine
 
     check_engine(engine)
+    cfg = config_file(config, "cobra lattice-table", ("lattice", "cpg", "rom", "mujoco"), flat="lattice")
     if compare:
-        rows = compare_tables(default_table(engine="model", config=config), default_table(engine="mujoco", config=config))
+        rows = compare_tables(_primitive_table(cfg, "model"), _primitive_table(cfg, "mujoco"))
         rows = [r for r in rows if switches or r["kind"] != "switch"]
         if json_out:
             typer.echo(json.dumps(rows, indent=1))
@@ -277,7 +314,7 @@ def lattice_table_cmd(
         typer.echo(f"median |d xy| {sorted(d)[len(d) // 2]:.3f} m, max {max(d):.3f} m; fp diff = symmetric difference "
                    "of the footprints over the model's area")
         return
-    rows = [r for r in default_table(engine=engine, config=config).rows() if switches or r["kind"] != "switch"]
+    rows = [r for r in _primitive_table(cfg, engine).rows() if switches or r["kind"] != "switch"]
     if json_out:
         typer.echo(json.dumps(rows, indent=1))
         return

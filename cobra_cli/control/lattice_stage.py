@@ -44,17 +44,14 @@ def lattice_gait_stage(world, record, plan, gs: GaitSettings, replan=None, plant
 
     Returns (new PlanRecord with status "reached"/"failed", the sections of result_sections, "gait_plan"
     and "lattice"; the GaitPlanResult)."""
-    from cobra_cli.robot.description import load_description
-    from cobra_cli.robot.gaits import load_gaits
-
     check_plant(plant)
     s = gs.nmpc
     ts = gs.tracking
     if tracker is not None:
         ts = replace(ts, lattice_tracker=tracker)
-    desc = load_description()
+    desc = gs.desc
     cs = gs.cpg
-    gaits = load_gaits(desc=desc)
+    gaits = gs.gaits
     s = widen_gait_bounds(s, gaits, lattice_gaits)
     polys = as_polygons(record.corridor)
     # the solver's padded rows: enough for this corridor and for a replanned one like it
@@ -162,11 +159,11 @@ def lattice_plan_stage(world, record, gs: GaitSettings, plant: str = "model", pr
     it has one, else ``corridor_of``), then :func:`lattice_gait_stage` with receding replanning. Returns
     (record, GaitPlanResult or None when there is no lattice plan)."""
     from cobra_cli.planning.lattice import plan_lattice
-    from cobra_cli.planning.lattice.stage import default_table
+    from cobra_cli.planning.lattice.table import load_primitive_table
 
     engine = plant  # the plant's primitive table (plant and engine names are the same)
     ls = gs.lattice
-    table = default_table(ls, engine, cpg_settings=gs.cpg, rom_settings=gs.rom)
+    table = load_primitive_table(gs.desc, gs.gaits, gs.cpg, gs.rom, ls, engine, gs.mujoco)
     if plan is None and "poses" in (record.sections.get("lattice") or {}):
         plan = plan_from_record(record)
     if plan is None:

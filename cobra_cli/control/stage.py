@@ -50,7 +50,8 @@ class GaitSettings:
     (NMPCSettings), cpg (CPGSettings: the plan's schedule and joints, which simulate and export-gait
     regenerate), planning (bridge polygons, the lattice's path corridor), rom (the MuJoCo plant's ROM),
     mujoco (MujocoSettings, for the MuJoCo plant; else None), lattice (LatticeSettings) and tracking
-    (TrackingSettings) of the lattice stage (None when not loaded)."""
+    (TrackingSettings) of the lattice stage (None when not loaded); desc (RobotDescription, configs/cobra.yaml)
+    and gaits (the gait presets, configs/gaits.yaml)."""
 
     nmpc: object
     cpg: object
@@ -59,6 +60,8 @@ class GaitSettings:
     mujoco: object = None
     lattice: object = None
     tracking: object = None
+    desc: object = None
+    gaits: object = None
 
     @staticmethod
     def load(config=None, plant: str = "model", lattice: bool = False) -> GaitSettings:
@@ -67,6 +70,8 @@ class GaitSettings:
         from cobra_cli.config import ConfigFile, config_file
         from cobra_cli.planning.settings import load_planning_settings
         from cobra_cli.robot.cpg import load_cpg_settings
+        from cobra_cli.robot.description import load_description
+        from cobra_cli.robot.gaits import load_gaits
         from cobra_cli.robot.rom import load_rom_settings
 
         check_plant(plant)
@@ -81,9 +86,10 @@ class GaitSettings:
             from cobra_cli.planning.lattice.settings import load_lattice_settings
 
             lat, trk = load_lattice_settings(cf.path_for("lattice")), load_tracking_settings(cf.path_for("tracking"))
+        desc = load_description()
         return GaitSettings(load_nmpc_settings(cf.path_for("nmpc")), load_cpg_settings(cf.path_for("cpg")),
                             load_planning_settings(cf.path_for("planning")), load_rom_settings(cf.path_for("rom")),
-                            mujoco, lat, trk)
+                            mujoco, lat, trk, desc, load_gaits(desc=desc))
 
 
 def gait_stage(world, record, gs: GaitSettings, plant: str = "model", progress: bool = True):
@@ -91,11 +97,9 @@ def gait_stage(world, record, gs: GaitSettings, plant: str = "model", progress: 
 
     Returns (new PlanRecord with status "reached"/"failed" and the sections of :func:`result_sections`,
     the GaitPlanResult)."""
-    from cobra_cli.robot.description import load_description
-
     check_plant(plant)
     s = gs.nmpc
-    desc = load_description()
+    desc = gs.desc
     cs = gs.cpg
     polys = as_polygons(record.corridor)
     # the solver is built for this corridor's largest polygon (fewer padded rows, a faster QP)

@@ -29,12 +29,15 @@ def plan_path(
     planner: str = "astar",
     seed: int | None = None,
     time_limit: float | None = None,
-    config=None,
+    lattice=None,
+    table=None,
     engine: str = "model",
+    table_s: float = 0.0,
 ) -> PlanRecord:
     """Record with status "path" (nominal_path set) or "no_path"; a prescribed corridor gives its chain.
-    planner "lattice": the body-aware lattice of gait primitives (planning/lattice/stage.py; ``config``
-    overrides configs/lattice.yaml, ``engine`` "model" or "mujoco" picks the primitive table)."""
+    planner "lattice": the body-aware lattice of gait primitives (planning/lattice/stage.py) with its
+    ``lattice`` settings (LatticeSettings) and primitive ``table`` (planning/lattice/table.py
+    load_primitive_table, measured on ``engine`` in ``table_s``), both required."""
     t0 = time.perf_counter()
     if world.corridor is not None:
         cor = prescribed_corridor(world.corridor, np.asarray(world.start[:2]), np.asarray(world.goal), world.file)
@@ -49,7 +52,9 @@ def plan_path(
     if planner == "lattice":
         from cobra_cli.planning.lattice.stage import lattice_path_record
 
-        return lattice_path_record(world, settings, engine=engine, config=config)
+        if lattice is None or table is None:
+            raise ValueError("plan_path: planner 'lattice' needs its lattice settings and primitive table")
+        return lattice_path_record(world, settings, lattice, table, engine, table_s)
     path = find_path(world, settings, planner, seed, time_limit)
     dt = time.perf_counter() - t0
     if path is None:

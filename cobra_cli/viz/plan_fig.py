@@ -127,12 +127,11 @@ def _draw_trajectory(ax, traj: dict, n_boxes: int = 8) -> None:  # noqa: ANN001
     ax.plot([], [], color="tab:purple", lw=0.8, label="ROM box")
 
 
-def plan_animation(world: World, record: PlanRecord, path, fps: int = 10) -> None:
+def plan_animation(world: World, record: PlanRecord, path, desc, fps: int = 10) -> None:
     """Animation of a gait plan (``cobra plan --gif FILE``): the body, its box (eq. 6) and the corridor
     (active polygon highlighted) over the closed-loop run. The body is the plan's joint angles placed by
     the motion model's ground rule with the trajectory's CoM and heading (a drawing of the plan, not a
-    simulation). Raises ValueError if the plan has no gait trajectory."""
-    from cobra_cli.robot.description import load_description
+    simulation) of the robot ``desc`` (RobotDescription). Raises ValueError if the plan has no gait trajectory."""
     from cobra_cli.robot.motion import MotionModel
     from cobra_cli.viz.sim_fig import body_animation
 
@@ -146,7 +145,6 @@ def plan_animation(world: World, record: PlanRecord, path, fps: int = 10) -> Non
     half = np.asarray(traj["box_half_extents"], float)
     bc = np.asarray(traj.get("box_center", np.zeros((len(t), 2))), float)
     jt, jq = np.asarray(joints["t"], float), np.asarray(joints["q"], float)
-    desc = load_description()
     mm = MotionModel(desc)
     dt = float(t[1] - t[0])
     keep = np.arange(0, len(t), max(1, int(round(1.0 / (fps * dt)))))

@@ -194,12 +194,16 @@ def test_lattice_plan_tracked_through_a_wall_opening():
     from cobra_cli.planning.lattice.stage import lattice_corridor_record, lattice_path_record
 
     base = parse_map(EASY, "easy-wall.yaml")
+    from cobra_cli.planning.lattice.table import load_primitive_table
+
     ps = load_planning_settings()
+    gs = GaitSettings.load(lattice=True)
+    table = load_primitive_table(gs.desc, gs.gaits, gs.cpg, gs.rom, gs.lattice)
     for k in (None, 0, 3):
         world = base if k is None else replace(base, start=_jitter(base.start, k))
-        rec = lattice_corridor_record(world, lattice_path_record(world, ps), ps)
+        rec = lattice_corridor_record(world, lattice_path_record(world, ps, gs.lattice, table), ps)
         assert rec.status == "corridor"
-        out, res = lattice_plan_stage(world, rec, GaitSettings.load(lattice=True), progress=False)
+        out, res = lattice_plan_stage(world, rec, gs, progress=False)
         m = res.metrics
         assert out.status == "reached", (k, res.reason)
         assert m["corridor_violation_max_m"] <= 0.01, k

@@ -27,26 +27,10 @@ from shapely.geometry import Polygon
 from cobra_cli.planning.com_path import com_corridor, find_path
 from cobra_cli.planning.lattice.primitives import PrimitiveTable
 from cobra_cli.planning.lattice.search import LatticePlan, search_lattice
-from cobra_cli.planning.lattice.settings import LatticeSettings, load_lattice_settings
-from cobra_cli.planning.lattice.table import load_primitive_table
+from cobra_cli.planning.lattice.settings import LatticeSettings
 from cobra_cli.planning.planfile import PlanRecord, map_section
 from cobra_cli.planning.settings import PlanningSettings
 from cobra_cli.world.model import World
-
-
-def default_table(settings: LatticeSettings | None = None, engine: str = "model", config=None, cpg_settings=None,
-                  rom_settings=None) -> PrimitiveTable:
-    """The primitive table of configs/ (cobra.yaml, gaits.yaml, cpg.yaml, rom.yaml; ``config`` overrides;
-    settings given as objects are used as they are)."""
-    from cobra_cli.robot.cpg import load_cpg_settings
-    from cobra_cli.robot.description import load_description
-    from cobra_cli.robot.gaits import load_gaits
-    from cobra_cli.robot.rom import load_rom_settings
-
-    desc = load_description()
-    return load_primitive_table(desc, load_gaits(desc=desc), cpg_settings or load_cpg_settings(config),
-                                rom_settings or load_rom_settings(config), settings or load_lattice_settings(config),
-                                engine)
 
 
 def plan_section(plan: LatticePlan, engine: str) -> dict:
@@ -71,13 +55,13 @@ def plan_section(plan: LatticePlan, engine: str) -> dict:
     })
 
 
-def lattice_path_record(world: World, settings: PlanningSettings, lattice: LatticeSettings | None = None,
-                        engine: str = "model", config=None, table: PrimitiveTable | None = None) -> PlanRecord:
-    """Record of status "path" (module docstring) or "no_path" with the reason."""
-    t0 = time.perf_counter()
-    lattice = lattice or load_lattice_settings(config)
-    table = table or default_table(lattice, engine, config)
-    t_table = time.perf_counter() - t0
+def lattice_path_record(world: World, settings: PlanningSettings, lattice: LatticeSettings, table: PrimitiveTable,
+                        engine: str = "model", table_s: float = 0.0) -> PlanRecord:
+    """Record of status "path" (module docstring) or "no_path" with the reason; ``table``: the primitive
+    table (table.py load_primitive_table) measured on ``engine``, which the caller took ``table_s`` to build
+    (counted in the timings' path_s)."""
+    t_table = table_s
+    t0 = time.perf_counter() - t_table
     out = search_lattice(world, table, lattice)
     timings = {"lattice_table_s": t_table, "lattice_search_s": out.search_s}
     if out.plan is None:

@@ -73,15 +73,14 @@ def load_primitive_table(desc: RobotDescription, gaits: dict, cpg_settings: CPGS
     """The primitive table (module docstring), from the disk cache when it holds this configuration.
 
     ``gaits``: {name: Gait} (robot/gaits.py load_gaits); engine "model" (kinematic motion model) or
-    "mujoco" (the MuJoCo simulation; ``mujoco_settings`` default configs/mujoco.yaml)."""
+    "mujoco" (the MuJoCo simulation with ``mujoco_settings``, MujocoSettings, required there)."""
     if engine not in ("model", "mujoco"):
         raise InvalidInput(f"lattice: engine: 'model' or 'mujoco', got {engine!r}")
     params = table_gaits(gaits, settings)
     extra = None
     if engine == "mujoco":
-        from cobra_cli.sim.mjcf import load_mujoco_settings
-
-        mujoco_settings = mujoco_settings or load_mujoco_settings()
+        if mujoco_settings is None:
+            raise ValueError("load_primitive_table: engine 'mujoco' needs its mujoco_settings")
         extra = mujoco_settings
     key = table_key(desc, params, cpg_settings, rom_settings, settings, engine, extra)
     path = cache_dir() / f"lattice-{engine}-{key}.pkl"

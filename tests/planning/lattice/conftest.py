@@ -5,7 +5,6 @@ from __future__ import annotations
 import pytest
 
 from cobra_cli.planning.lattice.settings import load_lattice_settings
-from cobra_cli.planning.lattice.stage import default_table
 
 
 @pytest.fixture(scope="session")
@@ -15,4 +14,12 @@ def lattice_settings():
 
 @pytest.fixture(scope="session")
 def table(lattice_settings):
-    return default_table(lattice_settings)
+    from cobra_cli.planning.lattice.table import load_primitive_table
+    from cobra_cli.robot.cpg import load_cpg_settings
+    from cobra_cli.robot.description import load_description
+    from cobra_cli.robot.gaits import load_gaits
+    from cobra_cli.robot.rom import load_rom_settings
+
+    desc = load_description()
+    return load_primitive_table(desc, load_gaits(desc=desc), load_cpg_settings(), load_rom_settings(),
+                                lattice_settings)
