@@ -15,6 +15,9 @@ import dataclasses
 import os
 from typing import Any
 
+from cobra_cli.robot.cpg import load_cpg_settings
+from cobra_cli.robot.gaits import load_gaits
+
 TARGET_DISTANCE_M = 1.0
 TARGET_RTF = 30.0
 
@@ -54,7 +57,7 @@ def run() -> dict[str, Any]:
     default = "1" if os.environ.get("BENCH_QUICK") == "1" else "5"
     repeats = max(1, int(os.environ.get("COBRA_BENCH_MUJOCO_REPEATS", default)))
     desc = load_description()
-    joints = joints_for_gait(desc, "sidewind-left", 10.0)
+    joints = joints_for_gait(desc, "sidewind-left", 10.0, load_cpg_settings(), load_gaits(desc=desc))
     s = load_mujoco_settings()
     other = "elliptic" if s.physics.cone == "pyramidal" else "pyramidal"
     s_other = dataclasses.replace(s, physics=dataclasses.replace(s.physics, cone=other))

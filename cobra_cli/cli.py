@@ -343,7 +343,7 @@ def gaits_cmd(
     from cobra_cli.sim.kinematic import load_sim_settings
 
     desc = load_description()
-    rows = gait_table(load_gaits(gaits_file, desc), MotionModel(desc, load_rom_settings()),
+    rows = gait_table(load_gaits(gaits_file, desc=desc), MotionModel(desc, load_rom_settings()),
                       load_sim_settings().gait_warmup_cycles)
     if json_out:
         typer.echo(json.dumps(rows, indent=1))
@@ -416,12 +416,16 @@ def simulate_cmd(
                 pose = ()
             if len(pose) != 3 or not all(abs(v) < float("inf") for v in pose):
                 raise InvalidInput(f"--start: expected 'x,y,yaw' (three numbers), got '{start}'")
-        joints = joints_for_gait(desc, gait, 10.0 if duration is None else duration, cpg_settings)
+        from cobra_cli.robot.gaits import load_gaits
+
+        joints = joints_for_gait(desc, gait, 10.0 if duration is None else duration, cpg_settings,
+                                 load_gaits(desc=desc))
         source = f"gait {gait}"
     else:
         from cobra_cli.world.mapfile import load_world_settings
 
-        replay = joints_from_plan(plan, desc, duration, cpg_settings, load_world_settings(cfg.path_for("world")))
+        replay = joints_from_plan(plan, desc, duration, cpg_settings=cpg_settings,
+                                  world_settings=load_world_settings(cfg.path_for("world")))
         joints, pose, world, task = replay.joints, replay.start, replay.world, replay.task
         source = f"plan {plan}"
     result = simulate(engine, desc, joints, pose, world=world, **engine_kw)
@@ -546,6 +550,7 @@ def validate_rom_cmd(
     from cobra_cli.io import check_output
     from cobra_cli.robot.cpg import load_cpg_settings
     from cobra_cli.robot.description import load_description
+    from cobra_cli.robot.gaits import load_gaits
     from cobra_cli.robot.rom import load_rom_settings
     from cobra_cli.sim.kinematic import load_sim_settings
     from cobra_cli.sim.mjcf import load_mujoco_settings
@@ -560,7 +565,8 @@ def validate_rom_cmd(
     v = settings.validation
     report = run_validation(desc, gait or v.gait, v.duration_s if duration is None else duration, settings,
                             progress=sys.stderr.isatty(), rom_settings=rom_settings, cpg_settings=cpg_settings,
-                            sim_settings=sim_settings, model_settings=load_nmpc_settings(cfg.path_for("nmpc")).model)
+                            sim_settings=sim_settings, model_settings=load_nmpc_settings(cfg.path_for("nmpc")).model,
+                            gaits=load_gaits(desc=desc))
     paths = write_validation(report, out) + validation_figures(report, out, settings, desc)
     j = report.to_json()
     cp, ol, sim = j["com_prediction"], j["open_loop"], j["simulation"]
@@ -620,14 +626,14 @@ def export_gait_cmd(
 
     The trajectory is regenerated from the plan's CPG schedule with the planner's CPG code and must match the plan's recorded joints. A sample outside a joint's position limits or the servo velocity limit is an error (exit 1) unless --clamp; a missing, corrupt or other-format plan exits 2.
     """
-    from cobra_cli.export.gait_export import export_gait, infer_format, load_export_config
+    from cobra_cli.export.gait_export import export_gait, infer_format
     from cobra_cli.io import check_output, write_text
 
     if fmt is ExportFormat.rosbag:
         _export_rosbag(plan, out, rate, units, clamp, gait, duration, storage, start_stamp, config)
         return
     check_output(out, folder=False)
-    settings, cpg_settings = load_export_config(config)
+    cfg, settings, cpg_settings, desc, gaits = _export_settings(config, gait is not None)
     res = export_gait(
         plan=plan,
         gait=gait,
@@ -638,6 +644,8 @@ def export_gait_cmd(
         clamp_limits=clamp,
         settings=settings,
         cpg_settings=cpg_settings,
+        desc=desc,
+        gaits=gaits,
     )
     for w in res.warnings:
         typer.echo(f"warning: {w}", err=True)
@@ -647,15 +655,36 @@ def export_gait_cmd(
                f"{st.metadata['rate_hz']:g} Hz, {st.units}")
 
 
+def _export_settings(config, preset: bool) -> tuple:  # noqa: ANN001
+    """export-gait's (ConfigFile, ExportSettings, CPGSettings, RobotDescription, gait presets or None) from
+    its --config file: configs/export.yaml and cpg.yaml, or the file's ``export`` and ``cpg`` sections (a
+    file without sections holds export settings; other commands' sections are theirs; an unknown one is
+    refused: cobra_cli.config.config_file). The presets are read for a --gait export only."""
+    from cobra_cli.config import config_file
+    from cobra_cli.export.trajectory import load_export_settings
+    from cobra_cli.robot.cpg import load_cpg_settings
+    from cobra_cli.robot.description import load_description
+    from cobra_cli.robot.gaits import load_gaits
+
+    cfg = config_file(config, "cobra export-gait", ("export", "cpg"), flat="export")
+    settings, cpg_settings = load_export_settings(cfg.path_for("export")), load_cpg_settings(cfg.path_for("cpg"))
+    desc = load_description()
+    return cfg, settings, cpg_settings, desc, load_gaits(desc=desc) if preset else None
+
+
 def _export_rosbag(plan, out, rate, units, clamp, gait, duration, storage, start_stamp, config) -> None:
-    from cobra_cli.export.gait_export import export_rosbag, load_export_config
+    from cobra_cli.export.gait_export import export_rosbag
     from cobra_cli.export.rosbag import check_bag_output
+    from cobra_cli.sim.mjcf import load_mujoco_settings
+    from cobra_cli.world.mapfile import load_world_settings
 
     check_bag_output(out)
-    settings, cpg_settings = load_export_config(config)
+    cfg, settings, cpg_settings, desc, gaits = _export_settings(config, gait is not None)
     res = export_rosbag(out, plan=plan, gait=gait, duration_s=duration, rate_hz=rate, units=units.value,
                         clamp_limits=clamp, storage=storage.value if storage is not None else None,
-                        start_stamp_s=start_stamp, settings=settings, cpg_settings=cpg_settings)
+                        start_stamp_s=start_stamp, settings=settings, cpg_settings=cpg_settings, desc=desc,
+                        gaits=gaits, mujoco_settings=load_mujoco_settings(cfg.path_for("mujoco")),
+                        world_settings=load_world_settings(cfg.path_for("world")))
     for w in res.warnings:
         typer.echo(f"warning: {w}", err=True)
     st = res.export.servo

@@ -45,8 +45,9 @@ class MujocoPlant:
                  settings=None, rom_settings=None):
         from cobra_cli.sim.mujoco_engine import MujocoStepper
 
-        if rom_settings is None:
-            raise ValueError("MujocoPlant: needs the ROM settings (configs/rom.yaml), loaded by the caller")
+        if rom_settings is None or settings is None:
+            raise ValueError("MujocoPlant: needs the MuJoCo and ROM settings (configs/mujoco.yaml, rom.yaml), "
+                             "loaded by the caller")
         self.desc, self.model = desc, model
         self.cpg = CPG(desc.n_joints, cpg_settings)
         self.dt = self.cpg.dt

@@ -17,14 +17,13 @@ from cobra_cli.export.formats import FORMATS, UNITS, ServoTrajectory, render, to
 from cobra_cli.export.limits import check_limits, clamp
 from cobra_cli.export.trajectory import (
     ExportSettings,
-    load_export_settings,
     plan_trajectory,
     preset_trajectory,
     read_plan_gait,
     resample,
 )
-from cobra_cli.robot.cpg import CPG, CPGSettings, load_cpg_settings
-from cobra_cli.robot.description import RobotDescription, load_description
+from cobra_cli.robot.cpg import CPG, CPGSettings
+from cobra_cli.robot.description import RobotDescription
 
 BAG_FORMAT = "rosbag"
 
@@ -34,18 +33,6 @@ class ExportResult:
     text: str
     servo: ServoTrajectory
     warnings: list[str] = field(default_factory=list)
-
-
-def load_export_config(
-    config: str | os.PathLike[str] | None = None,
-) -> tuple[ExportSettings, CPGSettings]:
-    """Export and CPG settings: configs/export.yaml and configs/cpg.yaml, or the ``export`` and ``cpg``
-    sections of a --config file (a file without sections holds export settings; other commands' sections
-    are theirs; an unknown one is refused: cobra_cli.config.config_file)."""
-    from cobra_cli.config import config_file
-
-    cf = config_file(config, "cobra export-gait", ("export", "cpg"), flat="export")
-    return load_export_settings(cf.path_for("export")), load_cpg_settings(cf.path_for("cpg"))
 
 
 def infer_format(out: str | os.PathLike[str]) -> str:
@@ -69,16 +56,14 @@ def export_gait(
     rate_hz: float | None = None,
     units: str = "rad",
     clamp_limits: bool = False,
-    desc: RobotDescription | None = None,
-    cpg_settings: CPGSettings | None = None,
-    settings: ExportSettings | None = None,
+    desc: RobotDescription,
+    cpg_settings: CPGSettings,
+    settings: ExportSettings,
     gaits: dict | None = None,
 ) -> ExportResult:
-    """Build the export text. Exactly one of ``plan`` (a plan.json) or ``gait`` (a preset name, with
-    ``duration_s``) is given. Raises InvalidInput (exit 2) or LimitViolation (exit 1)."""
-    settings = settings or load_export_settings()
-    desc = desc or load_description()
-    cpg_settings = cpg_settings or load_cpg_settings()
+    """Build the export text. Exactly one of ``plan`` (a plan.json) or ``gait`` (a preset name of ``gaits``,
+    robot/gaits.py load_gaits, with ``duration_s``) is given; the robot ``desc`` and the settings are built by
+    the caller. Raises InvalidInput (exit 2) or LimitViolation (exit 1)."""
     if fmt not in (*FORMATS, BAG_FORMAT):
         raise InvalidInput(f"--format: must be one of {', '.join((*FORMATS, BAG_FORMAT))}, got '{fmt}'")
     if units not in UNITS:
@@ -112,6 +97,8 @@ def export_gait(
         check_duration(duration_s, settings.max_duration_s)
         from cobra_cli.robot.gaits import get_gait
 
+        if gaits is None:
+            raise ValueError("export_gait: a --gait export needs the gait presets (gaits)")
         g = get_gait(gait, gaits)
         samples = preset_trajectory(g.params, duration_s, cpg)
         source = {"kind": "preset", "gait": g.name, "description": g.description, "duration_s": duration_s}
@@ -217,22 +204,23 @@ def export_rosbag(
     clamp_limits: bool = False,
     storage: str | None = None,
     start_stamp_s: float | None = None,
-    desc: RobotDescription | None = None,
-    cpg_settings: CPGSettings | None = None,
-    settings: ExportSettings | None = None,
+    desc: RobotDescription,
+    cpg_settings: CPGSettings,
+    settings: ExportSettings,
+    mujoco_settings,
+    world_settings,
     gaits: dict | None = None,
 ) -> BagResult:
     """``--format rosbag``: the same trajectory as the text formats (limits, --clamp, --rate), written
     with the plan's scene and the URDF as a rosbag2 folder (:mod:`cobra_cli.export.rosbag`). The output
-    is checked first (a new or empty folder); nothing is left behind on failure."""
+    is checked first (a new or empty folder); nothing is left behind on failure. mujoco_settings
+    (MujocoSettings: the URDF's links, the walls' height) and world_settings (WorldSettings: the plan's map)
+    as the other settings are built by the caller."""
     from dataclasses import replace
 
     from cobra_cli.export import rosbag
-    from cobra_cli.sim.mjcf import load_mujoco_settings
     from cobra_cli.sim.urdf import urdf_xml
 
-    settings = settings or load_export_settings()
-    desc = desc or load_description()
     s = settings.rosbag
     if start_stamp_s is not None:
         if not (math.isfinite(start_stamp_s) and 0.0 <= start_stamp_s < 2**31):
@@ -247,9 +235,10 @@ def export_rosbag(
     res = export_gait(plan=plan, gait=gait, duration_s=duration_s, fmt=BAG_FORMAT, rate_hz=rate_hz, units="rad",
                       clamp_limits=clamp_limits, desc=desc, cpg_settings=cpg_settings, settings=settings,
                       gaits=gaits)
-    scene = rosbag.read_plan_scene(plan) if plan is not None else None
+    scene = (rosbag.read_plan_scene(plan, world_settings, mujoco_settings.walls.height_m)
+             if plan is not None else None)
     ts = rosbag.typestore(s.distro)
-    urdf = urdf_xml(desc, load_mujoco_settings(), settings.ros2_control.hardware_plugin)
+    urdf = urdf_xml(desc, mujoco_settings, settings.ros2_control.hardware_plugin)
     channels = rosbag.joint_channels(ts, res.servo, urdf, s)
     if scene is not None:
         channels += rosbag.plan_channels(ts, scene, s)
@@ -258,5 +247,4 @@ def export_rosbag(
                      res.warnings + (scene.warnings if scene is not None else []))
 
 
-__all__ = ["BAG_FORMAT", "BagResult", "ExportResult", "export_gait", "export_rosbag", "infer_format",
-           "load_export_config"]
+__all__ = ["BAG_FORMAT", "BagResult", "ExportResult", "export_gait", "export_rosbag", "infer_format"]

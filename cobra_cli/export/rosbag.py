@@ -133,8 +133,9 @@ def _resolve_map(plan_file: Path, map_file: str) -> Path | None:
     return None
 
 
-def read_plan_scene(path: str | os.PathLike[str]) -> PlanScene:
-    """The scene of a plan file (validated: InvalidInput, one line, for a corrupt one). A plan without a
+def read_plan_scene(path: str | os.PathLike[str], world_settings, wall_height_m: float) -> PlanScene:
+    """The scene of a plan file (validated: InvalidInput, one line, for a corrupt one), its map read with
+    ``world_settings`` (WorldSettings), its walls ``wall_height_m`` high (configs/mujoco.yaml). A plan without a
     ``trajectory`` section, or whose map file is not found, gets a warning and no /tf or /map/obstacles."""
     from cobra_cli.planning.planfile import read_plan
 
@@ -154,11 +155,10 @@ def read_plan_scene(path: str | os.PathLike[str]) -> PlanScene:
     if mp is None:
         warnings.append(f"{p}: map file {rec.map.get('file')!r} not found: the bag has no {OBSTACLES}")
     else:
-        from cobra_cli.sim.mjcf import load_mujoco_settings
         from cobra_cli.world.mapfile import load_map
 
-        obstacles = tuple(load_map(mp).obstacles)
-        height = load_mujoco_settings().walls.height_m
+        obstacles = tuple(load_map(mp, settings=world_settings).obstacles)
+        height = wall_height_m
     corridor = [np.asarray(c.vertices, float) for c in (rec.corridor or ())]
     return PlanScene(rec.nominal_path, corridor, t, com, heading, np.asarray(rec.map["goal"], float),
                      None if gh is None else float(gh), obstacles, height, warnings)

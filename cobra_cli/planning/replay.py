@@ -1,6 +1,6 @@
 """A plan's joint reference regenerated for a replay on a simulation engine (sim/engines.py).
 
-    joints_from_plan(plan.json, desc, duration=None) -> PlanReplay
+    joints_from_plan(plan.json, desc, duration=None, *, cpg_settings, world_settings) -> PlanReplay
 
 The replay is scored against the plan's task by planning/outcome.py ``replay_outcome``.
 """
@@ -27,20 +27,21 @@ class PlanReplay:
     task: Any
 
 
-def joints_from_plan(path, desc: RobotDescription, duration: float | None = None, cpg_settings=None,
-                     world_settings=None) -> PlanReplay:
+def joints_from_plan(path, desc: RobotDescription, duration: float | None = None, *, cpg_settings,
+                     world_settings) -> PlanReplay:
     """Regenerate a plan's joint reference from its ``cpg`` schedule (the planner's code path), checked
     against the plan's own ``joints`` record (planfile.plan_trajectory), for ``duration`` s if given.
-    Bad plans raise InvalidInput. cpg_settings, world_settings (the map's validation): None for configs/."""
+    Bad plans raise InvalidInput. cpg_settings (CPGSettings), world_settings (WorldSettings, the map's
+    validation): built by the caller."""
     from pathlib import Path
 
     from cobra_cli.planning.planfile import plan_trajectory, read_plan_gait
-    from cobra_cli.robot.cpg import CPG, load_cpg_settings, run_schedule
+    from cobra_cli.robot.cpg import CPG, run_schedule
 
     pg = read_plan_gait(path, desc)
     if pg.start is None:
         raise InvalidInput(f"{pg.file}: map.start: expected [x, y, yaw]")
-    cpg = CPG(desc.n_joints, cpg_settings or load_cpg_settings())
+    cpg = CPG(desc.n_joints, cpg_settings)
     if duration is not None:
         if not (0 < duration < float("inf")):
             raise InvalidInput(f"--duration: must be > 0, got {duration:g}")

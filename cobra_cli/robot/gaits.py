@@ -27,7 +27,7 @@ import numpy as np
 from cobra_cli.config import config_path, from_mapping, read_yaml
 from cobra_cli.errors import InvalidInput
 from cobra_cli.robot.cpg import CPGParams
-from cobra_cli.robot.description import RobotDescription, load_description
+from cobra_cli.robot.description import RobotDescription
 from cobra_cli.robot.rom import is_casadi
 
 
@@ -109,13 +109,12 @@ class _GaitsFile:
     presets: dict[str, _PresetSpec] = field(default_factory=dict)
 
 
-def load_gaits(path=None, desc: RobotDescription | None = None) -> dict[str, Gait]:
-    """Presets of ``configs/gaits.yaml`` (or ``path``) as {name: Gait}, in file order."""
+def load_gaits(path=None, *, desc: RobotDescription) -> dict[str, Gait]:
+    """Presets of ``configs/gaits.yaml`` (or ``path``) as {name: Gait}, in file order, for the robot ``desc``."""
     p = path if path is not None else config_path("gaits")
     raw = from_mapping(_GaitsFile, read_yaml(p, what="gaits file"), str(p))
     if not raw.presets:
         raise InvalidInput(f"{p}: presets: no gait presets defined")
-    desc = desc or load_description()
     out: dict[str, Gait] = {}
     for name, spec in raw.presets.items():
         nums = spec.numbers
@@ -130,8 +129,7 @@ def load_gaits(path=None, desc: RobotDescription | None = None) -> dict[str, Gai
     return out
 
 
-def get_gait(name: str, gaits: dict[str, Gait] | None = None) -> Gait:
-    gaits = gaits if gaits is not None else load_gaits()
+def get_gait(name: str, gaits: dict[str, Gait]) -> Gait:
     if name not in gaits:
         from cobra_cli.config import suggest
 

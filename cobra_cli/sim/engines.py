@@ -65,16 +65,16 @@ def simulate(
     return fn(desc, joints, start_pose, world=world, settings=settings, **kw)
 
 
-def joints_for_gait(desc: RobotDescription, gait_name: str, duration: float, cpg_settings=None) -> JointTrajectory:
+def joints_for_gait(desc: RobotDescription, gait_name: str, duration: float, cpg_settings, gaits) -> JointTrajectory:
     """Joint reference of a preset run open loop for ``duration`` s from the straight body at rest: the
     CPG schedule :meth:`CPGSchedule.ramped_start` (phases locked from the start, amplitudes ramped in
     within the servo's velocity limit), the same one ``cobra export-gait --gait`` writes.
-    cpg_settings: CPGSettings (None: configs/cpg.yaml)."""
-    from cobra_cli.robot.cpg import CPG, CPGSchedule, load_cpg_settings, run_schedule
-    from cobra_cli.robot.gaits import get_gait, load_gaits
+    cpg_settings: CPGSettings; gaits: the presets {name: Gait} (robot/gaits.py load_gaits)."""
+    from cobra_cli.robot.cpg import CPG, CPGSchedule, run_schedule
+    from cobra_cli.robot.gaits import get_gait
 
-    g = get_gait(gait_name, load_gaits(desc=desc))
-    settings = cpg_settings or load_cpg_settings()
+    g = get_gait(gait_name, gaits)
+    settings = cpg_settings
     cpg = CPG(desc.n_joints, settings)
     joints, _ = run_schedule(cpg, CPGSchedule.ramped_start(g.params, settings), duration)
     return joints

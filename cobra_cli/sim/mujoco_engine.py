@@ -30,7 +30,6 @@ from cobra_cli.sim.mjcf import (
     MujocoSettings,
     build_model,
     control_steps,
-    load_mujoco_settings,
     model_index,
     quat_to_matrix,
     rest_on_ground,
@@ -165,11 +164,11 @@ class MujocoStepper:
     whole trajectory with it; the NMPC's MuJoCo plant (cobra_cli.control.mujoco_plant) steps it in
     closed loop. geom_link (ngeom,): link index of each geom (-1: not a link); is_obstacle (ngeom,)."""
 
-    def __init__(self, desc: RobotDescription, settings: MujocoSettings | None = None, world=None):
+    def __init__(self, desc: RobotDescription, settings: MujocoSettings, world=None):
         import mujoco
 
         self.desc = desc
-        self.s = settings or load_mujoco_settings()
+        self.s = settings
         self.n_ctrl, self.n_log = control_steps(self.s)
         self.dt = self.n_ctrl * self.s.physics.timestep_s  # control period, s
         self.model = build_model(desc, self.s, world)
@@ -226,14 +225,15 @@ def simulate_run(
     joints: JointTrajectory,
     start_pose=(0.0, 0.0, 0.0),
     world=None,
-    settings: MujocoSettings | None = None,
+    *,
+    settings: MujocoSettings,
     progress: bool = False,
 ) -> MujocoRun:
     """Run ``joints`` (any rate; resampled onto the control ticks) through the servos of the generated
-    model. ``start_pose`` = (CoM x, CoM y, heading) of the initial body."""
+    model with ``settings`` (MujocoSettings). ``start_pose`` = (CoM x, CoM y, heading) of the initial body."""
     import mujoco
 
-    s = settings or load_mujoco_settings()
+    s = settings
     n_ctrl, n_log = control_steps(s)
     if joints.q.ndim != 2 or joints.q.shape[1] != desc.n_joints:
         raise InvalidInput(
@@ -367,13 +367,14 @@ def simulate_run(
     )
 
 
-def result_from_run(run: MujocoRun, desc: RobotDescription, start_pose, rom_settings=None, source: str = ""):
-    """The project's SimResult of a MuJoCo run: the ROM (eqs. 2-7) on the simulated link origins
-    (CoM, heading, box, contact estimate), plus the physics contacts, ground forces and collisions."""
-    from cobra_cli.robot.rom import load_rom_settings, rom_batch
+def result_from_run(run: MujocoRun, desc: RobotDescription, start_pose, rom_settings, source: str = ""):
+    """The project's SimResult of a MuJoCo run: the ROM (eqs. 2-7, ``rom_settings``: ROMSettings) on the
+    simulated link origins (CoM, heading, box, contact estimate), plus the physics contacts, ground forces
+    and collisions."""
+    from cobra_cli.robot.rom import rom_batch
     from cobra_cli.sim.result import SimResult
 
-    rs = rom_settings or load_rom_settings()
+    rs = rom_settings
     rom = rom_batch(run.P_links, run.mass, rs.epsilon_m, float(start_pose[2]), rs.heading_hold_ratio)
     agree = float(np.mean(run.contacts == rom.C))
     n_coll = int(np.count_nonzero(run.collisions))
@@ -418,10 +419,12 @@ def simulate_mujoco(
     **_ignored,
 ):
     """Engine entry point (cobra_cli.sim.engines): run ``joints`` in MuJoCo from ``start_pose``
-    (CoM x, y, heading) and return a SimResult. ``settings``: MujocoSettings (None or another
-    engine's settings: configs/mujoco.yaml); ``rom_settings``: the ROM of the result (None: configs/rom.yaml). ``video``: optional .gif/.mp4 path (see render_video;
+    (CoM x, y, heading) and return a SimResult. ``settings``: MujocoSettings; ``rom_settings``: the ROM of
+    the result (ROMSettings), both built by the caller. ``video``: optional .gif/.mp4 path (see render_video;
     when no renderer is available the one-line reason is stored in metrics['video'])."""
-    s = settings if isinstance(settings, MujocoSettings) else load_mujoco_settings()
+    if not isinstance(settings, MujocoSettings) or rom_settings is None:
+        raise ValueError("simulate_mujoco: needs its MujocoSettings and ROMSettings (built by the caller)")
+    s = settings
     run = simulate_run(desc, joints, start_pose, world=world, settings=s, progress=progress)
     res = result_from_run(run, desc, start_pose, rom_settings=rom_settings, source=source)
     if video:
@@ -446,7 +449,7 @@ def video_unavailable_reason(path: str | os.PathLike[str]) -> str | None:
     return None
 
 
-def render_video(desc: RobotDescription, run: MujocoRun, path, world=None, settings: MujocoSettings | None = None,
+def render_video(desc: RobotDescription, run: MujocoRun, path, world=None, *, settings: MujocoSettings,
                  camera_distance: float = 2.6) -> str | None:
     """Render ``run`` offscreen (MUJOCO_GL=egl or osmesa) to a .gif or .mp4, atomically, following the
     CoM with a tracking camera. Returns None on success or the one-line reason it could not."""
@@ -458,7 +461,7 @@ def render_video(desc: RobotDescription, run: MujocoRun, path, world=None, setti
 
     from cobra_cli.io import atomic_path
 
-    s = settings or load_mujoco_settings()
+    s = settings
     model = build_model(desc, s, world)
     data = mujoco.MjData(model)
     try:

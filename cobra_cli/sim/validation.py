@@ -569,25 +569,25 @@ def validate_run(
 VALIDATION_SECTIONS = ("mujoco", "rom", "cpg", "sim", "nmpc")
 
 
-def gait_trajectory(desc: RobotDescription, gait: str, duration: float, cpg_settings=None):
-    """JointTrajectory of a gait preset run open loop from the straight body at rest (the same
-    reference the ``simulate`` command uses)."""
+def gait_trajectory(desc: RobotDescription, gait: str, duration: float, cpg_settings, gaits):
+    """JointTrajectory of a gait preset (of ``gaits``) run open loop from the straight body at rest (the
+    same reference the ``simulate`` command uses)."""
     from cobra_cli.sim.engines import joints_for_gait
 
-    return joints_for_gait(desc, gait, duration, cpg_settings)
+    return joints_for_gait(desc, gait, duration, cpg_settings, gaits)
 
 
 def run_validation(desc: RobotDescription, gait: str, duration: float, settings: MujocoSettings,
                    progress: bool = False, *, rom_settings, cpg_settings, sim_settings,
-                   model_settings) -> ValidationReport:
+                   model_settings, gaits) -> ValidationReport:
     """Simulate ``gait`` for ``duration`` s in MuJoCo from the straight body at the origin and
     validate the ROM on that run (rom, cpg, sim settings: their settings objects, loaded by the caller;
-    model_settings: the NMPC's model, :func:`validate_run`)."""
+    model_settings: the NMPC's model, :func:`validate_run`; gaits: the presets, robot/gaits.py load_gaits)."""
     from cobra_cli.errors import check_duration
     from cobra_cli.sim.mujoco_engine import simulate_run
 
     check_duration(duration, sim_settings.max_duration_s)
-    joints = gait_trajectory(desc, gait, duration, cpg_settings)
+    joints = gait_trajectory(desc, gait, duration, cpg_settings, gaits)
     run = simulate_run(desc, joints, (0.0, 0.0, 0.0), settings=settings, progress=progress)
     return validate_run(run, desc, settings, rom_settings, model_settings=model_settings)
 

@@ -12,6 +12,7 @@ from cobra_cli.robot.body_model import BodyModel
 from cobra_cli.robot.cpg import CPGSchedule, JointTrajectory, load_cpg_settings, start_state
 from cobra_cli.robot.description import load_description
 from cobra_cli.robot.rom import load_rom_settings
+from cobra_cli.sim.mjcf import load_mujoco_settings
 from cobra_cli.sim.mujoco_engine import simulate_run
 
 
@@ -28,7 +29,7 @@ def _sidewind_inputs(desc, cs, plant, seconds: float):
 def test_plant_matches_the_replay_engine_and_moves():
     desc, cs = load_description(), load_cpg_settings()
     pl = MujocoPlant(desc, cs, BodyModel(desc, load_nmpc_settings().model), (0.0, 0.0, 0.0),
-                     rom_settings=load_rom_settings())
+                     settings=load_mujoco_settings(), rom_settings=load_rom_settings())
     U = _sidewind_inputs(desc, cs, pl, 4.0)
     q0 = pl.q.copy()
     t, com, heading, Delta, bc, q = pl.advance(U[:200])
@@ -39,7 +40,7 @@ def test_plant_matches_the_replay_engine_and_moves():
     # amplified by the contacts: the replay resamples the joints onto its ticks)
     qs = np.vstack([q0, q, q2])
     ts = np.arange(len(qs)) * pl.dt
-    run = simulate_run(desc, JointTrajectory(ts, qs, np.zeros_like(qs)), (0.0, 0.0, 0.0))
+    run = simulate_run(desc, JointTrajectory(ts, qs, np.zeros_like(qs)), (0.0, 0.0, 0.0), settings=load_mujoco_settings())
     np.testing.assert_allclose(run.com[-1, :2], com2[-1, :2], atol=1e-3)
     # sidewinding to the body's left: +y from heading 0
     assert com2[-1, 1] > 0.3, f"moved only {com2[-1, 1]:.3f} m sideways in 4 s"
@@ -58,7 +59,7 @@ def test_plant_counts_wall_contacts(tmp_path):
                  "obstacles:\n  - box: {center: [0.0, 0.35], size: [3.0, 0.2]}\n")
     world = load_map(f)
     pl = MujocoPlant(desc, cs, BodyModel(desc, load_nmpc_settings().model), world.start, world=world,
-                     rom_settings=load_rom_settings())
+                     settings=load_mujoco_settings(), rom_settings=load_rom_settings())
     pl.advance(_sidewind_inputs(desc, cs, pl, 6.0))
     m = pl.metrics()
     assert m["collision_samples"] > 0 and m["collision_contacts_max"] >= 1

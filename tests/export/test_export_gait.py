@@ -17,7 +17,7 @@ from cobra_cli.errors import InvalidInput, LimitViolation
 from cobra_cli.export.formats import from_ticks
 from cobra_cli.export.gait_export import export_gait
 from cobra_cli.export.limits import clamp, find_violations
-from cobra_cli.export.trajectory import resample
+from cobra_cli.export.trajectory import load_export_settings, resample
 from cobra_cli.robot.cpg import (
     CPG,
     CPGParams,
@@ -182,7 +182,7 @@ def test_ticks_direction_and_offset():
         servo_zero_offset=np.arange(N) * 10 - 50,
     )
     sched = _schedule()
-    res = export_gait(gait="x", duration_s=1.0, units="ticks", fmt="json", desc=desc, gaits=_gaits(sched))
+    res = export_gait(gait="x", duration_s=1.0, units="ticks", fmt="json", desc=desc, gaits=_gaits(sched), cpg_settings=load_cpg_settings(), settings=load_export_settings())
     tr, _ = run_schedule(CPG(N, CPG_SETTINGS), CPGSchedule.ramped_start(sched.params_at(0, N), CPG_SETTINGS), 1.0)
     expect = np.rint(2048 + desc.servo_direction * tr.q * 4096 / (2 * math.pi) + desc.servo_zero_offset)
     np.testing.assert_array_equal(res.servo.positions, expect.astype(int))
@@ -197,7 +197,7 @@ def _gaits(schedule: CPGSchedule):
 
 def test_preset_equals_run_schedule():
     sched = _schedule()
-    res = export_gait(gait="x", duration_s=2.0, fmt="csv", gaits=_gaits(sched))
+    res = export_gait(gait="x", duration_s=2.0, fmt="csv", gaits=_gaits(sched), desc=load_description(), cpg_settings=load_cpg_settings(), settings=load_export_settings())
     tr, _ = run_schedule(CPG(N, CPG_SETTINGS), CPGSchedule.ramped_start(sched.params_at(0, N), CPG_SETTINGS), 2.0)
     np.testing.assert_array_equal(res.servo.positions, tr.q)
     assert res.servo.metadata["source"] == {
@@ -212,7 +212,7 @@ def test_preset_equals_run_schedule():
 def test_preset_cli_with_real_presets(tmp_path):
     from cobra_cli.robot.gaits import load_gaits
 
-    name = next(iter(load_gaits()))
+    name = next(iter(load_gaits(desc=load_description())))
     out = tmp_path / "p.json"
     res = _ok(_run("--gait", name, "--duration", "3", "-o", out, "--clamp"))
     g = json.loads(out.read_text())
@@ -232,7 +232,7 @@ def test_resample_passes_through_cpg_samples_and_is_accurate(plan, tmp_path):
     np.testing.assert_allclose(r50[:, 1:], q_plan[::4], atol=1e-12)  # 50 Hz instants are CPG instants
     # 1 kHz: compare with the same CPG discretised exactly at 1 kHz (same ZOH inputs, switching at the
     # same instants, so it is the continuous solution at the 1 kHz instants)
-    res = export_gait(plan=p, rate_hz=1000.0, fmt="json")
+    res = export_gait(plan=p, rate_hz=1000.0, fmt="json", desc=load_description(), cpg_settings=load_cpg_settings(), settings=load_export_settings())
     fine, _ = run_schedule(CPG(N, CPG_SETTINGS, dt=1e-3), _schedule(), 4.0)
     assert res.servo.positions.shape == fine.q.shape
     err_q = np.max(np.abs(res.servo.positions - fine.q))
@@ -295,9 +295,9 @@ def test_position_limit_error_and_clamp():
         LimitViolation,
         match=r"^J\d+ at t = [\d.]+ s: position [\d.]+ rad exceeds the upper limit 0\.1500 rad",
     ) as ei:
-        export_gait(gait="x", duration_s=3.0, desc=desc, gaits=_gaits(sched))
+        export_gait(gait="x", duration_s=3.0, desc=desc, gaits=_gaits(sched), cpg_settings=load_cpg_settings(), settings=load_export_settings())
     assert "more joint limit" in str(ei.value)
-    res = export_gait(gait="x", duration_s=3.0, desc=desc, gaits=_gaits(sched), clamp_limits=True, fmt="json")
+    res = export_gait(gait="x", duration_s=3.0, desc=desc, gaits=_gaits(sched), clamp_limits=True, fmt="json", cpg_settings=load_cpg_settings(), settings=load_export_settings())
     assert res.servo.positions.max() <= 0.15 and res.servo.positions.min() >= -0.2
     assert res.servo.metadata["clamped"] and {c["kind"] for c in res.servo.metadata["clamping"]} == {
         "position"
@@ -487,7 +487,8 @@ def test_failed_status_warns(tmp_path):
 
 def test_api_refuses_bad_units():
     with pytest.raises(InvalidInput, match="--units"):
-        export_gait(gait="x", duration_s=1.0, units="furlongs", gaits=_gaits(_schedule()))
+        export_gait(gait="x", duration_s=1.0, units="furlongs", gaits=_gaits(_schedule()), desc=load_description(),
+                    cpg_settings=load_cpg_settings(), settings=load_export_settings())
 
 
 @pytest.mark.parametrize("fast", [False, True], ids=["corrupt_plan", "limit"])

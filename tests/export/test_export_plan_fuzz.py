@@ -12,6 +12,7 @@ from hypothesis import strategies as st
 
 from cobra_cli.errors import InvalidInput, LimitViolation
 from cobra_cli.export.gait_export import export_gait
+from cobra_cli.export.trajectory import load_export_settings
 from cobra_cli.robot.cpg import CPG, CPGParams, CPGSchedule, load_cpg_settings, run_schedule
 from cobra_cli.robot.description import load_description
 
@@ -83,7 +84,7 @@ def test_mutated_plans_export_or_refuse(tmp_path_factory, mutations, drop_joints
     f = tmp_path_factory.mktemp("fz") / "plan.json"
     f.write_text(json.dumps(plan))
     try:
-        res = export_gait(plan=f, fmt="json")
+        res = export_gait(plan=f, fmt="json", desc=load_description(), cpg_settings=load_cpg_settings(), settings=load_export_settings())
     except (InvalidInput, LimitViolation) as exc:
         assert "\n" not in str(exc)
         return

@@ -4,6 +4,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from cobra_cli.robot.cpg import load_cpg_settings
 from cobra_cli.robot.description import load_description
 from cobra_cli.robot.gaits import GaitNumbers, gait_params, gait_table, gait_vectors, load_gaits
 from cobra_cli.robot.motion import MotionModel
@@ -28,7 +29,7 @@ def runs(desc, model):
     """10 s of each preset from a straight start, as `cobra simulate --gait` runs it."""
     out = {}
     for name in PRESETS:
-        j = joints_for_gait(desc, name, 10.0)
+        j = joints_for_gait(desc, name, 10.0, load_cpg_settings(), load_gaits(desc=desc))
         out[name] = model.run_joints(j.q, float(j.t[1] - j.t[0]), model.pose_from_com(j.q[0], (0, 0), 0.0), heading0=0.0)
     return out
 

@@ -4,6 +4,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from cobra_cli.robot.cpg import load_cpg_settings
 from cobra_cli.robot.description import load_description
 from cobra_cli.robot.gaits import load_gaits
 from cobra_cli.robot.kinematics import straight_base_state
@@ -137,7 +138,7 @@ def test_rolling_contact_makes_arc_rolling_move(desc, gaits):
 
     from cobra_cli.sim.engines import joints_for_gait
 
-    j = joints_for_gait(desc, "roll", 10.0)
+    j = joints_for_gait(desc, "roll", 10.0, load_cpg_settings(), load_gaits(desc=desc))
     out = {}
     for rolling in (True, False):
         m = MotionModel(desc, dataclasses.replace(load_rom_settings(), contact_point="roll" if rolling else "origin"))
@@ -168,7 +169,7 @@ def test_upside_down_start_is_accepted(model, desc):
 def test_run_in_pieces_equals_one_run(model, desc):
     from cobra_cli.sim.engines import joints_for_gait
 
-    j = joints_for_gait(desc, "roll", 3.0)
+    j = joints_for_gait(desc, "roll", 3.0, load_cpg_settings(), load_gaits(desc=desc))
     pose0 = model.pose_from_com(j.q[0], (0, 0), 0.0)
     whole = model.run_joints(j.q, 0.005, pose0, heading0=0.0)
     a = model.run_joints(j.q[:301], 0.005, pose0, heading0=0.0)
@@ -236,7 +237,7 @@ def test_predict_with_given_contacts(model, desc):
     the model's own contacts reproduce the default prediction; a wrong shape is refused."""
     from cobra_cli.sim.engines import joints_for_gait
 
-    q = joints_for_gait(desc, "sidewind-left", 1.0).q[50:80]
+    q = joints_for_gait(desc, "sidewind-left", 1.0, load_cpg_settings(), load_gaits(desc=desc)).q[50:80]
     X_b = straight_base_state(desc, (0.0, 0.0), 0.0)
     X_b[6:] = q[0]
     ref = model.predict_from_joints(X_b, q, 0.005)

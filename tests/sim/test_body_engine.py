@@ -11,7 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from cobra_cli.robot.cpg import load_cpg_settings
 from cobra_cli.sim.result import read_sim_json
+from cobra_cli.world.mapfile import load_world_settings
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -67,7 +69,7 @@ def test_the_body_engine_links_are_the_body_about_its_com(planned):
     from cobra_cli.sim.body_engine import simulate_body
 
     desc = load_description()
-    rp = joints_from_plan(planned / "plan.json", desc, duration=1.0)
+    rp = joints_from_plan(planned / "plan.json", desc, duration=1.0, cpg_settings=load_cpg_settings(), world_settings=load_world_settings())
     sim = simulate_body(desc, rp.joints, rp.start, settings=load_nmpc_settings())
     w = np.asarray(desc.mass, float) / float(desc.total_mass)
     assert sim.links.shape == (len(sim.t), 3, desc.n_links)

@@ -8,9 +8,12 @@ import numpy as np
 import pytest
 
 from cobra_cli.planning.replay import joints_from_plan
+from cobra_cli.robot.cpg import load_cpg_settings
 from cobra_cli.robot.description import load_description
+from cobra_cli.robot.gaits import load_gaits
 from cobra_cli.sim.engines import ENGINES, joints_for_gait, simulate
 from cobra_cli.sim.result import read_sim_json, write_sim_json
+from cobra_cli.world.mapfile import load_world_settings
 
 COBRA = [sys.executable, "-m", "cobra_cli"]
 
@@ -29,7 +32,7 @@ def test_engine_registry_and_result(desc, tmp_path):
     from cobra_cli.control.plant import PLANTS
 
     assert set(ENGINES) == set(PLANTS) == {"model", "mujoco"}  # a plan replays on the engine of its plant's name
-    j = joints_for_gait(desc, "sidewind-left", 2.0)
+    j = joints_for_gait(desc, "sidewind-left", 2.0, load_cpg_settings(), load_gaits(desc=desc))
     res = simulate("model", desc, j, (1.0, -2.0, 0.5), settings=load_nmpc_settings())
     T = len(j.t)
     assert res.engine == "model" and res.com.shape == (T, 3) and res.contacts.shape == (T, 12)
@@ -48,9 +51,9 @@ def test_unknown_engine_is_invalid_input(desc):
     from cobra_cli.errors import InvalidInput
 
     with pytest.raises(InvalidInput, match="unknown engine"):
-        simulate("nope", desc, joints_for_gait(desc, "forward", 0.1), (0, 0, 0))
+        simulate("nope", desc, joints_for_gait(desc, "forward", 0.1, load_cpg_settings(), load_gaits(desc=desc)), (0, 0, 0))
     with pytest.raises(InvalidInput, match="'kinematic' is now 'model'"):
-        simulate("kinematic", desc, joints_for_gait(desc, "forward", 0.1), (0, 0, 0))
+        simulate("kinematic", desc, joints_for_gait(desc, "forward", 0.1, load_cpg_settings(), load_gaits(desc=desc)), (0, 0, 0))
 
 
 def test_plan_replay_matches_gait_run(desc, tmp_path):
@@ -65,7 +68,7 @@ def test_plan_replay_matches_gait_run(desc, tmp_path):
                 "phase": [p.phase.tolist(), (-p.phase).tolist()], "duration_s": 2.0},
     }
     (tmp_path / "plan.json").write_text(json.dumps(plan))
-    replay = joints_from_plan(tmp_path / "plan.json", desc)
+    replay = joints_from_plan(tmp_path / "plan.json", desc, cpg_settings=load_cpg_settings(), world_settings=load_world_settings())
     joints, start, world = replay.joints, replay.start, replay.world
     assert start == (0.5, 0.5, 1.0) and world is None
     assert len(joints.t) == 401

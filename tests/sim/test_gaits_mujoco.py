@@ -12,8 +12,12 @@ half-width 0.25 m), whatever pitch/yaw gait numbers.
 import numpy as np
 import pytest
 
+from cobra_cli.robot.cpg import load_cpg_settings
 from cobra_cli.robot.description import load_description
+from cobra_cli.robot.gaits import load_gaits
+from cobra_cli.robot.rom import load_rom_settings
 from cobra_cli.sim.engines import joints_for_gait, simulate
+from cobra_cli.sim.mjcf import load_mujoco_settings
 
 pytestmark = pytest.mark.slow
 
@@ -27,8 +31,8 @@ _DESC = load_description()
 def test_forward_and_backward_presets_move_upright_in_mujoco():
     out = {}
     for name in ("forward", "backward"):
-        j = joints_for_gait(_DESC, name, 10.0)
-        res = simulate("mujoco", _DESC, j, (0.0, 0.0, 0.0))
+        j = joints_for_gait(_DESC, name, 10.0, load_cpg_settings(), load_gaits(desc=_DESC))
+        res = simulate("mujoco", _DESC, j, (0.0, 0.0, 0.0), settings=load_mujoco_settings(), rom_settings=load_rom_settings())
         out[name] = (res.summary(), float(np.max(res.box_half_extents[:, 1])))
     (fw, fw_dy), (bw, bw_dy) = out["forward"], out["backward"]
     # upright and narrow: the pitch-only body keeps its yaw-straight footprint

@@ -5,8 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from cobra_cli.robot.cpg import load_cpg_settings
 from cobra_cli.robot.description import load_description
+from cobra_cli.robot.gaits import load_gaits
 from cobra_cli.robot.kinematics import Kinematics
+from cobra_cli.robot.rom import load_rom_settings
 from cobra_cli.sim.engines import joints_for_gait, simulate
 from cobra_cli.sim.mjcf import load_mujoco_settings
 from cobra_cli.sim.mujoco_engine import hysteresis, simulate_run, video_unavailable_reason
@@ -17,7 +20,7 @@ pytestmark = pytest.mark.slow
 @pytest.fixture(scope="module")
 def sidewind():
     desc = load_description()
-    joints = joints_for_gait(desc, "sidewind-left", 10.0)
+    joints = joints_for_gait(desc, "sidewind-left", 10.0, load_cpg_settings(), load_gaits(desc=desc))
     return desc, joints, simulate_run(desc, joints, (0.0, 0.0, 0.0), settings=load_mujoco_settings())
 
 
@@ -49,8 +52,8 @@ def test_logged_state_is_consistent(sidewind):
 
 def test_engine_registry_returns_a_simresult():
     desc = load_description()
-    joints = joints_for_gait(desc, "sidewind-left", 1.0)
-    res = simulate("mujoco", desc, joints, (1.0, 2.0, 0.5))
+    joints = joints_for_gait(desc, "sidewind-left", 1.0, load_cpg_settings(), load_gaits(desc=desc))
+    res = simulate("mujoco", desc, joints, (1.0, 2.0, 0.5), settings=load_mujoco_settings(), rom_settings=load_rom_settings())
     assert res.engine == "mujoco"
     T = len(res.t)
     assert res.com.shape == (T, 3) and res.contacts.shape == (T, desc.n_links)
@@ -69,8 +72,8 @@ def test_walls_are_hit_and_counted():
     desc = load_description()
     wall = box(-1.0, 0.035, 1.0, 0.3)  # the body's side touches it along y = 0.035
     world = World("w", "w", (-3, -3, 3, 3), (0, 0, 0), (1, 1), 0.1, (Obstacle("box", {}, wall),))
-    joints = joints_for_gait(desc, "sidewind-left", 2.0)
-    run = simulate_run(desc, joints, (0.0, 0.0, 0.0), world=world)
+    joints = joints_for_gait(desc, "sidewind-left", 2.0, load_cpg_settings(), load_gaits(desc=desc))
+    run = simulate_run(desc, joints, (0.0, 0.0, 0.0), world=world, settings=load_mujoco_settings())
     assert run.collisions.max() >= 1
 
 

@@ -16,6 +16,7 @@ from cobra_cli.control.nmpc import load_nmpc_settings
 from cobra_cli.errors import InvalidInput
 from cobra_cli.robot.cpg import load_cpg_settings
 from cobra_cli.robot.description import load_description
+from cobra_cli.robot.gaits import load_gaits
 from cobra_cli.robot.rom import load_rom_settings
 from cobra_cli.sim.kinematic import load_sim_settings
 from cobra_cli.sim.mjcf import load_mujoco_settings
@@ -31,7 +32,7 @@ def report(tmp_path_factory):
     s = load_mujoco_settings()
     rom, cpg, sim = load_rom_settings(), load_cpg_settings(), load_sim_settings()
     rep = run_validation(desc, "sidewind-left", 10.0, s, rom_settings=rom, cpg_settings=cpg, sim_settings=sim,
-                         model_settings=load_nmpc_settings().model)
+                         model_settings=load_nmpc_settings().model, gaits=load_gaits(desc=desc))
     out = tmp_path_factory.mktemp("validate")
     paths = write_validation(rep, out) + validation_figures(rep, out, s, desc)
     return rep, json.loads((out / "validation.json").read_text()), paths
