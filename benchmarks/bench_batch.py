@@ -62,11 +62,11 @@ def held_out_seeds(n: int) -> list[int]:
 
 
 def _generate(folder: Path, seeds: list[int]) -> None:
-    from cobra_cli.world.generate import generate_map
+    from cobra_cli.world.generate import generate_map, load_generate_settings
 
     folder.mkdir(parents=True, exist_ok=True)
     for seed in seeds:
-        gm = generate_map("clutter", seed, difficulty="moderate")
+        gm = generate_map("clutter", seed, difficulty="moderate", settings=load_generate_settings())
         (folder / f"{gm.name}.yaml").write_text(gm.text)
 
 

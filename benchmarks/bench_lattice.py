@@ -14,7 +14,7 @@ from cobra_cli.planning.lattice.search import search_lattice
 from cobra_cli.planning.lattice.settings import load_lattice_settings
 from cobra_cli.planning.pipeline import find_path
 from cobra_cli.planning.settings import load_planning_settings
-from cobra_cli.world.generate import generate_map
+from cobra_cli.world.generate import generate_map, load_generate_settings
 from cobra_cli.world.mapfile import load_map
 
 TITLE = "lattice planner (body-aware, gait primitives)"
@@ -55,7 +55,7 @@ def _maps():
     seeds = (0,) if QUICK else (0, 1, 2)
     for kind in ("clutter", "corridor", "room-turn", "gap"):
         for s in seeds:
-            gm = generate_map(kind, s)
+            gm = generate_map(kind, s, settings=load_generate_settings())
             out.append((gm.name, gm.world))
     return out[:3] if QUICK else out
 

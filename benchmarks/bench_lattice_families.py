@@ -74,7 +74,7 @@ def run(kinds=None, seeds=None, overrides=None, verbose=False) -> dict:
     for kind in kinds:
         times, found, preds = [], 0, []
         for s in seeds:
-            gm = generate_map(kind, s)
+            gm = generate_map(kind, s, settings=load_generate_settings())
             out = search_lattice(gm.world, table, ls)
             ok = out.plan is not None
             found += ok

@@ -194,7 +194,9 @@ def make_jobs(
 ) -> list[Job]:
     """``repeats`` jobs per map, sorted by (run name, run); run names are file stems, suffixed ``-2``,
     ``-3`` on clashes; run 0 plans into ``runs/<name>``, run k > 0 into ``runs/<name>.run<k>``."""
-    st = settings or load_batch_settings()
+    if settings is None:
+        raise ValueError("make_jobs: needs the BatchSettings (configs/batch.yaml), loaded by the caller")
+    st = settings
     timeout = st.timeout_s if timeout_s is None else float(timeout_s)
     if not (timeout > 0 and math.isfinite(timeout)):
         raise InvalidInput(f"--timeout: expected a positive number of seconds, got {timeout_s!r}")

@@ -839,7 +839,7 @@ def generate_map(
     *,
     size: float | None = None,
     difficulty: str = "moderate",
-    settings: GenerateSettings | None = None,
+    settings: GenerateSettings,
 ) -> GeneratedMap:
     """Draw a valid map of family ``kind`` from ``seed`` (same arguments, same text).
 
@@ -847,10 +847,11 @@ def generate_map(
     corridor: corridor length; room-turn: room side; corridor-entry, l-corridor, slalom: none), m.
     Families with ``check_body`` keep a draw only when the rigid box of ``body_check`` can make the
     trip (:func:`cobra_cli.world.feasibility.body_path_exists`). Raises InvalidInput for bad arguments
-    or when ``max_attempts`` draws were all invalid.
+    or when ``max_attempts`` draws were all invalid. ``settings``: GenerateSettings (configs/generate.yaml),
+    built by the caller.
     """
     t_start = time.monotonic()
-    st = settings or load_generate_settings()
+    st = settings
     if kind not in KINDS:
         raise InvalidInput(f"--kind: unknown family {kind!r}; valid: {', '.join(KINDS)}")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:

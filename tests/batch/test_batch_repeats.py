@@ -105,7 +105,7 @@ def test_repeats_below_one_are_refused(tmp_path):
     r = _cobra("batch", str(BUNDLED[0]), "--out", str(tmp_path / "o"), "--repeats", "0")
     assert r.returncode == 2 and "--repeats" in r.stderr
     with pytest.raises(InvalidInput, match="--repeats"):
-        make_jobs(BUNDLED, tmp_path, repeats=0)
+        make_jobs(BUNDLED, tmp_path, repeats=0, settings=load_batch_settings())
 
 
 # ------------------------------------------------------------------------------------------------------
@@ -157,7 +157,7 @@ def test_jittered_copy_moves_only_the_start(tmp_path):
 
 
 def test_jobs_per_map_and_their_folders(tmp_path):
-    jobs = make_jobs(BUNDLED, tmp_path, repeats=3)
+    jobs = make_jobs(BUNDLED, tmp_path, repeats=3, settings=load_batch_settings())
     assert [(j.name, j.run) for j in jobs] == [(n, k) for n in ("narrow_corridor", "scattered") for k in range(3)]
     assert [Path(j.run_dir).name for j in jobs[:3]] == ["narrow_corridor", "narrow_corridor.run1",
                                                         "narrow_corridor.run2"]
@@ -292,7 +292,7 @@ def test_jittered_bundled_maps_stay_valid(tmp_path):
 
     maps = sorted((ROOT / "maps").glob("*.yaml"))
     assert maps
-    for job in make_jobs(maps, tmp_path, repeats=3):
+    for job in make_jobs(maps, tmp_path, repeats=3, settings=load_batch_settings()):
         Path(job.run_dir).mkdir(parents=True, exist_ok=True)
         path = jittered_map(job)
         assert (path != job.map_path) == (job.run > 0)

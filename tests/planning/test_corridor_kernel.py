@@ -21,7 +21,7 @@ from cobra_cli.planning.corridor import check_corridor, decompose, start_body_se
 from cobra_cli.planning.geometry import ObstacleSet
 from cobra_cli.planning.pipeline import plan_path
 from cobra_cli.planning.settings import load_planning_settings
-from cobra_cli.world.generate import generate_map
+from cobra_cli.world.generate import generate_map, load_generate_settings
 from cobra_cli.world.mapfile import body_extent, load_map, parse_map
 from tests.planning.test_planning_random_maps import ST, world_text
 
@@ -83,7 +83,7 @@ def test_kernel_and_numpy_agree_on_generated_maps(kind):
     st = load_planning_settings()
     compared = 0
     for seed in range(8 if kind == "clutter" else 3):
-        world = generate_map(kind, seed).world
+        world = generate_map(kind, seed, settings=load_generate_settings()).world
         if plan_path(world, st).status != "path":
             continue
         ref, nat, obs = _both(world, st)
@@ -114,7 +114,7 @@ def test_kernel_and_numpy_agree_with_a_box_as_the_keep_set():
     st = load_planning_settings()
     compared = 0
     for seed in range(6):
-        world = generate_map("clutter", seed).world
+        world = generate_map("clutter", seed, settings=load_generate_settings()).world
         rec = plan_path(world, st)
         if rec.status != "path":
             continue

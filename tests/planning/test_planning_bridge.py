@@ -12,6 +12,7 @@ from cobra_cli.planning.containment import union_of
 from cobra_cli.planning.corridor_queries import as_polygons, holding_polygons
 from cobra_cli.planning.settings import PlanningSettings
 from cobra_cli.robot.rom import box_corners
+from cobra_cli.world.generate import load_generate_settings
 
 # two 0.6 m wide strips meeting at a 20 degree bend: their overlap (0.6 m long) is far too short for a
 # 1.8 m box
@@ -66,7 +67,7 @@ def test_grow_m_leaves_the_margin_around_the_box_where_the_union_has_room(tmp_pa
     from cobra_cli.world.mapfile import load_map
 
     f = tmp_path / "clutter-21.yaml"
-    f.write_text(generate_map("clutter", 21).text)
+    f.write_text(generate_map("clutter", 21, settings=load_generate_settings()).text)
     s = load_planning_settings()
     w = load_map(f, clearance=s.clearance_m)
     union = union_of([p.vertices for p in plan_corridor(w, plan_path(w, s), s).corridor])
@@ -120,7 +121,7 @@ def test_no_sliver_of_the_triangulation_empties_a_bridge(tmp_path):
     from cobra_cli.world.mapfile import load_map
 
     f = tmp_path / "room-turn-10.yaml"
-    f.write_text(generate_map("room-turn", 10).text)
+    f.write_text(generate_map("room-turn", 10, settings=load_generate_settings()).text)
     s = load_planning_settings()
     w = load_map(f, clearance=s.clearance_m)
     rec = plan_corridor(w, plan_path(w, s), s)

@@ -89,7 +89,7 @@ def test_box_validity_is_the_box_of_the_settings():
 
 @functools.cache
 def _gen(kind: str, seed: int, difficulty: str = "moderate"):
-    return generate_map(kind, seed, difficulty=difficulty)
+    return generate_map(kind, seed, difficulty=difficulty, settings=load_generate_settings())
 
 
 @pytest.mark.parametrize("kind", NEW)
@@ -102,7 +102,7 @@ def test_new_families_give_box_feasible_maps_reproducibly(kind):
         assert path_valid(gm.world, gm.body_check.path, st.body_check)
         assert math.dist(gm.body_check.path[-1][:2], gm.world.goal) <= gm.world.goal_tolerance + 1e-9
         assert f"{gm.attempt} rejected draws before this one, {gm.body_rejects} of them by the box check" in gm.text
-    assert generate_map(kind, 2).text == gm.text  # drawn again, not from the cache
+    assert generate_map(kind, 2, settings=load_generate_settings()).text == gm.text  # drawn again, not from the cache
     assert _gen(kind, 1).text != gm.text
 
 
