@@ -33,6 +33,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from cobra_cli.world.mapfile import load_world_settings
+
 TITLE = "batch: held-out generated clutter maps (moderate), cobra batch --repeats; scaling 1/2 workers"
 NOTES = (
     "Rates are successes / runs with their 95 % interval (cluster bootstrap over maps: the runs of one map\n"
@@ -66,7 +68,7 @@ def _generate(folder: Path, seeds: list[int]) -> None:
 
     folder.mkdir(parents=True, exist_ok=True)
     for seed in seeds:
-        gm = generate_map("clutter", seed, difficulty="moderate", settings=load_generate_settings())
+        gm = generate_map("clutter", seed, difficulty="moderate", settings=load_generate_settings(), world_settings=load_world_settings())
         (folder / f"{gm.name}.yaml").write_text(gm.text)
 
 

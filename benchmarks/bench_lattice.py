@@ -15,7 +15,7 @@ from cobra_cli.planning.lattice.settings import load_lattice_settings
 from cobra_cli.planning.pipeline import find_path
 from cobra_cli.planning.settings import load_planning_settings
 from cobra_cli.world.generate import generate_map, load_generate_settings
-from cobra_cli.world.mapfile import load_map
+from cobra_cli.world.mapfile import load_map, load_world_settings
 
 TITLE = "lattice planner (body-aware, gait primitives)"
 NOTES = """\
@@ -51,11 +51,11 @@ def default_table(ls):
 
 
 def _maps():
-    out = [(p.stem, load_map(p)) for p in sorted((ROOT / "maps").glob("*.yaml"))]
+    out = [(p.stem, load_map(p, settings=load_world_settings())) for p in sorted((ROOT / "maps").glob("*.yaml"))]
     seeds = (0,) if QUICK else (0, 1, 2)
     for kind in ("clutter", "corridor", "room-turn", "gap"):
         for s in seeds:
-            gm = generate_map(kind, s, settings=load_generate_settings())
+            gm = generate_map(kind, s, settings=load_generate_settings(), world_settings=load_world_settings())
             out.append((gm.name, gm.world))
     return out[:3] if QUICK else out
 
@@ -69,7 +69,7 @@ def _collision_rows(table, ls) -> dict:
     prims = list(table.successors("sidewind-left"))
     fps = [p.footprint for p in table.primitives]
     for mname in ("scattered", "corridor_room_turn"):
-        world = load_map(ROOT / f"maps/{mname}.yaml")
+        world = load_map(ROOT / f"maps/{mname}.yaml", settings=load_world_settings())
         rng = np.random.default_rng(0)
         x0, y0, x1, y1 = world.bounds
         poses = np.column_stack([rng.uniform(x0, x1, 200), rng.uniform(y0, y1, 200), rng.uniform(-np.pi, np.pi, 200)])

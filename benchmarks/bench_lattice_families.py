@@ -21,6 +21,7 @@ import numpy as np
 from cobra_cli.planning.lattice.search import search_lattice
 from cobra_cli.planning.lattice.settings import load_lattice_settings
 from cobra_cli.world.generate import BODY_KINDS, generate_map, load_generate_settings
+from cobra_cli.world.mapfile import load_world_settings
 
 TITLE = "lattice search on the body-aware families (held-out seeds)"
 NOTES = (
@@ -74,7 +75,7 @@ def run(kinds=None, seeds=None, overrides=None, verbose=False) -> dict:
     for kind in kinds:
         times, found, preds = [], 0, []
         for s in seeds:
-            gm = generate_map(kind, s, settings=load_generate_settings())
+            gm = generate_map(kind, s, settings=load_generate_settings(), world_settings=load_world_settings())
             out = search_lattice(gm.world, table, ls)
             ok = out.plan is not None
             found += ok

@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
+from cobra_cli.world.mapfile import load_world_settings
+
 TITLE = "NMPC over CPG parameters (issue 5)"
 NOTES = (
     "solve/<solver>: one NMPC solve with the loop's settings (configs/nmpc.yaml: horizon, step, max_iter, "
@@ -239,7 +241,7 @@ def _plans() -> dict:
     out = {}
     st = load_planning_settings()
     for mp in sorted((Path(__file__).resolve().parents[1] / "maps").glob("*.yaml")):
-        w = load_map(mp, clearance=st.clearance_m)
+        w = load_map(mp, clearance=st.clearance_m, settings=load_world_settings())
         rec = plan_corridor(w, plan_path(w, st), st)
         _, res = gait_stage(w, rec, progress=False)
         m = res.metrics

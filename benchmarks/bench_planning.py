@@ -17,7 +17,7 @@ from cobra_cli.planning.corridor import clip_convex, decompose, split_path
 from cobra_cli.planning.geometry import FreeSpace, ObstacleSet, path_length
 from cobra_cli.planning.pipeline import find_path
 from cobra_cli.planning.settings import load_planning_settings
-from cobra_cli.world.mapfile import load_map
+from cobra_cli.world.mapfile import load_map, load_world_settings
 
 TITLE = "planning (issue 2)"
 NOTES = """\
@@ -128,7 +128,7 @@ def bench_corridor(st, repeats: int) -> dict:  # noqa: ANN001
     out = {}
     st_nobody = replace(st, corridor_contain_start_body=False)
     for mp in MAPS:
-        w = load_map(mp, clearance=st.clearance_m)
+        w = load_map(mp, clearance=st.clearance_m, settings=load_world_settings())
         path = find_path(w, st)
         if path is None:
             continue
@@ -171,7 +171,7 @@ def bench_paths(st, repeats: int) -> dict:  # noqa: ANN001
     out = {}
     planners = ["astar", "rrtconnect", "rrtstar", "informedrrtstar", "bitstar", "prmstar"]
     for mp in MAPS:
-        w = load_map(mp, clearance=st.clearance_m)
+        w = load_map(mp, clearance=st.clearance_m, settings=load_world_settings())
         free = FreeSpace.from_world(w, st.clearance_m)
         row: dict = {"straight_line_free": free.segment_valid(np.array(w.start[:2]), np.array(w.goal))}
         for pl in planners:

@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
+from cobra_cli.world.mapfile import load_world_settings
+
 TITLE = "scale: 100 m x 100 m, 20,000 circles"
 NOTES = """\
 A map generated in memory (seed 0: 20,000 circles of radius 0.05 m drawn uniformly over 100 m x 100 m,
@@ -75,7 +77,7 @@ def run() -> dict:
         f.write_text(scale_map_text(0))
 
         def check_map():
-            w = load_map(f, clearance=st.clearance_m)
+            w = load_map(f, clearance=st.clearance_m, settings=load_world_settings())
             return w, summary(w, clearance_m=st.clearance_m) + room_summary(w, st, ext.front, ext.back)
 
         t_load, c_load, (world, _) = _median(check_map, repeats)

@@ -752,10 +752,14 @@ def generate_map_cmd(
     from cobra_cli.config import config_file
 
     cfg = config_file(config, "cobra generate-map", ("generate",), flat="generate")
+    from cobra_cli.world.mapfile import load_world_settings
+
     settings = load_generate_settings(cfg.path_for("generate"))
+    world_settings = load_world_settings(cfg.path_for("world"))
     made = []
     for s in range(seed, seed + count):
-        gm = generate_map(kind.value, s, size=size, difficulty=difficulty.value, settings=settings)
+        gm = generate_map(kind.value, s, size=size, difficulty=difficulty.value, settings=settings,
+                          world_settings=world_settings)
         path = output if count == 1 else output / f"{gm.name}.yaml"
         write_generated(gm, path)
         made.append(gm)

@@ -24,9 +24,8 @@ ALLOWED = {
     ("batch/evaluate.py", "run_batch"): "batch's entry point",
     # the gait stage's settings bundle, a loader itself, called only from cli.py (`cobra plan`)
     ("control/stage.py", "GaitSettings.load"): "the gait stage's settings loader, called by the CLI",
-    # not converted yet: the map reader's defaults (world settings when none are given, the robot file
-    # for the body's extent); parse_map/load_map have ~100 callers in tests that pass no settings
-    ("world/mapfile.py", "parse_map"): "not yet converted (WorldSettings default)",
+    # not converted yet: the body's head/tail extent (body_extent, cached per robot file) read from the
+    # robot file by the map checks, the planners and the figures (about 40 callers)
     ("world/mapfile.py", "_body_extent_cached"): "not yet converted (the robot file for body_extent)",
 }
 

@@ -840,6 +840,7 @@ def generate_map(
     size: float | None = None,
     difficulty: str = "moderate",
     settings: GenerateSettings,
+    world_settings,
 ) -> GeneratedMap:
     """Draw a valid map of family ``kind`` from ``seed`` (same arguments, same text).
 
@@ -847,8 +848,8 @@ def generate_map(
     corridor: corridor length; room-turn: room side; corridor-entry, l-corridor, slalom: none), m.
     Families with ``check_body`` keep a draw only when the rigid box of ``body_check`` can make the
     trip (:func:`cobra_cli.world.feasibility.body_path_exists`). Raises InvalidInput for bad arguments
-    or when ``max_attempts`` draws were all invalid. ``settings``: GenerateSettings (configs/generate.yaml),
-    built by the caller.
+    or when ``max_attempts`` draws were all invalid. ``settings``: GenerateSettings (configs/generate.yaml) and
+    ``world_settings`` (WorldSettings, the maps' validation), built by the caller.
     """
     t_start = time.monotonic()
     st = settings
@@ -914,7 +915,7 @@ def generate_map(
             reasons.append("goal not reachable with the connectivity clearance")
             continue
         try:
-            world = parse_map(map_text(data), f"{name}.yaml")
+            world = parse_map(map_text(data), f"{name}.yaml", settings=world_settings)
         except InvalidInput as exc:
             reasons.append(str(exc))
             continue
@@ -942,7 +943,7 @@ def generate_map(
                 " by the box check."
             )
         text = map_text(data, comment)
-        world = parse_map(text, f"{name}.yaml")
+        world = parse_map(text, f"{name}.yaml", settings=world_settings)
         return GeneratedMap(
             name, kind, difficulty, int(seed), attempt, text, world, body_rejects, check, time.monotonic() - t_start
         )

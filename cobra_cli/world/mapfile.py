@@ -486,12 +486,12 @@ def parse_map(
     file: str = "<map>",
     clearance: float | None = None,
     *,
-    settings: WorldSettings | None = None,
+    settings: WorldSettings,
     robot: str | os.PathLike[str] | None = None,
 ) -> World:
-    """Validate map ``text`` (YAML) into a World; ``file`` names it in messages (and its stem is the
-    default name). ``clearance`` defaults to ``configs/planning.yaml`` clearance_m."""
-    settings = settings or load_world_settings()
+    """Validate map ``text`` (YAML) into a World with ``settings`` (WorldSettings, built by the caller);
+    ``file`` names it in messages (and its stem is the default name). ``clearance`` defaults to
+    ``configs/planning.yaml`` clearance_m."""
     if clearance is None:
         clearance = planning_clearance()
     if not text.strip():
@@ -694,10 +694,11 @@ def load_map(
     path: str | os.PathLike[str],
     clearance: float | None = None,
     *,
-    settings: WorldSettings | None = None,
+    settings: WorldSettings,
     robot: str | os.PathLike[str] | None = None,
 ) -> World:
-    """Load and validate the map file ``path`` (see the module docstring). Raises InvalidInput."""
+    """Load and validate the map file ``path`` (see the module docstring) with ``settings``
+    (WorldSettings). Raises InvalidInput."""
     return parse_map(read_map_text(path), str(path), clearance, settings=settings, robot=robot)
 
 

@@ -21,7 +21,7 @@ from cobra_cli.world.generate import (
     generate_map,
     load_generate_settings,
 )
-from cobra_cli.world.mapfile import body_extent, body_footprint, load_map
+from cobra_cli.world.mapfile import body_extent, body_footprint, load_map, load_world_settings
 
 # the families with the rigid-box check are tested (faster, on fewer seeds) in tests/world/test_feasibility.py
 PLAIN = tuple(k for k in KINDS if k not in BODY_KINDS)
@@ -31,10 +31,10 @@ PLAIN = tuple(k for k in KINDS if k not in BODY_KINDS)
 @pytest.mark.parametrize("difficulty", DIFFICULTIES)
 def test_each_family_writes_maps_the_loader_accepts(tmp_path, kind, difficulty):
     for seed in range(4):
-        gm = generate_map(kind, seed, difficulty=difficulty, settings=load_generate_settings())
+        gm = generate_map(kind, seed, difficulty=difficulty, settings=load_generate_settings(), world_settings=load_world_settings())
         path = tmp_path / f"{gm.name}.yaml"
         path.write_text(gm.text)
-        world = load_map(path)
+        world = load_map(path, settings=load_world_settings())
         assert world.name == f"{kind}-{difficulty}-s{seed:04d}"
         assert family_of(world.name) == f"{kind}-{difficulty}"
         assert world.obstacles, "every family has obstacles"
@@ -43,9 +43,9 @@ def test_each_family_writes_maps_the_loader_accepts(tmp_path, kind, difficulty):
 
 @pytest.mark.parametrize("kind", PLAIN)
 def test_same_seed_same_map_other_seed_other_map(kind):
-    a = generate_map(kind, 11, settings=load_generate_settings())
-    b = generate_map(kind, 11, settings=load_generate_settings())
-    c = generate_map(kind, 12, settings=load_generate_settings())
+    a = generate_map(kind, 11, settings=load_generate_settings(), world_settings=load_world_settings())
+    b = generate_map(kind, 11, settings=load_generate_settings(), world_settings=load_world_settings())
+    c = generate_map(kind, 12, settings=load_generate_settings(), world_settings=load_world_settings())
     assert a.text == b.text
     assert a.text != c.text
 
@@ -54,7 +54,7 @@ def test_clutter_leaves_the_start_open_and_a_modest_goal_distance():
     st = load_generate_settings().clutter
     ext = body_extent()
     for seed in range(15):
-        w = generate_map("clutter", seed, settings=load_generate_settings()).world
+        w = generate_map("clutter", seed, settings=load_generate_settings(), world_settings=load_world_settings()).world
         d = math.dist(w.start[:2], w.goal)
         assert st.start_goal_distance_m[0] - 1e-3 <= d <= st.start_goal_distance_m[1] + 1e-3
         body = body_footprint(w.start, ext, 1e-6)
@@ -94,14 +94,14 @@ def test_goal_body_margin_leaves_the_body_room_at_the_goal():
 
 def test_difficulty_adds_clutter():
     def mean_count(level):
-        return sum(len(generate_map("clutter", s, difficulty=level, settings=load_generate_settings()).world.obstacles) for s in range(8)) / 8
+        return sum(len(generate_map("clutter", s, difficulty=level, settings=load_generate_settings(), world_settings=load_world_settings()).world.obstacles) for s in range(8)) / 8
 
     assert mean_count("easy") < mean_count("moderate") < mean_count("hard")
 
 
 def test_corridor_goal_lies_ahead_along_the_body():
     for seed in range(8):
-        w = generate_map("corridor", seed, settings=load_generate_settings()).world
+        w = generate_map("corridor", seed, settings=load_generate_settings(), world_settings=load_world_settings()).world
         sx, sy, yaw = w.start
         ahead = (w.goal[0] - sx) * math.cos(yaw) + (w.goal[1] - sy) * math.sin(yaw)
         side = -(w.goal[0] - sx) * math.sin(yaw) + (w.goal[1] - sy) * math.cos(yaw)
@@ -114,16 +114,16 @@ def test_exhausted_attempts_raise_invalid_input():
         st, max_attempts=3, clutter=dataclasses.replace(st.clutter, connect_clearance_m=10.0)
     )
     with pytest.raises(InvalidInput, match="no valid map in 3 attempts"):
-        generate_map("clutter", 0, settings=impossible)
+        generate_map("clutter", 0, settings=impossible, world_settings=load_world_settings())
 
 
 def test_bad_arguments_are_refused():
     with pytest.raises(InvalidInput, match="--size"):
-        generate_map("clutter", 0, size=1.0, settings=load_generate_settings())
+        generate_map("clutter", 0, size=1.0, settings=load_generate_settings(), world_settings=load_world_settings())
     with pytest.raises(InvalidInput, match="--kind"):
-        generate_map("spiral", 0, settings=load_generate_settings())
+        generate_map("spiral", 0, settings=load_generate_settings(), world_settings=load_world_settings())
     with pytest.raises(InvalidInput, match="--difficulty"):
-        generate_map("gap", 0, difficulty="extreme", settings=load_generate_settings())
+        generate_map("gap", 0, difficulty="extreme", settings=load_generate_settings(), world_settings=load_world_settings())
 
 
 def test_generate_map_command(tmp_path):
@@ -131,7 +131,7 @@ def test_generate_map_command(tmp_path):
     r = CliRunner().invoke(app, ["generate-map", "--kind", "room-turn", "--seed", "5", "-o", str(out)])
     assert r.exit_code == 0, r.output
     assert "room-turn-moderate-s0005" in r.output
-    assert out.read_text() == generate_map("room-turn", 5, settings=load_generate_settings()).text
+    assert out.read_text() == generate_map("room-turn", 5, settings=load_generate_settings(), world_settings=load_world_settings()).text
     assert [p.name for p in out.parent.iterdir()] == ["m.yaml"]  # no temporary file left behind
     bad = tmp_path / "bad.yaml"
     r = subprocess.run(
@@ -149,7 +149,7 @@ def test_generate_map_command(tmp_path):
 def test_clutter_goal_lies_toward_the_sidewinding_direction():
     spread = load_generate_settings().clutter.levels["moderate"].goal_bearing_spread_deg
     for seed in range(15):
-        w = generate_map("clutter", seed, settings=load_generate_settings()).world
+        w = generate_map("clutter", seed, settings=load_generate_settings(), world_settings=load_world_settings()).world
         sx, sy, yaw = w.start
         bearing = math.atan2(w.goal[1] - sy, w.goal[0] - sx) - yaw
         off_side = math.degrees(
@@ -164,7 +164,7 @@ def test_gap_body_sidewinds_straight_through_the_gap():
 
     ext = body_extent()
     for seed in range(10):
-        w = generate_map("gap", seed, settings=load_generate_settings()).world
+        w = generate_map("gap", seed, settings=load_generate_settings(), world_settings=load_world_settings()).world
         (ax, ay), (bx, by) = (o.params["center"] for o in w.obstacles)
         ux, uy = (bx - ax) / math.hypot(bx - ax, by - ay), (by - ay) / math.hypot(bx - ax, by - ay)
         sx, sy, yaw = w.start

@@ -25,6 +25,7 @@ from cobra_cli.batch.runner import (
 )
 from cobra_cli.batch.summary import plan_wall_times, rate_ci95, summarize, wilson_ci95
 from cobra_cli.errors import InvalidInput
+from cobra_cli.world.mapfile import load_world_settings
 
 ROOT = Path(__file__).resolve().parents[2]
 BUNDLED = [ROOT / "maps" / "narrow_corridor.yaml", ROOT / "maps" / "scattered.yaml"]
@@ -296,9 +297,9 @@ def test_jittered_bundled_maps_stay_valid(tmp_path):
         Path(job.run_dir).mkdir(parents=True, exist_ok=True)
         path = jittered_map(job)
         assert (path != job.map_path) == (job.run > 0)
-        world = parse_map(Path(path).read_text(), path)
+        world = parse_map(Path(path).read_text(), path, settings=load_world_settings())
         assert world.start[0] == pytest.approx(
-            parse_map(Path(job.map_path).read_text(), job.map_path).start[0] + job.start_jitter[0], abs=1e-9)
+            parse_map(Path(job.map_path).read_text(), job.map_path, settings=load_world_settings()).start[0] + job.start_jitter[0], abs=1e-9)
 
 
 def test_medians_over_the_successful_runs():

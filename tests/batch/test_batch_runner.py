@@ -19,6 +19,7 @@ from cobra_cli.batch.runner import COLUMNS, expand_maps, row_from_plan
 from cobra_cli.batch.summary import summarize
 from cobra_cli.errors import InvalidInput
 from cobra_cli.world.generate import generate_map, load_generate_settings
+from cobra_cli.world.mapfile import load_world_settings
 
 FAKE = (sys.executable, str(Path(__file__).with_name("fake_plan.py")))
 
@@ -208,7 +209,7 @@ UNTIL = "path"
 def small_maps(tmp_path_factory):
     folder = tmp_path_factory.mktemp("maps")
     for kind, seed in (("clutter", 1), ("corridor", 2), ("gap", 3)):
-        gm = generate_map(kind, seed, settings=load_generate_settings())
+        gm = generate_map(kind, seed, settings=load_generate_settings(), world_settings=load_world_settings())
         (folder / f"{gm.name}.yaml").write_text(gm.text)
     (folder / "broken.yaml").write_text("bounds: [0, 0, 1]\nstart: [0.5, 0.5, 0]\ngoal: [0.6, 0.6]\n")
     return folder

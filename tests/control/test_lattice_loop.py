@@ -20,7 +20,7 @@ from cobra_cli.robot.body_model import BodyModel
 from cobra_cli.robot.cpg import load_cpg_settings
 from cobra_cli.robot.description import load_description
 from cobra_cli.robot.gaits import load_gaits
-from cobra_cli.world.mapfile import parse_map
+from cobra_cli.world.mapfile import load_world_settings, parse_map
 
 MAP = """bounds: [-3, -3, 3, 3]
 start: [0, 0, 0]
@@ -43,7 +43,7 @@ def _setup(kit, start=(0.0, 0.0, 0.0), steps=STEPS):
     """A scripted plan from ``start``, the map with its goal at the plan's end, the corridor along it."""
     desc, cs, s, gaits, model = kit
     plan = LL.scripted_plan(start, steps, desc, cs, model, gaits)
-    world = replace(parse_map(MAP, "lattice-loop.yaml"), goal=tuple(plan.poses[-1, :2]))
+    world = replace(parse_map(MAP, "lattice-loop.yaml", settings=load_world_settings()), goal=tuple(plan.poses[-1, :2]))
     ps = load_planning_settings()
     rec = plan_corridor(world, PlanRecord("path", map_section(world), plan.poses[:, :2], None, {}), ps)
     return world, plan, rec.corridor
@@ -193,7 +193,7 @@ def test_lattice_plan_tracked_through_a_wall_opening():
     from cobra_cli.control.stage import GaitSettings
     from cobra_cli.planning.lattice.stage import lattice_corridor_record, lattice_path_record
 
-    base = parse_map(EASY, "easy-wall.yaml")
+    base = parse_map(EASY, "easy-wall.yaml", settings=load_world_settings())
     from cobra_cli.planning.lattice.table import load_primitive_table
 
     ps = load_planning_settings()

@@ -14,6 +14,7 @@ from cobra_cli.robot.description import load_description
 from cobra_cli.robot.rom import load_rom_settings
 from cobra_cli.sim.mjcf import load_mujoco_settings
 from cobra_cli.sim.mujoco_engine import simulate_run
+from cobra_cli.world.mapfile import load_world_settings
 
 
 def _sidewind_inputs(desc, cs, plant, seconds: float):
@@ -57,7 +58,7 @@ def test_plant_counts_wall_contacts(tmp_path):
     f = tmp_path / "wall.yaml"
     f.write_text("bounds: [-2, -1, 2, 1]\nstart: [0, 0, 0]\ngoal: [0, -0.5]\n"
                  "obstacles:\n  - box: {center: [0.0, 0.35], size: [3.0, 0.2]}\n")
-    world = load_map(f)
+    world = load_map(f, settings=load_world_settings())
     pl = MujocoPlant(desc, cs, BodyModel(desc, load_nmpc_settings().model), world.start, world=world,
                      settings=load_mujoco_settings(), rom_settings=load_rom_settings())
     pl.advance(_sidewind_inputs(desc, cs, pl, 6.0))

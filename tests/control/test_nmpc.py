@@ -17,6 +17,7 @@ from cobra_cli.robot.body_model import BodyModel
 from cobra_cli.robot.cpg import CPG, CPGSchedule, load_cpg_settings, run_schedule
 from cobra_cli.robot.description import load_description
 from cobra_cli.robot.rom import box_corners
+from cobra_cli.world.mapfile import load_world_settings
 
 DESC = load_description()
 CS = load_cpg_settings()
@@ -240,7 +241,7 @@ def test_closed_loop_open_field_lateral(fast_settings):
     saturated to servo_velocity_fraction of the velocity limit before it is sent)."""
     from cobra_cli.world.mapfile import load_map
 
-    w = load_map("maps/open_field.yaml")
+    w = load_map("maps/open_field.yaml", settings=load_world_settings())
     res = run_closed_loop(w, np.array([w.start[:2], w.goal]), OPEN, fast_settings, DESC, CS, progress=False,
                           time_limit_s=20.0)
     assert res.status == "reached", res.reason
@@ -258,7 +259,7 @@ def test_closed_loop_open_field_lateral(fast_settings):
 def test_closed_loop_narrow_corridor(fast_settings):
     from cobra_cli.world.mapfile import load_map
 
-    w = load_map("maps/narrow_corridor.yaml")
+    w = load_map("maps/narrow_corridor.yaml", settings=load_world_settings())
     res = run_closed_loop(w, np.array([w.start[:2], w.goal]), CORRIDOR, fast_settings, DESC, CS, progress=False)
     assert res.status == "reached", res.reason
     assert res.metrics["corridor_violation_max_m"] <= 0.01
@@ -368,7 +369,7 @@ def _room_turn(config=None):
     from cobra_cli.planning.settings import load_planning_settings
     from cobra_cli.world.mapfile import load_map
 
-    w = load_map("maps/corridor_room_turn.yaml")
+    w = load_map("maps/corridor_room_turn.yaml", settings=load_world_settings())
     st = load_planning_settings()
     rec = plan_corridor(w, plan_path(w, st, "astar"), st)
     from cobra_cli.control.stage import GaitSettings

@@ -13,7 +13,7 @@ import pytest
 from cobra_cli.control import stage
 from cobra_cli.planning.pipeline import plan_corridor, plan_path
 from cobra_cli.planning.settings import PlanningSettings
-from cobra_cli.world.mapfile import parse_map
+from cobra_cli.world.mapfile import load_world_settings, parse_map
 
 MAP = """bounds: [-3, -3, 3, 3]
 start: [-2, 0, 1.5708]
@@ -49,7 +49,7 @@ def _fake(outcomes):
 
 @pytest.fixture
 def world_record():
-    w = parse_map(MAP, "gap2.yaml")
+    w = parse_map(MAP, "gap2.yaml", settings=load_world_settings())
     st = PlanningSettings(gait_fallback_paths=((0.85, 3.0),))
     return w, plan_corridor(w, plan_path(w, st, "astar"), st), st
 
@@ -122,6 +122,6 @@ def test_cobra_plan_falls_back_to_a_wider_path(tmp_path):
     assert att[1]["path_length_m"] > att[0]["path_length_m"]
     path = np.asarray(p["nominal_path"])
     assert kept["path_length_m"] == pytest.approx(float(np.hypot(*np.diff(path, axis=0).T).sum()))
-    free = FreeSpace.from_world(parse_map(MAP, "gap2.yaml"), 0.1)
+    free = FreeSpace.from_world(parse_map(MAP, "gap2.yaml", settings=load_world_settings()), 0.1)
     if kept["path"] != "shortest":  # the kept plan carries the wider path
         assert min(segment_clearance(free, a, b) for a, b in zip(path[:-1], path[1:], strict=True)) > 0.5

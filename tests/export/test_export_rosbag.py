@@ -20,6 +20,7 @@ from cobra_cli.robot.cpg import CPG, CPGParams, CPGSchedule, load_cpg_settings, 
 from cobra_cli.robot.description import load_description
 from cobra_cli.sim.mjcf import load_mujoco_settings
 from cobra_cli.sim.urdf import urdf_xml
+from cobra_cli.world.mapfile import load_world_settings
 from tests.export.export_cli import err_line as _err_line
 from tests.export.export_cli import ok as _ok
 from tests.export.export_cli import run_export as _run
@@ -47,7 +48,7 @@ def corridor_record():
     from cobra_cli.world.mapfile import load_map
 
     s = load_planning_settings()
-    world = load_map("maps/scattered.yaml", clearance=s.clearance_m)
+    world = load_map("maps/scattered.yaml", clearance=s.clearance_m, settings=load_world_settings())
     rec = plan_corridor(world, plan_path(world, s, "astar"), s)
     assert rec.status == "corridor"
     return world, rec
@@ -182,7 +183,7 @@ def check_scene(msgs: dict, plan: dict, start_ns: int = 0) -> None:
     ((_, obs),) = msgs[rb.OBSTACLES]
     from cobra_cli.world.mapfile import load_map
 
-    world = load_map(plan["map"]["file"])
+    world = load_map(plan["map"]["file"], settings=load_world_settings())
     assert len(obs.markers) == len(world.obstacles)
     kinds = {"circle": 3, "box": 1, "polygon": 11}  # CYLINDER, CUBE, TRIANGLE_LIST
     assert [m.type for m in obs.markers] == [kinds[o.kind] for o in world.obstacles]

@@ -22,7 +22,7 @@ from cobra_cli.planning.geometry import ObstacleSet
 from cobra_cli.planning.pipeline import plan_path
 from cobra_cli.planning.settings import load_planning_settings
 from cobra_cli.world.generate import generate_map, load_generate_settings
-from cobra_cli.world.mapfile import body_extent, load_map, parse_map
+from cobra_cli.world.mapfile import body_extent, load_map, load_world_settings, parse_map
 from tests.planning.test_planning_random_maps import ST, world_text
 
 MAPS = sorted((Path(__file__).resolve().parents[2] / "maps").glob("*.yaml"))
@@ -62,7 +62,7 @@ def test_the_kernel_builds_and_is_used(monkeypatch):
     real = cmod._native_tangent
     monkeypatch.setattr(cmod, "_native_tangent", lambda *a: calls.append(1) or real(*a))
     st = load_planning_settings()
-    w = load_map(MAPS[0], clearance=st.clearance_m)
+    w = load_map(MAPS[0], clearance=st.clearance_m, settings=load_world_settings())
     decompose(plan_path(w, st).nominal_path, ObstacleSet.from_world(w), w.bounds, st)
     assert calls
 
@@ -71,7 +71,7 @@ def test_the_kernel_builds_and_is_used(monkeypatch):
 @pytest.mark.parametrize("map_path", MAPS, ids=lambda p: p.stem)
 def test_kernel_and_numpy_agree_on_bundled_maps(map_path):
     st = load_planning_settings()
-    ref, nat, obs = _both(load_map(map_path, clearance=st.clearance_m), st)
+    ref, nat, obs = _both(load_map(map_path, clearance=st.clearance_m, settings=load_world_settings()), st)
     _assert_same(ref, nat)
     assert check_corridor(nat, obs) == []
 
@@ -83,7 +83,7 @@ def test_kernel_and_numpy_agree_on_generated_maps(kind):
     st = load_planning_settings()
     compared = 0
     for seed in range(8 if kind == "clutter" else 3):
-        world = generate_map(kind, seed, settings=load_generate_settings()).world
+        world = generate_map(kind, seed, settings=load_generate_settings(), world_settings=load_world_settings()).world
         if plan_path(world, st).status != "path":
             continue
         ref, nat, obs = _both(world, st)
@@ -100,7 +100,7 @@ def test_without_a_compiler_the_numpy_code_runs(monkeypatch, tmp_path, request):
     request.addfinalizer(cmod._kernel_library.cache_clear)  # later tests load the real kernel again
     assert cmod._kernel_library() is None
     st = load_planning_settings()
-    w = load_map(MAPS[-1], clearance=st.clearance_m)
+    w = load_map(MAPS[-1], clearance=st.clearance_m, settings=load_world_settings())
     obs = ObstacleSet.from_world(w)
     cor = decompose(plan_path(w, st).nominal_path, obs, w.bounds, st)
     assert len(cor.polygons) >= 1 and check_corridor(cor, obs) == []
@@ -114,7 +114,7 @@ def test_kernel_and_numpy_agree_with_a_box_as_the_keep_set():
     st = load_planning_settings()
     compared = 0
     for seed in range(6):
-        world = generate_map("clutter", seed, settings=load_generate_settings()).world
+        world = generate_map("clutter", seed, settings=load_generate_settings(), world_settings=load_world_settings()).world
         rec = plan_path(world, st)
         if rec.status != "path":
             continue
@@ -138,7 +138,7 @@ def test_kernel_and_numpy_agree_on_random_maps(text, margin):
     """Random circles, boxes, convex and concave polygons (the property tests' maps), local boxes cut by
     the bounds or not."""
     try:
-        world = parse_map(text, "random.yaml", ST.clearance_m)
+        world = parse_map(text, "random.yaml", ST.clearance_m, settings=load_world_settings())
     except InvalidInput:
         assume(False)
         return

@@ -15,7 +15,7 @@ from cobra_cli.planning.astar import band_astar, clearance_cost, grid_astar, occ
 from cobra_cli.planning.geometry import FreeSpace, ObstacleSet, path_length, segment_clearance, shortcut
 from cobra_cli.planning.pipeline import find_path
 from cobra_cli.planning.settings import PlanningSettings
-from cobra_cli.world.mapfile import load_map, parse_map
+from cobra_cli.world.mapfile import load_map, load_world_settings, parse_map
 
 MAPS = sorted((Path(__file__).resolve().parents[2] / "maps").glob("*.yaml"))
 ST = PlanningSettings()
@@ -100,7 +100,7 @@ def test_unreachable_goal_gives_none() -> None:
 
 
 def test_occupancy_grid_is_conservative() -> None:
-    w = load_map(MAPS[[p.stem for p in MAPS].index("scattered")])
+    w = load_map(MAPS[[p.stem for p in MAPS].index("scattered")], settings=load_world_settings())
     free = FreeSpace.from_world(w, ST.clearance_m)
     grid = occupancy_grid(free, 0.05)
     H, W = grid.occ.shape
@@ -120,7 +120,7 @@ def test_occupancy_grid_is_conservative() -> None:
 @pytest.mark.parametrize("map_path", MAPS, ids=[p.stem for p in MAPS])
 @pytest.mark.parametrize("coarse", [0, 4])
 def test_plan_astar_on_bundled_maps(map_path: Path, coarse: int) -> None:
-    w = load_map(map_path)
+    w = load_map(map_path, settings=load_world_settings())
     st = replace(ST, astar_coarse_factor=coarse)
     path = find_path(w, st)
     assert path is not None
@@ -144,7 +144,7 @@ obstacles:
 
 
 def test_astar_goes_around_a_wall() -> None:
-    w = parse_map(WALL_MAP, "wall.yaml")
+    w = parse_map(WALL_MAP, "wall.yaml", settings=load_world_settings())
     path = find_path(w, ST)
     assert path is not None and len(path) >= 3
     # around the left end of the wall (x = -1.6) with the clearance
@@ -171,7 +171,7 @@ goal: [0.0, 1.5]
 obstacles:
   - box: {center: [0.0, 0.0], size: [6.0, 0.2]}
 """,
-        "walled.yaml",
+        "walled.yaml", settings=load_world_settings()
     )
     assert find_path(w, ST) is None
 
@@ -187,7 +187,7 @@ obstacles:
   - box: {center: [-1.575, 0.0], size: [3.0, 0.2]}
   - box: {center: [1.575, 0.0], size: [3.0, 0.2]}
 """,
-        "gap.yaml",
+        "gap.yaml", settings=load_world_settings()
     )
     assert find_path(w, ST) is None
 
@@ -253,7 +253,7 @@ def test_shortcut_keeps_the_required_clearance() -> None:
     require what they had; without the requirement it is."""
     obs = ObstacleSet.from_obstacles(parse_map("bounds: [-3, -3, 3, 3]\nstart: [-2, 0, 0]\ngoal: [2, 0]\n"
                                                "obstacles:\n  - circle: {center: [0, 0], radius: 0.3}\n",
-                                               "disc.yaml").obstacles)
+                                               "disc.yaml", settings=load_world_settings()).obstacles)
     free = FreeSpace(obs, (-3.0, -3.0, 3.0, 3.0), 0.1, 0.1)
     ang = np.linspace(np.pi, 0.0, 41)
     arc = np.column_stack([0.8 * np.cos(ang), 0.8 * np.sin(ang)])  # 0.5 m from the disc
@@ -273,7 +273,7 @@ def test_preferred_clearance_takes_the_wide_way_and_still_passes_a_gap() -> None
     path goes around them, keeping more than the gap allows. A gap that is the only way stays usable."""
     text = ("bounds: [-3, -3, 3, 3]\nstart: [-2, 0, 1.5708]\ngoal: [2, 0]\nobstacles:\n"
             "  - circle: {center: [0, 0.5], radius: 0.25}\n  - circle: {center: [0, -0.5], radius: 0.25}\n")
-    w = parse_map(text, "gap2.yaml")
+    w = parse_map(text, "gap2.yaml", settings=load_world_settings())
     pref = replace(ST, astar_preferred_clearance_m=0.85, astar_clearance_weight=3.0)
     short, wide = find_path(w, ST), find_path(w, pref)
     free = FreeSpace.from_world(w, ST.clearance_m)
@@ -282,7 +282,7 @@ def test_preferred_clearance_takes_the_wide_way_and_still_passes_a_gap() -> None
     assert d[0] < 0.26 and d[1] > 0.5
     assert path_length(short) < path_length(wide) < 1.5 * path_length(short)
     walls = text + "  - box: {center: [0, 1.9], size: [0.4, 2.3]}\n  - box: {center: [0, -1.9], size: [0.4, 2.3]}\n"
-    only_gap = find_path(parse_map(walls, "gap3.yaml"), pref)
+    only_gap = find_path(parse_map(walls, "gap3.yaml", settings=load_world_settings()), pref)
     assert only_gap is not None and FreeSpace.from_world(w, ST.clearance_m).path_valid(only_gap)
     assert abs(_crossing_y(only_gap)) < 0.25 < 0.75 < abs(_crossing_y(wide))  # through the gap / around
 
@@ -297,7 +297,7 @@ def _crossing_y(path: np.ndarray) -> float:
 
 def test_clearance_cost_is_one_beyond_the_preferred_clearance() -> None:
     w = parse_map("bounds: [-3, -3, 3, 3]\nstart: [-2, 0, 0]\ngoal: [2, 0]\n"
-                  "obstacles:\n  - circle: {center: [0, 0], radius: 0.3}\n", "disc.yaml")
+                  "obstacles:\n  - circle: {center: [0, 0], radius: 0.3}\n", "disc.yaml", settings=load_world_settings())
     free = FreeSpace.from_world(w, 0.1)
     grid = occupancy_grid(free, 0.02)
     cost = clearance_cost(grid, free, 0.85, 3.0)
@@ -313,7 +313,7 @@ def test_clearance_cost_is_one_beyond_the_preferred_clearance() -> None:
 def test_large_map_gets_a_coarser_grid_with_a_warning(caplog) -> None:
     """A map that would exceed max_grid_cells at grid_resolution_m is planned on the finest whole-millimetre
     grid that fits, and the path still keeps the clearance at the exact geometry."""
-    w = parse_map(WALL_MAP, "wall.yaml")
+    w = parse_map(WALL_MAP, "wall.yaml", settings=load_world_settings())
     free = FreeSpace.from_world(w, ST.clearance_m)
     with caplog.at_level("WARNING", logger="cobra.planning"):
         grid = occupancy_grid(free, 0.02, max_cells=10_000)  # 300 x 300 at 2 cm
@@ -325,7 +325,7 @@ def test_large_map_gets_a_coarser_grid_with_a_warning(caplog) -> None:
 
 
 def test_grid_coarser_than_the_clearance_is_refused() -> None:
-    w = load_map(MAPS[[p.stem for p in MAPS].index("scattered")])  # 8 m x 8 m
+    w = load_map(MAPS[[p.stem for p in MAPS].index("scattered")], settings=load_world_settings())  # 8 m x 8 m
     free = FreeSpace.from_world(w, ST.clearance_m)
     with pytest.raises(InvalidInput, match="coarser than clearance_m"):
         occupancy_grid(free, 0.02, max_cells=1_000)  # would need 0.253 m cells

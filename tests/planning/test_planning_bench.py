@@ -7,7 +7,7 @@ import pytest
 from shapely.geometry import Polygon
 
 from benchmarks import bench_planning, run  # pyproject's pytest pythonpath puts the repo root on sys.path
-from cobra_cli.world.mapfile import parse_map
+from cobra_cli.world.mapfile import load_world_settings, parse_map
 
 
 def test_discover_and_tables() -> None:
@@ -25,7 +25,7 @@ def test_sample_points_every_cm() -> None:
         "bounds: [-1, -1, 1, 1]\nstart: [0.0, -0.5, 0.0]\ngoal: [0.0, 0.5]\n"
         "obstacles:\n  - circle: {center: [0.6, 0.6], radius: 0.1}\n  - box: {center: [-0.6, 0.6], size: [0.2, 0.2]}\n",
         "m.yaml",
-        0.1,
+        0.1, settings=load_world_settings()
     )
     pts = bench_planning.sample_points(w, 0.01)
     # perimeters: circle 0.628, box 0.8, bounds 8.0 -> about 943 points

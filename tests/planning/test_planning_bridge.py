@@ -13,6 +13,7 @@ from cobra_cli.planning.corridor_queries import as_polygons, holding_polygons
 from cobra_cli.planning.settings import PlanningSettings
 from cobra_cli.robot.rom import box_corners
 from cobra_cli.world.generate import load_generate_settings
+from cobra_cli.world.mapfile import load_world_settings
 
 # two 0.6 m wide strips meeting at a 20 degree bend: their overlap (0.6 m long) is far too short for a
 # 1.8 m box
@@ -67,9 +68,9 @@ def test_grow_m_leaves_the_margin_around_the_box_where_the_union_has_room(tmp_pa
     from cobra_cli.world.mapfile import load_map
 
     f = tmp_path / "clutter-21.yaml"
-    f.write_text(generate_map("clutter", 21, settings=load_generate_settings()).text)
+    f.write_text(generate_map("clutter", 21, settings=load_generate_settings(), world_settings=load_world_settings()).text)
     s = load_planning_settings()
-    w = load_map(f, clearance=s.clearance_m)
+    w = load_map(f, clearance=s.clearance_m, settings=load_world_settings())
     union = union_of([p.vertices for p in plan_corridor(w, plan_path(w, s), s).corridor])
     corners = np.array([[-0.87937182, -0.11918669], [-0.90105259, -0.02156526],
                         [-0.12008111, 0.15188084], [-0.09840034, 0.05425941]])
@@ -121,9 +122,9 @@ def test_no_sliver_of_the_triangulation_empties_a_bridge(tmp_path):
     from cobra_cli.world.mapfile import load_map
 
     f = tmp_path / "room-turn-10.yaml"
-    f.write_text(generate_map("room-turn", 10, settings=load_generate_settings()).text)
+    f.write_text(generate_map("room-turn", 10, settings=load_generate_settings(), world_settings=load_world_settings()).text)
     s = load_planning_settings()
-    w = load_map(f, clearance=s.clearance_m)
+    w = load_map(f, clearance=s.clearance_m, settings=load_world_settings())
     rec = plan_corridor(w, plan_path(w, s), s)
     verts = [p.vertices for p in rec.corridor]
     union = union_of(verts)

@@ -22,7 +22,7 @@ from cobra_cli.planning.corridor import (
 from cobra_cli.planning.geometry import ObstacleSet
 from cobra_cli.planning.pipeline import plan_corridor, plan_path
 from cobra_cli.planning.settings import PlanningSettings, load_planning_settings
-from cobra_cli.world.mapfile import body_extent, load_map, parse_map
+from cobra_cli.world.mapfile import body_extent, load_map, load_world_settings, parse_map
 from cobra_cli.world.model import Obstacle
 
 MAPS = sorted((Path(__file__).resolve().parents[2] / "maps").glob("*.yaml"))
@@ -62,7 +62,7 @@ def _assert_guarantees(cor: Corridor, obstacles: list[Obstacle]) -> None:
 
 
 def test_narrow_corridor_polygon_is_the_corridor_and_holds_the_body() -> None:
-    w = load_map(MAPS[[p.stem for p in MAPS].index("narrow_corridor")])
+    w = load_map(MAPS[[p.stem for p in MAPS].index("narrow_corridor")], settings=load_world_settings())
     rec = plan_corridor(w, plan_path(w, ST), ST)
     assert rec.status == "corridor"
     cor = rec.corridor_object()
@@ -83,7 +83,7 @@ def test_narrow_corridor_polygon_is_the_corridor_and_holds_the_body() -> None:
 
 @pytest.mark.parametrize("map_path", MAPS, ids=[p.stem for p in MAPS])
 def test_guarantees_on_bundled_maps(map_path: Path) -> None:
-    w = load_map(map_path)
+    w = load_map(map_path, settings=load_world_settings())
     rec = plan_corridor(w, plan_path(w, ST), ST)
     assert rec.status == "corridor"
     cor = rec.corridor_object()
@@ -96,7 +96,7 @@ def test_start_body_in_first_polygon_on_bundled_maps() -> None:
     """Wherever the map leaves room (here: all bundled maps), the initial body is in polygon 0."""
     ext = body_extent()
     for map_path in MAPS:
-        w = load_map(map_path)
+        w = load_map(map_path, settings=load_world_settings())
         cor = plan_corridor(w, plan_path(w, ST), ST).corridor_object()
         for pt in start_body_segment(w.start, ext.front, ext.back):
             assert cor.polygons[0].contains(pt), map_path.stem
@@ -190,7 +190,7 @@ corridor:
   - [[-1.0, -0.3], [1.3, -0.3], [1.3, 0.3], [-1.0, 0.3]]
   - [[0.9, -0.3], [1.5, -0.3], [1.5, 1.6], [0.9, 1.6]]
 """,
-        "prescribed.yaml",
+        "prescribed.yaml", settings=load_world_settings()
     )
     rec = plan_corridor(w, plan_path(w, ST), ST)
     assert rec.status == "corridor" and rec.planner == "prescribed"
@@ -279,7 +279,7 @@ def test_room_turn_polygons_hold_the_body_along_the_second_corridor() -> None:
     from dataclasses import replace
 
     st = replace(load_planning_settings(), corridor_box_margin_m=2.0)
-    w = load_map(MAPS[[p.stem for p in MAPS].index("corridor_room_turn")])
+    w = load_map(MAPS[[p.stem for p in MAPS].index("corridor_room_turn")], settings=load_world_settings())
     cor = plan_corridor(w, plan_path(w, st), st).corridor_object()
     box = Polygon([(1.75, -0.5), (1.85, -0.5), (1.85, 1.27), (1.75, 1.27)])
     last, before = (Polygon(p.vertices) for p in (cor.polygons[-1], cor.polygons[-2]))

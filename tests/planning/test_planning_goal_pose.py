@@ -12,7 +12,7 @@ from cobra_cli.planning.geometry import ObstacleSet
 from cobra_cli.planning.goal_pose import body_room, goal_bodies
 from cobra_cli.planning.pipeline import plan_corridor, plan_path
 from cobra_cli.planning.settings import PlanningSettings, load_planning_settings
-from cobra_cli.world.mapfile import body_extent, load_map, parse_map
+from cobra_cli.world.mapfile import body_extent, load_map, load_world_settings, parse_map
 from tests.planning.test_planning_corridor import _assert_guarantees
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -48,7 +48,7 @@ def _corridor(world, settings: PlanningSettings):
 
 
 def test_goal_polygon_holds_the_body_where_the_path_polygons_cannot() -> None:
-    w = parse_map(SLOT, "slot.yaml")
+    w = parse_map(SLOT, "slot.yaml", settings=load_world_settings())
     ext = body_extent()
     bodies = goal_bodies(np.asarray(w.goal), ext.front, ext.back, ST.corridor_goal_headings)
     before, after = _corridor(w, OFF), _corridor(w, ST)
@@ -72,7 +72,7 @@ def test_goal_polygon_holds_the_body_where_the_path_polygons_cannot() -> None:
 
 def test_no_goal_polygon_where_a_path_polygon_holds_the_body() -> None:
     for name in ("open_field", "scattered", "narrow_corridor"):
-        w = load_map(ROOT / "maps" / f"{name}.yaml")
+        w = load_map(ROOT / "maps" / f"{name}.yaml", settings=load_world_settings())
         a, b = _corridor(w, ST), _corridor(w, OFF)
         assert len(a.corridor) == len(b.corridor), name
         assert np.array_equal(a.nominal_path, b.nominal_path), name
@@ -85,7 +85,7 @@ def test_no_goal_polygon_where_the_body_fits_nowhere() -> None:
         for a in np.linspace(0, 2 * np.pi, 12, endpoint=False) if abs(np.sin(a)) > 0.3 or np.cos(a) > 0
     )
     text = "bounds: [-3, -3, 3, 3]\nstart: [-2.0, 0.0, 1.5708]\ngoal: [0.0, 0.0]\ngoal_tolerance: 0.05\nobstacles:\n" + ring
-    w = parse_map(text, "ring.yaml", clearance=0.05)
+    w = parse_map(text, "ring.yaml", clearance=0.05, settings=load_world_settings())
     a, b = _corridor(w, ST), _corridor(w, OFF)
     ext = body_extent()
     bodies = goal_bodies(np.asarray(w.goal), ext.front, ext.back, ST.corridor_goal_headings)
@@ -98,7 +98,7 @@ def test_no_goal_polygon_where_the_body_fits_nowhere() -> None:
 def test_body_room_in_an_empty_square_is_best_on_the_diagonal() -> None:
     """Only the map edges bound it: along an axis the longer half-body reaches max(front, back) towards an
     edge, on the diagonal only max(front, back) / sqrt(2)."""
-    w = parse_map("bounds: [-2, -2, 2, 2]\nstart: [0, 0, 0]\ngoal: [0.0, 0.0]\n", "square.yaml")
+    w = parse_map("bounds: [-2, -2, 2, 2]\nstart: [0, 0, 0]\ngoal: [0.0, 0.0]\n", "square.yaml", settings=load_world_settings())
     ext = body_extent()
     room, heading = body_room(np.asarray(w.goal), ObstacleSet.from_world(w), w.bounds, ext.front, ext.back, 72)
     reach = max(ext.front, ext.back)
@@ -108,7 +108,7 @@ def test_body_room_in_an_empty_square_is_best_on_the_diagonal() -> None:
     w2 = parse_map(
         "bounds: [-5, -5, 5, 5]\nstart: [0, -3, 0]\ngoal: [0.0, 0.0]\nobstacles:\n"
         "  - circle: {center: [0.0, 1.0], radius: 0.2}\n  - circle: {center: [0.0, -1.0], radius: 0.2}\n",
-        "discs.yaml",
+        "discs.yaml", settings=load_world_settings()
     )
     room2, heading2 = body_room(np.asarray(w2.goal), ObstacleSet.from_world(w2), w2.bounds, ext.front, ext.back, 72)
     assert heading2 == 0.0 and np.isclose(room2, 0.8)
@@ -132,7 +132,7 @@ def test_check_map_reports_the_body_room(tmp_path: Path) -> None:
 
 def test_plan_json_records_the_goal_body_room() -> None:
     """The corridor stage writes map.goal_body_room_m, the same number as body_room at the goal."""
-    w = parse_map(SLOT, "slot.yaml")
+    w = parse_map(SLOT, "slot.yaml", settings=load_world_settings())
     rec = _corridor(w, ST)
     ext = body_extent()
     room, _ = body_room(np.asarray(w.goal), ObstacleSet.from_world(w), w.bounds, ext.front, ext.back,
@@ -147,10 +147,10 @@ def test_goal_room_uses_the_goal_heading_when_the_map_gives_one() -> None:
     from cobra_cli.planning.goal_pose import goal_room
 
     ext = body_extent()
-    w = parse_map("bounds: [-2, -2, 2, 2]\nstart: [0, 0, 0]\ngoal: [0.0, 0.0, 0.0]\n", "square.yaml")
+    w = parse_map("bounds: [-2, -2, 2, 2]\nstart: [0, 0, 0]\ngoal: [0.0, 0.0, 0.0]\n", "square.yaml", settings=load_world_settings())
     room, h = goal_room(w, ObstacleSet.from_world(w), ST, ext.front, ext.back)
     assert h == 0.0 and np.isclose(room, 2.0 - max(ext.front, ext.back))
-    free = parse_map("bounds: [-2, -2, 2, 2]\nstart: [0, 0, 0]\ngoal: [0.0, 0.0]\n", "square.yaml")
+    free = parse_map("bounds: [-2, -2, 2, 2]\nstart: [0, 0, 0]\ngoal: [0.0, 0.0]\n", "square.yaml", settings=load_world_settings())
     assert goal_room(free, ObstacleSet.from_world(free), ST, ext.front, ext.back)[0] > room
 
 
@@ -162,7 +162,7 @@ def test_goal_polygon_is_grown_at_the_maps_goal_heading() -> None:
 
     text = ("bounds: [-3, -3, 3, 3]\nstart: [0, -2, 1.57]\ngoal: [0.0, 0.0]\nobstacles:\n"
             "  - circle: {center: [1.0, 0.3], radius: 0.2}\n  - circle: {center: [-1.0, -0.3], radius: 0.2}\n")
-    w = parse_map(text, "discs.yaml")
+    w = parse_map(text, "discs.yaml", settings=load_world_settings())
     obs, ext = ObstacleSet.from_world(w), body_extent()
     small = Corridor((polygon_from_vertices(np.array([[-0.2, -0.2], [0.2, -0.2], [0.2, 0.2], [-0.2, 0.2]]), 0),),
                      np.array([[0.0, -0.1], [0.0, 0.0]]))

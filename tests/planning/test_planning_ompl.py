@@ -17,7 +17,7 @@ from cobra_cli.planning.geometry import FreeSpace, path_length
 from cobra_cli.planning.ompl_planners import PLANNERS, plan_ompl
 from cobra_cli.planning.pipeline import find_path
 from cobra_cli.planning.settings import PlanningSettings
-from cobra_cli.world.mapfile import load_map, parse_map
+from cobra_cli.world.mapfile import load_map, load_world_settings, parse_map
 
 ROOT = Path(__file__).resolve().parents[2]
 ROOM = ROOT / "maps" / "corridor_room_turn.yaml"
@@ -28,7 +28,7 @@ ST = replace(PlanningSettings(), ompl_time_limit_s=10.0)
 
 @pytest.mark.parametrize("planner", PLANNERS)
 def test_each_planner_finds_an_exactly_valid_path(planner: str) -> None:
-    w = load_map(ROOM)
+    w = load_map(ROOM, settings=load_world_settings())
     # PRM* always grows its roadmap for the whole time limit (OMPL's own timer)
     path = find_path(w, ST, planner, seed=1, time_limit=3.0 if planner == "prmstar" else 10.0)
     assert path is not None
@@ -47,14 +47,14 @@ goal: [0.0, 1.5]
 obstacles:
   - box: {center: [0.0, 0.0], size: [6.0, 0.2]}
 """,
-        "walled.yaml",
+        "walled.yaml", settings=load_world_settings()
     )
     free = FreeSpace.from_world(w, 0.1)
     assert plan_ompl(free, w.start, w.goal, "rrtconnect", 0.2, seed=0, max_iterations=2000) is None
 
 
 def test_ompl_log_goes_to_python_logging(caplog: pytest.LogCaptureFixture, capfd: pytest.CaptureFixture) -> None:
-    w = load_map(ROOM)
+    w = load_map(ROOM, settings=load_world_settings())
     free = FreeSpace.from_world(w, 0.1)
     capfd.readouterr()
     with caplog.at_level(logging.INFO, logger="cobra.ompl"):

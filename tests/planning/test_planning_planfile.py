@@ -12,14 +12,14 @@ from cobra_cli.errors import InvalidInput
 from cobra_cli.planning.pipeline import plan_corridor, plan_path
 from cobra_cli.planning.planfile import FORMAT, PlanRecord, read_plan, write_plan
 from cobra_cli.planning.settings import PlanningSettings
-from cobra_cli.world.mapfile import load_map
+from cobra_cli.world.mapfile import load_map, load_world_settings
 
 ROOT = Path(__file__).resolve().parents[2]
 ST = PlanningSettings()
 
 
 def _record() -> PlanRecord:
-    w = load_map(ROOT / "maps" / "corridor_room_turn.yaml")
+    w = load_map(ROOT / "maps" / "corridor_room_turn.yaml", settings=load_world_settings())
     return plan_corridor(w, plan_path(w, ST), ST)
 
 

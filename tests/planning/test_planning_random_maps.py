@@ -16,7 +16,7 @@ from cobra_cli.planning.corridor import check_corridor
 from cobra_cli.planning.geometry import FreeSpace, ObstacleSet
 from cobra_cli.planning.pipeline import plan_corridor, plan_path
 from cobra_cli.planning.settings import PlanningSettings
-from cobra_cli.world.mapfile import parse_map
+from cobra_cli.world.mapfile import load_world_settings, parse_map
 
 ST = PlanningSettings(grid_resolution_m=0.04)
 # the gait stage's fallback path (configs/planning.yaml gait_fallback_paths): a clearance cost on the A*
@@ -76,7 +76,7 @@ def world_text(draw) -> str:
 @given(text=world_text())
 def test_random_maps_plan_or_refuse_cleanly(cfg: PlanningSettings, text: str) -> None:
     try:
-        world = parse_map(text, "random.yaml", ST.clearance_m)
+        world = parse_map(text, "random.yaml", ST.clearance_m, settings=load_world_settings())
     except InvalidInput:
         assume(False)  # a clean refusal by the loader
         return

@@ -105,7 +105,7 @@ obstacles:
   - circle: {center: [7, 3], radius: 0.4}
   - polygon: [[0, 9], [1, 9.5], [-1, 10.5]]
 """
-    w = mf.parse_map(text, "m.yaml", clearance=0.1)
+    w = mf.parse_map(text, "m.yaml", clearance=0.1, settings=mf.load_world_settings())
     b = box(*w.bounds)
     ref = b.area - unary_union([o.geometry for o in w.obstacles]).intersection(b).area
     assert mf.free_area(w) == pytest.approx(ref, abs=1e-9)
@@ -144,7 +144,7 @@ def _circles_map(n: int = 300, extra: str = "", bad: int | None = None) -> str:
 def test_the_one_line_circles_fast_path_reads_what_the_full_parse_reads():
     text = _circles_map()
     assert mf._simple_circles(text) is not None
-    fast = mf.parse_map(text, "m.yaml", 0.1)
+    fast = mf.parse_map(text, "m.yaml", 0.1, settings=mf.load_world_settings())
     full = mf._parse_map(text, "m.yaml", 0.1, mf.load_world_settings(), None)
     assert len(fast.obstacles) == len(full.obstacles) == 300
     for a, b in zip(fast.obstacles, full.obstacles, strict=True):
@@ -154,12 +154,12 @@ def test_the_one_line_circles_fast_path_reads_what_the_full_parse_reads():
 
 def test_the_fast_path_leaves_errors_and_other_layouts_to_the_full_parse():
     with pytest.raises(mf.InvalidInput) as fast:
-        mf.parse_map(_circles_map(bad=7), "m.yaml", 0.1)
+        mf.parse_map(_circles_map(bad=7), "m.yaml", 0.1, settings=mf.load_world_settings())
     with pytest.raises(mf.InvalidInput) as full:
         mf._parse_map(_circles_map(bad=7), "m.yaml", 0.1, mf.load_world_settings(), None)
     assert str(fast.value) == str(full.value) and str(fast.value).startswith("m.yaml:13: obstacles[7].circle.radius")
     # another obstacle form in the block, a duplicate key after it: the plain parse, its messages
     mixed = _circles_map() + "  - box: {center: [5, 5], size: [0.2, 0.2]}\n"
-    assert mf._simple_circles(mixed) is None and len(mf.parse_map(mixed, "m.yaml", 0.1).obstacles) == 301
+    assert mf._simple_circles(mixed) is None and len(mf.parse_map(mixed, "m.yaml", 0.1, settings=mf.load_world_settings()).obstacles) == 301
     with pytest.raises(mf.InvalidInput, match=r"^m\.yaml:\d+: goal: duplicate key$"):
-        mf.parse_map(_circles_map(extra="goal: [3, 3]\n"), "m.yaml", 0.1)
+        mf.parse_map(_circles_map(extra="goal: [3, 3]\n"), "m.yaml", 0.1, settings=mf.load_world_settings())

@@ -13,6 +13,7 @@ from cobra_cli.errors import InvalidInput
 from cobra_cli.robot.description import description_from_mapping, load_description
 from cobra_cli.robot.kinematics import Kinematics
 from cobra_cli.sim import mjcf
+from cobra_cli.world.mapfile import load_world_settings
 from cobra_cli.world.model import Obstacle, World
 
 
@@ -140,7 +141,7 @@ def test_obstacles_become_walls(which):
     else:
         from cobra_cli.world.mapfile import load_map
 
-        world = load_map(which)
+        world = load_map(which, settings=load_world_settings())
     s = mjcf.load_mujoco_settings()
     desc = load_description()
     model = mjcf.build_model(desc, s, world)

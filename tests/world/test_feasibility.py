@@ -22,7 +22,7 @@ from cobra_cli.world.generate import (
     generation_summary,
     load_generate_settings,
 )
-from cobra_cli.world.mapfile import body_extent, parse_map
+from cobra_cli.world.mapfile import body_extent, load_world_settings, parse_map
 
 NEW = BODY_KINDS
 FAST = BodyCheckSettings(max_iterations=4000, time_limit_s=20.0)
@@ -38,14 +38,14 @@ def _gap_map(gap: float, yaw: float = 1.2, x: float = 0.0) -> str:
 
 
 def test_box_check_passes_a_gap_the_box_fits_and_refuses_one_it_does_not():
-    ok = parse_map(_gap_map(0.8, yaw=1.5, x=1.2), "ok.yaml")
+    ok = parse_map(_gap_map(0.8, yaw=1.5, x=1.2), "ok.yaml", settings=load_world_settings())
     r = body_path_exists(ok, FAST)
     assert r.found and r.path is not None and r.iterations > 0
     assert math.dist(r.path[-1][:2], ok.goal) <= ok.goal_tolerance + 1e-9
     assert np.allclose(r.path[0], ok.start)
     assert path_valid(ok, r.path, FAST)  # the exact box, densely along the path
     assert len(r.path) > 2  # the straight start-goal motion crosses the wall
-    narrow = parse_map(_gap_map(0.2), "narrow.yaml")
+    narrow = parse_map(_gap_map(0.2), "narrow.yaml", settings=load_world_settings())
     r = body_path_exists(narrow, FAST)
     assert not r.found and "half width" in r.reason
 
@@ -53,18 +53,18 @@ def test_box_check_passes_a_gap_the_box_fits_and_refuses_one_it_does_not():
 def test_box_check_refuses_a_gap_just_wider_than_the_box():
     """0.31 m: wider than the box (0.30 m), so the CoM test passes, but narrower than the box grown by
     half the check step on each side: RRTConnect's budget runs out (not found)."""
-    tight = parse_map(_gap_map(0.31), "tight.yaml")
+    tight = parse_map(_gap_map(0.31), "tight.yaml", settings=load_world_settings())
     st = dataclasses.replace(FAST, max_iterations=300)
     r = body_path_exists(tight, st)
     assert not r.found and r.iterations == 300
 
 
 def test_box_check_is_deterministic_and_takes_any_heading():
-    w = parse_map(_gap_map(0.8, yaw=1.5, x=1.2), "g.yaml")
+    w = parse_map(_gap_map(0.8, yaw=1.5, x=1.2), "g.yaml", settings=load_world_settings())
     a, b = body_path_exists(w, FAST), body_path_exists(w, FAST)
     assert a.found and a.iterations > 0 and a.iterations == b.iterations and np.array_equal(a.path, b.path)
     # the same start heading written a turn further on (OMPL's SE(2) takes only [-pi, pi])
-    turned = parse_map(_gap_map(0.8, yaw=1.5 + 2 * math.pi, x=1.2), "t.yaml")
+    turned = parse_map(_gap_map(0.8, yaw=1.5 + 2 * math.pi, x=1.2), "t.yaml", settings=load_world_settings())
     c = body_path_exists(turned, FAST)
     assert c.found and c.iterations == a.iterations and np.allclose(c.path[1:], a.path[1:])
 
@@ -72,13 +72,13 @@ def test_box_check_is_deterministic_and_takes_any_heading():
 def test_box_check_refuses_a_start_where_the_box_does_not_fit():
     # the loader's body (0.1 m wide) fits 0.1 m from the wall; the 0.3 m box does not
     text = _gap_map(0.6, yaw=0.0).replace("start: [0.0, -1.4, 0.0]", "start: [1.2, -0.2, 0.0]")
-    w = parse_map(text, "s.yaml")
+    w = parse_map(text, "s.yaml", settings=load_world_settings())
     r = body_path_exists(w, FAST)
     assert not r.found and "start" in r.reason
 
 
 def test_box_validity_is_the_box_of_the_settings():
-    w = parse_map(_gap_map(0.6), "g.yaml")
+    w = parse_map(_gap_map(0.6), "g.yaml", settings=load_world_settings())
     ext = body_extent()
     v = box_validity(w, BodyCheckSettings())
     c = v.corners(0.0, 0.0, 0.0)
@@ -89,7 +89,7 @@ def test_box_validity_is_the_box_of_the_settings():
 
 @functools.cache
 def _gen(kind: str, seed: int, difficulty: str = "moderate"):
-    return generate_map(kind, seed, difficulty=difficulty, settings=load_generate_settings())
+    return generate_map(kind, seed, difficulty=difficulty, settings=load_generate_settings(), world_settings=load_world_settings())
 
 
 @pytest.mark.parametrize("kind", NEW)
@@ -102,7 +102,7 @@ def test_new_families_give_box_feasible_maps_reproducibly(kind):
         assert path_valid(gm.world, gm.body_check.path, st.body_check)
         assert math.dist(gm.body_check.path[-1][:2], gm.world.goal) <= gm.world.goal_tolerance + 1e-9
         assert f"{gm.attempt} rejected draws before this one, {gm.body_rejects} of them by the box check" in gm.text
-    assert generate_map(kind, 2, settings=load_generate_settings()).text == gm.text  # drawn again, not from the cache
+    assert generate_map(kind, 2, settings=load_generate_settings(), world_settings=load_world_settings()).text == gm.text  # drawn again, not from the cache
     assert _gen(kind, 1).text != gm.text
 
 
@@ -149,7 +149,7 @@ def test_rejected_draws_are_counted_and_refusals_name_the_box_check():
     st = load_generate_settings()
     starved = dataclasses.replace(st, max_attempts=2, body_check=dataclasses.replace(st.body_check, max_iterations=1))
     with pytest.raises(InvalidInput, match=r"no valid map in 2 attempts \(2 refused by the rigid-box check"):
-        generate_map("slalom", 0, settings=starved)
+        generate_map("slalom", 0, settings=starved, world_settings=load_world_settings())
     # a family whose draws the box check refuses now and then: the counts add up
     made = [_gen("gap-wall", s) for s in (1, 2)]
     assert all(m.body_rejects <= m.attempt for m in made)

@@ -21,6 +21,7 @@ from cobra_cli.world.mapfile import (
     clearance,
     free_area,
     load_map,
+    load_world_settings,
     parse_map,
     planning_clearance,
     signed_distance,
@@ -364,7 +365,7 @@ def test_valid_corridor_accepted(tmp_path):
     text = VALID + "corridor:\n  - [[-1, -1], [1, -1], [1, 1], [-1, 1]]\n  - [[-1, 0.5], [1, 0.5], [0, 2]]\n"
     f = tmp_path / "c.yaml"
     f.write_text(text)
-    w = load_map(f)
+    w = load_map(f, settings=load_world_settings())
     assert w.corridor is not None and len(w.corridor) == 2
     assert w.corridor[0].shape == (4, 2) and w.corridor[1].shape == (3, 2)
     # counter-clockwise vertices (positive shoelace area)
@@ -464,7 +465,7 @@ def test_shipped_maps_exist():
 
 @pytest.mark.parametrize("path", MAPS, ids=[p.stem for p in MAPS])
 def test_shipped_map_loads(path):
-    w = load_map(path)
+    w = load_map(path, settings=load_world_settings())
     c = planning_clearance()
     assert clearance(w, *w.start[:2]) >= c
     assert clearance(w, *w.goal) >= c
@@ -489,8 +490,8 @@ def _axis(w):
 
 
 def test_open_field_goals_lateral_and_axial():
-    lat = load_map(ROOT / "maps/open_field.yaml")
-    ax = load_map(ROOT / "maps/open_field_forward.yaml")
+    lat = load_map(ROOT / "maps/open_field.yaml", settings=load_world_settings())
+    ax = load_map(ROOT / "maps/open_field_forward.yaml", settings=load_world_settings())
     for w in (lat, ax):
         assert w.bounds == (-3.0, -3.0, 3.0, 3.0) and w.start == (0.0, 0.0, 0.0)
     assert _axis(lat) == pytest.approx((0.0, 1.5))
@@ -498,7 +499,7 @@ def test_open_field_goals_lateral_and_axial():
 
 
 def test_narrow_corridor_is_the_papers():
-    w = load_map(ROOT / "maps/narrow_corridor.yaml")
+    w = load_map(ROOT / "maps/narrow_corridor.yaml", settings=load_world_settings())
     assert w.goal_tolerance == 0.15
     along, across = _axis(w)
     assert along == pytest.approx(0.6) and across == pytest.approx(0.0)
@@ -516,7 +517,7 @@ def test_narrow_corridor_is_the_papers():
 
 
 def test_corridor_room_turn_geometry():
-    w = load_map(ROOT / "maps/corridor_room_turn.yaml")
+    w = load_map(ROOT / "maps/corridor_room_turn.yaml", settings=load_world_settings())
     ext = body_extent()
     # the tail of the straight start body is inside the first corridor (0.5 m wide)
     tail = (w.start[0] - ext.back, w.start[1])
@@ -528,7 +529,7 @@ def test_corridor_room_turn_geometry():
 
 
 def test_scattered_has_all_kinds():
-    w = load_map(ROOT / "maps/scattered.yaml")
+    w = load_map(ROOT / "maps/scattered.yaml", settings=load_world_settings())
     kinds = {o.kind for o in w.obstacles}
     assert kinds == {"polygon", "circle", "box"}
     assert (w.bounds[2] - w.bounds[0], w.bounds[3] - w.bounds[1]) == (8.0, 8.0)
@@ -539,7 +540,7 @@ def test_scattered_has_all_kinds():
 
 
 def test_obstacle_geometry_and_distance():
-    w = parse_map(VALID, "v.yaml")
+    w = parse_map(VALID, "v.yaml", settings=load_world_settings())
     circ, bx, poly = w.obstacles
     assert [o.line for o in w.obstacles] == [7, 8, 9]
     assert circ.params == {"center": (2.0, 2.0), "radius": 0.3}
@@ -569,22 +570,22 @@ def test_body_extent_and_footprint():
 def test_explicit_clearance_argument():
     text = VALID + "  - circle: {center: [0, 1.85], radius: 0.3}\n"
     with pytest.raises(InvalidInput, match="closer than the clearance 0.1 m"):
-        parse_map(text, "v.yaml")
+        parse_map(text, "v.yaml", settings=load_world_settings())
     with pytest.raises(InvalidInput, match="closer than the clearance 0.2 m"):
-        parse_map(VALID + "  - circle: {center: [0, 1.95], radius: 0.3}\n", "v.yaml", clearance=0.2)
-    assert parse_map(text, "v.yaml", clearance=0.0).goal == (0.0, 1.5)
+        parse_map(VALID + "  - circle: {center: [0, 1.95], radius: 0.3}\n", "v.yaml", clearance=0.2, settings=load_world_settings())
+    assert parse_map(text, "v.yaml", clearance=0.0, settings=load_world_settings()).goal == (0.0, 1.5)
 
 
 def test_name_defaults_to_stem_and_goal_heading(tmp_path):
     f = tmp_path / "my_map.yaml"
     f.write_text(_replace(_replace(VALID, "name: t\n", ""), "goal: [0, 1.5]", "goal: [0, 1.5, 0.7]"))
-    w = load_map(f)
+    w = load_map(f, settings=load_world_settings())
     assert w.name == "my_map" and w.goal == (0.0, 1.5) and w.goal_heading == 0.7
     assert w.file == str(f)
 
 
 def test_gap_body_fits_only_near_the_straight_crossing():
-    w = load_map(ROOT / "maps/gap.yaml")
+    w = load_map(ROOT / "maps/gap.yaml", settings=load_world_settings())
     ext = body_extent()
     sx, sy, yaw = w.start
     gx, gy = w.goal
@@ -604,7 +605,7 @@ def test_gap_body_fits_only_near_the_straight_crossing():
 
 def test_scattered_goal_reachable_by_heading_held_sidewinding():
     """The straight body, heading held, swept along the straight start-goal line hits no obstacle."""
-    w = load_map(ROOT / "maps/scattered.yaml")
+    w = load_map(ROOT / "maps/scattered.yaml", settings=load_world_settings())
     ext = body_extent()
     sx, sy, yaw = w.start
     for s in np.linspace(0, 1, 61):
@@ -621,7 +622,7 @@ def test_a_number_yaml_reads_as_text_gets_a_hint(written: str, hint: str) -> Non
     and the suggested spelling loads as that number."""
     text = f"bounds: [0, 0, 5, 5]\nstart: [1, 1, 0]\ngoal: [3, 3]\nobstacles:\n  - circle: {{center: [4, 4], radius: {written}}}\n"
     with pytest.raises(InvalidInput, match=r":5: obstacles\[0\]\.circle\.radius: expected a number, got the string") as e:
-        parse_map(text, "m.yaml")
+        parse_map(text, "m.yaml", settings=load_world_settings())
     assert hint in str(e.value)
     if "write " in hint:
-        assert parse_map(text.replace(written, hint.split("write ")[1]), "m.yaml").obstacles
+        assert parse_map(text.replace(written, hint.split("write ")[1]), "m.yaml", settings=load_world_settings()).obstacles

@@ -158,7 +158,7 @@ def _check_world(w: World) -> None:
 def test_random_maps_load_or_refuse(m):
     text = yaml.safe_dump(m, default_flow_style=None)
     try:
-        w = parse_map(text, "rand.yaml")
+        w = parse_map(text, "rand.yaml", settings=load_world_settings())
     except InvalidInput as exc:
         msg = str(exc)
         assert msg.startswith("rand.yaml") and "\n" not in msg
@@ -181,7 +181,7 @@ def test_random_circle_fields_mostly_valid(goal, circles, yaw):
         "obstacles": [{"circle": {"center": [x, y], "radius": r}} for x, y, r in circles],
     }
     try:
-        w = parse_map(yaml.safe_dump(m), "c.yaml")
+        w = parse_map(yaml.safe_dump(m), "c.yaml", settings=load_world_settings())
     except InvalidInput as exc:
         msg = str(exc)
         assert msg.startswith("c.yaml:") and ("start" in msg or "goal" in msg)
@@ -194,7 +194,7 @@ def test_random_circle_fields_mostly_valid(goal, circles, yaw):
 @given(st.text(max_size=200))
 def test_random_text_never_crashes(text):
     try:
-        w = parse_map(text, "t.yaml")
+        w = parse_map(text, "t.yaml", settings=load_world_settings())
     except InvalidInput as exc:
         assert "\n" not in str(exc)
         return
@@ -250,7 +250,7 @@ yamlish = st.lists(
 @given(yamlish)
 def test_yamlish_text_never_crashes(text):
     try:
-        w = parse_map(text, "y.yaml")
+        w = parse_map(text, "y.yaml", settings=load_world_settings())
     except InvalidInput as exc:
         assert "\n" not in str(exc)
         return
@@ -261,7 +261,7 @@ def test_yamlish_text_never_crashes(text):
 @given(st.binary(max_size=300))
 def test_random_bytes_never_crash(raw):
     try:
-        w = parse_map(decode_map_bytes(raw, "b.yaml"), "b.yaml")
+        w = parse_map(decode_map_bytes(raw, "b.yaml"), "b.yaml", settings=load_world_settings())
     except InvalidInput as exc:
         assert str(exc).startswith("b.yaml") and "\n" not in str(exc)
         return

@@ -10,7 +10,7 @@ import numpy as np
 from cobra_cli.planning.lattice.collision import DistanceGrid
 from cobra_cli.planning.lattice.heuristics import BodyCostToGo, body_motion_classes
 from cobra_cli.planning.lattice.search import search_lattice
-from cobra_cli.world.mapfile import parse_map
+from cobra_cli.world.mapfile import load_world_settings, parse_map
 
 GAP_WALL = """\
 name: gap_wall_test
@@ -37,7 +37,7 @@ def test_body_classes_tell_the_crawl_from_sidewinding(table) -> None:
 
 
 def test_field_charges_the_crawl_through_a_gap(table, lattice_settings) -> None:
-    world = parse_map(GAP_WALL, "gap_wall_test.yaml")
+    world = parse_map(GAP_WALL, "gap_wall_test.yaml", settings=load_world_settings())
     c = body_motion_classes(table.primitives)
     hb = BodyCostToGo(world, world.goal[:2], world.goal_tolerance, c, DistanceGrid(world, 0.02),
                       lattice_settings.margin_m, 0.1, 16, 0.03)
@@ -52,7 +52,7 @@ def test_field_charges_the_crawl_through_a_gap(table, lattice_settings) -> None:
 
 
 def test_search_threads_the_gap_with_the_field_and_not_without(table, lattice_settings) -> None:
-    world = parse_map(GAP_WALL, "gap_wall_test.yaml")
+    world = parse_map(GAP_WALL, "gap_wall_test.yaml", settings=load_world_settings())
     ls = dataclasses.replace(lattice_settings, body_heuristic=True, time_budget_s=30.0, max_expansions=2000)
     out = search_lattice(world, table, ls)
     assert out.plan is not None, out.reason

@@ -19,7 +19,7 @@ from cobra_cli.planning.lattice.footprint import from_frame
 from cobra_cli.planning.lattice.search import search_lattice
 from cobra_cli.planning.lattice.stage import contain_footprints, lattice_corridor_record, lattice_path_record
 from cobra_cli.planning.settings import load_planning_settings
-from cobra_cli.world.mapfile import load_map, parse_map
+from cobra_cli.world.mapfile import load_map, load_world_settings, parse_map
 
 ROOT = Path(__file__).resolve().parents[3]
 
@@ -34,7 +34,7 @@ def _direct_free(world, fp_local, pose, margin: float) -> bool:
 
 
 def test_collision_checkers_agree_with_a_direct_shapely_check(table, lattice_settings) -> None:
-    world = load_map(ROOT / "maps/scattered.yaml")
+    world = load_map(ROOT / "maps/scattered.yaml", settings=load_world_settings())
     fps = [p.footprint for p in table.primitives]
     m = lattice_settings.margin_m
     exact = ShapelyChecker(world, fps, m)
@@ -77,7 +77,7 @@ def _check_plan(world, plan, margin: float) -> None:
 
 @pytest.mark.parametrize("name", ["open_field", "narrow_corridor"])
 def test_search_finds_a_collision_free_body_path(name, table, lattice_settings) -> None:
-    world = load_map(ROOT / f"maps/{name}.yaml")
+    world = load_map(ROOT / f"maps/{name}.yaml", settings=load_world_settings())
     out = search_lattice(world, table, lattice_settings)
     assert out.plan is not None, out.reason
     _check_plan(world, out.plan, lattice_settings.margin_m)
@@ -92,7 +92,7 @@ def test_search_finds_a_collision_free_body_path(name, table, lattice_settings) 
 
 def test_search_from_a_given_pose_and_gait(table, lattice_settings) -> None:
     """Replanning from the current pose with a gait in force (no start ramp), to another goal."""
-    world = load_map(ROOT / "maps/open_field.yaml")
+    world = load_map(ROOT / "maps/open_field.yaml", settings=load_world_settings())
     start = (world.start[0], world.start[1], world.start[2])
     out = search_lattice(world, table, lattice_settings, start=start, goal=(world.start[0], world.start[1] + 0.5),
                          start_gait="sidewind-left")
@@ -115,7 +115,7 @@ obstacles:
 
 
 def test_no_path_when_only_the_com_fits(tmp_path, table, lattice_settings) -> None:
-    world = parse_map(L_MAP, "l_narrow.yaml")
+    world = parse_map(L_MAP, "l_narrow.yaml", settings=load_world_settings())
     out = search_lattice(world, table, lattice_settings)
     assert out.plan is None and "exhausted" in out.reason
     rec = lattice_path_record(world, load_planning_settings(), lattice_settings, table=table)
@@ -133,14 +133,14 @@ def test_no_path_when_only_the_com_fits(tmp_path, table, lattice_settings) -> No
 
 
 def test_budget_runs_out_with_a_reason(table, lattice_settings) -> None:
-    world = load_map(ROOT / "maps/open_field.yaml")
+    world = load_map(ROOT / "maps/open_field.yaml", settings=load_world_settings())
     out = search_lattice(world, table, dataclasses.replace(lattice_settings, max_expansions=3))
     assert out.plan is None and "budget" in out.reason and out.expansions <= 3
 
 
 @pytest.mark.parametrize("name", ["open_field", "gap"])
 def test_corridor_contains_every_footprint(name, table, lattice_settings) -> None:
-    world = load_map(ROOT / f"maps/{name}.yaml")
+    world = load_map(ROOT / f"maps/{name}.yaml", settings=load_world_settings())
     st = load_planning_settings()
     rec = lattice_corridor_record(world, lattice_path_record(world, st, lattice_settings, table=table), st)
     assert rec.status == "corridor" and rec.nominal_gait[-1] is None
@@ -154,7 +154,7 @@ def test_contain_footprints_adds_a_hull_polygon_when_none_covers(table) -> None:
     """A corridor too small for a footprint gets the footprint's convex hull as one more polygon."""
     from cobra_cli.planning.corridor import Corridor, polygon_from_vertices
 
-    world = load_map(ROOT / "maps/open_field.yaml")
+    world = load_map(ROOT / "maps/open_field.yaml", settings=load_world_settings())
     fp = Polygon(from_frame(np.asarray(table.by_name("sidewind-left").footprint.exterior.coords), world.start))
     small = polygon_from_vertices(np.array([[-0.1, -0.1], [0.1, -0.1], [0.1, 0.1], [-0.1, 0.1]]) + world.start[:2], 0)
     cor = Corridor((small,), np.array([world.start[:2], world.goal]))
@@ -166,7 +166,7 @@ def test_contain_footprints_adds_a_hull_polygon_when_none_covers(table) -> None:
 def test_shot_reaches_the_goal_along_a_crawl(table, lattice_settings) -> None:
     """With shots on, a start lined up with a goal straight ahead is solved by one crawl chain whose
     footprints are all free, and the plan is still well formed."""
-    world = load_map(ROOT / "maps/narrow_corridor.yaml")
+    world = load_map(ROOT / "maps/narrow_corridor.yaml", settings=load_world_settings())
     st = dataclasses.replace(lattice_settings, shot_range_m=3.0)
     out = search_lattice(world, table, st)
     assert out.plan is not None
