@@ -25,7 +25,7 @@ ALLOWED = {
     # the gait stage's settings bundle, a loader itself, called only from cli.py (`cobra plan`)
     ("control/stage.py", "GaitSettings.load"): "the gait stage's settings loader, called by the CLI",
     # not converted yet: the body's head/tail extent (body_extent, cached per robot file) read from the
-    # robot file by the map checks, the planners and the figures (about 40 callers)
+    # robot file by the map reader, check-map, plan and the map generator
     ("world/mapfile.py", "_body_extent_cached"): "not yet converted (the robot file for body_extent)",
 }
 

@@ -83,7 +83,8 @@ def test_goal_body_margin_leaves_the_body_room_at_the_goal():
 
     tight = 0
     for seed in (4, 5, 6, 20, 34, 45):  # seeds whose default map leaves the goal body < 0.3 m
-        default, asked = generate_map("clutter", seed, settings=load_generate_settings()), generate_map("clutter", seed, settings=roomy)
+        default = generate_map("clutter", seed, settings=load_generate_settings(), world_settings=load_world_settings())
+        asked = generate_map("clutter", seed, settings=roomy, world_settings=load_world_settings())
         tight += room(default.world) < margin
         assert room(asked.world) >= margin - 2e-3  # shapely's 64-gon circles against exact ones
         assert asked.text != default.text
