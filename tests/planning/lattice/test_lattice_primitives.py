@@ -15,6 +15,7 @@ from cobra_cli.robot.cpg import load_cpg_settings
 from cobra_cli.robot.description import load_description
 from cobra_cli.robot.gaits import load_gaits
 from cobra_cli.robot.rom import load_rom_settings
+from cobra_cli.sim.mjcf import load_mujoco_settings
 
 
 def test_table_motion_matches_the_gaits(table) -> None:
@@ -97,7 +98,7 @@ def test_mujoco_table_and_comparison(tmp_path, monkeypatch, lattice_settings, ta
     desc = load_description()
     small = dataclasses.replace(lattice_settings, gaits=("sidewind-left",), reduced_gaits=(), warmup_cycles=1)
     m = load_primitive_table(desc, load_gaits(desc=desc), load_cpg_settings(), load_rom_settings(), small,
-                             engine="mujoco")
+                             engine="mujoco", mujoco_settings=load_mujoco_settings())
     sw = m.by_name("sidewind-left")
     assert m.engine == "mujoco" and 0.3 < sw.delta[1] < 0.8 and abs(sw.delta[0]) < 0.15
     rows = {r["name"]: r for r in compare_tables(table, m)}
