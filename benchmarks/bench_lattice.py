@@ -12,11 +12,10 @@ import numpy as np
 
 from cobra_cli.planning.lattice.search import search_lattice
 from cobra_cli.planning.lattice.settings import load_lattice_settings
-from cobra_cli.planning.lattice.stage import default_table
 from cobra_cli.planning.pipeline import find_path
 from cobra_cli.planning.settings import load_planning_settings
-from cobra_cli.world.generate import generate_map
-from cobra_cli.world.mapfile import load_map
+from cobra_cli.world.generate import generate_map, load_generate_settings
+from cobra_cli.world.mapfile import load_map, load_world_settings
 
 TITLE = "lattice planner (body-aware, gait primitives)"
 NOTES = """\
@@ -38,12 +37,25 @@ ROOT = Path(__file__).resolve().parents[1]
 QUICK = os.environ.get("BENCH_QUICK") == "1"
 
 
+def default_table(ls):
+    """The primitive table of configs/ (cobra.yaml, gaits.yaml, cpg.yaml, rom.yaml) for the lattice settings
+    ``ls``, built from settings loaded here (as `cobra plan` does at its edge)."""
+    from cobra_cli.planning.lattice.table import load_primitive_table
+    from cobra_cli.robot.cpg import load_cpg_settings
+    from cobra_cli.robot.description import load_description
+    from cobra_cli.robot.gaits import load_gaits
+    from cobra_cli.robot.rom import load_rom_settings
+
+    desc = load_description()
+    return load_primitive_table(desc, load_gaits(desc=desc), load_cpg_settings(), load_rom_settings(), ls)
+
+
 def _maps():
-    out = [(p.stem, load_map(p)) for p in sorted((ROOT / "maps").glob("*.yaml"))]
+    out = [(p.stem, load_map(p, settings=load_world_settings())) for p in sorted((ROOT / "maps").glob("*.yaml"))]
     seeds = (0,) if QUICK else (0, 1, 2)
     for kind in ("clutter", "corridor", "room-turn", "gap"):
         for s in seeds:
-            gm = generate_map(kind, s)
+            gm = generate_map(kind, s, settings=load_generate_settings(), world_settings=load_world_settings())
             out.append((gm.name, gm.world))
     return out[:3] if QUICK else out
 
@@ -57,7 +69,7 @@ def _collision_rows(table, ls) -> dict:
     prims = list(table.successors("sidewind-left"))
     fps = [p.footprint for p in table.primitives]
     for mname in ("scattered", "corridor_room_turn"):
-        world = load_map(ROOT / f"maps/{mname}.yaml")
+        world = load_map(ROOT / f"maps/{mname}.yaml", settings=load_world_settings())
         rng = np.random.default_rng(0)
         x0, y0, x1, y1 = world.bounds
         poses = np.column_stack([rng.uniform(x0, x1, 200), rng.uniform(y0, y1, 200), rng.uniform(-np.pi, np.pi, 200)])

@@ -100,16 +100,22 @@ def check_map(
     from cobra_cli.errors import InvalidInput
     from cobra_cli.planning.goal_pose import room_summary
     from cobra_cli.planning.settings import load_planning_settings
-    from cobra_cli.world.mapfile import body_extent, load_map, planning_clearance, summary
+    from cobra_cli.world.mapfile import (
+        body_extent,
+        load_map,
+        load_world_settings,
+        planning_clearance,
+        summary,
+    )
 
     c = planning_clearance() if clearance is None else clearance
     if not (c >= 0 and c < float("inf")):
         raise InvalidInput(f"--clearance: must be a finite number >= 0, got {c}")
-    ext, planning = body_extent(), load_planning_settings()
+    ext, planning, world_settings = body_extent(), load_planning_settings(), load_world_settings()
     bad = 0
     for i, path in enumerate(maps):
         try:
-            world = load_map(path, clearance=c)
+            world = load_map(path, clearance=c, settings=world_settings)
         except InvalidInput as exc:
             typer.echo(f"error: {exc}", err=True)
             bad += 1
@@ -120,14 +126,36 @@ def check_map(
         raise typer.Exit(2)
 
 
+def _primitive_table(cfg, engine: str = "model", lattice=None):  # noqa: ANN001, ANN202
+    """The lattice planner's primitive table on ``engine`` from the --config file ``cfg`` (a ConfigFile:
+    its cpg, rom, lattice and, for MuJoCo, mujoco sections; ``lattice``: LatticeSettings already loaded)
+    with the robot of configs/cobra.yaml and the gaits of configs/gaits.yaml."""
+    from cobra_cli.planning.lattice.settings import load_lattice_settings
+    from cobra_cli.planning.lattice.table import load_primitive_table
+    from cobra_cli.robot.cpg import load_cpg_settings
+    from cobra_cli.robot.description import load_description
+    from cobra_cli.robot.gaits import load_gaits
+    from cobra_cli.robot.rom import load_rom_settings
+
+    mujoco = None
+    if engine == "mujoco":
+        from cobra_cli.sim.mjcf import load_mujoco_settings
+
+        mujoco = load_mujoco_settings(cfg.path_for("mujoco"))
+    desc = load_description()
+    return load_primitive_table(desc, load_gaits(desc=desc), load_cpg_settings(cfg.path_for("cpg")),
+                                load_rom_settings(cfg.path_for("rom")),
+                                lattice or load_lattice_settings(cfg.path_for("lattice")), engine, mujoco)
+
+
 def _body_path_line(world) -> str:  # noqa: ANN001
     """check-map's line: whether the lattice planner finds a path for the body's footprint."""
+    from cobra_cli.config import config_file
     from cobra_cli.planning.lattice.search import search_lattice
     from cobra_cli.planning.lattice.settings import load_lattice_settings
-    from cobra_cli.planning.lattice.stage import default_table
 
     ls = load_lattice_settings()
-    out = search_lattice(world, default_table(ls), ls)
+    out = search_lattice(world, _primitive_table(config_file(None, "cobra check-map", ()), "model", ls), ls)
     if out.plan is not None:
         return (f"  body path  yes (lattice of gait primitives: {len(out.plan.gaits)} primitives, predicted "
                 f"{out.plan.predicted_time_s:.1f} s; {out.expansions} expansions in {out.search_s:.2f} s)")
@@ -190,9 +218,17 @@ def plan(
 
         gait_settings = GaitSettings.load(cfg, plant, lattice=planner is Planner.lattice)
     world = load_map(map_file, clearance=settings.clearance_m, settings=load_world_settings(cfg.path_for("world")))
-    record = plan_path(world, settings, planner.value, seed, time_limit,
-                       **({"config": cfg.path if cfg.sectioned else None, "engine": plant}
-                          if planner is Planner.lattice else {}))
+    lattice_kw = {}
+    if planner is Planner.lattice:
+        import time
+
+        from cobra_cli.planning.lattice.settings import load_lattice_settings
+
+        t0 = time.perf_counter()
+        ls = gait_settings.lattice if gait_settings is not None else load_lattice_settings(cfg.path_for("lattice"))
+        lattice_kw = {"lattice": ls, "table": _primitive_table(cfg, plant, ls), "engine": plant,
+                      "table_s": time.perf_counter() - t0}
+    record = plan_path(world, settings, planner.value, seed, time_limit, **lattice_kw)
     if until is not Until.path:
         record = plan_corridor(world, record, settings)
     if until is Until.gait and record.status == "corridor" and record.planner == "lattice":
@@ -212,7 +248,7 @@ def plan(
 
         with atomic_path(gif) as tmp:
             try:
-                plan_animation(world, record, tmp)
+                plan_animation(world, record, tmp, gait_settings.desc)
             except (ValueError, FileNotFoundError, RuntimeError) as exc:
                 raise InvalidInput(f"--gif: cannot write {gif}: {exc}") from None
     if record.status == "no_path":
@@ -257,13 +293,14 @@ def lattice_table_cmd(
     swept footprint's area; cached on disk per robot, gait, CPG and ROM configuration."""
     import json
 
+    from cobra_cli.config import config_file
     from cobra_cli.planning.lattice.primitives import compare_tables
-    from cobra_cli.planning.lattice.stage import default_table
     from cobra_cli.sim.engines import check_engine
 
     check_engine(engine)
+    cfg = config_file(config, "cobra lattice-table", ("lattice", "cpg", "rom", "mujoco"), flat="lattice")
     if compare:
-        rows = compare_tables(default_table(engine="model", config=config), default_table(engine="mujoco", config=config))
+        rows = compare_tables(_primitive_table(cfg, "model"), _primitive_table(cfg, "mujoco"))
         rows = [r for r in rows if switches or r["kind"] != "switch"]
         if json_out:
             typer.echo(json.dumps(rows, indent=1))
@@ -277,7 +314,7 @@ def lattice_table_cmd(
         typer.echo(f"median |d xy| {sorted(d)[len(d) // 2]:.3f} m, max {max(d):.3f} m; fp diff = symmetric difference "
                    "of the footprints over the model's area")
         return
-    rows = [r for r in default_table(engine=engine, config=config).rows() if switches or r["kind"] != "switch"]
+    rows = [r for r in _primitive_table(cfg, engine).rows() if switches or r["kind"] != "switch"]
     if json_out:
         typer.echo(json.dumps(rows, indent=1))
         return
@@ -306,7 +343,7 @@ def gaits_cmd(
     from cobra_cli.sim.kinematic import load_sim_settings
 
     desc = load_description()
-    rows = gait_table(load_gaits(gaits_file, desc), MotionModel(desc, load_rom_settings()),
+    rows = gait_table(load_gaits(gaits_file, desc=desc), MotionModel(desc, load_rom_settings()),
                       load_sim_settings().gait_warmup_cycles)
     if json_out:
         typer.echo(json.dumps(rows, indent=1))
@@ -379,12 +416,16 @@ def simulate_cmd(
                 pose = ()
             if len(pose) != 3 or not all(abs(v) < float("inf") for v in pose):
                 raise InvalidInput(f"--start: expected 'x,y,yaw' (three numbers), got '{start}'")
-        joints = joints_for_gait(desc, gait, 10.0 if duration is None else duration, cpg_settings)
+        from cobra_cli.robot.gaits import load_gaits
+
+        joints = joints_for_gait(desc, gait, 10.0 if duration is None else duration, cpg_settings,
+                                 load_gaits(desc=desc))
         source = f"gait {gait}"
     else:
         from cobra_cli.world.mapfile import load_world_settings
 
-        replay = joints_from_plan(plan, desc, duration, cpg_settings, load_world_settings(cfg.path_for("world")))
+        replay = joints_from_plan(plan, desc, duration, cpg_settings=cpg_settings,
+                                  world_settings=load_world_settings(cfg.path_for("world")))
         joints, pose, world, task = replay.joints, replay.start, replay.world, replay.task
         source = f"plan {plan}"
         if engine == "model":
@@ -521,26 +562,29 @@ def validate_rom_cmd(
 ) -> None:
     """Validate the reduced-order model against MuJoCo (the paper's evaluation): contact estimate
     (eq. 7), 0.1 s CoM predictions (eq. 9) and a whole-run open-loop prediction.
-    Writes OUT/validation.json and figures. --config may hold `mujoco:`, `rom:`, `cpg:` and `sim:` sections."""
+    Writes OUT/validation.json and figures. --config may hold `mujoco:`, `rom:`, `cpg:`, `sim:` and `nmpc:` (its model) sections."""
+    from cobra_cli.config import config_file
     from cobra_cli.control.nmpc import load_nmpc_settings
     from cobra_cli.io import check_output
+    from cobra_cli.robot.cpg import load_cpg_settings
     from cobra_cli.robot.description import load_description
-    from cobra_cli.sim.validation import (
-        load_validation_extras,
-        load_validation_settings,
-        run_validation,
-        write_validation,
-    )
+    from cobra_cli.robot.gaits import load_gaits
+    from cobra_cli.robot.rom import load_rom_settings
+    from cobra_cli.sim.kinematic import load_sim_settings
+    from cobra_cli.sim.mjcf import load_mujoco_settings
+    from cobra_cli.sim.validation import VALIDATION_SECTIONS, run_validation, write_validation
     from cobra_cli.viz.validation_fig import validation_figures
 
     check_output(out, folder=True)
     desc = load_description(robot)
-    settings, rom_settings = load_validation_settings(config)
-    cpg_settings, sim_settings = load_validation_extras(config)
+    cfg = config_file(config, "cobra validate-rom", VALIDATION_SECTIONS, flat="mujoco")
+    settings, rom_settings = load_mujoco_settings(cfg.path_for("mujoco")), load_rom_settings(cfg.path_for("rom"))
+    cpg_settings, sim_settings = load_cpg_settings(cfg.path_for("cpg")), load_sim_settings(cfg.path_for("sim"))
     v = settings.validation
     report = run_validation(desc, gait or v.gait, v.duration_s if duration is None else duration, settings,
                             progress=sys.stderr.isatty(), rom_settings=rom_settings, cpg_settings=cpg_settings,
-                            sim_settings=sim_settings, model_settings=load_nmpc_settings().model)
+                            sim_settings=sim_settings, model_settings=load_nmpc_settings(cfg.path_for("nmpc")).model,
+                            gaits=load_gaits(desc=desc))
     paths = write_validation(report, out) + validation_figures(report, out, settings, desc)
     j = report.to_json()
     cp, ol, sim = j["com_prediction"], j["open_loop"], j["simulation"]
@@ -600,14 +644,14 @@ def export_gait_cmd(
 
     The trajectory is regenerated from the plan's CPG schedule with the planner's CPG code and must match the plan's recorded joints. A sample outside a joint's position limits or the servo velocity limit is an error (exit 1) unless --clamp; a missing, corrupt or other-format plan exits 2.
     """
-    from cobra_cli.export.gait_export import export_gait, infer_format, load_export_config
+    from cobra_cli.export.gait_export import export_gait, infer_format
     from cobra_cli.io import check_output, write_text
 
     if fmt is ExportFormat.rosbag:
         _export_rosbag(plan, out, rate, units, clamp, gait, duration, storage, start_stamp, config)
         return
     check_output(out, folder=False)
-    settings, cpg_settings = load_export_config(config)
+    cfg, settings, cpg_settings, desc, gaits = _export_settings(config, gait is not None)
     res = export_gait(
         plan=plan,
         gait=gait,
@@ -618,6 +662,8 @@ def export_gait_cmd(
         clamp_limits=clamp,
         settings=settings,
         cpg_settings=cpg_settings,
+        desc=desc,
+        gaits=gaits,
     )
     for w in res.warnings:
         typer.echo(f"warning: {w}", err=True)
@@ -627,15 +673,36 @@ def export_gait_cmd(
                f"{st.metadata['rate_hz']:g} Hz, {st.units}")
 
 
+def _export_settings(config, preset: bool) -> tuple:  # noqa: ANN001
+    """export-gait's (ConfigFile, ExportSettings, CPGSettings, RobotDescription, gait presets or None) from
+    its --config file: configs/export.yaml and cpg.yaml, or the file's ``export`` and ``cpg`` sections (a
+    file without sections holds export settings; other commands' sections are theirs; an unknown one is
+    refused: cobra_cli.config.config_file). The presets are read for a --gait export only."""
+    from cobra_cli.config import config_file
+    from cobra_cli.export.trajectory import load_export_settings
+    from cobra_cli.robot.cpg import load_cpg_settings
+    from cobra_cli.robot.description import load_description
+    from cobra_cli.robot.gaits import load_gaits
+
+    cfg = config_file(config, "cobra export-gait", ("export", "cpg"), flat="export")
+    settings, cpg_settings = load_export_settings(cfg.path_for("export")), load_cpg_settings(cfg.path_for("cpg"))
+    desc = load_description()
+    return cfg, settings, cpg_settings, desc, load_gaits(desc=desc) if preset else None
+
+
 def _export_rosbag(plan, out, rate, units, clamp, gait, duration, storage, start_stamp, config) -> None:
-    from cobra_cli.export.gait_export import export_rosbag, load_export_config
+    from cobra_cli.export.gait_export import export_rosbag
     from cobra_cli.export.rosbag import check_bag_output
+    from cobra_cli.sim.mjcf import load_mujoco_settings
+    from cobra_cli.world.mapfile import load_world_settings
 
     check_bag_output(out)
-    settings, cpg_settings = load_export_config(config)
+    cfg, settings, cpg_settings, desc, gaits = _export_settings(config, gait is not None)
     res = export_rosbag(out, plan=plan, gait=gait, duration_s=duration, rate_hz=rate, units=units.value,
                         clamp_limits=clamp, storage=storage.value if storage is not None else None,
-                        start_stamp_s=start_stamp, settings=settings, cpg_settings=cpg_settings)
+                        start_stamp_s=start_stamp, settings=settings, cpg_settings=cpg_settings, desc=desc,
+                        gaits=gaits, mujoco_settings=load_mujoco_settings(cfg.path_for("mujoco")),
+                        world_settings=load_world_settings(cfg.path_for("world")))
     for w in res.warnings:
         typer.echo(f"warning: {w}", err=True)
     st = res.export.servo
@@ -703,10 +770,14 @@ def generate_map_cmd(
     from cobra_cli.config import config_file
 
     cfg = config_file(config, "cobra generate-map", ("generate",), flat="generate")
+    from cobra_cli.world.mapfile import load_world_settings
+
     settings = load_generate_settings(cfg.path_for("generate"))
+    world_settings = load_world_settings(cfg.path_for("world"))
     made = []
     for s in range(seed, seed + count):
-        gm = generate_map(kind.value, s, size=size, difficulty=difficulty.value, settings=settings)
+        gm = generate_map(kind.value, s, size=size, difficulty=difficulty.value, settings=settings,
+                          world_settings=world_settings)
         path = output if count == 1 else output / f"{gm.name}.yaml"
         write_generated(gm, path)
         made.append(gm)

@@ -25,6 +25,7 @@ from cobra_cli.batch.runner import (
 )
 from cobra_cli.batch.summary import plan_wall_times, rate_ci95, summarize, wilson_ci95
 from cobra_cli.errors import InvalidInput
+from cobra_cli.world.mapfile import load_world_settings
 
 ROOT = Path(__file__).resolve().parents[2]
 BUNDLED = [ROOT / "maps" / "narrow_corridor.yaml", ROOT / "maps" / "scattered.yaml"]
@@ -105,7 +106,7 @@ def test_repeats_below_one_are_refused(tmp_path):
     r = _cobra("batch", str(BUNDLED[0]), "--out", str(tmp_path / "o"), "--repeats", "0")
     assert r.returncode == 2 and "--repeats" in r.stderr
     with pytest.raises(InvalidInput, match="--repeats"):
-        make_jobs(BUNDLED, tmp_path, repeats=0)
+        make_jobs(BUNDLED, tmp_path, repeats=0, settings=load_batch_settings())
 
 
 # ------------------------------------------------------------------------------------------------------
@@ -157,7 +158,7 @@ def test_jittered_copy_moves_only_the_start(tmp_path):
 
 
 def test_jobs_per_map_and_their_folders(tmp_path):
-    jobs = make_jobs(BUNDLED, tmp_path, repeats=3)
+    jobs = make_jobs(BUNDLED, tmp_path, repeats=3, settings=load_batch_settings())
     assert [(j.name, j.run) for j in jobs] == [(n, k) for n in ("narrow_corridor", "scattered") for k in range(3)]
     assert [Path(j.run_dir).name for j in jobs[:3]] == ["narrow_corridor", "narrow_corridor.run1",
                                                         "narrow_corridor.run2"]
@@ -292,13 +293,13 @@ def test_jittered_bundled_maps_stay_valid(tmp_path):
 
     maps = sorted((ROOT / "maps").glob("*.yaml"))
     assert maps
-    for job in make_jobs(maps, tmp_path, repeats=3):
+    for job in make_jobs(maps, tmp_path, repeats=3, settings=load_batch_settings()):
         Path(job.run_dir).mkdir(parents=True, exist_ok=True)
         path = jittered_map(job)
         assert (path != job.map_path) == (job.run > 0)
-        world = parse_map(Path(path).read_text(), path)
+        world = parse_map(Path(path).read_text(), path, settings=load_world_settings())
         assert world.start[0] == pytest.approx(
-            parse_map(Path(job.map_path).read_text(), job.map_path).start[0] + job.start_jitter[0], abs=1e-9)
+            parse_map(Path(job.map_path).read_text(), job.map_path, settings=load_world_settings()).start[0] + job.start_jitter[0], abs=1e-9)
 
 
 def test_medians_over_the_successful_runs():
