@@ -233,17 +233,18 @@ def _plans() -> dict:
     """The whole pipeline (`cobra plan` with the defaults) on every bundled map."""
     from pathlib import Path
 
-    from cobra_cli.control.stage import gait_stage
+    from cobra_cli.control.stage import GaitSettings, gait_stage
     from cobra_cli.planning.pipeline import plan_corridor, plan_path
     from cobra_cli.planning.settings import load_planning_settings
     from cobra_cli.world.mapfile import load_map
 
     out = {}
     st = load_planning_settings()
+    gs = GaitSettings.load()
     for mp in sorted((Path(__file__).resolve().parents[1] / "maps").glob("*.yaml")):
         w = load_map(mp, clearance=st.clearance_m, settings=load_world_settings())
         rec = plan_corridor(w, plan_path(w, st), st)
-        _, res = gait_stage(w, rec, progress=False)
+        _, res = gait_stage(w, rec, gs, progress=False)
         m = res.metrics
         out[f"plan/{mp.stem}"] = {
             "status": res.status,

@@ -373,7 +373,7 @@ def run_closed_loop(
     s = settings
     polys = as_polygons(corridor)
     path = np.asarray(path, float)
-    model = BodyModel.from_settings(desc, s)
+    model = BodyModel.from_settings(desc, s, rom_settings, cpg_settings.dt)
     task = Task(polys, path, np.asarray(world.goal, float), float(world.goal_tolerance),
                 getattr(world, "goal_heading", None), getattr(world, "bounds", None),
                 loop_time_limit(s, path) if time_limit_s is None else time_limit_s, s, desc, cpg_settings,

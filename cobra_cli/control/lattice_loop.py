@@ -314,7 +314,7 @@ def run_lattice_loop(world, plan, corridor, settings: NMPCSettings, tracking: Tr
     ts, s = tracking, settings
     goal = np.asarray(world.goal, float)
     tol = float(world.goal_tolerance)
-    model = BodyModel.from_settings(desc, s)
+    model = BodyModel.from_settings(desc, s, rom_settings, cpg_settings.dt)
     start = tuple(world.start) if start is None else tuple(start)
     pl = make_plant(plant, desc, cpg_settings, model, start, world, rom_settings, mujoco_settings)
     T_lim = lattice_time_limit(s, plan, ts.budget_factor) if time_limit_s is None else float(time_limit_s)

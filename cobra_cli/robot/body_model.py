@@ -176,28 +176,31 @@ class BodyModel:
                  codegen_flags: list[str] | None = None, rom_settings=None, dt: float | None = None):
         """codegen_flags: compile the smooth model's numeric function to C with these compiler flags
         (cobra_cli/codegen.py; None: CasADi's virtual machine). rom_settings: robot/motion.py's settings
-        of the exact model (default configs/rom.yaml), its eq. 7 threshold and dampings taken from
-        ``settings``; dt: the sample interval of hard_map's columns (default the CPG step, configs/cpg.yaml)."""
-        from cobra_cli.robot.cpg import load_cpg_settings
-        from cobra_cli.robot.rom import load_rom_settings
+        of the exact model (given by the caller; None: ROMSettings' defaults), its eq. 7 threshold and
+        dampings taken from ``settings``; dt: the sample interval of hard_map's columns (None: the default
+        CPG step, CPGSettings().dt)."""
+        from cobra_cli.robot.cpg import CPGSettings
+        from cobra_cli.robot.rom import ROMSettings
 
         self.desc = desc
         self.settings = settings or BodyModelSettings()
         self.codegen_flags = codegen_flags
         s = self.settings
-        rs = dataclasses.replace(rom_settings or load_rom_settings(), epsilon_m=s.contact_epsilon_m,
+        rs = dataclasses.replace(rom_settings or ROMSettings(), epsilon_m=s.contact_epsilon_m,
                                  damping_rotation_m2=s.wls_damping, damping_translation=s.wls_damping_translation)
-        self.dt = float(dt if dt is not None else load_cpg_settings().dt)
+        self.dt = float(dt if dt is not None else CPGSettings().dt)
         self.motion = motion.MotionModel(desc, rs)
         self._hard_maps: dict[int, ExactMap | NumpyCall] = {}
         self._smooth_maps: dict[int, NumpyCall] = {}
         self._ups: OrderedDict[bytes, np.ndarray] = OrderedDict()
 
     @classmethod
-    def from_settings(cls, desc: RobotDescription, nmpc_settings) -> BodyModel:  # noqa: ANN001
-        """The model as configs/nmpc.yaml sets it up: its ``model`` section, compiled to C when ``codegen``."""
+    def from_settings(cls, desc: RobotDescription, nmpc_settings, rom_settings=None,  # noqa: ANN001
+                      dt: float | None = None) -> BodyModel:
+        """The model as configs/nmpc.yaml sets it up: its ``model`` section, compiled to C when ``codegen``;
+        ``rom_settings``, ``dt``: as for the constructor."""
         s = nmpc_settings
-        return cls(desc, s.model, list(s.codegen_flags) if s.codegen else None)
+        return cls(desc, s.model, list(s.codegen_flags) if s.codegen else None, rom_settings, dt)
 
     # ---- exact (numpy, robot/motion.py) ----------------------------------------------------------------
     def _up0(self, q0: np.ndarray):
