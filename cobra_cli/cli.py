@@ -479,10 +479,11 @@ def _plan_ground_rule(plan: Path, engine_kw: dict) -> dict:
     """The model engine replays a plan on the ground rule it was planned with (plan.json gait_plan.ground_rule),
     saying so in one line when the configured rule differs."""
     import dataclasses
+    import json
 
-    from cobra_cli.planning.planfile import read_plan
-
-    rule = (read_plan(plan).sections.get("gait_plan") or {}).get("ground_rule")
+    # the plan was validated by joints_from_plan; a plan without a gait_plan section has no rule recorded
+    gp = json.loads(plan.read_text()).get("gait_plan")
+    rule = gp.get("ground_rule") if isinstance(gp, dict) else None
     s = engine_kw["settings"]
     if rule not in ("plane", "hull") or rule == s.model.ground_rule:
         return engine_kw
