@@ -132,9 +132,11 @@ def run() -> dict:
             continue
         mj = None
         if use_mujoco:
+            from cobra_cli.sim.mjcf import load_mujoco_settings
             from cobra_cli.sim.mujoco_engine import simulate_run
 
-            mj = simulate_run(desc, JointTrajectory(t=cpg.dt * np.arange(T), q=q, qd=qd), (0.0, 0.0, 0.0))
+            mj = simulate_run(desc, JointTrajectory(t=cpg.dt * np.arange(T), q=q, qd=qd), (0.0, 0.0, 0.0),
+                              settings=load_mujoco_settings())
             k = np.clip(np.round(np.asarray(starts) * cpg.dt / (mj.t[1] - mj.t[0])).astype(int), 0, len(mj.t) - 1)
             kh = np.clip(np.round((np.asarray(starts) + hor) * cpg.dt / (mj.t[1] - mj.t[0])).astype(int), 0,
                          len(mj.t) - 1)
