@@ -90,6 +90,9 @@ class TrackingSettings:
     finish_distance_m: float = 0.5
     replan_fewer_sides: bool = False
     finish_stall_s: float = 5.0
+    replan_start_shift_m: float = 0.2
+    replan_start_turn_rad: float = 0.8
+    replan_start_searches: int = 4
 
 
 def load_tracking_settings(path=None) -> TrackingSettings:
@@ -100,6 +103,8 @@ def load_tracking_settings(path=None) -> TrackingSettings:
         raise InvalidInput(f"tracking: lattice_tracker: must be one of {', '.join(TRACKERS)}, got {s.lattice_tracker!r}")
     if min(s.budget_factor, s.replan_distance_m, s.replan_heading_rad, s.reference_rate) <= 0:
         raise InvalidInput("tracking: budget_factor, replan_distance_m, replan_heading_rad, reference_rate: must be > 0")
+    if min(s.replan_start_shift_m, s.replan_start_turn_rad, s.replan_start_searches) < 0:
+        raise InvalidInput("tracking: replan_start_shift_m, replan_start_turn_rad, replan_start_searches: must be >= 0")
     if s.max_replans < 0 or s.replan_failures < 1:
         raise InvalidInput("tracking: max_replans must be >= 0 and replan_failures >= 1")
     return s

@@ -98,15 +98,21 @@ def path_corridor(world, plan, settings):
     return rec.corridor
 
 
-def lattice_replanner(world, table, lattice_settings, corridor_of):
+def lattice_replanner(world, table, lattice_settings, corridor_of, tracking=None):
     """replan(pose, gait) for the loop: the lattice planned again from the pose with that gait in force
     (planning/lattice plan_lattice), or, when there is no plan so, from rest there (the search from a
     gait in force must pay for the slow ramp out of it first, and ran out of its time budget where the
-    one from rest found a plan: gap-moderate-s0001 at t = 3.7 s); its corridor ``corridor_of(world,
-    plan)``; None when there is no plan from there."""
+    one from rest found a plan: gap-moderate-s0001 at t = 3.7 s), or, when there is none either, from
+    rest at the nearest pose whose start is free (planning/lattice/restart.py, within ``tracking``'s
+    replan_start_shift_m and replan_start_turn_rad; none without ``tracking``); its corridor
+    ``corridor_of(world, plan)``; None when there is no plan from there."""
     from dataclasses import replace as _replace
 
     from cobra_cli.planning.lattice import plan_lattice
+    from cobra_cli.planning.lattice.collision import make_checker
+    from cobra_cli.planning.lattice.restart import nearby_start_plan
+
+    cache = {}  # the collision checker of the nearby starts, built once per run
 
     def replan(pose, gait=None):
         w = _replace(world, start=tuple(float(v) for v in pose))
@@ -115,6 +121,13 @@ def lattice_replanner(world, table, lattice_settings, corridor_of):
             plan = plan_lattice(w, table, lattice_settings, start=pose, start_gait=gait)
         if plan is None:  # from rest: the gait change from the gait in force is then the executor's ramp
             plan = plan_lattice(w, table, lattice_settings, start=pose)
+        if plan is None and tracking is not None:
+            if "checker" not in cache:
+                cache["checker"] = make_checker(world, [p.footprint for p in table.primitives], lattice_settings,
+                                                table.covers or None)
+            plan = nearby_start_plan(w, table, lattice_settings, pose, tracking.replan_start_shift_m,
+                                     tracking.replan_start_turn_rad, tracking.progress_heading_m,
+                                     tracking.replan_start_searches, checker=cache["checker"])
         if plan is None:
             return None
         return plan, corridor_of(w, plan)
@@ -178,7 +191,7 @@ def lattice_plan_stage(world, record, gs: GaitSettings, plant: str = "model", pr
         from dataclasses import replace as _replace
 
         record = _replace(record, corridor=tuple(corridor_of(world, plan)), status="corridor")
-    replan = lattice_replanner(world, table, ls, corridor_of)
+    replan = lattice_replanner(world, table, ls, corridor_of, gs.tracking)
     rec, res = lattice_gait_stage(world, record, plan, gs, replan, plant, progress, tracker,
                                   lattice_gaits=table.gaits if gs.tracking.widen_gait_bounds else ())
     if "poses" not in rec.sections["lattice"]:
