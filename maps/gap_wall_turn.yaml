@@ -1,4 +1,4 @@
-# A 0.15 m wall across the map (x = -0.075 .. 0.075) with one 0.45 m gap (y = -0.925 .. -0.475). The
+# A 0.15 m wall across the map (x = -0.075 .. 0.075) with one 0.40 m gap (y = -0.925 .. -0.525). The
 # robot starts east of it with its body 45 degrees off the gap's axis, head to the north-west, so the
 # 1.7 m body has to turn and line up with the gap before it can crawl through (no gait but the axial
 # crawl fits it); the goal lies 0.55 m west of the wall, in line with the gap.

@@ -24,8 +24,9 @@ Two executors (``lattice_tracker`` in configs/tracking.yaml):
 Replanning (both): when the robot is further than ``replan_distance_m`` from the plan's pose at its
 progress, or its heading further than ``replan_heading_rad``, or ``replan_failures`` NMPC solves failed
 in a row, or its progress stood still for ``stall_s``, the lattice is planned again from the present
-pose (the caller's ``replan`` function: plan_lattice from the pose and the corridor grown around the new
-footprints), at most ``max_replans`` times; the run continues along the new plan.
+pose (the caller's ``replan`` function: plan_lattice from the pose, or from a pose nearby when no start
+is free there (lattice_stage.lattice_replanner), and the corridor grown around the new footprints), at
+most ``max_replans`` times; the run continues along the new plan.
 
 Final approach (NMPC tracker): within ``finish_distance_m`` of the goal with the progress still for
 ``finish_stall_s``, the lattice is planned again from the present pose and that plan is played open loop
@@ -372,6 +373,7 @@ def run_lattice_loop(world, plan, corridor, settings: NMPCSettings, tracking: Tr
             st.retry_at = pl.t + ts.replan_retry_s
             return False
         new_plan, new_cor = out
+        events[-1]["start"] = [float(v) for v in np.asarray(new_plan.poses, float)[0]]  # a nearby start differs from the pose
         new_polys = as_polygons(new_cor)
         if mpc is not None and max(len(P.b) for P in new_polys) > mpc.K:
             if not ts.replan_fewer_sides:
