@@ -6,7 +6,9 @@ whose tail is a few cm from it) can find none of them free, though the robot its
 lattice starts from the nearest pose whose start primitives are free: the present position shifted by
 up to ``shift_m`` and the heading turned by up to ``turn_rad`` (candidates ordered by shift plus
 ``heading_m`` per radian of turn), each searched in turn until one gives a plan. The executor tracks
-that plan from its first pose, which is within the replan thresholds of the robot's.
+that plan from its first pose, which is within the replan thresholds of the robot's. Only a pose without a
+free start is searched around: a search that failed with starts free (no room, or its budget) would
+fail nearby too.
 """
 
 from __future__ import annotations
@@ -43,7 +45,8 @@ def nearby_start_plan(world: World, table: PrimitiveTable, settings: LatticeSett
                       checker=None):
     """The lattice plan from the nearest pose to ``pose`` (:func:`candidate_poses`) at which a start
     primitive (those of ``start_gait``, default rest) is free and the search finds a plan, trying at most
-    ``max_searches`` such poses; None when none does."""
+    ``max_searches`` such poses; None when none does, or when a start primitive is free at ``pose``
+    itself (then the search from there failed for another reason: no room or its budget)."""
     if max_searches <= 0 or (shift_m <= 0 and turn_rad <= 0):
         return None
     gait = REST if start_gait is None else start_gait
@@ -52,6 +55,8 @@ def nearby_start_plan(world: World, table: PrimitiveTable, settings: LatticeSett
         return None
     checker = checker or make_checker(world, [p.footprint for p in table.primitives], settings,
                                       table.covers or None)
+    if np.any(checker.free(succ, tuple(float(v) for v in pose))):
+        return None  # a start is free here: the search failed for another reason, which a nearby pose shares
     tried = 0
     for q in candidate_poses(pose, shift_m, turn_rad, heading_m):
         if not np.any(checker.free(succ, q)):

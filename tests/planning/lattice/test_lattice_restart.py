@@ -36,6 +36,9 @@ def test_a_start_with_the_tail_at_the_map_edge_plans_from_a_pose_nearby(table, l
     assert 0 < np.hypot(*(p0[:2] - w.start[:2])) <= 0.2 + 1e-9 and abs(p0[2] - w.start[2]) <= 0.8 + 1e-9
     assert np.linalg.norm(np.asarray(plan.poses[-1][:2]) - w.goal) <= w.goal_tolerance
     assert nearby_start_plan(w, table, lattice_settings, w.start, 0.0, 0.0, 0.3, 4, checker=checker) is None
+    # where a start is free the pose is not the trouble: no nearby search
+    assert np.any(checker.free(list(table.successors("")), (0.0, 0.0, 0.0)))
+    assert nearby_start_plan(w, table, lattice_settings, (0.0, 0.0, 0.0), 0.2, 0.8, 0.3, 4, checker=checker) is None
 
 
 def test_the_loops_replanner_falls_back_to_the_nearby_start(table, lattice_settings) -> None:
