@@ -7,13 +7,13 @@ from pathlib import Path
 import numpy as np
 
 from cobra_cli.planning.lattice.search import search_lattice
-from cobra_cli.world.mapfile import load_map
+from cobra_cli.world.mapfile import load_map, load_world_settings
 
 ROOT = Path(__file__).resolve().parents[3]
 
 
 def test_gap_wall_turn_plan_turns_then_passes_the_gap_lined_up(table, lattice_settings) -> None:
-    w = load_map(ROOT / "maps/gap_wall_turn.yaml")
+    w = load_map(ROOT / "maps/gap_wall_turn.yaml", settings=load_world_settings())
     out = search_lattice(w, table, lattice_settings)
     assert out.plan is not None, out.reason
     P = np.asarray(out.plan.poses, float)

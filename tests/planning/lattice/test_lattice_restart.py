@@ -7,7 +7,7 @@ import numpy as np
 from cobra_cli.planning.lattice.collision import make_checker
 from cobra_cli.planning.lattice.restart import candidate_poses, nearby_start_plan
 from cobra_cli.planning.lattice.search import search_lattice
-from cobra_cli.world.mapfile import body_extent, parse_map
+from cobra_cli.world.mapfile import body_extent, load_world_settings, parse_map
 
 
 def test_candidate_poses_are_near_nearest_first_and_exclude_the_pose() -> None:
@@ -26,7 +26,7 @@ def test_a_start_with_the_tail_at_the_map_edge_plans_from_a_pose_nearby(table, l
     # the straight body's tail 6 cm from the map's left edge: the ramped starts sweep past it
     x0 = -1.5 + body_extent().back + 0.06
     w = parse_map(f"name: wall-start\nbounds: [-1.5, -1.5, 3.0, 1.5]\nstart: [{x0}, 0.0, 0.0]\n"
-                  "goal: [2.0, 0.0]\nobstacles: []\n")
+                  "goal: [2.0, 0.0]\nobstacles: []\n", settings=load_world_settings())
     checker = make_checker(w, [p.footprint for p in table.primitives], lattice_settings, table.covers or None)
     assert not np.any(checker.free(list(table.successors("")), w.start))
     assert search_lattice(w, table, lattice_settings, checker=checker).plan is None
@@ -49,7 +49,7 @@ def test_the_loops_replanner_falls_back_to_the_nearby_start(table, lattice_setti
 
     x0 = -1.5 + body_extent().back + 0.06
     w = parse_map("name: wall-start\nbounds: [-1.5, -1.5, 3.0, 1.5]\nstart: [0.0, 0.0, 0.0]\n"
-                  "goal: [2.0, 0.0]\nobstacles: []\n")
+                  "goal: [2.0, 0.0]\nobstacles: []\n", settings=load_world_settings())
     ts = load_tracking_settings()
     assert ts.replan_start_shift_m > 0 and ts.replan_start_searches > 0
 
