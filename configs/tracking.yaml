@@ -18,6 +18,6 @@ reference_rate: 1.5              # the horizon's reference runs at this multiple
 finish_distance_m: 0.5           # final approach: within this of the goal (m; 0 = off) and after a stall of ...
 finish_stall_s: 5.0              # ... this long, replan and play that plan's primitives open loop while the box stays inside
 replan_fewer_sides: false        # true: cut a replanned polygon with too many sides down to the NMPC's rows; false: drop the replan
-replan_start_shift_m: 0.2        # a replan with no free start at the robot's pose starts at the nearest free pose this far off, m (0 with the turn 0 = off)
-replan_start_turn_rad: 0.8       # ... and its heading turned by up to this, rad
+replan_start_shift_m: 0.0        # a replan with no free start at the robot's pose starts at the nearest free pose up to this far off, m (0 with the turn 0 = off)
+replan_start_turn_rad: 0.0       # ... and its heading turned by up to this, rad
 replan_start_searches: 4         # ... searching at most this many such poses

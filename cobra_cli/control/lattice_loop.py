@@ -91,8 +91,8 @@ class TrackingSettings:
     finish_distance_m: float = 0.5
     replan_fewer_sides: bool = False
     finish_stall_s: float = 5.0
-    replan_start_shift_m: float = 0.2
-    replan_start_turn_rad: float = 0.8
+    replan_start_shift_m: float = 0.0
+    replan_start_turn_rad: float = 0.0
     replan_start_searches: int = 4
 
 

@@ -50,8 +50,8 @@ def test_the_loops_replanner_falls_back_to_the_nearby_start(table, lattice_setti
     x0 = -1.5 + body_extent().back + 0.06
     w = parse_map("name: wall-start\nbounds: [-1.5, -1.5, 3.0, 1.5]\nstart: [0.0, 0.0, 0.0]\n"
                   "goal: [2.0, 0.0]\nobstacles: []\n", settings=load_world_settings())
-    ts = load_tracking_settings()
-    assert ts.replan_start_shift_m > 0 and ts.replan_start_searches > 0
+    ts = replace(load_tracking_settings(), replan_start_shift_m=0.2, replan_start_turn_rad=0.8)
+    assert ts.replan_start_searches > 0
 
     def corridor_of(world, plan):
         return ["corridor of", tuple(plan.poses[0])]
