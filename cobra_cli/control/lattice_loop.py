@@ -368,6 +368,9 @@ def run_lattice_loop(world, plan, corridor, settings: NMPCSettings, tracking: Tr
         dt = time.perf_counter() - t0
         events.append({"t": pl.t, "pose": list(pose), "why": why, "ok": out is not None, "wall_s": dt})
         st.replans += 1
+        if out is not None and len(out[0].gaits) == 0:  # a plan of no primitives has nothing to track
+            out = None
+            events[-1]["ok"] = False
         if out is None:
             log.info("lattice replan at t=%.1f s (%s): no plan from the present pose", pl.t, why)
             st.retry_at = pl.t + ts.replan_retry_s

@@ -62,7 +62,7 @@ def nearby_start_plan(world: World, table: PrimitiveTable, settings: LatticeSett
         if not np.any(checker.free(succ, q)):
             continue
         out = search_lattice(world, table, settings, start=tuple(q), start_gait=start_gait, checker=checker)
-        if out.plan is not None:
+        if out.plan is not None and len(out.plan.gaits) > 0:  # a pose already at the goal is no plan for the robot
             return out.plan
         tried += 1
         if tried >= max_searches:

@@ -41,6 +41,16 @@ def test_a_start_with_the_tail_at_the_map_edge_plans_from_a_pose_nearby(table, l
     assert nearby_start_plan(w, table, lattice_settings, (0.0, 0.0, 0.0), 0.2, 0.8, 0.3, 4, checker=checker) is None
 
 
+def test_a_nearby_start_at_the_goal_is_not_a_plan(table, lattice_settings) -> None:
+    # the goal 0.1 m ahead of a pose with no free start: the nearby poses inside the goal disc give a plan
+    # of no primitives, which the robot (outside the disc) cannot follow
+    x0 = -1.5 + body_extent().back + 0.06
+    w = parse_map(f"name: wall-start\nbounds: [-1.5, -1.5, 3.0, 1.5]\nstart: [{x0}, 0.0, 0.0]\n"
+                  f"goal: [{x0 + 0.1}, 0.0]\ngoal_tolerance: 0.05\nobstacles: []\n", settings=load_world_settings())
+    plan = nearby_start_plan(w, table, lattice_settings, w.start, 0.2, 0.8, 0.3, 4)
+    assert plan is None or len(plan.gaits) > 0
+
+
 def test_the_loops_replanner_falls_back_to_the_nearby_start(table, lattice_settings) -> None:
     from dataclasses import replace
 
