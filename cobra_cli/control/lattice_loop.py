@@ -24,8 +24,9 @@ Two executors (``lattice_tracker`` in configs/tracking.yaml):
 Replanning (both): when the robot is further than ``replan_distance_m`` from the plan's pose at its
 progress, or its heading further than ``replan_heading_rad``, or ``replan_failures`` NMPC solves failed
 in a row, or its progress stood still for ``stall_s``, the lattice is planned again from the present
-pose (the caller's ``replan`` function: plan_lattice from the pose and the corridor grown around the new
-footprints), at most ``max_replans`` times; the run continues along the new plan.
+pose (the caller's ``replan`` function: plan_lattice from the pose, or from a pose nearby when no start
+is free there (lattice_stage.lattice_replanner), and the corridor grown around the new footprints), at
+most ``max_replans`` times; the run continues along the new plan.
 
 Final approach (NMPC tracker): within ``finish_distance_m`` of the goal with the progress still for
 ``finish_stall_s``, the lattice is planned again from the present pose and that plan is played open loop
@@ -90,6 +91,9 @@ class TrackingSettings:
     finish_distance_m: float = 0.5
     replan_fewer_sides: bool = False
     finish_stall_s: float = 5.0
+    replan_start_shift_m: float = 0.0
+    replan_start_turn_rad: float = 0.0
+    replan_start_searches: int = 4
 
 
 def load_tracking_settings(path=None) -> TrackingSettings:
@@ -100,6 +104,8 @@ def load_tracking_settings(path=None) -> TrackingSettings:
         raise InvalidInput(f"tracking: lattice_tracker: must be one of {', '.join(TRACKERS)}, got {s.lattice_tracker!r}")
     if min(s.budget_factor, s.replan_distance_m, s.replan_heading_rad, s.reference_rate) <= 0:
         raise InvalidInput("tracking: budget_factor, replan_distance_m, replan_heading_rad, reference_rate: must be > 0")
+    if min(s.replan_start_shift_m, s.replan_start_turn_rad, s.replan_start_searches) < 0:
+        raise InvalidInput("tracking: replan_start_shift_m, replan_start_turn_rad, replan_start_searches: must be >= 0")
     if s.max_replans < 0 or s.replan_failures < 1:
         raise InvalidInput("tracking: max_replans must be >= 0 and replan_failures >= 1")
     return s
@@ -362,11 +368,15 @@ def run_lattice_loop(world, plan, corridor, settings: NMPCSettings, tracking: Tr
         dt = time.perf_counter() - t0
         events.append({"t": pl.t, "pose": list(pose), "why": why, "ok": out is not None, "wall_s": dt})
         st.replans += 1
+        if out is not None and len(out[0].gaits) == 0:  # a plan of no primitives has nothing to track
+            out = None
+            events[-1]["ok"] = False
         if out is None:
             log.info("lattice replan at t=%.1f s (%s): no plan from the present pose", pl.t, why)
             st.retry_at = pl.t + ts.replan_retry_s
             return False
         new_plan, new_cor = out
+        events[-1]["start"] = [float(v) for v in np.asarray(new_plan.poses, float)[0]]  # a nearby start differs from the pose
         new_polys = as_polygons(new_cor)
         if mpc is not None and max(len(P.b) for P in new_polys) > mpc.K:
             if not ts.replan_fewer_sides:
