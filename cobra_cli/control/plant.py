@@ -17,11 +17,11 @@ from typing import Protocol
 
 import numpy as np
 
-from cobra_cli.errors import InvalidInput
 from cobra_cli.robot.body_model import BodyModel, integrate_planar
 from cobra_cli.robot.cpg import CPG, CPGSettings
 from cobra_cli.robot.description import RobotDescription
 from cobra_cli.robot.rom import box_corners
+from cobra_cli.sim.engines import check_name
 
 #: (t (n,), com (n, 3), heading (n,), Delta (n, 3), box centre (n, 3), q (n, n_joints)) after each step
 Samples = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]
@@ -148,17 +148,9 @@ PLANTS = {
     "model": lambda desc, cs, model, start, world, rom, mj: ModelPlant(desc, cs, model, start),
     "mujoco": _mujoco_plant,
 }
-#: names of earlier releases -> the name that replaces them
-RENAMED = {"kinematic": "model", "motion": "model", "body": "model"}
-
-
 def check_plant(plant: str, option: str = "--plant") -> str:
     """``plant`` if it names a plant; else InvalidInput (a renamed one says its new name)."""
-    if plant in PLANTS:
-        return plant
-    if plant in RENAMED:
-        raise InvalidInput(f"{option}: {plant!r} is now {RENAMED[plant]!r} (one of {', '.join(PLANTS)})")
-    raise InvalidInput(f"{option}: unknown plant {plant!r} (one of {', '.join(PLANTS)})")
+    return check_name(plant, PLANTS, "plant", option)
 
 
 def make_plant(plant: str, desc: RobotDescription, cpg_settings: CPGSettings, model: BodyModel, start, world=None,

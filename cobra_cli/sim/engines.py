@@ -34,17 +34,23 @@ def _model(desc, joints, start_pose, world=None, settings=None, **kw) -> SimResu
 
 
 ENGINES: dict[str, Callable[..., SimResult]] = {"model": _model, "mujoco": _mujoco}
-#: names of earlier releases -> the name that replaces them
+#: names of earlier releases -> the name that replaces them (plants and engines share their names)
 RENAMED = {"kinematic": "model", "body": "model", "motion": "model"}
 
 
-def check_engine(name: str, option: str = "--engine") -> str:
-    """``name`` if it names an engine; else InvalidInput (a renamed one says its new name)."""
-    if name in ENGINES:
+def check_name(name: str, registry, kind: str, option: str) -> str:
+    """``name`` if ``registry`` holds it; else InvalidInput (a renamed one says its new name). ``kind``:
+    "engine" or "plant", for the message; the plant registry (control/plant.py) checks with it too."""
+    if name in registry:
         return name
     if name in RENAMED:
-        raise InvalidInput(f"{option}: {name!r} is now {RENAMED[name]!r} (one of {', '.join(ENGINES)})")
-    raise InvalidInput(f"{option}: unknown engine {name!r} (one of {', '.join(ENGINES)})")
+        raise InvalidInput(f"{option}: {name!r} is now {RENAMED[name]!r} (one of {', '.join(registry)})")
+    raise InvalidInput(f"{option}: unknown {kind} {name!r} (one of {', '.join(registry)})")
+
+
+def check_engine(name: str, option: str = "--engine") -> str:
+    """``name`` if it names an engine (:func:`check_name`)."""
+    return check_name(name, ENGINES, "engine", option)
 
 
 def register_engine(name: str, fn: Callable[..., SimResult]) -> None:
