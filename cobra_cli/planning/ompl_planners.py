@@ -25,6 +25,7 @@ import numpy as np
 
 from cobra_cli.io import captured_c_output
 from cobra_cli.planning.geometry import FreeSpace, shortcut
+from cobra_cli.world.feasibility import ompl_bounds
 
 log = logging.getLogger("cobra.ompl")
 
@@ -94,12 +95,7 @@ def plan_ompl(
         _RNG["used"] = True
         xmin, ymin, xmax, ymax = free.inner_bounds()
         space = ob.RealVectorStateSpace(2)
-        bounds = ob.RealVectorBounds(2)
-        bounds.setLow(0, xmin)
-        bounds.setLow(1, ymin)
-        bounds.setHigh(0, xmax)
-        bounds.setHigh(1, ymax)
-        space.setBounds(bounds)
+        space.setBounds(ompl_bounds(xmin, ymin, xmax, ymax))
         ss = og.SimpleSetup(space)
         si = ss.getSpaceInformation()
         si.setStateValidityCheckingResolution(check_resolution)
@@ -154,7 +150,7 @@ def plan_ompl(
             p = ss.getSolutionPath()
             path = np.array([[p.getState(i)[0], p.getState(i)[1]] for i in range(p.getStateCount())])
         log.info("%s: %s after %d iterations", planner, status, count[0])
-        del pl, ss, si, space, bounds, objective, s, g, valid, stop
+        del pl, ss, si, space, objective, s, g, valid, stop
     if path is None:
         return None
     path[0], path[-1] = start, goal

@@ -268,35 +268,35 @@ class BodyModel:
     @cached_property
     def hard_fun(self) -> ca.Function:
         """Plane rule: (q, qd) -> the outputs of :func:`body_expr` in the exact form (eq. 7 threshold)."""
-        nj = self.desc.n_joints
-        q, qd = ca.SX.sym("q", nj), ca.SX.sym("qd", nj)
-        out = body_expr(q, qd, self.desc, self.settings, smooth=False)
-        return ca.Function("body_hard", [q, qd], list(out), ["q", "qd"], _OUT)
+        return self._body_function(False, "body_hard")
 
     @cached_property
     def _hard_base(self) -> ca.Function:
+        return self._compiled(self.hard_fun, "cobra_body_exact")
+
+    def _body_function(self, smooth: bool, name: str) -> ca.Function:
+        nj = self.desc.n_joints
+        q, qd = ca.SX.sym("q", nj), ca.SX.sym("qd", nj)
+        out = body_expr(q, qd, self.desc, self.settings, smooth=smooth)
+        return ca.Function(name, [q, qd], list(out), ["q", "qd"], _OUT)
+
+    def _compiled(self, fun: ca.Function, name: str) -> ca.Function:
+        """``fun`` compiled to C with the codegen flags (its CasADi form without them or without a compiler)."""
         if self.codegen_flags is not None:
-            compiled = compile_functions([self.hard_fun], list(self.codegen_flags), "cobra_body_exact")
+            compiled = compile_functions([fun], list(self.codegen_flags), name)
             if compiled:
                 return compiled[0]
-        return self.hard_fun
+        return fun
 
     # ---- smooth (CasADi) ------------------------------------------------------------------------------
     @cached_property
     def smooth_fun(self) -> ca.Function:
         """(q, qd) -> (twist (3), theta_p, half (3), contacts (N), height, box_center (2)), the smooth form."""
-        nj = self.desc.n_joints
-        q, qd = ca.SX.sym("q", nj), ca.SX.sym("qd", nj)
-        out = body_expr(q, qd, self.desc, self.settings, smooth=True)
-        return ca.Function("body_smooth", [q, qd], list(out), ["q", "qd"], _OUT)
+        return self._body_function(True, "body_smooth")
 
     @cached_property
     def _smooth_base(self) -> ca.Function:
-        if self.codegen_flags is not None:
-            compiled = compile_functions([self.smooth_fun], list(self.codegen_flags), "cobra_body")
-            if compiled:
-                return compiled[0]
-        return self.smooth_fun
+        return self._compiled(self.smooth_fun, "cobra_body")
 
     def smooth_map(self, n: int) -> NumpyCall:
         """:attr:`smooth_fun` mapped over n columns (q (nj, n), qd (nj, n)) on numpy arrays, compiled when

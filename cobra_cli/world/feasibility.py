@@ -186,6 +186,18 @@ def _com_connected(world: World, start: Sequence[float], clearance: float) -> bo
     return any(piece.covers(p) and piece.intersects(goal) for piece in getattr(free, "geoms", [free]))
 
 
+
+def ompl_bounds(xmin: float, ymin: float, xmax: float, ymax: float):
+    """OMPL RealVectorBounds of the planar rectangle [xmin, xmax] x [ymin, ymax]."""
+    from ompl import base as ob
+
+    b = ob.RealVectorBounds(2)
+    b.setLow(0, xmin)
+    b.setLow(1, ymin)
+    b.setHigh(0, xmax)
+    b.setHigh(1, ymax)
+    return b
+
 def _rrtconnect(
     valid: BoxValidity,
     bounds: Sequence[float],
@@ -210,12 +222,7 @@ def _rrtconnect(
         ou.RNG.setSeed(int(st.seed))
         xmin, ymin, xmax, ymax = bounds
         space = ob.SE2StateSpace()
-        b = ob.RealVectorBounds(2)
-        b.setLow(0, xmin)
-        b.setLow(1, ymin)
-        b.setHigh(0, xmax)
-        b.setHigh(1, ymax)
-        space.setBounds(b)
+        space.setBounds(ompl_bounds(xmin, ymin, xmax, ymax))
         # distance ~ the largest displacement of a box point (the heading weighted by the box's reach)
         space.setSubspaceWeight(1, valid.reach)
         ss = og.SimpleSetup(space)
@@ -277,7 +284,7 @@ def _rrtconnect(
                 [[p.getState(i).getX(), p.getState(i).getY(), p.getState(i).getYaw()] for i in range(p.getStateCount())]
             )
             del p
-        del ptc, stop, planner, ss, si, goal, _Goal, motion, _Motion, s0, space, b, is_valid
+        del ptc, stop, planner, ss, si, goal, _Goal, motion, _Motion, s0, space, is_valid
         ou.setLogLevel(ou.LogLevel.LOG_WARN)
     return found, min(count[0], max_iterations), status
 
